@@ -1,0 +1,73 @@
+//! Typed errors of the GPU layer.
+
+/// Everything that can go wrong while setting up or driving the GPU.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter of the enabled backends could be created.
+    #[error(
+        "no GPU adapter found (backends tried: {backends}). Install a Vulkan driver \
+         (Debian/Ubuntu: `apt-get install mesa-vulkan-drivers` gives the lavapipe CPU device) \
+         or try `WGPU_BACKEND=gl`"
+    )]
+    NoAdapter {
+        /// The backends that were enabled.
+        backends: String,
+    },
+    /// `WGPU_ADAPTER_NAME` named an adapter that does not exist.
+    #[error("WGPU_ADAPTER_NAME={wanted:?} matches no adapter; available: {available}")]
+    AdapterNotFound {
+        /// The requested name (case-insensitive substring).
+        wanted: String,
+        /// Names of the adapters that exist.
+        available: String,
+    },
+    /// The adapter refused the device request.
+    #[error("the adapter refused to create a device: {0}")]
+    RequestDevice(#[from] wgpu::RequestDeviceError),
+    /// A shader failed to compose, parse or validate.
+    #[error("shader {name}: {message}")]
+    Shader {
+        /// Shader path relative to `shaders/`.
+        name: String,
+        /// What went wrong, with source location where known.
+        message: String,
+    },
+    /// A kernel was given the wrong set of buffers.
+    #[error("kernel {kernel}: {message}")]
+    Binding {
+        /// `shader:entry_point`.
+        kernel: String,
+        /// Which binding is missing, unknown or duplicated.
+        message: String,
+    },
+    /// A requested capacity does not fit the device.
+    #[error("{what}: {requested} bytes exceed the device limit of {limit} bytes")]
+    CapacityTooLarge {
+        /// The buffer that was being sized.
+        what: &'static str,
+        /// Requested size in bytes.
+        requested: u64,
+        /// The device's limit in bytes.
+        limit: u64,
+    },
+    /// An argument is out of its documented range.
+    #[error("invalid argument: {0}")]
+    InvalidArgument(String),
+    /// wgpu reported a validation or out-of-memory error.
+    #[error("GPU error in {context}: {message}")]
+    Device {
+        /// What was being done.
+        context: String,
+        /// wgpu's message.
+        message: String,
+    },
+    /// Waiting for the device failed (lost device, timeout).
+    #[error("waiting for the GPU failed: {0}")]
+    Poll(#[from] wgpu::PollError),
+    /// Mapping a buffer for reading failed.
+    #[error("mapping a buffer for readback failed: {0}")]
+    Map(#[from] wgpu::BufferAsyncError),
+}
+
+/// Result alias of the GPU layer.
+pub type GpuResult<T> = Result<T, GpuError>;

@@ -1,0 +1,248 @@
+//! Compute kernels whose binding layout is read from the WGSL itself.
+//!
+//! The shader is the one source of truth for a binding layout: naga reflects which
+//! `@group(0) @binding(n)` globals an entry point uses and how (uniform, read-only or
+//! read-write storage), the bind group layout is built from that, and Rust binds buffers by the
+//! WGSL variable names, checked when the bind group is made.
+
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+use crate::shader;
+
+/// How an entry point uses a buffer binding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BindingKind {
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<storage, read>`.
+    StorageRead,
+    /// `var<storage, read_write>`.
+    StorageReadWrite,
+}
+
+/// One buffer binding of an entry point.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BindingSlot {
+    /// The WGSL variable name.
+    pub name: String,
+    /// Its `@binding` index (group 0).
+    pub binding: u32,
+    /// How it is used.
+    pub kind: BindingKind,
+}
+
+/// The bindings and workgroup size of an entry point, by naga reflection (no GPU needed).
+pub fn reflect(
+    validated: &shader::ValidatedShader,
+    shader_name: &str,
+    entry: &str,
+) -> GpuResult<(Vec<BindingSlot>, [u32; 3])> {
+    let kernel = format!("{shader_name}:{entry}");
+    let module = &validated.module;
+    let (index, entry_point) = module
+        .entry_points
+        .iter()
+        .enumerate()
+        .find(|(_, ep)| ep.name == entry)
+        .ok_or_else(|| GpuError::Binding {
+            kernel: kernel.clone(),
+            message: "no such entry point".into(),
+        })?;
+    let uses = validated.info.get_entry_point(index);
+    let mut slots = Vec::new();
+    for (handle, var) in module.global_variables.iter() {
+        let Some(binding) = &var.binding else {
+            continue;
+        };
+        if uses[handle].is_empty() {
+            continue;
+        }
+        let name = var.name.clone().unwrap_or_default();
+        if binding.group != 0 {
+            return Err(GpuError::Binding {
+                kernel,
+                message: format!("{name}: only @group(0) is supported"),
+            });
+        }
+        let kind = match var.space {
+            naga::AddressSpace::Uniform => BindingKind::Uniform,
+            naga::AddressSpace::Storage { access } => {
+                if access.contains(naga::StorageAccess::STORE) {
+                    BindingKind::StorageReadWrite
+                } else {
+                    BindingKind::StorageRead
+                }
+            }
+            other => {
+                return Err(GpuError::Binding {
+                    kernel,
+                    message: format!("{name}: unsupported address space {other:?}"),
+                })
+            }
+        };
+        slots.push(BindingSlot {
+            name,
+            binding: binding.binding,
+            kind,
+        });
+    }
+    slots.sort_by_key(|s| s.binding);
+    Ok((slots, entry_point.workgroup_size))
+}
+
+/// A compute pipeline plus the reflected layout of its bindings.
+pub struct Kernel {
+    name: String,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    slots: Vec<BindingSlot>,
+    workgroup_size: [u32; 3],
+}
+
+impl Kernel {
+    /// Builds `entry` of the stage shader `shader` (a path under `shaders/`), with values for
+    /// its `override` constants.
+    pub fn new(gpu: &Gpu, shader: &str, entry: &str, constants: &[(&str, f64)]) -> GpuResult<Self> {
+        let name = format!("{shader}:{entry}");
+        let validated = shader::validate(shader)?;
+        let (slots, workgroup_size) = reflect(&validated, shader, entry)?;
+        let module = gpu.shader_module(shader)?;
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = slots
+            .iter()
+            .map(|slot| wgpu::BindGroupLayoutEntry {
+                binding: slot.binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: match slot.kind {
+                        BindingKind::Uniform => wgpu::BufferBindingType::Uniform,
+                        BindingKind::StorageRead => {
+                            wgpu::BufferBindingType::Storage { read_only: true }
+                        }
+                        BindingKind::StorageReadWrite => {
+                            wgpu::BufferBindingType::Storage { read_only: false }
+                        }
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let (pipeline, layout) = gpu.checked(&format!("creating kernel {name}"), || {
+            let layout = gpu
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(&name),
+                    entries: &entries,
+                });
+            let pipeline_layout =
+                gpu.device
+                    .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                        label: Some(&name),
+                        bind_group_layouts: &[Some(&layout)],
+                        immediate_size: 0,
+                    });
+            let pipeline = gpu
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&name),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        zero_initialize_workgroup_memory: false,
+                    },
+                    cache: None,
+                });
+            (pipeline, layout)
+        })?;
+        Ok(Kernel {
+            name,
+            pipeline,
+            layout,
+            slots,
+            workgroup_size,
+        })
+    }
+
+    /// `shader:entry_point`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The reflected bindings.
+    pub fn slots(&self) -> &[BindingSlot] {
+        &self.slots
+    }
+
+    /// The entry point's `@workgroup_size`.
+    pub fn workgroup_size(&self) -> [u32; 3] {
+        self.workgroup_size
+    }
+
+    /// A bind group from buffers named as in the WGSL. Every binding the entry point uses must
+    /// be given exactly once, and no other.
+    pub fn bind(&self, gpu: &Gpu, buffers: &[(&str, &wgpu::Buffer)]) -> GpuResult<wgpu::BindGroup> {
+        let error = |message: String| GpuError::Binding {
+            kernel: self.name.clone(),
+            message,
+        };
+        for (i, (name, _)) in buffers.iter().enumerate() {
+            if !self.slots.iter().any(|s| s.name == *name) {
+                let known: Vec<&str> = self.slots.iter().map(|s| s.name.as_str()).collect();
+                return Err(error(format!(
+                    "no binding named {name:?} (it uses: {})",
+                    known.join(", ")
+                )));
+            }
+            if buffers[..i].iter().any(|(other, _)| other == name) {
+                return Err(error(format!("binding {name:?} given twice")));
+            }
+        }
+        let mut entries = Vec::with_capacity(self.slots.len());
+        for slot in &self.slots {
+            let (_, buffer) = buffers
+                .iter()
+                .find(|(name, _)| *name == slot.name)
+                .ok_or_else(|| error(format!("binding {:?} not given", slot.name)))?;
+            entries.push(wgpu::BindGroupEntry {
+                binding: slot.binding,
+                resource: buffer.as_entire_binding(),
+            });
+        }
+        gpu.checked(&format!("binding {}", self.name), || {
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&self.name),
+                layout: &self.layout,
+                entries: &entries,
+            })
+        })
+    }
+
+    /// Records a dispatch of `workgroups` groups (folded into 2D beyond 65535).
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        workgroups: u32,
+    ) {
+        let [x, y, z] = crate::gpu::fold_dispatch(workgroups);
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups(x, y, z);
+    }
+
+    /// Records a dispatch whose workgroup counts (three u32) are read from `args` at `offset`.
+    pub fn dispatch_indirect(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups_indirect(args, offset);
+    }
+}

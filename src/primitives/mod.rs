@@ -1,0 +1,48 @@
+//! Data-parallel primitives in WGSL: exclusive scan, segmented exclusive scan, stream
+//! compaction and a stable key-value radix sort.
+//!
+//! Every primitive reads its element count from a GPU buffer (word 0), so that calls chain
+//! without a CPU readback; each sizes its own dispatches with a one-invocation `prepare` kernel
+//! and indirect dispatch, folding counts beyond 65535 workgroups into 2D. Each has a capacity
+//! fixed at creation: a count above it is written to the primitive's `overflow` buffer (the
+//! count that was asked for) and nothing is processed, so the caller can grow and redo the
+//! pass. The overflow word is sticky: the caller clears it. No workgroup ever waits on another
+//! (reduce-then-scan), so the primitives run where forward progress is not guaranteed.
+//! [`cpu`] holds the plain-Rust references.
+
+mod compact;
+pub mod cpu;
+mod radix_sort;
+mod scan;
+
+pub use compact::{CompactParams, Compaction};
+pub use radix_sort::{RadixSort, SortPass};
+pub use scan::{Scan, ScanLevel};
+
+use crate::error::GpuResult;
+use crate::gpu::Gpu;
+
+/// Elements one workgroup handles (one per invocation); `WORKGROUP_SIZE` in
+/// `shaders/shared/workgroup_scan.wgsl`.
+pub const BLOCK_SIZE: u32 = 256;
+
+/// Buffer usages of the small buffers a primitive writes its counts and dispatch sizes to.
+const COUNT_USAGES: wgpu::BufferUsages = wgpu::BufferUsages::INDIRECT;
+
+/// A u32 buffer for counts and flags, `words` long.
+fn count_buffer(gpu: &Gpu, label: &str, words: u64) -> GpuResult<wgpu::Buffer> {
+    gpu.storage_buffer(label, 4 * words, COUNT_USAGES)
+}
+
+/// Checks that `elements` u32 fit one storage binding.
+fn check_capacity(gpu: &Gpu, what: &'static str, elements: u64) -> GpuResult<()> {
+    let bytes = elements * 4;
+    if bytes > gpu.max_storage_binding() {
+        return Err(crate::error::GpuError::CapacityTooLarge {
+            what,
+            requested: bytes,
+            limit: gpu.max_storage_binding(),
+        });
+    }
+    Ok(())
+}

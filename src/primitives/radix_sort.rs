@@ -1,0 +1,187 @@
+//! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
+
+use super::{check_capacity, count_buffer, Scan, BLOCK_SIZE};
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+use crate::kernel::Kernel;
+
+/// Key bits sorted per pass (16 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
+pub const BITS_PER_PASS: u32 = 4;
+
+crate::gpu_struct! {
+    /// Per-pass parameters of `shaders/radix_sort.wgsl`.
+    pub struct SortPass {
+        pub shift: u32,
+        pub bits: u32,
+        pub capacity: u32,
+        pub _pad: u32,
+    }
+}
+
+/// Sorts up to `capacity` (u32 key, u32 value) pairs by the low `key_bits` bits of the key,
+/// stably and in place; higher key bits are carried along but ignored.
+pub struct RadixSort {
+    capacity: u32,
+    key_bits: u32,
+    prepare: Kernel,
+    copy_pairs: Kernel,
+    count_digits: Kernel,
+    scatter: Kernel,
+    histogram_scan: Scan,
+    passes: Vec<wgpu::Buffer>,
+    sizes: wgpu::Buffer,
+    dispatch_args: wgpu::Buffer,
+    overflow: wgpu::Buffer,
+    histogram: wgpu::Buffer,
+    offsets: wgpu::Buffer,
+    spare_keys: wgpu::Buffer,
+    spare_values: wgpu::Buffer,
+}
+
+impl RadixSort {
+    /// A sort of up to `capacity` pairs on the low `key_bits` (0..=32) bits of the keys.
+    /// Sorting needs only as many passes as the key bits need: a grid of 2^18 cells names 18.
+    pub fn new(gpu: &Gpu, capacity: u32, key_bits: u32) -> GpuResult<Self> {
+        if key_bits > 32 {
+            return Err(GpuError::InvalidArgument(format!(
+                "key_bits must be at most 32, got {key_bits}"
+            )));
+        }
+        check_capacity(gpu, "sort keys", u64::from(capacity))?;
+        let tiles = capacity.div_ceil(BLOCK_SIZE).max(1);
+        let histogram_len = tiles * (1 << BITS_PER_PASS);
+        let shader = "radix_sort.wgsl";
+        let passes = (0..key_bits.div_ceil(BITS_PER_PASS))
+            .map(|pass| {
+                let shift = pass * BITS_PER_PASS;
+                gpu.uniform(
+                    "sort pass",
+                    &SortPass {
+                        shift,
+                        bits: BITS_PER_PASS.min(key_bits - shift),
+                        capacity,
+                        _pad: 0,
+                    },
+                )
+            })
+            .collect();
+        let pairs_bytes = 4 * u64::from(capacity);
+        let histogram_bytes = 4 * u64::from(histogram_len);
+        let none = wgpu::BufferUsages::empty();
+        Ok(RadixSort {
+            capacity,
+            key_bits,
+            prepare: Kernel::new(gpu, shader, "prepare", &[])?,
+            copy_pairs: Kernel::new(gpu, shader, "copy_pairs", &[])?,
+            count_digits: Kernel::new(gpu, shader, "count_digits", &[])?,
+            scatter: Kernel::new(gpu, shader, "scatter", &[])?,
+            histogram_scan: Scan::exclusive(gpu, histogram_len)?,
+            passes,
+            sizes: count_buffer(gpu, "sort sizes", 3)?,
+            dispatch_args: count_buffer(gpu, "sort dispatch", 3)?,
+            overflow: count_buffer(gpu, "sort overflow", 1)?,
+            histogram: gpu.storage_buffer("sort histogram", histogram_bytes, none)?,
+            offsets: gpu.storage_buffer("sort offsets", histogram_bytes, none)?,
+            spare_keys: gpu.storage_buffer("sort spare keys", pairs_bytes, none)?,
+            spare_values: gpu.storage_buffer("sort spare values", pairs_bytes, none)?,
+        })
+    }
+
+    /// The most pairs one call can sort.
+    pub fn capacity(&self) -> u32 {
+        self.capacity
+    }
+
+    /// The key bits sorted on.
+    pub fn key_bits(&self) -> u32 {
+        self.key_bits
+    }
+
+    /// One u32: 0, or the count of a call that exceeded the capacity (sticky).
+    pub fn overflow(&self) -> &wgpu::Buffer {
+        &self.overflow
+    }
+
+    /// Records the sort of the first `len[0]` pairs of `keys` and `values`, in place.
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        keys: &wgpu::Buffer,
+        values: &wgpu::Buffer,
+        len: &wgpu::Buffer,
+    ) -> GpuResult<()> {
+        let Some(first_pass) = self.passes.first() else {
+            return Ok(());
+        };
+        let prepare = self.prepare.bind(
+            gpu,
+            &[
+                ("params", first_pass),
+                ("len", len),
+                ("sizes_out", &self.sizes),
+                ("dispatch_args", &self.dispatch_args),
+                ("overflow", &self.overflow),
+            ],
+        )?;
+        self.prepare.dispatch(pass, &prepare, 1);
+        let caller = (keys, values);
+        let spare = (&self.spare_keys, &self.spare_values);
+        // Passes alternate between the two buffer pairs; an odd count starts from a copy in the
+        // spare pair so that the last pass writes the caller's buffers.
+        let mut from = caller;
+        let mut to = spare;
+        if self.passes.len() % 2 == 1 {
+            let copy = self.copy_pairs.bind(
+                gpu,
+                &[
+                    ("sizes", &self.sizes),
+                    ("keys_in", keys),
+                    ("values_in", values),
+                    ("keys_out", &self.spare_keys),
+                    ("values_out", &self.spare_values),
+                ],
+            )?;
+            self.copy_pairs
+                .dispatch_indirect(pass, &copy, &self.dispatch_args, 0);
+            std::mem::swap(&mut from, &mut to);
+        }
+        for params in &self.passes {
+            let count = self.count_digits.bind(
+                gpu,
+                &[
+                    ("params", params),
+                    ("sizes", &self.sizes),
+                    ("keys_in", from.0),
+                    ("histogram", &self.histogram),
+                ],
+            )?;
+            self.count_digits
+                .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
+            self.histogram_scan.record(
+                gpu,
+                pass,
+                &self.histogram,
+                None,
+                &self.offsets,
+                &self.sizes,
+            )?;
+            let scatter = self.scatter.bind(
+                gpu,
+                &[
+                    ("params", params),
+                    ("sizes", &self.sizes),
+                    ("keys_in", from.0),
+                    ("values_in", from.1),
+                    ("offsets", &self.offsets),
+                    ("keys_out", to.0),
+                    ("values_out", to.1),
+                ],
+            )?;
+            self.scatter
+                .dispatch_indirect(pass, &scatter, &self.dispatch_args, 0);
+            std::mem::swap(&mut from, &mut to);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,224 @@
+//! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
+
+use super::{check_capacity, count_buffer, BLOCK_SIZE};
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+use crate::kernel::Kernel;
+
+crate::gpu_struct! {
+    /// Per-dispatch parameters of `shaders/scan.wgsl`.
+    pub struct ScanLevel {
+        pub level: u32,
+        pub level_count: u32,
+        pub capacity: u32,
+        pub _pad: u32,
+    }
+}
+
+/// Buffers of one level above the caller's data.
+struct UpperLevel {
+    sums: wgpu::Buffer,
+    flags: wgpu::Buffer,
+    carries: wgpu::Buffer,
+}
+
+/// An exclusive scan (plain or segmented by head flags) of up to `capacity` u32.
+///
+/// Plain: `out[i] = in[0] + ... + in[i-1]` (wrapping). Segmented: the sum restarts at every
+/// element whose head flag is non-zero, so `out[i]` sums `in[s..i)` with `s` the last head at
+/// or before `i`. The output buffer must not be the input buffer.
+pub struct Scan {
+    segmented: bool,
+    capacity: u32,
+    prepare: Kernel,
+    reduce: Kernel,
+    scan_blocks: Kernel,
+    params: Vec<wgpu::Buffer>,
+    upper: Vec<UpperLevel>,
+    level_counts: wgpu::Buffer,
+    dispatch_args: wgpu::Buffer,
+    overflow: wgpu::Buffer,
+    unused_read: wgpu::Buffer,
+    unused_write: wgpu::Buffer,
+}
+
+impl Scan {
+    /// A plain exclusive scan.
+    pub fn exclusive(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
+        Self::new(gpu, capacity, false)
+    }
+
+    /// A segmented exclusive scan (head flags, the paper's "soft boundaries").
+    pub fn segmented(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
+        Self::new(gpu, capacity, true)
+    }
+
+    fn new(gpu: &Gpu, capacity: u32, segmented: bool) -> GpuResult<Self> {
+        check_capacity(gpu, "scan input", u64::from(capacity))?;
+        let constants = [("SEGMENTED", if segmented { 1.0 } else { 0.0 })];
+        let shader = "scan.wgsl";
+        // Level sizes at capacity; the top level fits one block.
+        let mut sizes = vec![capacity.max(1)];
+        while *sizes.last().expect("non-empty") > BLOCK_SIZE {
+            let next = sizes.last().expect("non-empty").div_ceil(BLOCK_SIZE);
+            sizes.push(next);
+        }
+        let level_count = sizes.len() as u32;
+        let mut upper = Vec::new();
+        for (level, &size) in sizes.iter().enumerate().skip(1) {
+            let bytes = 4 * u64::from(size);
+            let label = |what: &str| format!("scan level {level} {what}");
+            upper.push(UpperLevel {
+                sums: gpu.storage_buffer(&label("sums"), bytes, wgpu::BufferUsages::empty())?,
+                flags: gpu.storage_buffer(
+                    &label("flags"),
+                    if segmented { bytes } else { 4 },
+                    wgpu::BufferUsages::empty(),
+                )?,
+                carries: gpu.storage_buffer(
+                    &label("carries"),
+                    bytes,
+                    wgpu::BufferUsages::empty(),
+                )?,
+            });
+        }
+        let params = (0..level_count)
+            .map(|level| {
+                gpu.uniform(
+                    "scan level",
+                    &ScanLevel {
+                        level,
+                        level_count,
+                        capacity,
+                        _pad: 0,
+                    },
+                )
+            })
+            .collect();
+        Ok(Scan {
+            segmented,
+            capacity,
+            prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
+            reduce: Kernel::new(gpu, shader, "reduce", &constants)?,
+            scan_blocks: Kernel::new(gpu, shader, "scan_blocks", &constants)?,
+            params,
+            upper,
+            level_counts: count_buffer(gpu, "scan level counts", u64::from(level_count))?,
+            dispatch_args: count_buffer(gpu, "scan dispatch", 3 * u64::from(level_count))?,
+            overflow: count_buffer(gpu, "scan overflow", 1)?,
+            unused_read: count_buffer(gpu, "scan unused (read)", 1)?,
+            unused_write: count_buffer(gpu, "scan unused (write)", 1)?,
+        })
+    }
+
+    /// The head flags of upper level `level` (>= 1), or `unused` for a plain scan.
+    fn level_flags<'a>(&'a self, level: usize, unused: &'a wgpu::Buffer) -> &'a wgpu::Buffer {
+        if self.segmented {
+            &self.upper[level - 1].flags
+        } else {
+            unused
+        }
+    }
+
+    /// The most elements one call can scan.
+    pub fn capacity(&self) -> u32 {
+        self.capacity
+    }
+
+    /// One u32: 0, or the element count of a call that exceeded the capacity (sticky; clear
+    /// it with `encoder.clear_buffer`).
+    pub fn overflow(&self) -> &wgpu::Buffer {
+        &self.overflow
+    }
+
+    /// Records the scan of the first `len[0]` elements of `input` into `output`.
+    /// `head_flags` must be given exactly when the scan is segmented.
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        input: &wgpu::Buffer,
+        head_flags: Option<&wgpu::Buffer>,
+        output: &wgpu::Buffer,
+        len: &wgpu::Buffer,
+    ) -> GpuResult<()> {
+        if head_flags.is_some() != self.segmented {
+            return Err(GpuError::InvalidArgument(format!(
+                "a {} scan {} head flags",
+                if self.segmented { "segmented" } else { "plain" },
+                if self.segmented { "needs" } else { "takes no" }
+            )));
+        }
+        let prepare = self.prepare.bind(
+            gpu,
+            &[
+                ("params", &self.params[0]),
+                ("len", len),
+                ("level_counts_out", &self.level_counts),
+                ("dispatch_args", &self.dispatch_args),
+                ("overflow", &self.overflow),
+            ],
+        )?;
+        self.prepare.dispatch(pass, &prepare, 1);
+        let top = self.upper.len();
+        // Level k's input: the caller's data at 0, else the sums of the level below.
+        let input_of = |level: usize| -> (&wgpu::Buffer, &wgpu::Buffer) {
+            if level == 0 {
+                (input, head_flags.unwrap_or(&self.unused_read))
+            } else {
+                (
+                    &self.upper[level - 1].sums,
+                    self.level_flags(level, &self.unused_read),
+                )
+            }
+        };
+        for level in 0..top {
+            let (values_in, flags_in) = input_of(level);
+            let next = &self.upper[level];
+            let group = self.reduce.bind(
+                gpu,
+                &[
+                    ("params", &self.params[level]),
+                    ("level_counts", &self.level_counts),
+                    ("values_in", values_in),
+                    ("flags_in", flags_in),
+                    ("sums_out", &next.sums),
+                    ("flags_out", self.level_flags(level + 1, &self.unused_write)),
+                ],
+            )?;
+            self.reduce
+                .dispatch_indirect(pass, &group, &self.dispatch_args, 12 * level as u64);
+        }
+        for level in (0..=top).rev() {
+            let (values_in, flags_in) = input_of(level);
+            let values_out = if level == 0 {
+                output
+            } else {
+                &self.upper[level - 1].carries
+            };
+            let carries_in = if level < top {
+                &self.upper[level].carries
+            } else {
+                &self.unused_read
+            };
+            let group = self.scan_blocks.bind(
+                gpu,
+                &[
+                    ("params", &self.params[level]),
+                    ("level_counts", &self.level_counts),
+                    ("values_in", values_in),
+                    ("flags_in", flags_in),
+                    ("carries_in", carries_in),
+                    ("values_out", values_out),
+                ],
+            )?;
+            self.scan_blocks.dispatch_indirect(
+                pass,
+                &group,
+                &self.dispatch_args,
+                12 * level as u64,
+            );
+        }
+        Ok(())
+    }
+}

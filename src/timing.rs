@@ -1,0 +1,99 @@
+//! Per-pass GPU timing with timestamp queries, where the adapter has them.
+
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+
+/// Times compute passes: each pass opened through [`PassTimer::begin_pass`] writes a timestamp
+/// at its start and end. Without `TIMESTAMP_QUERY` the passes run untimed and
+/// [`PassTimer::read`] returns `None`: callers then time whole submissions on the CPU.
+pub struct PassTimer {
+    queries: Option<(wgpu::QuerySet, wgpu::Buffer)>,
+    max_passes: u32,
+    labels: Vec<String>,
+}
+
+impl PassTimer {
+    /// A timer for up to `max_passes` passes per submission.
+    pub fn new(gpu: &Gpu, max_passes: u32) -> Self {
+        let queries = gpu.supports_timestamps().then(|| {
+            let set = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("pass timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2 * max_passes,
+            });
+            let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("pass timestamps resolved"),
+                size: 16 * u64::from(max_passes),
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            (set, resolve)
+        });
+        PassTimer {
+            queries,
+            max_passes,
+            labels: Vec::new(),
+        }
+    }
+
+    /// Whether passes are timed on the GPU.
+    pub fn is_gpu_timed(&self) -> bool {
+        self.queries.is_some()
+    }
+
+    /// Opens a compute pass named `label`, timed when timestamps are available.
+    pub fn begin_pass<'e>(
+        &mut self,
+        encoder: &'e mut wgpu::CommandEncoder,
+        label: &str,
+    ) -> GpuResult<wgpu::ComputePass<'e>> {
+        let index = self.labels.len() as u32;
+        if self.queries.is_some() && index >= self.max_passes {
+            return Err(GpuError::InvalidArgument(format!(
+                "pass {label:?} is beyond the timer's {} passes",
+                self.max_passes
+            )));
+        }
+        self.labels.push(label.to_string());
+        let timestamp_writes =
+            self.queries
+                .as_ref()
+                .map(|(set, _)| wgpu::ComputePassTimestampWrites {
+                    query_set: set,
+                    beginning_of_pass_write_index: Some(2 * index),
+                    end_of_pass_write_index: Some(2 * index + 1),
+                });
+        Ok(encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(label),
+            timestamp_writes,
+        }))
+    }
+
+    /// Resolves the timestamps of the passes begun so far; record after the last pass.
+    pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
+        if let Some((set, resolve)) = &self.queries {
+            let count = 2 * self.labels.len() as u32;
+            if count > 0 {
+                encoder.resolve_query_set(set, 0..count, resolve, 0);
+            }
+        }
+    }
+
+    /// After the submission finished: milliseconds per pass, in the order begun, and a reset
+    /// for the next submission. `None` without timestamp support.
+    pub fn read(&mut self, gpu: &Gpu) -> GpuResult<Option<Vec<(String, f64)>>> {
+        let labels = std::mem::take(&mut self.labels);
+        let Some((_, resolve)) = &self.queries else {
+            return Ok(None);
+        };
+        let ticks: Vec<u64> = gpu.read_buffer(resolve, 2 * labels.len())?;
+        let period_ns = f64::from(gpu.queue.get_timestamp_period());
+        Ok(Some(
+            labels
+                .into_iter()
+                .zip(ticks.chunks_exact(2))
+                .map(|(label, t)| (label, t[1].saturating_sub(t[0]) as f64 * period_ns * 1e-6))
+                .collect(),
+        ))
+    }
+}

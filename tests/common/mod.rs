@@ -1,0 +1,79 @@
+//! Shared test helpers: one GPU per test binary, seeded data, garbage-filled buffers.
+#![allow(dead_code)]
+
+use std::sync::OnceLock;
+
+use gridrt::Gpu;
+use rand::{Rng, SeedableRng};
+
+/// The test GPU (lavapipe in CI), created once.
+pub fn gpu() -> &'static Gpu {
+    static GPU: OnceLock<Gpu> = OnceLock::new();
+    GPU.get_or_init(|| {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("tests need a GPU adapter: {e}"));
+        eprintln!("test adapter: {}", gpu.describe());
+        gpu
+    })
+}
+
+/// A seeded RNG, so failures reproduce.
+pub fn rng(seed: u64) -> rand::rngs::StdRng {
+    rand::rngs::StdRng::seed_from_u64(seed)
+}
+
+/// `len` random u32 below `bound` (all 32 bits when `bound` is 0).
+pub fn random_u32(seed: u64, len: usize, bound: u32) -> Vec<u32> {
+    let mut r = rng(seed);
+    (0..len)
+        .map(|_| {
+            if bound == 0 {
+                r.random()
+            } else {
+                r.random_range(0..bound)
+            }
+        })
+        .collect()
+}
+
+/// A storage buffer of `words` u32 filled with garbage, so nothing relies on zeroed memory.
+pub fn garbage_buffer(words: usize, seed: u64) -> wgpu::Buffer {
+    gpu()
+        .upload(
+            "garbage",
+            &random_u32(seed ^ 0xdead_beef, words.max(1), 0),
+            wgpu::BufferUsages::empty(),
+        )
+        .expect("allocate test buffer")
+}
+
+/// A one-word buffer holding `len`.
+pub fn len_buffer(len: usize) -> wgpu::Buffer {
+    gpu()
+        .upload("len", &[len as u32], wgpu::BufferUsages::empty())
+        .expect("allocate len")
+}
+
+/// Records `f` into one compute pass, submits it and waits.
+pub fn run_pass(f: impl FnOnce(&mut wgpu::ComputePass<'_>)) {
+    let gpu = gpu();
+    let mut encoder = gpu.encoder("test");
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        f(&mut pass);
+    }
+    gpu.submit_and_wait(encoder).expect("GPU work finishes");
+}
+
+/// Reads `count` u32 back.
+pub fn read_u32(buffer: &wgpu::Buffer, count: usize) -> Vec<u32> {
+    gpu().read_buffer(buffer, count).expect("readback")
+}
+
+/// The first index where two sequences differ, for short failure messages.
+pub fn first_mismatch(a: &[u32], b: &[u32]) -> Option<(usize, u32, u32)> {
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .find(|(_, (x, y))| x != y)
+        .map(|(i, (x, y))| (i, *x, *y))
+}

@@ -1,0 +1,275 @@
+//! The WGSL primitives against their plain-Rust references on lavapipe (or any adapter).
+
+mod common;
+
+use common::*;
+use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
+
+/// Lengths from the brief: empty, tiny, around one workgroup, around the 65535 dispatch limit
+/// of upper levels, and a million.
+const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
+/// More than 65535 workgroups of 256 elements: the dispatch must fold into 2D.
+const BEYOND_ONE_DIMENSION: usize = 65_536 * 256 + 1;
+
+fn assert_same(what: &str, got: &[u32], want: &[u32]) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    if let Some((i, g, w)) = first_mismatch(got, want) {
+        panic!("{what}: first mismatch at {i}: GPU {g}, CPU {w}");
+    }
+}
+
+fn gpu_scan(scan: &Scan, values: &[u32], flags: Option<&[u32]>, seed: u64) -> Vec<u32> {
+    let gpu = gpu();
+    let input = gpu
+        .upload("in", values, wgpu::BufferUsages::empty())
+        .unwrap();
+    let flags = flags.map(|f| gpu.upload("flags", f, wgpu::BufferUsages::empty()).unwrap());
+    let output = garbage_buffer(values.len(), seed);
+    let len = len_buffer(values.len());
+    run_pass(|pass| {
+        scan.record(gpu, pass, &input, flags.as_ref(), &output, &len)
+            .unwrap()
+    });
+    read_u32(&output, values.len())
+}
+
+fn check_scan(scan: &Scan, values: &[u32], seed: u64) {
+    let got = gpu_scan(scan, values, None, seed);
+    assert_same(
+        &format!("scan of {}", values.len()),
+        &got,
+        &cpu::exclusive_scan(values),
+    );
+}
+
+#[test]
+fn exclusive_scan_matches_cpu() {
+    let scan = Scan::exclusive(gpu(), 1 << 20).unwrap();
+    for (seed, &n) in LENGTHS.iter().enumerate() {
+        // Large values make the sums wrap, which both sides must do alike.
+        check_scan(&scan, &random_u32(seed as u64, n, 0), seed as u64);
+        check_scan(&scan, &random_u32(seed as u64, n, 16), seed as u64 + 100);
+    }
+    check_scan(&scan, &vec![7; 1000], 1);
+    check_scan(&scan, &vec![0; 1000], 2);
+}
+
+#[test]
+fn exclusive_scan_beyond_65535_workgroups() {
+    let n = BEYOND_ONE_DIMENSION;
+    let scan = Scan::exclusive(gpu(), n as u32).unwrap();
+    check_scan(&scan, &random_u32(77, n, 1000), 77);
+}
+
+fn check_segmented(scan: &Scan, values: &[u32], flags: &[u32], seed: u64) {
+    let got = gpu_scan(scan, values, Some(flags), seed);
+    let want = cpu::segmented_exclusive_scan(values, flags);
+    assert_same(&format!("segmented scan of {}", values.len()), &got, &want);
+}
+
+#[test]
+fn segmented_scan_matches_cpu() {
+    let scan = Scan::segmented(gpu(), 1 << 20).unwrap();
+    for (seed, &n) in LENGTHS.iter().enumerate() {
+        let seed = seed as u64;
+        let values = random_u32(seed, n, 100);
+        // Sparse heads (segments span many blocks), dense heads, and non-0/1 flag values.
+        let sparse: Vec<u32> = random_u32(seed + 1, n, 5000)
+            .iter()
+            .map(|&r| u32::from(r == 0))
+            .collect();
+        let dense: Vec<u32> = random_u32(seed + 2, n, 3).iter().map(|&r| r * 7).collect();
+        check_segmented(&scan, &values, &sparse, seed);
+        check_segmented(&scan, &values, &dense, seed + 10);
+        check_segmented(&scan, &values, &vec![0; n], seed + 20);
+        check_segmented(&scan, &values, &vec![1; n], seed + 30);
+    }
+}
+
+#[test]
+fn segmented_scan_beyond_65535_workgroups() {
+    let n = BEYOND_ONE_DIMENSION;
+    let scan = Scan::segmented(gpu(), n as u32).unwrap();
+    let values = random_u32(5, n, 100);
+    let flags: Vec<u32> = random_u32(6, n, 100_000)
+        .iter()
+        .map(|&r| u32::from(r == 0))
+        .collect();
+    check_segmented(&scan, &values, &flags, 5);
+}
+
+fn check_compaction(compaction: &Compaction, predicate: &[u32], seed: u64) {
+    let gpu = gpu();
+    let pred = gpu
+        .upload("pred", predicate, wgpu::BufferUsages::empty())
+        .unwrap();
+    let out = garbage_buffer(predicate.len(), seed);
+    let count = garbage_buffer(1, seed + 1);
+    let len = len_buffer(predicate.len());
+    run_pass(|pass| {
+        compaction
+            .record(gpu, pass, &pred, &len, &out, &count)
+            .unwrap()
+    });
+    let want = cpu::compact(predicate);
+    let got_count = read_u32(&count, 1)[0] as usize;
+    assert_eq!(
+        got_count,
+        want.len(),
+        "compaction count of {}",
+        predicate.len()
+    );
+    assert_same("compacted indices", &read_u32(&out, got_count), &want);
+}
+
+#[test]
+fn compaction_matches_cpu() {
+    let compaction = Compaction::new(gpu(), 1 << 20).unwrap();
+    for (seed, &n) in LENGTHS.iter().enumerate() {
+        let seed = seed as u64;
+        check_compaction(&compaction, &random_u32(seed, n, 2), seed);
+        check_compaction(
+            &compaction,
+            &random_u32(seed, n, 50)
+                .iter()
+                .map(|&r| u32::from(r == 0) * r.max(3))
+                .collect::<Vec<_>>(),
+            seed,
+        );
+        check_compaction(&compaction, &vec![1; n], seed);
+        check_compaction(&compaction, &vec![0; n], seed);
+    }
+}
+
+#[test]
+fn compaction_beyond_65535_workgroups() {
+    let n = BEYOND_ONE_DIMENSION;
+    let compaction = Compaction::new(gpu(), n as u32).unwrap();
+    check_compaction(&compaction, &random_u32(9, n, 2), 9);
+}
+
+fn check_sort(sort: &RadixSort, keys: &[u32], seed: u64) {
+    let gpu = gpu();
+    // Values are the original positions, so stability shows in the output.
+    let values: Vec<u32> = (0..keys.len() as u32).collect();
+    let k = gpu
+        .upload("keys", keys, wgpu::BufferUsages::empty())
+        .unwrap();
+    let v = gpu
+        .upload("values", &values, wgpu::BufferUsages::empty())
+        .unwrap();
+    let len = len_buffer(keys.len());
+    run_pass(|pass| sort.record(gpu, pass, &k, &v, &len).unwrap());
+    let (want_keys, want_values) = cpu::radix_sort_pairs(keys, &values, sort.key_bits());
+    let what = format!(
+        "sort of {} on {} bits (seed {seed})",
+        keys.len(),
+        sort.key_bits()
+    );
+    assert_same(
+        &format!("{what}: keys"),
+        &read_u32(&k, keys.len()),
+        &want_keys,
+    );
+    assert_same(
+        &format!("{what}: values"),
+        &read_u32(&v, keys.len()),
+        &want_values,
+    );
+}
+
+#[test]
+fn radix_sort_matches_cpu_and_is_stable() {
+    for key_bits in [1, 8, 18, 32] {
+        let sort = RadixSort::new(gpu(), 1 << 20, key_bits).unwrap();
+        for (seed, &n) in LENGTHS.iter().enumerate() {
+            let seed = seed as u64 + 1000 * key_bits as u64;
+            let keys = random_u32(seed, n, 0);
+            check_sort(&sort, &keys, seed);
+            if n > 2 && n < (1 << 20) {
+                // Few distinct keys: long runs of equal keys test stability.
+                check_sort(&sort, &random_u32(seed, n, 5), seed + 1);
+                let mut sorted = keys.clone();
+                sorted.sort_unstable();
+                check_sort(&sort, &sorted, seed + 2);
+                sorted.reverse();
+                check_sort(&sort, &sorted, seed + 3);
+                check_sort(&sort, &vec![0xabcd_1234; n], seed + 4);
+            }
+        }
+    }
+}
+
+#[test]
+fn radix_sort_beyond_65535_workgroups() {
+    let n = BEYOND_ONE_DIMENSION;
+    let sort = RadixSort::new(gpu(), n as u32, 8).unwrap();
+    check_sort(&sort, &random_u32(3, n, 0), 3);
+}
+
+#[test]
+fn over_capacity_sets_overflow_and_writes_nothing() {
+    let gpu = gpu();
+    let scan = Scan::exclusive(gpu, 300).unwrap();
+    let input = gpu
+        .upload("in", &vec![1u32; 301], wgpu::BufferUsages::empty())
+        .unwrap();
+    let output = garbage_buffer(301, 4);
+    let before = read_u32(&output, 301);
+    let len = len_buffer(301);
+    run_pass(|pass| scan.record(gpu, pass, &input, None, &output, &len).unwrap());
+    assert_eq!(
+        read_u32(scan.overflow(), 1),
+        vec![301],
+        "overflow records the length"
+    );
+    assert_eq!(
+        read_u32(&output, 301),
+        before,
+        "nothing is written on overflow"
+    );
+
+    let sort = RadixSort::new(gpu, 10, 8).unwrap();
+    let keys = gpu
+        .upload("k", &[5u32; 11], wgpu::BufferUsages::empty())
+        .unwrap();
+    let values = garbage_buffer(11, 5);
+    let len = len_buffer(11);
+    run_pass(|pass| sort.record(gpu, pass, &keys, &values, &len).unwrap());
+    assert_eq!(read_u32(sort.overflow(), 1), vec![11]);
+
+    let compaction = Compaction::new(gpu, 10).unwrap();
+    let count = garbage_buffer(1, 6);
+    run_pass(|pass| {
+        compaction
+            .record(gpu, pass, &keys, &len, &values, &count)
+            .unwrap()
+    });
+    assert_eq!(read_u32(compaction.overflow(), 1), vec![11]);
+    assert_eq!(
+        read_u32(&count, 1),
+        vec![0],
+        "an overflowed compaction reports no indices"
+    );
+}
+
+#[test]
+fn invalid_arguments_are_typed_errors() {
+    let gpu = gpu();
+    assert!(matches!(
+        RadixSort::new(gpu, 10, 33),
+        Err(gridrt::GpuError::InvalidArgument(_))
+    ));
+    assert!(matches!(
+        Scan::exclusive(gpu, u32::MAX),
+        Err(gridrt::GpuError::CapacityTooLarge { .. })
+    ));
+    let scan = Scan::exclusive(gpu, 10).unwrap();
+    let b = garbage_buffer(10, 1);
+    let mut encoder = gpu.encoder("bad");
+    let mut pass = encoder.begin_compute_pass(&Default::default());
+    assert!(matches!(
+        scan.record(gpu, &mut pass, &b, Some(&b), &b, &b),
+        Err(gridrt::GpuError::InvalidArgument(_))
+    ));
+}
