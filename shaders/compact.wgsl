@@ -1,10 +1,13 @@
 // Stream compaction: the indices i < len with predicate[i] != 0, in order, and their count,
-// left in GPU buffers. `count_blocks` counts each 256-element block, the exclusive scan
-// primitive turns the counts into block offsets, and `scatter` writes the indices.
+// left in GPU buffers. `count_blocks` counts each block of WORKGROUP_SIZE * ITEMS elements,
+// the exclusive scan primitive turns the counts into block offsets, and `scatter` writes the
+// indices. Each invocation handles ITEMS consecutive elements.
 // CPU mirror: `primitives::cpu::compact`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/workgroup_scan.wgsl"
+
+override ITEMS: u32 = 8u;
 
 struct CompactParams {
     // Elements the predicate buffer holds.
@@ -34,7 +37,7 @@ fn prepare() {
         overflow[0] = n;
         n = 0u;
     }
-    let blocks = div_ceil(n, WORKGROUP_SIZE);
+    let blocks = div_ceil(n, WORKGROUP_SIZE * ITEMS);
     sizes_out[0] = blocks;
     sizes_out[1] = n;
     let args = fold_dispatch(blocks);
@@ -52,6 +55,14 @@ fn selected(i: u32) -> u32 {
     return 0u;
 }
 
+fn selected_among(first: u32) -> u32 {
+    var count = 0u;
+    for (var k = 0u; k < ITEMS; k++) {
+        count += selected(first + k);
+    }
+    return count;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn count_blocks(
     @builtin(local_invocation_index) lid: u32,
@@ -59,7 +70,8 @@ fn count_blocks(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let block = linear_workgroup_id(wid, nwg);
-    let total = workgroup_inclusive_sum(lid, selected(block * WORKGROUP_SIZE + lid));
+    let count = selected_among((block * WORKGROUP_SIZE + lid) * ITEMS);
+    let total = workgroup_inclusive_sum(lid, count);
     if lid == WORKGROUP_SIZE - 1u && block < sizes[0] {
         block_counts[block] = total;
     }
@@ -72,17 +84,20 @@ fn scatter(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let block = linear_workgroup_id(wid, nwg);
-    let i = block * WORKGROUP_SIZE + lid;
-    let keep = selected(i);
-    let inclusive = workgroup_inclusive_sum(lid, keep);
+    let first = (block * WORKGROUP_SIZE + lid) * ITEMS;
+    let count = selected_among(first);
+    let inclusive = workgroup_inclusive_sum(lid, count);
     if block >= sizes[0] {
         return;
     }
-    let offset = block_offsets[block];
-    if keep != 0u {
-        indices_out[offset + inclusive - 1u] = i;
+    var slot = block_offsets[block] + inclusive - count;
+    for (var k = 0u; k < ITEMS; k++) {
+        if selected(first + k) != 0u {
+            indices_out[slot] = first + k;
+            slot += 1u;
+        }
     }
     if lid == WORKGROUP_SIZE - 1u && block + 1u == sizes[0] {
-        count_out[0] = offset + inclusive;
+        count_out[0] = slot;
     }
 }

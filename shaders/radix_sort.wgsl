@@ -1,14 +1,18 @@
 // Stable LSD radix sort of (u32 key, u32 value) pairs on the low `key_bits` of the key, 4 bits
-// a pass. Each pass: `count_digits` histograms every 256-pair tile into a digit-major table
-// (digit * tiles + tile), the exclusive scan primitive turns the table into output offsets,
-// and `scatter` ranks each tile locally (four stable 1-bit splits in workgroup memory) and
-// writes the pairs. Reduce-then-scan: no workgroup waits on another.
-// CPU mirror: `primitives::cpu::radix_sort_pairs`.
+// a pass. Each pass: `count_digits` histograms every tile of WORKGROUP_SIZE * ITEMS pairs into
+// a digit-major table (digit * tiles + tile), the exclusive scan primitive turns the table
+// into output offsets, and `scatter` ranks each tile locally (stable 1-bit splits in
+// workgroup memory, one per digit bit) and writes the pairs. Reduce-then-scan: no workgroup
+// waits on another. CPU mirror: `primitives::cpu::radix_sort_pairs`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/workgroup_scan.wgsl"
 
 const RADIX: u32 = 16u;
+// Workgroup memory holds tiles of up to this many pairs, so ITEMS <= MAX_TILE / WORKGROUP_SIZE.
+const MAX_TILE: u32 = 1024u;
+
+override ITEMS: u32 = 4u;
 
 struct SortPass {
     // First key bit of this pass.
@@ -36,9 +40,9 @@ struct SortPass {
 @group(0) @binding(11) var<storage, read_write> values_out: array<u32>;
 
 var<workgroup> tile_counts: array<atomic<u32>, RADIX>;
-var<workgroup> tile_keys: array<u32, WORKGROUP_SIZE>;
-var<workgroup> tile_values: array<u32, WORKGROUP_SIZE>;
-var<workgroup> tile_digits: array<u32, WORKGROUP_SIZE>;
+// Two copies of the tile: each split reads one and writes the other.
+var<workgroup> tile_keys: array<array<u32, MAX_TILE>, 2>;
+var<workgroup> tile_values: array<array<u32, MAX_TILE>, 2>;
 var<workgroup> digit_starts: array<u32, RADIX>;
 
 @compute @workgroup_size(1)
@@ -48,7 +52,7 @@ fn prepare() {
         overflow[0] = n;
         n = 0u;
     }
-    let tiles = div_ceil(n, WORKGROUP_SIZE);
+    let tiles = div_ceil(n, WORKGROUP_SIZE * ITEMS);
     sizes_out[0] = RADIX * tiles;
     sizes_out[1] = tiles;
     sizes_out[2] = n;
@@ -70,10 +74,13 @@ fn copy_pairs(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let i = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
-    if i < sizes[2] {
-        keys_out[i] = keys_in[i];
-        values_out[i] = values_in[i];
+    let first = (linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid) * ITEMS;
+    for (var k = 0u; k < ITEMS; k++) {
+        let i = first + k;
+        if i < sizes[2] {
+            keys_out[i] = keys_in[i];
+            values_out[i] = values_in[i];
+        }
     }
 }
 
@@ -89,9 +96,12 @@ fn count_digits(
         atomicStore(&tile_counts[lid], 0u);
     }
     workgroupBarrier();
-    let i = tile * WORKGROUP_SIZE + lid;
-    if i < sizes[2] {
-        atomicAdd(&tile_counts[digit_of(keys_in[i])], 1u);
+    let first = (tile * WORKGROUP_SIZE + lid) * ITEMS;
+    for (var k = 0u; k < ITEMS; k++) {
+        let i = first + k;
+        if i < sizes[2] {
+            atomicAdd(&tile_counts[digit_of(keys_in[i])], 1u);
+        }
     }
     workgroupBarrier();
     if lid < RADIX && tile < tiles {
@@ -107,45 +117,69 @@ fn scatter(
 ) {
     let tile = linear_workgroup_id(wid, nwg);
     let tiles = sizes[1];
-    let i = tile * WORKGROUP_SIZE + lid;
-    let valid = i < sizes[2];
-    var key = 0u;
-    var value = 0u;
-    // Pairs past the end take the largest digit; they start last and the splits are stable,
-    // so they stay behind every real pair.
-    var digit = (1u << params.bits) - 1u;
-    if valid {
-        key = keys_in[i];
-        value = values_in[i];
-        digit = digit_of(key);
+    let n = sizes[2];
+    let tile_first = tile * WORKGROUP_SIZE * ITEMS;
+    var valid_count = 0u;
+    if tile_first < n {
+        valid_count = min(WORKGROUP_SIZE * ITEMS, n - tile_first);
     }
-    var is_valid = select(0u, 1u, valid);
-    // Stable local sort of the tile by digit: one 1-bit split per digit bit.
+    let mine = lid * ITEMS;
+    for (var k = 0u; k < ITEMS; k++) {
+        let p = mine + k;
+        let i = tile_first + p;
+        // Pairs past the end get the largest digit; they start last and the splits are
+        // stable, so they stay behind every real pair.
+        var key = 0xffffffffu;
+        var value = 0u;
+        if i < n {
+            key = keys_in[i];
+            value = values_in[i];
+        }
+        tile_keys[0][p] = key;
+        tile_values[0][p] = value;
+    }
+    var source = 0u;
     for (var bit = 0u; bit < params.bits; bit++) {
-        let is_zero = 1u - ((digit >> bit) & 1u);
-        let zeros_through = workgroup_inclusive_sum(lid, is_zero);
-        let zeros = scan_values[WORKGROUP_SIZE - 1u];
-        let zeros_before = zeros_through - is_zero;
-        let position = select(zeros + lid - zeros_before, zeros_before, is_zero != 0u);
-        tile_keys[position] = key;
-        tile_values[position] = value;
-        tile_digits[position] = digit | (is_valid << 8u);
+        var zeros = 0u;
+        for (var k = 0u; k < ITEMS; k++) {
+            zeros += 1u - ((digit_of(tile_keys[source][mine + k]) >> bit) & 1u);
+        }
+        let zeros_through = workgroup_inclusive_sum(lid, zeros);
+        let tile_zeros = scan_values[WORKGROUP_SIZE - 1u];
+        var next_zero = zeros_through - zeros;
+        var next_one = tile_zeros + mine - next_zero;
+        for (var k = 0u; k < ITEMS; k++) {
+            let key = tile_keys[source][mine + k];
+            var position = next_one;
+            if ((digit_of(key) >> bit) & 1u) == 0u {
+                position = next_zero;
+                next_zero += 1u;
+            } else {
+                next_one += 1u;
+            }
+            tile_keys[1u - source][position] = key;
+            tile_values[1u - source][position] = tile_values[source][mine + k];
+        }
         workgroupBarrier();
-        key = tile_keys[lid];
-        value = tile_values[lid];
-        digit = tile_digits[lid] & 0xffu;
-        is_valid = tile_digits[lid] >> 8u;
+        source = 1u - source;
     }
-    // Rank within the digit: distance from the digit's first position in the sorted tile.
-    tile_digits[lid] = digit;
-    workgroupBarrier();
-    if lid == 0u || tile_digits[lid - 1u] != digit {
-        digit_starts[digit] = lid;
+    // Rank within the digit: distance source the digit's first position in the sorted tile.
+    for (var k = 0u; k < ITEMS; k++) {
+        let p = mine + k;
+        let digit = digit_of(tile_keys[source][p]);
+        if p == 0u || digit_of(tile_keys[source][p - 1u]) != digit {
+            digit_starts[digit] = p;
+        }
     }
     workgroupBarrier();
-    if is_valid != 0u && tile < tiles {
-        let destination = offsets[digit * tiles + tile] + lid - digit_starts[digit];
-        keys_out[destination] = key;
-        values_out[destination] = value;
+    for (var k = 0u; k < ITEMS; k++) {
+        let p = mine + k;
+        if p < valid_count && tile < tiles {
+            let key = tile_keys[source][p];
+            let digit = digit_of(key);
+            let destination = offsets[digit * tiles + tile] + p - digit_starts[digit];
+            keys_out[destination] = key;
+            values_out[destination] = tile_values[source][p];
+        }
     }
 }

@@ -1,13 +1,16 @@
 // Exclusive scan of u32 (plain, or segmented by head flags when SEGMENTED), reduce-then-scan:
-// `reduce` writes one aggregate per 256-element block to the next level, the top level fits
-// one block, and `scan_blocks` walks back down adding each block's carry. No workgroup waits
-// on another. Segmented: out[i] = sum of in[s..i) where s is the last head at or before i.
+// `reduce` writes one aggregate per block to the next level, the top level fits one block,
+// and `scan_blocks` walks back down adding each block's carry. No workgroup waits on another.
+// A block is WORKGROUP_SIZE * ITEMS elements; each invocation scans ITEMS consecutive ones
+// serially, so the workgroup's barriers are paid once per ITEMS elements.
+// Segmented: out[i] = sum of in[s..i) where s is the last head at or before i.
 // CPU mirror: `primitives::cpu::exclusive_scan` / `segmented_exclusive_scan`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/workgroup_scan.wgsl"
 
 override SEGMENTED: bool = false;
+override ITEMS: u32 = 8u;
 
 struct ScanLevel {
     // This dispatch's level (0 = the caller's data).
@@ -47,7 +50,7 @@ fn prepare() {
     }
     for (var level = 0u; level < params.level_count; level++) {
         level_counts_out[level] = n;
-        let blocks = div_ceil(n, WORKGROUP_SIZE);
+        let blocks = div_ceil(n, WORKGROUP_SIZE * ITEMS);
         let args = fold_dispatch(blocks);
         dispatch_args[3u * level] = args.x;
         dispatch_args[3u * level + 1u] = args.y;
@@ -56,11 +59,25 @@ fn prepare() {
     }
 }
 
-fn load_flag(i: u32, valid: bool) -> u32 {
-    if SEGMENTED && valid {
-        return select(0u, 1u, flags_in[i] != 0u);
+// Element i as a (head flag, value) pair; past the end it is the identity.
+fn element(i: u32, n: u32) -> vec2<u32> {
+    if i >= n {
+        return vec2<u32>(0u, 0u);
     }
-    return 0u;
+    var flag = 0u;
+    if SEGMENTED {
+        flag = select(0u, 1u, flags_in[i] != 0u);
+    }
+    return vec2<u32>(flag, values_in[i]);
+}
+
+// This invocation's ITEMS elements combined in order.
+fn invocation_total(first: u32, n: u32) -> vec2<u32> {
+    var total = vec2<u32>(0u, 0u);
+    for (var k = 0u; k < ITEMS; k++) {
+        total = combine_segmented(total, element(first + k, n));
+    }
+    return total;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -71,14 +88,9 @@ fn reduce(
 ) {
     let n = level_counts[params.level];
     let block = linear_workgroup_id(wid, nwg);
-    let i = block * WORKGROUP_SIZE + lid;
-    let valid = i < n;
-    var value = 0u;
-    if valid {
-        value = values_in[i];
-    }
-    let scanned = workgroup_inclusive_segmented_scan(lid, load_flag(i, valid), value);
-    if lid == WORKGROUP_SIZE - 1u && block < div_ceil(n, WORKGROUP_SIZE) {
+    let total = invocation_total((block * WORKGROUP_SIZE + lid) * ITEMS, n);
+    let scanned = workgroup_inclusive_segmented_scan(lid, total.x, total.y);
+    if lid == WORKGROUP_SIZE - 1u && block < div_ceil(n, WORKGROUP_SIZE * ITEMS) {
         sums_out[block] = scanned.y;
         if SEGMENTED {
             flags_out[block] = scanned.x;
@@ -94,30 +106,32 @@ fn scan_blocks(
 ) {
     let n = level_counts[params.level];
     let block = linear_workgroup_id(wid, nwg);
-    let i = block * WORKGROUP_SIZE + lid;
-    let valid = i < n;
-    var value = 0u;
-    if valid {
-        value = values_in[i];
-    }
-    let flag = load_flag(i, valid);
+    let first = (block * WORKGROUP_SIZE + lid) * ITEMS;
     var carry = 0u;
-    if params.level + 1u < params.level_count && block < div_ceil(n, WORKGROUP_SIZE) {
+    if params.level + 1u < params.level_count && block < div_ceil(n, WORKGROUP_SIZE * ITEMS) {
         carry = carries_in[block];
     }
-    workgroup_inclusive_segmented_scan(lid, flag, value);
-    // Exclusive result = the carry combined with the inclusive result of the previous lane.
-    var exclusive = carry;
+    let total = invocation_total(first, n);
+    workgroup_inclusive_segmented_scan(lid, total.x, total.y);
+    // The running value before this invocation's first element: the carry combined with the
+    // inclusive result of the previous invocation.
+    var running = carry;
     if lid > 0u {
-        let earlier_value = scan_values[lid - 1u];
-        exclusive = select(carry + earlier_value, earlier_value, scan_flags[lid - 1u] != 0u);
+        let earlier = vec2<u32>(scan_flags[lid - 1u], scan_values[lid - 1u]);
+        running = combine_segmented(vec2<u32>(0u, carry), earlier).y;
     }
-    // Upper levels keep the operator's exclusive prefix; only the caller's output restarts
-    // at each head.
-    if params.level == 0u && flag != 0u {
-        exclusive = 0u;
-    }
-    if valid {
-        values_out[i] = exclusive;
+    for (var k = 0u; k < ITEMS; k++) {
+        let i = first + k;
+        if i < n {
+            let e = element(i, n);
+            // Upper levels keep the operator's exclusive prefix; only the caller's output
+            // restarts at each head.
+            if params.level == 0u && e.x != 0u {
+                values_out[i] = 0u;
+            } else {
+                values_out[i] = running;
+            }
+            running = select(running + e.y, e.y, e.x != 0u);
+        }
     }
 }

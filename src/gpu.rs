@@ -257,7 +257,8 @@ impl Gpu {
 }
 
 /// Workgroup counts for `workgroups` groups, folded into 2D beyond 65535 (x * y >= workgroups;
-/// shaders skip the excess by their linear workgroup id). Mirrors `fold_dispatch` in
+/// shaders skip the excess by their linear workgroup id), for up to 65535² workgroups.
+/// Mirrors `fold_dispatch` in
 /// `shaders/shared/dispatch.wgsl`.
 pub fn fold_dispatch(workgroups: u32) -> [u32; 3] {
     if workgroups <= MAX_WORKGROUPS_PER_DIMENSION {

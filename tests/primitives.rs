@@ -8,7 +8,8 @@ use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
 /// Lengths from the brief: empty, tiny, around one workgroup, around the 65535 dispatch limit
 /// of upper levels, and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
-/// More than 65535 workgroups of 256 elements: the dispatch must fold into 2D.
+/// More than 65535 workgroups of 256 elements (one per invocation): the dispatch must fold
+/// into 2D.
 const BEYOND_ONE_DIMENSION: usize = 65_536 * 256 + 1;
 
 fn assert_same(what: &str, got: &[u32], want: &[u32]) {
@@ -57,7 +58,7 @@ fn exclusive_scan_matches_cpu() {
 #[test]
 fn exclusive_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::exclusive(gpu(), n as u32).unwrap();
+    let scan = Scan::with_items_per_thread(gpu(), n as u32, false, 1).unwrap();
     check_scan(&scan, &random_u32(77, n, 1000), 77);
 }
 
@@ -89,7 +90,7 @@ fn segmented_scan_matches_cpu() {
 #[test]
 fn segmented_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::segmented(gpu(), n as u32).unwrap();
+    let scan = Scan::with_items_per_thread(gpu(), n as u32, true, 1).unwrap();
     let values = random_u32(5, n, 100);
     let flags: Vec<u32> = random_u32(6, n, 100_000)
         .iter()
@@ -144,7 +145,7 @@ fn compaction_matches_cpu() {
 #[test]
 fn compaction_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let compaction = Compaction::new(gpu(), n as u32).unwrap();
+    let compaction = Compaction::with_items_per_thread(gpu(), n as u32, 1).unwrap();
     check_compaction(&compaction, &random_u32(9, n, 2), 9);
 }
 
@@ -203,8 +204,32 @@ fn radix_sort_matches_cpu_and_is_stable() {
 #[test]
 fn radix_sort_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let sort = RadixSort::new(gpu(), n as u32, 8).unwrap();
+    let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 8, 1).unwrap();
     check_sort(&sort, &random_u32(3, n, 0), 3);
+}
+
+#[test]
+fn every_items_per_thread_matches_cpu() {
+    let n = 100_003;
+    let values = random_u32(11, n, 0);
+    let flags: Vec<u32> = random_u32(12, n, 50)
+        .iter()
+        .map(|&r| u32::from(r == 0))
+        .collect();
+    for items in [1, 3, 8, 16] {
+        let scan = Scan::with_items_per_thread(gpu(), n as u32, false, items).unwrap();
+        check_scan(&scan, &values, items as u64);
+        let segmented = Scan::with_items_per_thread(gpu(), n as u32, true, items).unwrap();
+        check_segmented(&segmented, &values, &flags, items as u64);
+        let compaction = Compaction::with_items_per_thread(gpu(), n as u32, items).unwrap();
+        check_compaction(&compaction, &flags, items as u64);
+    }
+    for items in [1, 2, 3, 4] {
+        let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 18, items).unwrap();
+        check_sort(&sort, &values, items as u64);
+    }
+    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 5).is_err());
+    assert!(Scan::with_items_per_thread(gpu(), 10, false, 0).is_err());
 }
 
 #[test]

@@ -1,41 +1,66 @@
-// Scans across one workgroup of WORKGROUP_SIZE invocations (Hillis-Steele in workgroup memory;
-// no subgroup operations, so it runs on every backend). Call from uniform control flow.
+// Scans across one workgroup of WORKGROUP_SIZE invocations, one value each, in workgroup
+// memory (no subgroup operations, so it runs on every backend). Raking keeps the barriers to
+// five: RAKE_WIDTH invocations each scan RAKE_WIDTH consecutive values serially, one scans the
+// rakers' totals, and every invocation combines the two. Barriers dominate on CPU devices
+// such as lavapipe, while the short serial runs cost little on GPUs. Call from uniform
+// control flow.
 
 const WORKGROUP_SIZE: u32 = 256u;
+// sqrt(WORKGROUP_SIZE).
+const RAKE_WIDTH: u32 = 16u;
 
 var<workgroup> scan_flags: array<u32, WORKGROUP_SIZE>;
 var<workgroup> scan_values: array<u32, WORKGROUP_SIZE>;
+var<workgroup> rake_flags: array<u32, RAKE_WIDTH>;
+var<workgroup> rake_values: array<u32, RAKE_WIDTH>;
 
-// Inclusive scan of (head flag, value) pairs under the segmented operator
-// (f1, v1) + (f2, v2) = (f1 | f2, f2 ? v2 : v1 + v2): returns whether a head lies in
-// [0, lid] and the sum since the last head. Afterwards scan_flags / scan_values hold every
-// invocation's result until the next call.
+// The segmented operator: (f1, v1) + (f2, v2) = (f1 | f2, f2 ? v2 : v1 + v2).
+fn combine_segmented(earlier: vec2<u32>, later: vec2<u32>) -> vec2<u32> {
+    return vec2<u32>(earlier.x | later.x, select(earlier.y + later.y, later.y, later.x != 0u));
+}
+
+// Inclusive scan of (head flag, value) pairs under the segmented operator: returns whether a
+// head lies in [0, lid] and the sum since the last head. Afterwards scan_flags / scan_values
+// hold every invocation's result until the next call.
 fn workgroup_inclusive_segmented_scan(lid: u32, flag: u32, value: u32) -> vec2<u32> {
-    var f = flag;
-    var v = value;
     // Another invocation may still read the previous call's results.
     workgroupBarrier();
-    scan_flags[lid] = f;
-    scan_values[lid] = v;
-    for (var offset = 1u; offset < WORKGROUP_SIZE; offset = offset << 1u) {
-        workgroupBarrier();
-        let has_earlier = lid >= offset;
-        var earlier_flag = 0u;
-        var earlier_value = 0u;
-        if has_earlier {
-            earlier_flag = scan_flags[lid - offset];
-            earlier_value = scan_values[lid - offset];
+    scan_flags[lid] = flag;
+    scan_values[lid] = value;
+    workgroupBarrier();
+    if lid < RAKE_WIDTH {
+        var running = vec2<u32>(0u, 0u);
+        for (var k = 0u; k < RAKE_WIDTH; k++) {
+            let i = lid * RAKE_WIDTH + k;
+            running = combine_segmented(running, vec2<u32>(scan_flags[i], scan_values[i]));
+            scan_flags[i] = running.x;
+            scan_values[i] = running.y;
         }
-        workgroupBarrier();
-        if has_earlier {
-            v = select(earlier_value + v, v, f != 0u);
-            f = f | earlier_flag;
-            scan_flags[lid] = f;
-            scan_values[lid] = v;
+        rake_flags[lid] = running.x;
+        rake_values[lid] = running.y;
+    }
+    workgroupBarrier();
+    if lid == 0u {
+        // Exclusive scan of the rakers' totals, in place.
+        var running = vec2<u32>(0u, 0u);
+        for (var k = 0u; k < RAKE_WIDTH; k++) {
+            let total = vec2<u32>(rake_flags[k], rake_values[k]);
+            rake_flags[k] = running.x;
+            rake_values[k] = running.y;
+            running = combine_segmented(running, total);
         }
     }
     workgroupBarrier();
-    return vec2<u32>(f, v);
+    let raker = lid / RAKE_WIDTH;
+    let result = combine_segmented(
+        vec2<u32>(rake_flags[raker], rake_values[raker]),
+        vec2<u32>(scan_flags[lid], scan_values[lid]),
+    );
+    workgroupBarrier();
+    scan_flags[lid] = result.x;
+    scan_values[lid] = result.y;
+    workgroupBarrier();
+    return result;
 }
 
 // Inclusive sum across the workgroup; scan_values then holds every invocation's result.

@@ -1,6 +1,8 @@
 //! Stream compaction (`shaders/compact.wgsl`).
 
-use super::{check_capacity, count_buffer, Scan, BLOCK_SIZE};
+use super::{
+    check_capacity, check_items, count_buffer, Scan, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE,
+};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -34,15 +36,22 @@ pub struct Compaction {
 impl Compaction {
     /// A compaction of up to `capacity` predicates.
     pub fn new(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
+        Self::with_items_per_thread(gpu, capacity, DEFAULT_ITEMS_PER_THREAD)
+    }
+
+    /// A compaction whose invocations each handle `items` (1..=16) consecutive predicates.
+    pub fn with_items_per_thread(gpu: &Gpu, capacity: u32, items: u32) -> GpuResult<Self> {
         check_capacity(gpu, "compaction input", u64::from(capacity))?;
-        let blocks = capacity.div_ceil(BLOCK_SIZE).max(1);
+        check_items(items, 16)?;
+        let blocks = capacity.div_ceil(WORKGROUP_SIZE * items).max(1);
         let shader = "compact.wgsl";
+        let constants = [("ITEMS", f64::from(items))];
         Ok(Compaction {
             capacity,
-            prepare: Kernel::new(gpu, shader, "prepare", &[])?,
-            count_blocks: Kernel::new(gpu, shader, "count_blocks", &[])?,
-            scatter: Kernel::new(gpu, shader, "scatter", &[])?,
-            block_scan: Scan::exclusive(gpu, blocks)?,
+            prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
+            count_blocks: Kernel::new(gpu, shader, "count_blocks", &constants)?,
+            scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
+            block_scan: Scan::with_items_per_thread(gpu, blocks, false, items)?,
             params: gpu.uniform(
                 "compaction params",
                 &CompactParams {

@@ -22,9 +22,24 @@ pub use scan::{Scan, ScanLevel};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 
-/// Elements one workgroup handles (one per invocation); `WORKGROUP_SIZE` in
-/// `shaders/shared/workgroup_scan.wgsl`.
-pub const BLOCK_SIZE: u32 = 256;
+/// Invocations per workgroup; `WORKGROUP_SIZE` in `shaders/shared/workgroup_scan.wgsl`.
+pub const WORKGROUP_SIZE: u32 = 256;
+
+/// Each invocation handles this many consecutive elements (the shaders' `ITEMS` override), so
+/// a workgroup's barriers are paid once per `WORKGROUP_SIZE * items` elements: on lavapipe a
+/// barrier costs about as much as loading five elements. `with_items_per_thread` constructors
+/// take other values; 1 gives the most workgroups (used to test 2D dispatch folding).
+pub const DEFAULT_ITEMS_PER_THREAD: u32 = 8;
+
+/// Checks an items-per-invocation value against the shader's limit.
+fn check_items(items: u32, max: u32) -> GpuResult<()> {
+    if items == 0 || items > max {
+        return Err(crate::error::GpuError::InvalidArgument(format!(
+            "items per thread must be in 1..={max}, got {items}"
+        )));
+    }
+    Ok(())
+}
 
 /// Buffer usages of the small buffers a primitive writes its counts and dispatch sizes to.
 const COUNT_USAGES: wgpu::BufferUsages = wgpu::BufferUsages::INDIRECT;

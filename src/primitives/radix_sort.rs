@@ -1,12 +1,15 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, count_buffer, Scan, BLOCK_SIZE};
+use super::{check_capacity, check_items, count_buffer, Scan, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 
 /// Key bits sorted per pass (16 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
 pub const BITS_PER_PASS: u32 = 4;
+
+/// Pairs per invocation by default; the shader's workgroup memory holds at most 4.
+pub const SORT_ITEMS_PER_THREAD: u32 = 4;
 
 crate::gpu_struct! {
     /// Per-pass parameters of `shaders/radix_sort.wgsl`.
@@ -42,15 +45,27 @@ impl RadixSort {
     /// A sort of up to `capacity` pairs on the low `key_bits` (0..=32) bits of the keys.
     /// Sorting needs only as many passes as the key bits need: a grid of 2^18 cells names 18.
     pub fn new(gpu: &Gpu, capacity: u32, key_bits: u32) -> GpuResult<Self> {
+        Self::with_items_per_thread(gpu, capacity, key_bits, SORT_ITEMS_PER_THREAD)
+    }
+
+    /// A sort whose invocations each handle `items` (1..=4) consecutive pairs.
+    pub fn with_items_per_thread(
+        gpu: &Gpu,
+        capacity: u32,
+        key_bits: u32,
+        items: u32,
+    ) -> GpuResult<Self> {
+        check_items(items, SORT_ITEMS_PER_THREAD)?;
         if key_bits > 32 {
             return Err(GpuError::InvalidArgument(format!(
                 "key_bits must be at most 32, got {key_bits}"
             )));
         }
         check_capacity(gpu, "sort keys", u64::from(capacity))?;
-        let tiles = capacity.div_ceil(BLOCK_SIZE).max(1);
+        let tiles = capacity.div_ceil(WORKGROUP_SIZE * items).max(1);
         let histogram_len = tiles * (1 << BITS_PER_PASS);
         let shader = "radix_sort.wgsl";
+        let constants = [("ITEMS", f64::from(items))];
         let passes = (0..key_bits.div_ceil(BITS_PER_PASS))
             .map(|pass| {
                 let shift = pass * BITS_PER_PASS;
@@ -71,10 +86,10 @@ impl RadixSort {
         Ok(RadixSort {
             capacity,
             key_bits,
-            prepare: Kernel::new(gpu, shader, "prepare", &[])?,
-            copy_pairs: Kernel::new(gpu, shader, "copy_pairs", &[])?,
-            count_digits: Kernel::new(gpu, shader, "count_digits", &[])?,
-            scatter: Kernel::new(gpu, shader, "scatter", &[])?,
+            prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
+            copy_pairs: Kernel::new(gpu, shader, "copy_pairs", &constants)?,
+            count_digits: Kernel::new(gpu, shader, "count_digits", &constants)?,
+            scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
             histogram_scan: Scan::exclusive(gpu, histogram_len)?,
             passes,
             sizes: count_buffer(gpu, "sort sizes", 3)?,

@@ -1,6 +1,6 @@
 //! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
 
-use super::{check_capacity, count_buffer, BLOCK_SIZE};
+use super::{check_capacity, check_items, count_buffer, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -45,22 +45,33 @@ pub struct Scan {
 impl Scan {
     /// A plain exclusive scan.
     pub fn exclusive(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
-        Self::new(gpu, capacity, false)
+        Self::with_items_per_thread(gpu, capacity, false, DEFAULT_ITEMS_PER_THREAD)
     }
 
     /// A segmented exclusive scan (head flags, the paper's "soft boundaries").
     pub fn segmented(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
-        Self::new(gpu, capacity, true)
+        Self::with_items_per_thread(gpu, capacity, true, DEFAULT_ITEMS_PER_THREAD)
     }
 
-    fn new(gpu: &Gpu, capacity: u32, segmented: bool) -> GpuResult<Self> {
+    /// A scan whose invocations each handle `items` (1..=16) consecutive elements.
+    pub fn with_items_per_thread(
+        gpu: &Gpu,
+        capacity: u32,
+        segmented: bool,
+        items: u32,
+    ) -> GpuResult<Self> {
         check_capacity(gpu, "scan input", u64::from(capacity))?;
-        let constants = [("SEGMENTED", if segmented { 1.0 } else { 0.0 })];
+        check_items(items, 16)?;
+        let block = WORKGROUP_SIZE * items;
+        let constants = [
+            ("SEGMENTED", if segmented { 1.0 } else { 0.0 }),
+            ("ITEMS", f64::from(items)),
+        ];
         let shader = "scan.wgsl";
         // Level sizes at capacity; the top level fits one block.
         let mut sizes = vec![capacity.max(1)];
-        while *sizes.last().expect("non-empty") > BLOCK_SIZE {
-            let next = sizes.last().expect("non-empty").div_ceil(BLOCK_SIZE);
+        while *sizes.last().expect("non-empty") > block {
+            let next = sizes.last().expect("non-empty").div_ceil(block);
             sizes.push(next);
         }
         let level_count = sizes.len() as u32;

@@ -1,0 +1,111 @@
+//! Every shader composes and validates with naga, and every GPU struct declared in Rust has
+//! the same layout as its WGSL twin. Needs no GPU.
+
+use gridrt::{kernel, layout, shader};
+
+#[test]
+fn every_stage_shader_validates_with_naga() {
+    let names: Vec<&str> = shader::stage_shaders().collect();
+    assert!(names.len() >= 3, "found shaders: {names:?}");
+    for name in names {
+        if let Err(e) = shader::validate(name) {
+            panic!("{e}");
+        }
+    }
+}
+
+#[test]
+fn every_entry_point_reflects_a_group_zero_layout() {
+    for name in shader::stage_shaders() {
+        let validated = shader::validate(name).unwrap();
+        for entry in &validated.module.entry_points {
+            let (slots, size) =
+                kernel::reflect(&validated, name, &entry.name).unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                size.iter().product::<u32>() <= 256,
+                "{name}:{} workgroup {size:?}",
+                entry.name
+            );
+            let mut bindings: Vec<u32> = slots.iter().map(|s| s.binding).collect();
+            bindings.dedup();
+            assert_eq!(
+                bindings.len(),
+                slots.len(),
+                "{name}:{} binding reused",
+                entry.name
+            );
+        }
+    }
+}
+
+/// Members and offsets of a WGSL struct named `name`, if the module declares one.
+fn wgsl_struct(module: &naga::Module, name: &str) -> Option<(Vec<(String, usize)>, usize)> {
+    module.types.iter().find_map(|(_, ty)| match &ty.inner {
+        naga::TypeInner::Struct { members, span } if ty.name.as_deref() == Some(name) => Some((
+            members
+                .iter()
+                .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
+                .collect(),
+            *span as usize,
+        )),
+        _ => None,
+    })
+}
+
+#[test]
+fn gpu_structs_match_their_wgsl_declarations() {
+    for rust in layout::all_gpu_structs() {
+        let mut seen_in = Vec::new();
+        for name in shader::stage_shaders() {
+            let module = shader::validate(name).unwrap().module;
+            if let Some((members, span)) = wgsl_struct(&module, rust.name) {
+                let rust_fields: Vec<(String, usize)> = rust
+                    .fields
+                    .iter()
+                    .map(|(f, o)| (f.to_string(), *o))
+                    .collect();
+                assert_eq!(members, rust_fields, "{} in {name}: members", rust.name);
+                assert_eq!(span, rust.size, "{} in {name}: size", rust.name);
+                seen_in.push(name);
+            }
+        }
+        assert!(
+            !seen_in.is_empty(),
+            "{} is declared in no shader",
+            rust.name
+        );
+    }
+}
+
+#[test]
+fn imports_are_resolved_once_and_bad_imports_are_errors() {
+    let composed = shader::compose("radix_sort.wgsl").unwrap();
+    assert_eq!(composed.matches("fn div_ceil").count(), 1);
+    assert!(!composed.contains("#import"));
+    assert!(shader::compose("no_such.wgsl").is_err());
+}
+
+#[test]
+fn fold_dispatch_covers_every_workgroup() {
+    use gridrt::gpu::{fold_dispatch, MAX_WORKGROUPS_PER_DIMENSION as MAX};
+    for n in [
+        0,
+        1,
+        MAX - 1,
+        MAX,
+        MAX + 1,
+        2 * MAX,
+        2 * MAX + 1,
+        1 << 24,
+        MAX * MAX,
+    ] {
+        let [x, y, z] = fold_dispatch(n);
+        assert!(x <= MAX && y <= MAX && z == 1, "{n}: {x}x{y}");
+        let total = u64::from(x) * u64::from(y);
+        assert!(total >= u64::from(n), "{n}: {x}x{y} too small");
+        assert!(
+            total - u64::from(n) < u64::from(y),
+            "{n}: {x}x{y} wastes a whole row"
+        );
+    }
+}
