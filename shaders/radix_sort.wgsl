@@ -1,18 +1,15 @@
 // Stable LSD radix sort of (u32 key, u32 value) pairs on the low `key_bits` of the key, 4 bits
 // a pass. Each pass: `count_digits` histograms every tile of WORKGROUP_SIZE * ITEMS pairs into
 // a digit-major table (digit * tiles + tile), the exclusive scan primitive turns the table
-// into output offsets, and `scatter` ranks each tile locally (stable 1-bit splits in
-// workgroup memory, one per digit bit) and writes the pairs. Reduce-then-scan: no workgroup
-// waits on another. CPU mirror: `primitives::cpu::radix_sort_pairs`.
+// into output offsets, and `scatter` ranks each pair within its tile and digit (one scan of
+// packed per-invocation digit counters) and writes it. Reduce-then-scan: no workgroup waits
+// on another. CPU mirror: `primitives::cpu::radix_sort_pairs`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/workgroup_scan.wgsl"
 
 const RADIX: u32 = 16u;
-// Workgroup memory holds tiles of up to this many pairs, so ITEMS <= MAX_TILE / WORKGROUP_SIZE.
-const MAX_TILE: u32 = 1024u;
-
-override ITEMS: u32 = 4u;
+override ITEMS: u32 = 8u;
 
 struct SortPass {
     // First key bit of this pass.
@@ -40,10 +37,12 @@ struct SortPass {
 @group(0) @binding(11) var<storage, read_write> values_out: array<u32>;
 
 var<workgroup> tile_counts: array<atomic<u32>, RADIX>;
-// Two copies of the tile: each split reads one and writes the other.
-var<workgroup> tile_keys: array<array<u32, MAX_TILE>, 2>;
-var<workgroup> tile_values: array<array<u32, MAX_TILE>, 2>;
-var<workgroup> digit_starts: array<u32, RADIX>;
+// Per-invocation digit counters for `scatter`, two digits per u32 (16 bits each: a tile holds
+// at most 4096 pairs): digits 0-7 in `lo`, 8-15 in `hi`.
+var<workgroup> counters_lo: array<vec4<u32>, WORKGROUP_SIZE>;
+var<workgroup> counters_hi: array<vec4<u32>, WORKGROUP_SIZE>;
+var<workgroup> rake_lo: array<vec4<u32>, RAKE_WIDTH>;
+var<workgroup> rake_hi: array<vec4<u32>, RAKE_WIDTH>;
 
 @compute @workgroup_size(1)
 fn prepare() {
@@ -109,6 +108,72 @@ fn count_digits(
     }
 }
 
+struct DigitCounters {
+    lo: vec4<u32>,
+    hi: vec4<u32>,
+}
+
+// One count for `digit`, packed as in `counters_lo` / `counters_hi`.
+fn unit_counter(digit: u32) -> DigitCounters {
+    let word = (digit >> 1u) & 3u;
+    let in_word = vec4<bool>(word == 0u, word == 1u, word == 2u, word == 3u);
+    let one = select(vec4<u32>(0u), vec4<u32>(1u << (16u * (digit & 1u))), in_word);
+    if digit < 8u {
+        return DigitCounters(one, vec4<u32>(0u));
+    }
+    return DigitCounters(vec4<u32>(0u), one);
+}
+
+fn counter_of(c: DigitCounters, digit: u32) -> u32 {
+    var words = c.lo;
+    if digit >= 8u {
+        words = c.hi;
+    }
+    return (words[(digit >> 1u) & 3u] >> (16u * (digit & 1u))) & 0xffffu;
+}
+
+// Exclusive scan of the packed counters across the workgroup, by raking as in
+// `shared/workgroup_scan.wgsl`: all sixteen digits in one scan of eight words.
+fn workgroup_exclusive_counters(lid: u32, mine: DigitCounters) -> DigitCounters {
+    counters_lo[lid] = mine.lo;
+    counters_hi[lid] = mine.hi;
+    workgroupBarrier();
+    if lid < RAKE_WIDTH {
+        var lo = vec4<u32>(0u);
+        var hi = vec4<u32>(0u);
+        for (var k = 0u; k < RAKE_WIDTH; k++) {
+            let i = lid * RAKE_WIDTH + k;
+            let next_lo = lo + counters_lo[i];
+            let next_hi = hi + counters_hi[i];
+            counters_lo[i] = lo;
+            counters_hi[i] = hi;
+            lo = next_lo;
+            hi = next_hi;
+        }
+        rake_lo[lid] = lo;
+        rake_hi[lid] = hi;
+    }
+    workgroupBarrier();
+    if lid == 0u {
+        var lo = vec4<u32>(0u);
+        var hi = vec4<u32>(0u);
+        for (var k = 0u; k < RAKE_WIDTH; k++) {
+            let next_lo = lo + rake_lo[k];
+            let next_hi = hi + rake_hi[k];
+            rake_lo[k] = lo;
+            rake_hi[k] = hi;
+            lo = next_lo;
+            hi = next_hi;
+        }
+    }
+    workgroupBarrier();
+    let raker = lid / RAKE_WIDTH;
+    return DigitCounters(rake_lo[raker] + counters_lo[lid], rake_hi[raker] + counters_hi[lid]);
+}
+
+// Each pair's destination is its digit's offset for this tile plus the number of pairs of
+// the same digit before it in the tile, found with one scan of per-invocation digit counters.
+// Each invocation takes its ITEMS pairs in order, so equal digits keep their order.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn scatter(
     @builtin(local_invocation_index) lid: u32,
@@ -118,68 +183,28 @@ fn scatter(
     let tile = linear_workgroup_id(wid, nwg);
     let tiles = sizes[1];
     let n = sizes[2];
-    let tile_first = tile * WORKGROUP_SIZE * ITEMS;
-    var valid_count = 0u;
-    if tile_first < n {
-        valid_count = min(WORKGROUP_SIZE * ITEMS, n - tile_first);
-    }
-    let mine = lid * ITEMS;
+    let first = (tile * WORKGROUP_SIZE + lid) * ITEMS;
+    var mine = DigitCounters(vec4<u32>(0u), vec4<u32>(0u));
     for (var k = 0u; k < ITEMS; k++) {
-        let p = mine + k;
-        let i = tile_first + p;
-        // Pairs past the end get the largest digit; they start last and the splits are
-        // stable, so they stay behind every real pair.
-        var key = 0xffffffffu;
-        var value = 0u;
+        if first + k < n {
+            let unit = unit_counter(digit_of(keys_in[first + k]));
+            mine = DigitCounters(mine.lo + unit.lo, mine.hi + unit.hi);
+        }
+    }
+    var before = workgroup_exclusive_counters(lid, mine);
+    if tile >= tiles {
+        return;
+    }
+    for (var k = 0u; k < ITEMS; k++) {
+        let i = first + k;
         if i < n {
-            key = keys_in[i];
-            value = values_in[i];
-        }
-        tile_keys[0][p] = key;
-        tile_values[0][p] = value;
-    }
-    var source = 0u;
-    for (var bit = 0u; bit < params.bits; bit++) {
-        var zeros = 0u;
-        for (var k = 0u; k < ITEMS; k++) {
-            zeros += 1u - ((digit_of(tile_keys[source][mine + k]) >> bit) & 1u);
-        }
-        let zeros_through = workgroup_inclusive_sum(lid, zeros);
-        let tile_zeros = scan_values[WORKGROUP_SIZE - 1u];
-        var next_zero = zeros_through - zeros;
-        var next_one = tile_zeros + mine - next_zero;
-        for (var k = 0u; k < ITEMS; k++) {
-            let key = tile_keys[source][mine + k];
-            var position = next_one;
-            if ((digit_of(key) >> bit) & 1u) == 0u {
-                position = next_zero;
-                next_zero += 1u;
-            } else {
-                next_one += 1u;
-            }
-            tile_keys[1u - source][position] = key;
-            tile_values[1u - source][position] = tile_values[source][mine + k];
-        }
-        workgroupBarrier();
-        source = 1u - source;
-    }
-    // Rank within the digit: distance source the digit's first position in the sorted tile.
-    for (var k = 0u; k < ITEMS; k++) {
-        let p = mine + k;
-        let digit = digit_of(tile_keys[source][p]);
-        if p == 0u || digit_of(tile_keys[source][p - 1u]) != digit {
-            digit_starts[digit] = p;
-        }
-    }
-    workgroupBarrier();
-    for (var k = 0u; k < ITEMS; k++) {
-        let p = mine + k;
-        if p < valid_count && tile < tiles {
-            let key = tile_keys[source][p];
+            let key = keys_in[i];
             let digit = digit_of(key);
-            let destination = offsets[digit * tiles + tile] + p - digit_starts[digit];
+            let destination = offsets[digit * tiles + tile] + counter_of(before, digit);
             keys_out[destination] = key;
-            values_out[destination] = tile_values[source][p];
+            values_out[destination] = values_in[i];
+            let unit = unit_counter(digit);
+            before = DigitCounters(before.lo + unit.lo, before.hi + unit.hi);
         }
     }
 }

@@ -224,11 +224,11 @@ fn every_items_per_thread_matches_cpu() {
         let compaction = Compaction::with_items_per_thread(gpu(), n as u32, items).unwrap();
         check_compaction(&compaction, &flags, items as u64);
     }
-    for items in [1, 2, 3, 4] {
+    for items in [1, 3, 8, 16] {
         let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 18, items).unwrap();
         check_sort(&sort, &values, items as u64);
     }
-    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 5).is_err());
+    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 17).is_err());
     assert!(Scan::with_items_per_thread(gpu(), 10, false, 0).is_err());
 }
 

@@ -8,8 +8,9 @@ use crate::kernel::Kernel;
 /// Key bits sorted per pass (16 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
 pub const BITS_PER_PASS: u32 = 4;
 
-/// Pairs per invocation by default; the shader's workgroup memory holds at most 4.
-pub const SORT_ITEMS_PER_THREAD: u32 = 4;
+/// Pairs per invocation by default. At most 16: the shader's packed 16-bit digit counters
+/// count at most 4096 pairs a tile.
+pub const SORT_ITEMS_PER_THREAD: u32 = 8;
 
 crate::gpu_struct! {
     /// Per-pass parameters of `shaders/radix_sort.wgsl`.
@@ -48,14 +49,14 @@ impl RadixSort {
         Self::with_items_per_thread(gpu, capacity, key_bits, SORT_ITEMS_PER_THREAD)
     }
 
-    /// A sort whose invocations each handle `items` (1..=4) consecutive pairs.
+    /// A sort whose invocations each handle `items` (1..=16) consecutive pairs.
     pub fn with_items_per_thread(
         gpu: &Gpu,
         capacity: u32,
         key_bits: u32,
         items: u32,
     ) -> GpuResult<Self> {
-        check_items(items, SORT_ITEMS_PER_THREAD)?;
+        check_items(items, 16)?;
         if key_bits > 32 {
             return Err(GpuError::InvalidArgument(format!(
                 "key_bits must be at most 32, got {key_bits}"
