@@ -1,0 +1,2 @@
+pub mod camera_grid;
+pub mod reference;
