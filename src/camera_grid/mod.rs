@@ -1,1 +1,443 @@
-//! placeholder
+//! CPU model of the per-frame perspective (camera-space) grid.
+//!
+//! The screen is cut into `tile_size`² pixel tiles and each tile's view
+//! frustum into depth slices; every cell lists the triangles that may be seen
+//! in it. This module is the exact algorithm the GPU runs, as plain loops,
+//! so GPU build buffers and traced images can be compared against it:
+//!
+//! 1. **bin** (per triangle): skip never-hit triangles, cull back faces of
+//!    single-sided ones, clip to the near plane and bound on screen
+//!    ([`Projection::footprint`]), cull what is off screen.
+//! 2. **depth extent** (reduction): near and far of the binned footprints,
+//!    near clamped to [`GridParams::near_clip`].
+//! 3. **span** (per triangle): conservative tile rectangle and slice range.
+//! 4. [`stages::count_pairs`], [`stages::exclusive_scan`],
+//!    [`stages::emit_pairs`], [`stages::sort_pairs`],
+//!    [`stages::find_cell_ranges`].
+//!
+//! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
+//! stops once the best hit lies in a slice already searched.
+//!
+//! Conservativeness: a triangle is placed in every cell that can contain a
+//! point of it a pixel ray may hit. Screen rectangles are widened by
+//! `0.01 + 1e-5·|x|` pixels and depth ranges by a relative `1e-4`, far more
+//! than the f32 rounding of projection and intersection, before tile and
+//! slice indices are taken with `floor`. Back faces are culled only when the
+//! eye is clearly (relative margin `1e-4`) behind the triangle's plane, and
+//! every ray re-checks facing with the exact test. So the grid trace returns
+//! bit-for-bit the closest hit the BVH returns for the same ray.
+
+pub mod projection;
+pub mod stages;
+
+pub use projection::{
+    Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
+};
+pub use stages::{CellPair, CellRange, CellSpan, GridDims};
+
+use crate::reference::intersect::{cross3, dot3};
+use crate::reference::{CullMode, RayHit, TriangleSet};
+
+/// Extra screen padding in pixels, absolute part.
+const PIXEL_PAD: f32 = 0.01;
+/// Extra screen padding, relative to the coordinate's magnitude.
+const PIXEL_PAD_RELATIVE: f32 = 1e-5;
+/// Relative widening of a footprint's depth range.
+const DEPTH_PAD_RELATIVE: f32 = 1e-4;
+/// A single-sided triangle is culled only if the cosine between its normal
+/// and the direction to its farthest vertex exceeds this.
+const BACK_FACE_MARGIN: f32 = 1e-4;
+
+/// Errors from building a camera grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CameraGridError {
+    /// `tile_size` is zero.
+    #[error("tile size must be at least 1 pixel")]
+    ZeroTileSize,
+    /// `slice_count` is zero.
+    #[error("slice count must be at least 1")]
+    ZeroSliceCount,
+    /// `near_clip` is not a finite positive depth.
+    #[error("near clip depth {0} is not finite and positive")]
+    InvalidNearClip(f32),
+    /// The projection has no pixels.
+    #[error("projection image {width}x{height} has no pixels")]
+    EmptyImage {
+        /// Image width.
+        width: u32,
+        /// Image height.
+        height: u32,
+    },
+    /// Cell keys are u32.
+    #[error("{cells} cells do not fit u32 keys")]
+    TooManyCells {
+        /// Requested cell count.
+        cells: u64,
+    },
+    /// Pair indices are u32.
+    #[error("{pairs} (cell, triangle) pairs do not fit u32 indices")]
+    TooManyPairs {
+        /// Pairs the build would emit.
+        pairs: u64,
+    },
+}
+
+/// How slice boundaries are spread between the near and far extent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SliceSpacing {
+    /// Equal depth steps: boundary `k` at `near + k·(far - near)/slices`.
+    Uniform,
+    /// Equal depth ratios ("logarithmic"): boundary `k` at `near·(far/near)^(k/slices)`.
+    Geometric,
+}
+
+/// Grid build settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridParams {
+    /// Tile edge in pixels (e.g. 8 or 16).
+    pub tile_size: u32,
+    /// Depth slices per tile.
+    pub slice_count: u32,
+    /// Slice boundary placement.
+    pub spacing: SliceSpacing,
+    /// Smallest depth the grid sees: geometry is clipped here and rays start
+    /// at this depth (a tiny distance in front of the eye).
+    pub near_clip: f32,
+}
+
+/// Depth slices between the visible geometry's near and far extent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SliceLayout {
+    /// Depth where slice 0 starts.
+    pub near: f32,
+    /// Depth where the last slice ends.
+    pub far: f32,
+    /// Number of slices.
+    pub count: u32,
+    /// Boundary placement.
+    pub spacing: SliceSpacing,
+    /// Precomputed `count / (far - near)` (uniform) or `count / ln(far / near)` (geometric).
+    scale: f32,
+}
+
+impl SliceLayout {
+    /// Slices over `[near, far]`, `0 < near < far`.
+    fn new(near: f32, far: f32, count: u32, spacing: SliceSpacing) -> SliceLayout {
+        let scale = match spacing {
+            SliceSpacing::Uniform => count as f32 / (far - near),
+            SliceSpacing::Geometric => count as f32 / (far / near).ln(),
+        };
+        SliceLayout {
+            near,
+            far,
+            count,
+            spacing,
+            scale,
+        }
+    }
+
+    /// The slice holding `depth`, clamped to `[0, count - 1]`. Binning and
+    /// the trace's stopping test both use this one function, so they cannot
+    /// disagree on a boundary through rounding.
+    pub fn slice_of(&self, depth: f32) -> u32 {
+        let position = match self.spacing {
+            SliceSpacing::Uniform => (depth - self.near) * self.scale,
+            SliceSpacing::Geometric => (depth / self.near).ln() * self.scale,
+        };
+        let last = (self.count - 1) as f32;
+        // Negated test so NaN lands in slice 0; clamp before converting, as WGSL must.
+        if !(position > 0.0) {
+            0
+        } else {
+            position.min(last).floor() as u32
+        }
+    }
+}
+
+/// Build counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BuildStats {
+    /// Triangles that survived culling and were binned.
+    pub binned_triangles: u32,
+    /// (cell, triangle) pairs emitted.
+    pub pairs: u32,
+    /// Cells holding at least one triangle.
+    pub non_empty_cells: u32,
+    /// Most triangles in one cell.
+    pub largest_cell: u32,
+}
+
+/// Per-pixel output of [`CameraGrid::trace`], row-major (`y · width + x`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceOutput {
+    /// Closest hit per pixel.
+    pub hits: Vec<RayHit>,
+    /// Ray-triangle tests per pixel (a triangle in several cells counts each time).
+    pub triangles_tested: Vec<u32>,
+}
+
+/// A built camera-space grid over a [`TriangleSet`].
+#[derive(Debug)]
+pub struct CameraGrid<'a, P: Projection> {
+    projection: P,
+    triangles: &'a TriangleSet,
+    params: GridParams,
+    dims: GridDims,
+    slices: Option<SliceLayout>,
+    pairs: Vec<CellPair>,
+    ranges: Vec<CellRange>,
+    stats: BuildStats,
+}
+
+impl<'a, P: Projection> CameraGrid<'a, P> {
+    /// Bins `triangles` as seen through `projection`. Back faces of
+    /// single-sided triangles are culled (and rejected again per ray when tracing).
+    pub fn build(
+        projection: P,
+        triangles: &'a TriangleSet,
+        params: GridParams,
+    ) -> Result<Self, CameraGridError> {
+        if params.tile_size == 0 {
+            return Err(CameraGridError::ZeroTileSize);
+        }
+        if params.slice_count == 0 {
+            return Err(CameraGridError::ZeroSliceCount);
+        }
+        if !(params.near_clip > 0.0 && params.near_clip.is_finite()) {
+            return Err(CameraGridError::InvalidNearClip(params.near_clip));
+        }
+        let (width, height) = (projection.width(), projection.height());
+        if width == 0 || height == 0 {
+            return Err(CameraGridError::EmptyImage { width, height });
+        }
+        let dims = GridDims {
+            tiles_x: width.div_ceil(params.tile_size),
+            tiles_y: height.div_ceil(params.tile_size),
+            slices: params.slice_count,
+        };
+        let cells = dims.tiles_x as u64 * dims.tiles_y as u64 * dims.slices as u64;
+        if cells > u32::MAX as u64 {
+            return Err(CameraGridError::TooManyCells { cells });
+        }
+
+        let footprints: Vec<Option<Footprint>> = (0..triangles.len() as u32)
+            .map(|id| bin_triangle(&projection, triangles, id, params.near_clip))
+            .collect();
+        let slices = depth_extent(&footprints, params.near_clip)
+            .map(|(near, far)| SliceLayout::new(near, far, params.slice_count, params.spacing));
+        let spans: Vec<Option<CellSpan>> = match &slices {
+            Some(layout) => footprints
+                .iter()
+                .map(|f| f.map(|f| cell_span(&f, layout, dims, params.tile_size)))
+                .collect(),
+            None => vec![None; footprints.len()],
+        };
+        let counts = stages::count_pairs(&spans);
+        let (offsets, total) = stages::exclusive_scan(&counts)?;
+        let mut pairs = stages::emit_pairs(&spans, &offsets, total, dims);
+        stages::sort_pairs(&mut pairs, dims.cell_count());
+        let ranges = stages::find_cell_ranges(&pairs, dims.cell_count());
+        let stats = BuildStats {
+            binned_triangles: spans.iter().filter(|s| s.is_some()).count() as u32,
+            pairs: total,
+            non_empty_cells: ranges.iter().filter(|r| r.end > r.start).count() as u32,
+            largest_cell: ranges.iter().map(|r| r.end - r.start).max().unwrap_or(0),
+        };
+        Ok(CameraGrid {
+            projection,
+            triangles,
+            params,
+            dims,
+            slices,
+            pairs,
+            ranges,
+            stats,
+        })
+    }
+
+    /// The projection the grid was built for.
+    pub fn projection(&self) -> &P {
+        &self.projection
+    }
+
+    /// Tile and slice counts.
+    pub fn dims(&self) -> GridDims {
+        self.dims
+    }
+
+    /// Depth slicing; `None` when nothing is visible.
+    pub fn slice_layout(&self) -> Option<SliceLayout> {
+        self.slices
+    }
+
+    /// The (cell, triangle) pairs sorted by key (ids ascending within a cell).
+    pub fn pairs(&self) -> &[CellPair] {
+        &self.pairs
+    }
+
+    /// `[start, end)` into [`CameraGrid::pairs`] for every cell key.
+    pub fn cell_ranges(&self) -> &[CellRange] {
+        &self.ranges
+    }
+
+    /// Build counters.
+    pub fn stats(&self) -> BuildStats {
+        self.stats
+    }
+
+    /// The ray parameter where pixel ray `dir` reaches `near_clip` depth; the
+    /// grid only holds geometry beyond it, so comparisons must start there too.
+    pub fn ray_t_min(&self, dir: glam::Vec3) -> f32 {
+        self.params.near_clip / self.projection.depth_per_unit_t(dir)
+    }
+
+    /// Traces every pixel's ray from the eye (CPU mirror of the GPU tracer):
+    /// per tile, per pixel, visit the tile's cells front to back, test every
+    /// triangle in the cell with the shared hit rule and back faces of
+    /// single-sided triangles culled, and stop after the slice that holds
+    /// the best hit's depth (`t · depth_per_unit_t(dir)`).
+    pub fn trace(&self) -> TraceOutput {
+        let (width, height) = (self.projection.width(), self.projection.height());
+        let pixel_count = width as usize * height as usize;
+        let mut output = TraceOutput {
+            hits: vec![RayHit::MISS; pixel_count],
+            triangles_tested: vec![0; pixel_count],
+        };
+        let Some(layout) = self.slices else {
+            return output;
+        };
+        let eye = self.projection.eye();
+        let tile = self.params.tile_size;
+        for tile_y in 0..self.dims.tiles_y {
+            for tile_x in 0..self.dims.tiles_x {
+                for y in tile_y * tile..((tile_y + 1) * tile).min(height) {
+                    for x in tile_x * tile..((tile_x + 1) * tile).min(width) {
+                        let dir = self.projection.pixel_ray(x, y);
+                        let depth_per_t = self.projection.depth_per_unit_t(dir);
+                        let t_min = self.ray_t_min(dir);
+                        let mut best = RayHit::MISS;
+                        let mut tested = 0;
+                        for slice in 0..layout.count {
+                            let range =
+                                self.ranges[self.dims.cell_key(tile_x, tile_y, slice) as usize];
+                            for pair in &self.pairs[range.start as usize..range.end as usize] {
+                                tested += 1;
+                                let hit = self.triangles.intersect(
+                                    pair.triangle,
+                                    eye,
+                                    dir,
+                                    t_min,
+                                    f32::INFINITY,
+                                    CullMode::SingleSidedBackFaces,
+                                );
+                                if let Some(hit) = hit {
+                                    best.offer(pair.triangle, hit);
+                                }
+                            }
+                            // Final once the hit's slice has been searched: any
+                            // triangle at smaller (or equal) depth starts in a
+                            // slice no later than it.
+                            if best.is_hit() && layout.slice_of(best.t * depth_per_t) <= slice {
+                                break;
+                            }
+                        }
+                        let pixel = y as usize * width as usize + x as usize;
+                        output.hits[pixel] = best;
+                        output.triangles_tested[pixel] = tested;
+                    }
+                }
+            }
+        }
+        output
+    }
+}
+
+/// Bin stage for one triangle: its footprint, or `None` if it is never hit,
+/// a clear back face of a single-sided triangle, behind the near clip, or off screen.
+fn bin_triangle(
+    projection: &impl Projection,
+    triangles: &TriangleSet,
+    id: u32,
+    near_clip: f32,
+) -> Option<Footprint> {
+    if !triangles.is_hittable(id) {
+        return None;
+    }
+    let [v0, v1, v2] = triangles.vertices()[id as usize];
+    if !triangles.double_sided()[id as usize] {
+        let eye = projection.eye();
+        let n = cross3(v1 - v0, v2 - v0);
+        let farthest = [v0, v1, v2]
+            .map(|v| dot3(v - eye, v - eye))
+            .into_iter()
+            .fold(0.0f32, f32::max)
+            .sqrt();
+        // dot(n, v0 - eye) is dot(n, p - eye) for every p in the plane: its sign
+        // is the facing of every eye ray. Cull only with a clear margin.
+        if dot3(n, v0 - eye) > BACK_FACE_MARGIN * dot3(n, n).sqrt() * farthest {
+            return None;
+        }
+    }
+    let f = projection.footprint(&[v0, v1, v2], near_clip)?;
+    let (width, height) = (projection.width() as f32, projection.height() as f32);
+    // Frustum culling: the rectangle must reach the screen. Written negated so
+    // NaN bounds cull.
+    let on_screen = f.x_max >= 0.0 && f.x_min <= width && f.y_max >= 0.0 && f.y_min <= height;
+    on_screen.then_some(f)
+}
+
+/// Depth-extent reduction: `(near, far)` over the binned footprints, padded,
+/// near clamped to `near_clip`; `None` if nothing was binned. (On the GPU an
+/// atomic min/max on the f32 bit patterns, which order like u32 for positive floats.)
+fn depth_extent(footprints: &[Option<Footprint>], near_clip: f32) -> Option<(f32, f32)> {
+    let mut extent: Option<(f32, f32)> = None;
+    for f in footprints.iter().flatten() {
+        let (lo, hi) = padded_depth_range(f);
+        extent = Some(extent.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+    }
+    // depth_max >= near_clip for every binned footprint, and padding makes it
+    // strictly larger, so near < far.
+    extent.map(|(lo, hi)| (lo.max(near_clip), hi))
+}
+
+fn padded_depth_range(f: &Footprint) -> (f32, f32) {
+    (
+        f.depth_min - DEPTH_PAD_RELATIVE * f.depth_min.abs(),
+        f.depth_max + DEPTH_PAD_RELATIVE * f.depth_max.abs(),
+    )
+}
+
+/// Span stage for one binned triangle: tiles covered by the padded screen
+/// rectangle (clamped to the screen) and slices covered by the padded depth range.
+fn cell_span(f: &Footprint, layout: &SliceLayout, dims: GridDims, tile_size: u32) -> CellSpan {
+    let pad = |v: f32| PIXEL_PAD + PIXEL_PAD_RELATIVE * v.abs();
+    let tiles = |lo: f32, hi: f32, limit: f32, tile_count: u32| -> [u32; 2] {
+        // Clamp in float before converting, so huge or infinite bounds are safe.
+        let lo = (lo - pad(lo)).max(0.0).min(limit);
+        let hi = (hi + pad(hi)).max(0.0).min(limit);
+        let s = tile_size as f32;
+        [
+            ((lo / s).floor() as u32).min(tile_count - 1),
+            ((hi / s).floor() as u32).min(tile_count - 1),
+        ]
+    };
+    let (depth_lo, depth_hi) = padded_depth_range(f);
+    CellSpan {
+        tile_x: tiles(
+            f.x_min,
+            f.x_max,
+            dims.tiles_x as f32 * tile_size as f32,
+            dims.tiles_x,
+        ),
+        tile_y: tiles(
+            f.y_min,
+            f.y_max,
+            dims.tiles_y as f32 * tile_size as f32,
+            dims.tiles_y,
+        ),
+        slice: [layout.slice_of(depth_lo), layout.slice_of(depth_hi)],
+    }
+}
+
+#[cfg(test)]
+mod tests;

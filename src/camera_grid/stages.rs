@@ -1,0 +1,255 @@
+//! The grid build's data-parallel stages, one function per GPU kernel.
+//!
+//! `count_pairs` → `exclusive_scan` → `emit_pairs` → `sort_pairs` →
+//! `find_cell_ranges`. Each is a plain loop over independent items (one
+//! triangle, one pair) with the integer math the compute shaders use.
+
+use super::CameraGridError;
+use bytemuck::{Pod, Zeroable};
+
+/// Grid resolution: screen tiles and depth slices per tile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GridDims {
+    /// Tiles across the screen.
+    pub tiles_x: u32,
+    /// Tiles down the screen.
+    pub tiles_y: u32,
+    /// Depth slices per tile.
+    pub slices: u32,
+}
+
+impl GridDims {
+    /// Number of cells, `tiles_x · tiles_y · slices` (checked to fit u32 at build).
+    pub fn cell_count(&self) -> u32 {
+        self.tiles_x * self.tiles_y * self.slices
+    }
+
+    /// Cell key `(tile_y · tiles_x + tile_x) · slices + slice`: tile-major, so
+    /// one tile's slices are contiguous, front to back.
+    pub fn cell_key(&self, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
+        (tile_y * self.tiles_x + tile_x) * self.slices + slice
+    }
+}
+
+/// Inclusive tile and slice ranges one triangle is binned into.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellSpan {
+    /// First and last tile column.
+    pub tile_x: [u32; 2],
+    /// First and last tile row.
+    pub tile_y: [u32; 2],
+    /// First and last slice (front to back).
+    pub slice: [u32; 2],
+}
+
+impl CellSpan {
+    /// Number of cells covered (fits u32 because the grid's cell count does).
+    pub fn cell_count(&self) -> u32 {
+        (self.tile_x[1] - self.tile_x[0] + 1)
+            * (self.tile_y[1] - self.tile_y[0] + 1)
+            * (self.slice[1] - self.slice[0] + 1)
+    }
+}
+
+/// One (cell, triangle) entry of the grid, as stored in the GPU pair buffer.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Pod, Zeroable)]
+pub struct CellPair {
+    /// Cell key, see [`GridDims::cell_key`].
+    pub key: u32,
+    /// Triangle id.
+    pub triangle: u32,
+}
+
+/// Half-open range `[start, end)` of a cell's pairs in the sorted pair list.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct CellRange {
+    /// Index of the cell's first pair.
+    pub start: u32,
+    /// One past the cell's last pair (`start == end` for an empty cell).
+    pub end: u32,
+}
+
+/// Stage 1: number of pairs each triangle emits (0 for culled triangles).
+pub fn count_pairs(spans: &[Option<CellSpan>]) -> Vec<u32> {
+    spans
+        .iter()
+        .map(|span| span.map_or(0, |s| s.cell_count()))
+        .collect()
+}
+
+/// Stage 2: exclusive prefix sum of the counts: each triangle's first output
+/// slot, and the total. The total must fit u32 (GPU pair buffer index).
+pub fn exclusive_scan(counts: &[u32]) -> Result<(Vec<u32>, u32), CameraGridError> {
+    let mut offsets = Vec::with_capacity(counts.len());
+    let mut total: u64 = 0;
+    for &count in counts {
+        offsets.push(total as u32);
+        total += count as u64;
+        if total > u32::MAX as u64 {
+            return Err(CameraGridError::TooManyPairs { pairs: total });
+        }
+    }
+    Ok((offsets, total as u32))
+}
+
+/// Stage 3: every triangle writes its pairs from its offset on, looping
+/// tile row, tile column, slice (so its pairs come out in key order).
+pub fn emit_pairs(
+    spans: &[Option<CellSpan>],
+    offsets: &[u32],
+    total: u32,
+    dims: GridDims,
+) -> Vec<CellPair> {
+    let mut pairs = vec![CellPair::zeroed(); total as usize];
+    for (triangle, span) in spans.iter().enumerate() {
+        let Some(span) = span else { continue };
+        let mut slot = offsets[triangle] as usize;
+        for tile_y in span.tile_y[0]..=span.tile_y[1] {
+            for tile_x in span.tile_x[0]..=span.tile_x[1] {
+                for slice in span.slice[0]..=span.slice[1] {
+                    pairs[slot] = CellPair {
+                        key: dims.cell_key(tile_x, tile_y, slice),
+                        triangle: triangle as u32,
+                    };
+                    slot += 1;
+                }
+            }
+        }
+    }
+    pairs
+}
+
+/// Bits per radix-sort pass (256 buckets, as in the GPU sort).
+const RADIX_BITS: u32 = 8;
+
+/// Stage 4: stable sort by key, as the GPU's LSD radix sort does it: one
+/// counting pass per 8-bit digit of keys below `cell_count` (histogram,
+/// exclusive scan of the buckets, scatter in input order). Stability keeps
+/// triangle ids ascending within a cell, because emission was in id order.
+pub fn sort_pairs(pairs: &mut Vec<CellPair>, cell_count: u32) {
+    let key_bits = u32::BITS - cell_count.saturating_sub(1).leading_zeros();
+    let buckets = 1usize << RADIX_BITS;
+    let mut scratch = vec![CellPair::zeroed(); pairs.len()];
+    let mut shift = 0;
+    while shift < key_bits {
+        let digit = |p: &CellPair| ((p.key >> shift) as usize) & (buckets - 1);
+        let mut starts = vec![0u32; buckets];
+        for p in pairs.iter() {
+            starts[digit(p)] += 1;
+        }
+        let mut sum = 0;
+        for s in starts.iter_mut() {
+            (*s, sum) = (sum, sum + *s);
+        }
+        for p in pairs.iter() {
+            let d = digit(p);
+            scratch[starts[d] as usize] = *p;
+            starts[d] += 1;
+        }
+        std::mem::swap(pairs, &mut scratch);
+        shift += RADIX_BITS;
+    }
+}
+
+/// Stage 5: per-cell `[start, end)` ranges by boundary detection: pair `i`
+/// starts its cell if its key differs from pair `i - 1`'s, and ends it if it
+/// differs from pair `i + 1`'s. Cells without pairs keep `[0, 0)`.
+pub fn find_cell_ranges(sorted_pairs: &[CellPair], cell_count: u32) -> Vec<CellRange> {
+    let mut ranges = vec![CellRange::default(); cell_count as usize];
+    let n = sorted_pairs.len();
+    for i in 0..n {
+        let key = sorted_pairs[i].key;
+        if i == 0 || sorted_pairs[i - 1].key != key {
+            ranges[key as usize].start = i as u32;
+        }
+        if i + 1 == n || sorted_pairs[i + 1].key != key {
+            ranges[key as usize].end = i as u32 + 1;
+        }
+    }
+    ranges
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+
+    const DIMS: GridDims = GridDims {
+        tiles_x: 3,
+        tiles_y: 2,
+        slices: 4,
+    };
+
+    #[test]
+    fn key_layout_is_tile_major_with_contiguous_slices() {
+        assert_eq!(DIMS.cell_key(0, 0, 0), 0);
+        assert_eq!(DIMS.cell_key(0, 0, 3), 3);
+        assert_eq!(DIMS.cell_key(1, 0, 0), 4);
+        assert_eq!(DIMS.cell_key(0, 1, 0), 12);
+        assert_eq!(DIMS.cell_key(2, 1, 3), DIMS.cell_count() - 1);
+    }
+
+    #[test]
+    fn stages_build_ranges_of_a_small_grid() {
+        let spans = [
+            Some(CellSpan {
+                tile_x: [1, 2],
+                tile_y: [0, 0],
+                slice: [2, 3],
+            }),
+            None,
+            Some(CellSpan {
+                tile_x: [1, 1],
+                tile_y: [0, 1],
+                slice: [3, 3],
+            }),
+        ];
+        let counts = count_pairs(&spans);
+        assert_eq!(counts, [4, 0, 2]);
+        let (offsets, total) = exclusive_scan(&counts).unwrap();
+        assert_eq!((offsets.as_slice(), total), ([0, 4, 4].as_slice(), 6));
+        let mut pairs = emit_pairs(&spans, &offsets, total, DIMS);
+        let keys: Vec<u32> = pairs.iter().map(|p| p.key).collect();
+        assert_eq!(keys, [6, 7, 10, 11, 7, 19]);
+        sort_pairs(&mut pairs, DIMS.cell_count());
+        let sorted: Vec<(u32, u32)> = pairs.iter().map(|p| (p.key, p.triangle)).collect();
+        assert_eq!(sorted, [(6, 0), (7, 0), (7, 2), (10, 0), (11, 0), (19, 2)]);
+        let ranges = find_cell_ranges(&pairs, DIMS.cell_count());
+        assert_eq!(ranges[7], CellRange { start: 1, end: 3 });
+        assert_eq!(ranges[19], CellRange { start: 5, end: 6 });
+        assert_eq!(ranges[0], CellRange { start: 0, end: 0 });
+        let non_empty = ranges.iter().filter(|r| r.end > r.start).count();
+        assert_eq!(non_empty, 5);
+    }
+
+    #[test]
+    fn radix_sort_is_a_stable_sort() {
+        let mut rng = StdRng::seed_from_u64(3);
+        for cell_count in [1u32, 2, 255, 256, 257, 70_000, u32::MAX] {
+            let mut pairs: Vec<CellPair> = (0..3000)
+                .map(|i| CellPair {
+                    key: rng.random_range(0..cell_count),
+                    triangle: i,
+                })
+                .collect();
+            let mut expected = pairs.clone();
+            expected.sort_by_key(|p| p.key);
+            sort_pairs(&mut pairs, cell_count);
+            assert_eq!(pairs, expected, "cell_count {cell_count}");
+        }
+    }
+
+    #[test]
+    fn scan_overflow_is_an_error() {
+        assert_eq!(
+            exclusive_scan(&[u32::MAX, 1]),
+            Err(CameraGridError::TooManyPairs {
+                pairs: u32::MAX as u64 + 1
+            })
+        );
+        assert_eq!(exclusive_scan(&[]).unwrap(), (vec![], 0));
+    }
+}
