@@ -145,11 +145,11 @@ impl SliceLayout {
             SliceSpacing::Geometric => (depth / self.near).ln() * self.scale,
         };
         let last = (self.count - 1) as f32;
-        // Negated test so NaN lands in slice 0; clamp before converting, as WGSL must.
-        if !(position > 0.0) {
-            0
-        } else {
+        // NaN takes the else branch (slice 0); clamp before converting, as WGSL must.
+        if position > 0.0 {
             position.min(last).floor() as u32
+        } else {
+            0
         }
     }
 }

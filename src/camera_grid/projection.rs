@@ -240,11 +240,10 @@ impl Projection for PinholeProjection {
 
     fn project(&self, p: Vec3) -> Option<ScreenPoint> {
         let c = self.camera_space(p);
-        if !(c.z > 0.0) {
-            return None;
-        }
-        let (x, y) = self.screen_of_camera_point(c);
-        Some(ScreenPoint { x, y, depth: c.z })
+        (c.z > 0.0).then(|| {
+            let (x, y) = self.screen_of_camera_point(c);
+            ScreenPoint { x, y, depth: c.z }
+        })
     }
 
     fn pixel_ray(&self, x: u32, y: u32) -> Vec3 {
@@ -363,14 +362,13 @@ impl Projection for SphericalProjection {
     fn project(&self, p: Vec3) -> Option<ScreenPoint> {
         let q = p - self.light;
         let depth = dot3(q, q).sqrt();
-        if !(depth > 0.0) {
-            return None;
-        }
-        let (azimuth, elevation) = self.angles(q);
-        Some(ScreenPoint {
-            x: self.x_of_azimuth(azimuth),
-            y: self.y_of_elevation(elevation),
-            depth,
+        (depth > 0.0).then(|| {
+            let (azimuth, elevation) = self.angles(q);
+            ScreenPoint {
+                x: self.x_of_azimuth(azimuth),
+                y: self.y_of_elevation(elevation),
+                depth,
+            }
         })
     }
 
@@ -413,12 +411,13 @@ impl Projection for SphericalProjection {
             depth_min,
             depth_max,
         };
-        if distance.iter().any(|&r| !(r > 0.0)) {
+        // Also catches NaN vertices.
+        if !distance.iter().all(|&r| r > 0.0) {
             return Some(whole_image);
         }
         let directions = [0, 1, 2].map(|i| q[i] / distance[i]);
         let sum = directions[0] + directions[1] + directions[2];
-        if !(dot3(sum, sum) > 1e-6) {
+        if dot3(sum, sum) <= 1e-6 {
             return Some(whole_image);
         }
         let centre = unit(sum);

@@ -269,7 +269,8 @@ fn partition_sah(
     // (cost, axis, first right bin)
     let mut best: Option<(f32, usize, usize)> = None;
     for axis in 0..3 {
-        if !(extent[axis] > 0.0) {
+        // Centroids are finite (never-hit triangles are left out), so no NaN here.
+        if extent[axis] <= 0.0 {
             continue;
         }
         let mut bin_bounds = [Aabb::EMPTY; BIN_COUNT];

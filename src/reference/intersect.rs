@@ -85,8 +85,8 @@ impl TriangleTransform {
         let e2 = v2 - v0;
         let n = cross3(e1, e2);
         let det = dot3(n, n);
-        // `!(det > 0)` also rejects NaN; an infinite det would make the rows 0 or NaN.
-        if !(det > 0.0) || !det.is_finite() {
+        // NaN fails is_finite; an infinite det would make the rows 0 or NaN.
+        if !det.is_finite() || det <= 0.0 {
             return TriangleTransform::NEVER_HIT;
         }
         let inv_det = 1.0 / det;
@@ -134,8 +134,9 @@ impl TriangleTransform {
     ) -> Option<Hit> {
         let [r0, r1, r2] = self.rows;
         let dz = linear3(r2, d);
-        // dz == 0: ray parallel to the plane, or the never-hit transform.
-        if dz == 0.0 || (cull_back_face && !(dz < 0.0)) {
+        // dz == 0: ray parallel to the plane, or the never-hit transform. A NaN
+        // dz (NaN ray) passes here but makes t NaN, which the range test rejects.
+        if dz == 0.0 || (cull_back_face && dz > 0.0) {
             return None;
         }
         let oz = plane3(r2, o);
@@ -145,11 +146,9 @@ impl TriangleTransform {
             return None;
         }
         let u = plane3(r0, o) + t * linear3(r0, d);
-        if !(u >= 0.0) {
-            return None;
-        }
         let v = plane3(r1, o) + t * linear3(r1, d);
-        if !(v >= 0.0 && u + v <= 1.0) {
+        // Negated conjunction so NaN barycentrics (overflow) are rejected too.
+        if !(u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
             return None;
         }
         Some(Hit { t, u, v })
