@@ -11,9 +11,8 @@
 //! 2. **depth extent** (reduction): near and far of the binned footprints,
 //!    near clamped to [`GridParams::near_clip`].
 //! 3. **span** (per triangle): conservative tile rectangle and slice range.
-//! 4. [`stages::count_pairs`], [`stages::exclusive_scan`],
-//!    [`stages::emit_pairs`], [`stages::sort_pairs`],
-//!    [`stages::find_cell_ranges`].
+//! 4. `count_pairs`, `exclusive_scan`, `emit_pairs`, `sort_pairs` (stable,
+//!    by key), `find_cell_ranges` (see [`stages`]).
 //!
 //! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
 //! stops once the best hit lies in a slice already searched.
@@ -108,15 +107,10 @@ pub struct GridParams {
 /// Depth slices between the visible geometry's near and far extent.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SliceLayout {
-    /// Depth where slice 0 starts.
-    pub near: f32,
-    /// Depth where the last slice ends.
-    pub far: f32,
-    /// Number of slices.
-    pub count: u32,
-    /// Boundary placement.
-    pub spacing: SliceSpacing,
-    /// Precomputed `count / (far - near)` (uniform) or `count / ln(far / near)` (geometric).
+    near: f32,
+    far: f32,
+    count: u32,
+    spacing: SliceSpacing,
     scale: f32,
 }
 
@@ -134,6 +128,33 @@ impl SliceLayout {
             spacing,
             scale,
         }
+    }
+
+    /// Depth where slice 0 starts.
+    pub fn near(&self) -> f32 {
+        self.near
+    }
+
+    /// Depth where the last slice ends.
+    pub fn far(&self) -> f32 {
+        self.far
+    }
+
+    /// Number of slices.
+    pub fn count(&self) -> u32 {
+        self.count
+    }
+
+    /// Boundary placement.
+    pub fn spacing(&self) -> SliceSpacing {
+        self.spacing
+    }
+
+    /// `count / (far - near)` (uniform) or `count / ln(far / near)`
+    /// (geometric), as computed once here; a GPU uniform must carry this
+    /// value rather than recompute it, to pick the same slices.
+    pub fn scale(&self) -> f32 {
+        self.scale
     }
 
     /// The slice holding `depth`, clamped to `[0, count - 1]`. Binning and
@@ -184,6 +205,7 @@ pub struct CameraGrid<'a, P: Projection> {
     params: GridParams,
     dims: GridDims,
     slices: Option<SliceLayout>,
+    spans: Vec<Option<CellSpan>>,
     pairs: Vec<CellPair>,
     ranges: Vec<CellRange>,
     stats: BuildStats,
@@ -249,6 +271,7 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
             params,
             dims,
             slices,
+            spans,
             pairs,
             ranges,
             stats,
@@ -268,6 +291,11 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
     /// Depth slicing; `None` when nothing is visible.
     pub fn slice_layout(&self) -> Option<SliceLayout> {
         self.slices
+    }
+
+    /// Per triangle id, the cells it was binned into (`None`: culled or never hit).
+    pub fn spans(&self) -> &[Option<CellSpan>] {
+        &self.spans
     }
 
     /// The (cell, triangle) pairs sorted by key (ids ascending within a cell).
@@ -310,8 +338,8 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
         let tile = self.params.tile_size;
         for tile_y in 0..self.dims.tiles_y {
             for tile_x in 0..self.dims.tiles_x {
-                for y in tile_y * tile..((tile_y + 1) * tile).min(height) {
-                    for x in tile_x * tile..((tile_x + 1) * tile).min(width) {
+                for y in tile_y * tile..(tile_y + 1).saturating_mul(tile).min(height) {
+                    for x in tile_x * tile..(tile_x + 1).saturating_mul(tile).min(width) {
                         let dir = self.projection.pixel_ray(x, y);
                         let depth_per_t = self.projection.depth_per_unit_t(dir);
                         let t_min = self.ray_t_min(dir);
@@ -379,11 +407,16 @@ fn bin_triangle(
         }
     }
     let f = projection.footprint(&[v0, v1, v2], near_clip)?;
+    // A footprint that is inverted, NaN or entirely nearer than near_clip breaks
+    // the Projection contract; dropping it keeps the later integer math in range.
+    let well_formed = f.x_min <= f.x_max
+        && f.y_min <= f.y_max
+        && f.depth_min <= f.depth_max
+        && f.depth_max >= near_clip;
     let (width, height) = (projection.width() as f32, projection.height() as f32);
-    // Frustum culling: the rectangle must reach the screen. Written negated so
-    // NaN bounds cull.
+    // Frustum culling: the rectangle must reach the screen.
     let on_screen = f.x_max >= 0.0 && f.x_min <= width && f.y_max >= 0.0 && f.y_min <= height;
-    on_screen.then_some(f)
+    (well_formed && on_screen).then_some(f)
 }
 
 /// Depth-extent reduction: `(near, far)` over the binned footprints, padded,

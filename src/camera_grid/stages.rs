@@ -2,24 +2,40 @@
 //!
 //! `count_pairs` → `exclusive_scan` → `emit_pairs` → `sort_pairs` →
 //! `find_cell_ranges`. Each is a plain loop over independent items (one
-//! triangle, one pair) with the integer math the compute shaders use.
+//! triangle, one pair) with the integer math the compute shaders use. The
+//! functions are crate-internal (they trust their inputs to come from the
+//! previous stage); their outputs are public through [`super::CameraGrid`].
 
 use super::CameraGridError;
 use bytemuck::{Pod, Zeroable};
 
 /// Grid resolution: screen tiles and depth slices per tile.
+///
+/// Made only by the grid build, which checks that the cell count fits u32.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GridDims {
-    /// Tiles across the screen.
-    pub tiles_x: u32,
-    /// Tiles down the screen.
-    pub tiles_y: u32,
-    /// Depth slices per tile.
-    pub slices: u32,
+    pub(crate) tiles_x: u32,
+    pub(crate) tiles_y: u32,
+    pub(crate) slices: u32,
 }
 
 impl GridDims {
-    /// Number of cells, `tiles_x · tiles_y · slices` (checked to fit u32 at build).
+    /// Tiles across the screen.
+    pub fn tiles_x(&self) -> u32 {
+        self.tiles_x
+    }
+
+    /// Tiles down the screen.
+    pub fn tiles_y(&self) -> u32 {
+        self.tiles_y
+    }
+
+    /// Depth slices per tile.
+    pub fn slices(&self) -> u32 {
+        self.slices
+    }
+
+    /// Number of cells, `tiles_x · tiles_y · slices`.
     pub fn cell_count(&self) -> u32 {
         self.tiles_x * self.tiles_y * self.slices
     }
@@ -31,18 +47,31 @@ impl GridDims {
     }
 }
 
-/// Inclusive tile and slice ranges one triangle is binned into.
+/// Inclusive tile and slice ranges one triangle is binned into (first <= last,
+/// within the grid: made only by the grid build).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CellSpan {
-    /// First and last tile column.
-    pub tile_x: [u32; 2],
-    /// First and last tile row.
-    pub tile_y: [u32; 2],
-    /// First and last slice (front to back).
-    pub slice: [u32; 2],
+    pub(crate) tile_x: [u32; 2],
+    pub(crate) tile_y: [u32; 2],
+    pub(crate) slice: [u32; 2],
 }
 
 impl CellSpan {
+    /// First and last tile column.
+    pub fn tile_x(&self) -> [u32; 2] {
+        self.tile_x
+    }
+
+    /// First and last tile row.
+    pub fn tile_y(&self) -> [u32; 2] {
+        self.tile_y
+    }
+
+    /// First and last slice (front to back).
+    pub fn slice(&self) -> [u32; 2] {
+        self.slice
+    }
+
     /// Number of cells covered (fits u32 because the grid's cell count does).
     pub fn cell_count(&self) -> u32 {
         (self.tile_x[1] - self.tile_x[0] + 1)
@@ -72,7 +101,7 @@ pub struct CellRange {
 }
 
 /// Stage 1: number of pairs each triangle emits (0 for culled triangles).
-pub fn count_pairs(spans: &[Option<CellSpan>]) -> Vec<u32> {
+pub(crate) fn count_pairs(spans: &[Option<CellSpan>]) -> Vec<u32> {
     spans
         .iter()
         .map(|span| span.map_or(0, |s| s.cell_count()))
@@ -81,7 +110,7 @@ pub fn count_pairs(spans: &[Option<CellSpan>]) -> Vec<u32> {
 
 /// Stage 2: exclusive prefix sum of the counts: each triangle's first output
 /// slot, and the total. The total must fit u32 (GPU pair buffer index).
-pub fn exclusive_scan(counts: &[u32]) -> Result<(Vec<u32>, u32), CameraGridError> {
+pub(crate) fn exclusive_scan(counts: &[u32]) -> Result<(Vec<u32>, u32), CameraGridError> {
     let mut offsets = Vec::with_capacity(counts.len());
     let mut total: u64 = 0;
     for &count in counts {
@@ -96,7 +125,7 @@ pub fn exclusive_scan(counts: &[u32]) -> Result<(Vec<u32>, u32), CameraGridError
 
 /// Stage 3: every triangle writes its pairs from its offset on, looping
 /// tile row, tile column, slice (so its pairs come out in key order).
-pub fn emit_pairs(
+pub(crate) fn emit_pairs(
     spans: &[Option<CellSpan>],
     offsets: &[u32],
     total: u32,
@@ -128,7 +157,7 @@ const RADIX_BITS: u32 = 8;
 /// counting pass per 8-bit digit of keys below `cell_count` (histogram,
 /// exclusive scan of the buckets, scatter in input order). Stability keeps
 /// triangle ids ascending within a cell, because emission was in id order.
-pub fn sort_pairs(pairs: &mut Vec<CellPair>, cell_count: u32) {
+pub(crate) fn sort_pairs(pairs: &mut Vec<CellPair>, cell_count: u32) {
     let key_bits = u32::BITS - cell_count.saturating_sub(1).leading_zeros();
     let buckets = 1usize << RADIX_BITS;
     let mut scratch = vec![CellPair::zeroed(); pairs.len()];
@@ -156,7 +185,7 @@ pub fn sort_pairs(pairs: &mut Vec<CellPair>, cell_count: u32) {
 /// Stage 5: per-cell `[start, end)` ranges by boundary detection: pair `i`
 /// starts its cell if its key differs from pair `i - 1`'s, and ends it if it
 /// differs from pair `i + 1`'s. Cells without pairs keep `[0, 0)`.
-pub fn find_cell_ranges(sorted_pairs: &[CellPair], cell_count: u32) -> Vec<CellRange> {
+pub(crate) fn find_cell_ranges(sorted_pairs: &[CellPair], cell_count: u32) -> Vec<CellRange> {
     let mut ranges = vec![CellRange::default(); cell_count as usize];
     let n = sorted_pairs.len();
     for i in 0..n {

@@ -88,6 +88,28 @@ fn assert_ranges_consistent<P: Projection>(grid: &CameraGrid<P>) {
     }
     assert_eq!(covered as usize, pairs.len());
     assert_eq!(grid.stats().pairs as usize, pairs.len());
+    // Each triangle's pairs are exactly the cells of its span.
+    let dims = grid.dims();
+    let mut pairs_per_triangle = vec![0u32; grid.spans().len()];
+    for pair in pairs {
+        let span = grid.spans()[pair.triangle as usize].expect("only binned triangles emit pairs");
+        let tile = pair.key / dims.slices();
+        let (tile_x, tile_y, slice) = (
+            tile % dims.tiles_x(),
+            tile / dims.tiles_x(),
+            pair.key % dims.slices(),
+        );
+        let inside = |v: u32, [lo, hi]: [u32; 2]| lo <= v && v <= hi;
+        assert!(
+            inside(tile_x, span.tile_x())
+                && inside(tile_y, span.tile_y())
+                && inside(slice, span.slice())
+        );
+        pairs_per_triangle[pair.triangle as usize] += 1;
+    }
+    for (span, count) in grid.spans().iter().zip(pairs_per_triangle) {
+        assert_eq!(span.map_or(0, |s| s.cell_count()), count);
+    }
 }
 
 /// An icosphere of `radius` around `centre`, counter-clockwise seen from outside.

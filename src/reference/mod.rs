@@ -101,12 +101,15 @@ impl TriangleSet {
         &self.double_sided
     }
 
-    /// Whether triangle `id` can be hit at all (finite and non-degenerate).
+    /// Whether triangle `id` exists and can be hit (finite and non-degenerate).
     pub fn is_hittable(&self, id: u32) -> bool {
-        self.transforms[id as usize].is_hittable()
+        self.transforms
+            .get(id as usize)
+            .is_some_and(|t| t.is_hittable())
     }
 
-    /// Intersects triangle `id` under `cull`, the one test every tracer calls.
+    /// Intersects triangle `id` under `cull`, the one test every tracer calls;
+    /// `None` also for an id outside the set.
     pub fn intersect(
         &self,
         id: u32,
@@ -117,7 +120,8 @@ impl TriangleSet {
         cull: CullMode,
     ) -> Option<Hit> {
         let i = id as usize;
-        self.transforms[i].intersect_facing(
+        let transform = self.transforms.get(i)?;
+        transform.intersect_facing(
             o,
             d,
             t_min,
@@ -159,5 +163,9 @@ mod tests {
             (set.is_hittable(0), set.is_hittable(1), set.is_hittable(2)),
             (true, false, false)
         );
+        assert!(!set.is_hittable(3), "ids past the end do not exist");
+        let (o, d) = (Vec3::new(0.2, 0.2, 1.0), -Vec3::Z);
+        assert!(set.intersect(0, o, d, 0.0, 2.0, CullMode::None).is_some());
+        assert!(set.intersect(3, o, d, 0.0, 2.0, CullMode::None).is_none());
     }
 }
