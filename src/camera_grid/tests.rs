@@ -530,3 +530,145 @@ fn slice_of_is_monotone_and_clamped() {
         [0, 1, 1, 2, 2, 3]
     );
 }
+
+/// Asserts that whenever a pixel ray hits a triangle at all (not only the
+/// closest), that triangle is binned in the pixel's tile at the slice of the
+/// hit depth; returns the number of hits checked.
+fn assert_every_hit_in_its_cells(grid: &CameraGrid<PinholeProjection>, set: &TriangleSet) -> usize {
+    let cam = grid.projection();
+    let layout = grid.slice_layout().expect("something is in view");
+    let tile = grid.params.tile_size;
+    let mut checked = 0;
+    for y in 0..cam.height() {
+        for x in 0..cam.width() {
+            let dir = cam.pixel_ray(x, y);
+            let t_min = grid.ray_t_min(dir);
+            for id in 0..set.len() as u32 {
+                let cull = CullMode::SingleSidedBackFaces;
+                let Some(hit) = set.intersect(id, cam.eye(), dir, t_min, f32::INFINITY, cull)
+                else {
+                    continue;
+                };
+                let span = grid.spans()[id as usize].expect("a hit triangle is binned");
+                let slice = layout.slice_of(hit.t * cam.depth_per_unit_t(dir));
+                let inside = |v: u32, [lo, hi]: [u32; 2]| lo <= v && v <= hi;
+                assert!(
+                    inside(x / tile, span.tile_x())
+                        && inside(y / tile, span.tile_y())
+                        && inside(slice, span.slice()),
+                    "triangle {id} hit at pixel ({x}, {y}) slice {slice} outside {span:?}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    checked
+}
+
+#[test]
+fn every_hit_lies_in_its_triangles_cells() {
+    let mut rng = StdRng::seed_from_u64(15);
+    let set = random_soup(&mut rng, 300, 0.6);
+    for (eye, spacing) in [
+        (Vec3::new(0.2, 0.1, 2.5), SliceSpacing::Uniform),
+        (Vec3::new(0.0, 0.1, 0.2), SliceSpacing::Geometric),
+    ] {
+        let cam = camera(eye, Vec3::new(0.0, 0.0, -1.0), 32, 32);
+        let grid = CameraGrid::build(cam, &set, params(4, 32, spacing)).unwrap();
+        assert!(assert_every_hit_in_its_cells(&grid, &set) > 1000);
+    }
+}
+
+#[test]
+fn hits_on_a_slice_boundary_stay_in_the_triangles_cells() {
+    // Camera-facing triangles at depths 1, 2 and 3 with 2 uniform slices: without
+    // the depth padding the slice boundary would sit exactly at depth 2, and hit
+    // depths rounded to just below 2 would fall outside the middle triangle's slice.
+    let big = |z: f32| {
+        [
+            Vec3::new(-9.0, -9.0, z),
+            Vec3::new(9.0, -9.0, z),
+            Vec3::new(0.0, 9.0, z),
+        ]
+    };
+    let set = set_of(&[big(-1.0), big(-2.0), big(-3.0)], true);
+    let cam = PinholeProjection::new(Vec3::ZERO, -Vec3::Z, Vec3::X, Vec3::Y, 0.7, 32, 32).unwrap();
+    let grid = CameraGrid::build(cam, &set, params(4, 2, SliceSpacing::Uniform)).unwrap();
+    assert_eq!(assert_every_hit_in_its_cells(&grid, &set), 3 * 32 * 32);
+    assert_matches_bvh(&grid, &set);
+}
+
+/// A projection that breaks the [`Projection`] contract, to check the build
+/// rejects it without panicking.
+struct BrokenProjection {
+    width: u32,
+    height: u32,
+}
+
+impl Projection for BrokenProjection {
+    fn eye(&self) -> Vec3 {
+        Vec3::ZERO
+    }
+    fn width(&self) -> u32 {
+        self.width
+    }
+    fn height(&self) -> u32 {
+        self.height
+    }
+    fn project(&self, _p: Vec3) -> Option<ScreenPoint> {
+        None
+    }
+    fn pixel_ray(&self, _x: u32, _y: u32) -> Vec3 {
+        -Vec3::Z
+    }
+    fn depth_per_unit_t(&self, _dir: Vec3) -> f32 {
+        1.0
+    }
+    /// Inverted rectangle, NaN depth.
+    fn footprint(&self, _triangle: &[Vec3; 3], _near_clip: f32) -> Option<Footprint> {
+        Some(Footprint {
+            x_min: 5.0,
+            x_max: 1.0,
+            y_min: 0.0,
+            y_max: 1.0,
+            depth_min: f32::NAN,
+            depth_max: 2.0,
+        })
+    }
+}
+
+#[test]
+fn contract_breaking_projections_do_not_panic() {
+    let set = set_of(
+        &[[
+            Vec3::new(-1.0, -1.0, -2.0),
+            Vec3::new(1.0, -1.0, -2.0),
+            Vec3::new(0.0, 1.0, -2.0),
+        ]],
+        true,
+    );
+    let empty = BrokenProjection {
+        width: 0,
+        height: 8,
+    };
+    assert_eq!(
+        CameraGrid::build(empty, &set, default_params())
+            .map(|_| ())
+            .unwrap_err(),
+        CameraGridError::EmptyImage {
+            width: 0,
+            height: 8
+        }
+    );
+    let broken = BrokenProjection {
+        width: 8,
+        height: 8,
+    };
+    let grid = CameraGrid::build(broken, &set, default_params()).unwrap();
+    assert_eq!(
+        grid.stats().binned_triangles,
+        0,
+        "malformed footprints are dropped"
+    );
+    assert!(grid.trace().hits.iter().all(|h| !h.is_hit()));
+}

@@ -320,7 +320,7 @@ fn partition_sah(
 #[cfg(test)]
 mod tests {
     use super::super::brute_force;
-    use super::super::test_support::{random_ray, random_soup};
+    use super::super::test_support::{random_in_cube, random_ray, random_soup};
     use super::*;
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
@@ -406,6 +406,44 @@ mod tests {
                     rng.random_range(-1e-3..1e-3) * (i % 2) as f32,
                 );
                 (o, d)
+            })
+            .collect();
+        check_against_brute_force(&set, &rays);
+    }
+
+    #[test]
+    fn matches_brute_force_through_shared_edges_and_vertices() {
+        // A tessellated floor with rays aimed exactly at its shared edges and
+        // vertices: neighbours tie (or nearly tie) in t, and the box of the
+        // winning triangle has zero thickness, so rounding in the slab test matters.
+        let mut rng = StdRng::seed_from_u64(17);
+        let mut tris = Vec::new();
+        for i in 0..16 {
+            for j in 0..16 {
+                let p = |a: i32, b: i32| {
+                    Vec3::new(
+                        (i + a) as f32 * 0.25 - 2.0,
+                        (j + b) as f32 * 0.25 - 2.0,
+                        0.0,
+                    )
+                };
+                tris.push([p(0, 0), p(1, 0), p(1, 1)]);
+                tris.push([p(0, 0), p(1, 1), p(0, 1)]);
+            }
+        }
+        let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
+        let rays: Vec<_> = (0..3000)
+            .map(|i| {
+                let grid_point = |rng: &mut StdRng| (rng.random_range(0..=16) as f32) * 0.25 - 2.0;
+                let (x, y) = (grid_point(&mut rng), grid_point(&mut rng));
+                // Vertices, axis-aligned edges and diagonal edges.
+                let target = match i % 3 {
+                    0 => Vec3::new(x, y, 0.0),
+                    1 => Vec3::new(x + 0.125, y, 0.0),
+                    _ => Vec3::new(x + 0.125, y + 0.125, 0.0),
+                };
+                let o = random_in_cube(&mut rng, 3.0) + Vec3::Z * 4.0;
+                (o, target - o)
             })
             .collect();
         check_against_brute_force(&set, &rays);
