@@ -21,9 +21,12 @@
 //! point of it a pixel ray may hit. Screen rectangles are widened by
 //! `0.01 + 1e-5·|x|` pixels and depth ranges by a relative `1e-4`, far more
 //! than the f32 rounding of projection and intersection, before tile and
-//! slice indices are taken with `floor`. Back faces are culled only when the
-//! eye is clearly (relative margin `1e-4`) behind the triangle's plane, and
-//! every ray re-checks facing with the exact test. So the grid trace returns
+//! slice indices are taken with `floor`. (Pixel centres sit half a pixel
+//! inside their tile, so for the screen the pad is a second margin; the depth
+//! pad is needed: a hit on a camera-facing triangle can round to just below
+//! its vertices' depth.) Back faces are culled only when the eye is clearly
+//! (relative margin `1e-4`) behind the triangle's plane, and every ray
+//! re-checks facing with the exact test. So the grid trace returns
 //! bit-for-bit the closest hit the BVH returns for the same ray.
 
 pub mod projection;

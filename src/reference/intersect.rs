@@ -10,6 +10,31 @@
 //! (`dot3`, `cross3`, `plane3`) in a fixed evaluation order, so the WGSL port
 //! can be written line by line and produce the same bits (as long as the shader
 //! compiler does not contract `a * b + c` into a fused multiply-add).
+//!
+//! The WGSL port, line for line (`dot3` is written out as
+//! `a.x*b.x + a.y*b.y + a.z*b.z`, never the `dot` builtin, whose summation
+//! order is unspecified):
+//!
+//! ```text
+//! // setup, per triangle
+//! e1 = v1 - v0;  e2 = v2 - v0;  n = cross3(e1, e2);  det = dot3(n, n);
+//! if !(det > 0 && det <= F32_MAX) { rows = 0 }  else {
+//!   inv = 1.0 / det;
+//!   r0 = cross3(e2, n) * inv;  r1 = cross3(n, e1) * inv;  r2 = n * inv;
+//!   rows[i] = vec4(ri, -dot3(ri, v0));
+//!   if any(!(abs(rows[i]) <= F32_MAX)) { rows = 0 }
+//! }
+//! // test, per ray
+//! dz = r2.x*d.x + r2.y*d.y + r2.z*d.z;
+//! if dz == 0 || (cull_back_face && dz > 0) { miss }
+//! oz = r2.x*o.x + r2.y*o.y + r2.z*o.z + r2.w;
+//! t = -oz / dz;
+//! if !(t > t_min && t < t_max) { miss }
+//! u = (r0.x*o.x + r0.y*o.y + r0.z*o.z + r0.w) + t * (r0.x*d.x + r0.y*d.y + r0.z*d.z);
+//! v = (r1.x*o.x + r1.y*o.y + r1.z*o.z + r1.w) + t * (r1.x*d.x + r1.y*d.y + r1.z*d.z);
+//! if !(u >= 0 && v >= 0 && u + v <= 1) { miss }
+//! hit (t, u, v)
+//! ```
 
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
@@ -85,8 +110,9 @@ impl TriangleTransform {
         let e2 = v2 - v0;
         let n = cross3(e1, e2);
         let det = dot3(n, n);
-        // NaN fails is_finite; an infinite det would make the rows 0 or NaN.
-        if !det.is_finite() || det <= 0.0 {
+        // Written as comparisons (WGSL has no isFinite): NaN fails both, and an
+        // infinite det would make the rows 0 or NaN.
+        if !(det > 0.0 && det <= f32::MAX) {
             return TriangleTransform::NEVER_HIT;
         }
         let inv_det = 1.0 / det;
@@ -100,7 +126,7 @@ impl TriangleTransform {
                 [row2.x, row2.y, row2.z, -dot3(row2, v0)],
             ],
         };
-        if transform.rows.iter().flatten().all(|c| c.is_finite()) {
+        if transform.rows.iter().flatten().all(|c| c.abs() <= f32::MAX) {
             transform
         } else {
             TriangleTransform::NEVER_HIT
