@@ -2,8 +2,8 @@
 //!
 //! It answers exactly what [`super::brute_force`] answers (same intersection
 //! code, same hit rule); it only skips triangles whose boxes the ray cannot
-//! reach. The box test is widened slightly so rounding in the slab test can
-//! never skip a triangle the exact triangle test would accept.
+//! reach. The box test is widened slightly so that rounding in the slab test
+//! does not skip a triangle the triangle test accepts.
 
 use super::{CullMode, RayHit, TriangleSet};
 use glam::Vec3;
@@ -12,9 +12,11 @@ use glam::Vec3;
 const BIN_COUNT: usize = 16;
 /// Most triangles a leaf may hold.
 const MAX_LEAF_SIZE: usize = 4;
-/// Relative widening of the ray's box interval; covers rounding in both the
-/// slab test and the triangle test's `t`, which can differ by more than an ulp
-/// for rays that graze a triangle.
+/// Relative widening of the ray's box interval. The slab test's `t` and the
+/// triangle test's `t` round differently: without it, a ray through a shared
+/// edge of a flat (zero-thickness box) mesh can prune the neighbour that wins
+/// the tie by id, and grazing rays, whose triangle `t` is poorly conditioned,
+/// can be pruned too.
 const BOX_INTERVAL_SLACK: f32 = 1e-4;
 
 #[derive(Clone, Copy, Debug)]
@@ -48,8 +50,8 @@ impl Aabb {
         e.x * e.y + e.y * e.z + e.z * e.x
     }
 
-    /// Entry and exit `t` of the ray against the box, widened for rounding,
-    /// clipped to `[t_min, t_max]`; `None` if the ray misses that range.
+    /// Entry `t` of the ray into the box (interval widened for rounding and
+    /// clipped to `[t_min, t_max]`); `None` if the ray misses the box in that range.
     fn ray_interval(&self, o: Vec3, inv_d: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
         let t0 = (self.min - o) * inv_d;
         let t1 = (self.max - o) * inv_d;
