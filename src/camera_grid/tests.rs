@@ -672,3 +672,24 @@ fn contract_breaking_projections_do_not_panic() {
     );
     assert!(grid.trace().hits.iter().all(|h| !h.is_hit()));
 }
+
+#[test]
+fn identical_triangles_tie_to_the_smallest_id() {
+    let tri = [
+        Vec3::new(-1.0, -1.0, -2.0),
+        Vec3::new(1.0, -1.0, -2.0),
+        Vec3::new(0.0, 1.0, -2.0),
+    ];
+    let mut tris = vec![[Vec3::splat(f32::NAN); 3]; 3];
+    tris.extend(vec![tri; 50]);
+    let set = set_of(&tris, false);
+    let cam = camera(Vec3::new(0.1, 0.0, 0.0), Vec3::new(0.0, 0.0, -2.0), 32, 32);
+    let grid = CameraGrid::build(cam, &set, default_params()).unwrap();
+    let (output, hits) = assert_matches_bvh(&grid, &set);
+    assert!(hits > 100);
+    assert!(output
+        .hits
+        .iter()
+        .filter(|h| h.is_hit())
+        .all(|h| h.triangle == 3));
+}
