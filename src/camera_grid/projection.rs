@@ -177,9 +177,24 @@ impl PinholeProjection {
         Self::new(eye, forward, right, up, (fov_y * 0.5).tan(), width, height)
     }
 
-    /// The view axis.
+    /// The view axis (what a GPU camera uniform must carry, with the rest).
     pub fn forward(&self) -> Vec3 {
         self.forward
+    }
+
+    /// The screen's rightward axis.
+    pub fn right(&self) -> Vec3 {
+        self.right
+    }
+
+    /// The screen's upward axis (`up'`).
+    pub fn up(&self) -> Vec3 {
+        self.up
+    }
+
+    /// `tan(fov_y / 2)`.
+    pub fn tan_half_fov_y(&self) -> f32 {
+        self.tan_half_fov_y
     }
 
     /// `(dot(q, right), dot(q, up), dot(q, forward))` for `q = p - eye`.
@@ -328,6 +343,21 @@ impl SphericalProjection {
             width,
             height,
         })
+    }
+
+    /// Direction of azimuth 0, elevation 0.
+    pub fn forward(&self) -> Vec3 {
+        self.forward
+    }
+
+    /// Direction of azimuth +π/2.
+    pub fn right(&self) -> Vec3 {
+        self.right
+    }
+
+    /// Direction of elevation +π/2.
+    pub fn up(&self) -> Vec3 {
+        self.up
     }
 
     /// (azimuth, elevation) of a non-zero offset `q` from the light.
