@@ -26,11 +26,13 @@
 //! # }
 //! ```
 
+pub mod camera_grid;
 pub mod error;
 pub mod gpu;
 pub mod kernel;
 pub mod layout;
 pub mod primitives;
+pub mod reference;
 pub mod shader;
 pub mod timing;
 
