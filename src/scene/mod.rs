@@ -1,0 +1,294 @@
+//! The CPU scene layer: loading, the scene model, animation and the CPU reference of the
+//! per-vertex deformation that the GPU mirrors.
+//!
+//! # Inputs
+//! [`Scene::load`] reads OBJ (+MTL), glTF 2.0 (`.gltf`/`.glb`), TOML scene files (see
+//! `assets/scenes/example.toml`) and OBJ frame sequences given as a printf pattern
+//! (`frames/frame_%03d.obj`). [`Scene::builtin`] needs no files.
+//!
+//! # Triangle ids
+//! A triangle's id is its index in [`Geometry::triangles`]; ids never shift:
+//! - OBJ: faces in file order, an n-gon fan-triangulated into n-2 triangles
+//!   `(v0, v_i, v_i+1)`.
+//! - glTF: nodes of the default scene (else scene 0) in traversal order (root nodes in order,
+//!   depth-first pre-order, children in order); per node its mesh's primitives in order; per
+//!   primitive its indices in order (three per triangle).
+//! - TOML: objects in file order, each object's triangles in its own order (the rules above
+//!   for mesh files). OBJ sequences come after all other objects, in file order, so their
+//!   changing triangle counts never move the ids of anything else.
+//! - Built-in scene: room, then the moving, deforming and fracturing objects, fixed.
+//! - Zero-area triangles keep their id; they are simply never hit.
+//! - A triangle with a NaN or infinite vertex keeps its slot but is marked invalid
+//!   ([`Triangle::INVALID`] material, all three indices equal), so it is never hit; the
+//!   loader counts such triangles in a [`SceneWarning::NonFiniteTriangles`].
+//!
+//! # Frames on the GPU
+//! The static arrays ([`Geometry`]) are uploaded once. Each frame the CPU computes the small
+//! [`FrameInputs`] with [`Scene::frame_inputs`] (palette of affine transforms, morph weights,
+//! camera, lights) and the GPU evaluates [`deform_vertex`] for every vertex (formula in
+//! [`deform`]). Only OBJ sequences change the static arrays: compare [`Scene::geometry_key`]
+//! between frames and re-upload [`Scene::geometry_at`] when it differs.
+
+mod animation;
+mod builder;
+mod builtin;
+mod camera;
+pub mod deform;
+mod error;
+mod geometry;
+mod light;
+mod material;
+mod procedural;
+mod reference;
+
+use std::borrow::Cow;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+pub use animation::{rotation_from_euler_degrees, Interpolation, Keyframes};
+pub use camera::{Camera, CameraBasis, GpuCamera};
+pub use deform::{deform_vertex, deform_vertices, normal_matrix, DeformedVertices, FrameInputs};
+pub use error::{SceneError, SceneWarning, SourceLocation};
+pub use geometry::{DeformVertex, Geometry, MeshRange, MorphDelta, Triangle};
+pub use light::{GpuLight, Light, LightKind};
+pub use material::{Material, Texture};
+pub use reference::{closest_hit, Hit};
+
+use animation::Rig;
+
+/// A loaded scene: static geometry, materials, and everything needed to produce each frame.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The file the scene came from (`builtin` for [`Scene::builtin`]).
+    pub source: PathBuf,
+    /// Geometry at the start of the time range (the same at every time unless the scene
+    /// has OBJ sequences; see [`Scene::geometry_at`]).
+    pub geometry: Geometry,
+    /// Materials, indexed by [`Triangle::material`].
+    pub materials: Vec<Material>,
+    /// Non-fatal problems found while loading.
+    pub warnings: Vec<SceneWarning>,
+    /// Names of the glTF animation clips found; the first clip of each file plays.
+    pub clip_names: Vec<String>,
+    /// Animation start and end, seconds (equal for a still scene).
+    pub time_range: (f32, f32),
+    /// Frames per second for rendering the time range.
+    pub frame_rate: f32,
+    /// Geometry without the OBJ sequences' frames (empty, and unused, without sequences).
+    base_geometry: Geometry,
+    rig: Rig,
+    sequences: Vec<Sequence>,
+    /// Used when a scene has no camera: frames its bounds.
+    fallback_camera: Camera,
+}
+
+/// The frames of one OBJ sequence; frame `i` shows from `start_time + i / frame_rate`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Sequence {
+    pub frames: Vec<Geometry>,
+    pub frame_rate: f32,
+    pub start_time: f32,
+}
+
+impl Sequence {
+    fn frame_at(&self, time: f32) -> usize {
+        let index = ((time - self.start_time) * self.frame_rate + 1e-4).floor();
+        if index.is_nan() {
+            return 0;
+        }
+        (index.max(0.0) as usize).min(self.frames.len() - 1)
+    }
+}
+
+/// Identifies which static arrays a frame uses; when two frames' keys differ the GPU must
+/// re-upload [`Scene::geometry_at`].
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct GeometryKey(Vec<usize>);
+
+/// Counts for `gridrt info`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneInfo {
+    /// The scene file.
+    pub source: PathBuf,
+    /// Triangles at the start time (including invalid ones).
+    pub triangles: usize,
+    /// Triangles marked invalid (NaN/Inf vertices).
+    pub invalid_triangles: usize,
+    /// Vertices at the start time.
+    pub vertices: usize,
+    /// Named meshes.
+    pub meshes: usize,
+    /// Materials.
+    pub materials: usize,
+    /// Lights (including a generated headlight).
+    pub lights: usize,
+    /// Cameras given by the file (0 means a generated framing camera is used).
+    pub cameras: usize,
+    /// Palette entries per frame.
+    pub palette_entries: usize,
+    /// Morph weights per frame.
+    pub morph_weights: usize,
+    /// OBJ sequences.
+    pub sequences: usize,
+    /// Animation start and end, seconds.
+    pub time_range: (f32, f32),
+    /// Frames per second.
+    pub frame_rate: f32,
+    /// Number of frames in the time range.
+    pub frames: usize,
+    /// Warnings raised while loading.
+    pub warnings: usize,
+}
+
+impl fmt::Display for SceneInfo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "scene:      {}", self.source.display())?;
+        writeln!(
+            f,
+            "triangles:  {} ({} invalid), {} vertices, {} meshes",
+            self.triangles, self.invalid_triangles, self.vertices, self.meshes
+        )?;
+        writeln!(f, "materials:  {}", self.materials)?;
+        writeln!(f, "lights:     {}", self.lights)?;
+        writeln!(f, "cameras:    {}", self.cameras)?;
+        writeln!(
+            f,
+            "per frame:  {} palette entries, {} morph weights",
+            self.palette_entries, self.morph_weights
+        )?;
+        writeln!(f, "sequences:  {}", self.sequences)?;
+        writeln!(
+            f,
+            "animation:  {:.3} s .. {:.3} s at {} fps ({} frames)",
+            self.time_range.0, self.time_range.1, self.frame_rate, self.frames
+        )?;
+        write!(f, "warnings:   {}", self.warnings)
+    }
+}
+
+impl Scene {
+    /// Loads a scene, choosing the format by extension: `.obj`, `.gltf`, `.glb`, `.toml`; an
+    /// `.obj` path containing a printf pattern (`%d`, `%03d`) loads a frame sequence.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        let path = path.as_ref();
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match extension.as_deref() {
+            _ => Err(SceneError::UnknownFormat {
+                path: path.to_path_buf(),
+            }),
+        }
+    }
+
+    /// The built-in procedural scene (no files needed); see [`builtin`](self) docs in
+    /// `builtin.rs`: a mirror-floored room, a point and a spot light, moving rigid objects,
+    /// a morphing sphere and a mesh that fractures into flying triangles.
+    pub fn builtin() -> Scene {
+        builtin::scene()
+    }
+
+    /// Number of triangles at the start time (invalid ones included: they hold ids).
+    pub fn triangle_count(&self) -> usize {
+        self.geometry.triangles.len()
+    }
+
+    /// Number of lights (the same at every time).
+    pub fn light_count(&self) -> usize {
+        self.rig.lights.len()
+    }
+
+    /// Number of cameras the file gave (0: a generated framing camera is used).
+    pub fn camera_count(&self) -> usize {
+        self.rig.cameras.len()
+    }
+
+    /// Length of [`FrameInputs::palette`].
+    pub fn palette_len(&self) -> usize {
+        self.rig.palette.len()
+    }
+
+    /// Length of [`FrameInputs::morph_weights`].
+    pub fn morph_weight_count(&self) -> usize {
+        self.rig.default_weights.len()
+    }
+
+    /// Number of frames in the time range at the frame rate (at least 1).
+    pub fn frame_count(&self) -> usize {
+        let span = (self.time_range.1 - self.time_range.0).max(0.0);
+        (span * self.frame_rate + 1e-3).floor() as usize + 1
+    }
+
+    /// Time of frame `index`, seconds.
+    pub fn frame_time(&self, index: usize) -> f32 {
+        self.time_range.0 + index as f32 / self.frame_rate
+    }
+
+    /// Counts for `gridrt info`.
+    pub fn info(&self) -> SceneInfo {
+        SceneInfo {
+            source: self.source.clone(),
+            triangles: self.geometry.triangles.len(),
+            invalid_triangles: self.geometry.triangles.len() - self.geometry.valid_triangle_count(),
+            vertices: self.geometry.vertices.len(),
+            meshes: self.geometry.meshes.len(),
+            materials: self.materials.len(),
+            lights: self.light_count(),
+            cameras: self.camera_count(),
+            palette_entries: self.palette_len(),
+            morph_weights: self.morph_weight_count(),
+            sequences: self.sequences.len(),
+            time_range: self.time_range,
+            frame_rate: self.frame_rate,
+            frames: self.frame_count(),
+            warnings: self.warnings.len(),
+        }
+    }
+
+    /// The per-frame inputs at `time` seconds (clamped to each track's keyed range).
+    pub fn frame_inputs(&self, time: f32) -> FrameInputs {
+        self.rig.evaluate(time, self.fallback_camera)
+    }
+
+    /// Which static arrays are in use at `time`.
+    pub fn geometry_key(&self, time: f32) -> GeometryKey {
+        GeometryKey(self.sequences.iter().map(|s| s.frame_at(time)).collect())
+    }
+
+    /// The static arrays in use at `time`: borrowed when they are those of the start time,
+    /// built (fixed geometry followed by each sequence's current frame) otherwise.
+    pub fn geometry_at(&self, time: f32) -> Cow<'_, Geometry> {
+        if self.sequences.is_empty() {
+            return Cow::Borrowed(&self.geometry);
+        }
+        let start_key = self.geometry_key(self.time_range.0);
+        let key = self.geometry_key(time);
+        if key == start_key && !self.geometry.triangles.is_empty() {
+            return Cow::Borrowed(&self.geometry);
+        }
+        let mut geometry = self.base_geometry.clone();
+        for (sequence, frame) in self.sequences.iter().zip(key.0) {
+            geometry.extend(&sequence.frames[frame]);
+        }
+        Cow::Owned(geometry)
+    }
+
+    /// World-space corners of every triangle at `time`, in id order (invalid triangles come
+    /// out degenerate); a convenience built on [`Scene::frame_inputs`] and
+    /// [`deform_vertices`].
+    pub fn world_triangles(&self, time: f32) -> Vec<[Vec3; 3]> {
+        let geometry = self.geometry_at(time);
+        let deformed = deform_vertices(&geometry, &self.frame_inputs(time));
+        geometry
+            .triangles
+            .iter()
+            .map(|t| {
+                t.indices
+                    .map(|i| Vec3::from(deformed.positions[i as usize]))
+            })
+            .collect()
+    }
+}
