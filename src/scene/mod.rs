@@ -37,7 +37,10 @@ pub mod deform;
 mod error;
 mod geometry;
 mod light;
+#[cfg(test)]
+mod loader_tests;
 mod material;
+mod obj;
 mod procedural;
 mod reference;
 
@@ -177,7 +180,12 @@ impl Scene {
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
+        let is_pattern = path
+            .to_str()
+            .is_some_and(|p| obj::frame_pattern(p).is_some());
         match extension.as_deref() {
+            Some("obj") if is_pattern => obj::load_sequence_scene(path),
+            Some("obj") => obj::load_scene(path),
             _ => Err(SceneError::UnknownFormat {
                 path: path.to_path_buf(),
             }),

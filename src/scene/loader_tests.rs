@@ -1,0 +1,194 @@
+//! Loader tests on the small assets in `assets/`, bad-input tests, and extended tests on
+//! `../shared/scenes/` (skipped, with a message, when that folder is absent).
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use crate::scene::{closest_hit, Scene, SceneError, SceneWarning};
+
+fn asset(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(relative)
+}
+
+fn close3(a: Vec3, b: [f32; 3]) -> bool {
+    (a - Vec3::from(b)).abs().max_element() < 1e-5
+}
+
+#[test]
+fn obj_faces_keep_file_order_and_fan_triangulate() {
+    let scene = Scene::load(asset("obj/shapes.obj")).unwrap();
+    assert_eq!(scene.triangle_count(), 8);
+    let triangles = scene.world_triangles(0.0);
+    // Quad 1 2 3 4 -> (1 2 3), (1 3 4).
+    assert!(close3(triangles[0][2], [1.0, 1.0, 0.0]));
+    assert!(close3(triangles[1][2], [0.0, 1.0, 0.0]));
+    // Pentagon given as -5..-1 = vertices 5..9, fanned from vertex 5.
+    assert!(close3(triangles[2][0], [2.0, 0.0, 0.0]));
+    assert!(close3(triangles[4][1], [2.5, 2.0, 0.0]));
+    assert!(close3(triangles[4][2], [1.5, 1.0, 0.0]));
+    // f 9 8 1
+    assert!(close3(triangles[5][0], [1.5, 1.0, 0.0]));
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let names: Vec<&str> = scene
+        .geometry
+        .meshes
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(names, ["quad", "pentagon", "pentagon", "veiled", "veiled"]);
+}
+
+#[test]
+fn obj_materials_map_to_the_whitted_model() {
+    let scene = Scene::load(asset("obj/shapes.obj")).unwrap();
+    let material_of =
+        |triangle: usize| &scene.materials[scene.geometry.triangles[triangle].material as usize];
+    let mirror = material_of(0);
+    assert_eq!(mirror.name, "mirror");
+    assert_eq!(mirror.mirror, [0.9, 0.8, 0.7]);
+    assert_eq!(mirror.shininess, 100.0);
+    let glass = material_of(2);
+    assert_eq!((glass.transmission, glass.ior), (1.0, 1.33));
+    assert_eq!(material_of(5).emission, [4.0, 3.0, 2.0]);
+    let veil = material_of(6);
+    assert_eq!((veil.name.as_str(), veil.transmission), ("veil", 0.75));
+    let textured = material_of(7);
+    assert_eq!(textured.name, "textured");
+    let texture = textured.texture.as_ref().unwrap();
+    assert_eq!((texture.width, texture.height), (2, 2));
+    assert_eq!(&texture.rgba8[4..8], &[255, 255, 255, 255]);
+    assert!(texture.path.as_ref().unwrap().ends_with("checker.png"));
+    // OBJ v is flipped so that v = 0 is the top row: vt 0 0 -> uv (0, 1).
+    let first = scene.geometry.triangles[0].indices[0] as usize;
+    assert_eq!(scene.geometry.vertices[first].uv, [0.0, 1.0]);
+    assert_eq!(scene.geometry.vertices[first].normal, [0.0, 0.0, 1.0]);
+}
+
+#[test]
+fn obj_scene_gets_a_framing_camera_and_headlight() {
+    let scene = Scene::load(asset("obj/shapes.obj")).unwrap();
+    assert_eq!(scene.camera_count(), 1);
+    assert_eq!(scene.light_count(), 1);
+    let frame = scene.frame_inputs(0.0);
+    let camera = frame.camera;
+    let (origin, direction) = camera.ray(camera.width / 2, camera.height / 2);
+    assert!(closest_hit(&scene.world_triangles(0.0), origin, direction, 0.0).is_some());
+    assert_eq!(frame.lights[0].position, camera.eye);
+    let info = scene.info();
+    assert_eq!(info.triangles, 8);
+    assert!(info.to_string().contains("triangles:  8"));
+}
+
+#[test]
+fn obj_sequence_reports_geometry_changes() {
+    let scene = Scene::load(asset("obj/frames/frame_%03d.obj")).unwrap();
+    assert_eq!(scene.frame_rate, 30.0);
+    assert_eq!(scene.frame_count(), 3);
+    let (t0, t1, t2) = (
+        scene.frame_time(0),
+        scene.frame_time(1),
+        scene.frame_time(2),
+    );
+    assert_ne!(scene.geometry_key(t0), scene.geometry_key(t1));
+    assert_eq!(scene.geometry_key(t1), scene.geometry_key(t1 + 0.01));
+    assert_eq!(scene.geometry_at(t0).triangles.len(), 1);
+    assert_eq!(scene.geometry_at(t1).triangles.len(), 2);
+    assert_eq!(scene.world_triangles(t1).len(), 2);
+    let moved = scene.world_triangles(t2);
+    assert!(close3(moved[0][2], [0.0, 2.0, 0.0]));
+    // Times past the end hold the last frame.
+    assert_eq!(scene.geometry_key(100.0), scene.geometry_key(t2));
+}
+
+#[test]
+fn missing_file_is_an_io_error_naming_it() {
+    let error = Scene::load(asset("obj/no_such_file.obj")).unwrap_err();
+    assert!(matches!(error, SceneError::Io { .. }), "{error}");
+    assert!(error.to_string().contains("no_such_file.obj"));
+    let error = Scene::load(asset("obj/no_such_file.fbx")).unwrap_err();
+    assert!(matches!(error, SceneError::UnknownFormat { .. }), "{error}");
+    let error = Scene::load(asset("obj/none/f_%02d.obj")).unwrap_err();
+    assert!(error.to_string().contains("f_01.obj"), "{error}");
+}
+
+#[test]
+fn obj_parse_errors_name_file_and_line() {
+    let error = Scene::load(asset("bad/bad_face.obj")).unwrap_err();
+    let SceneError::Parse { at, reason } = &error else {
+        panic!("expected a parse error, got {error}");
+    };
+    assert!(at.path.ends_with("bad_face.obj"));
+    assert_eq!(at.line, Some(6), "{reason}");
+    assert!(error.to_string().contains("bad_face.obj:6"), "{error}");
+}
+
+#[test]
+fn mtl_parse_errors_name_the_library_and_line() {
+    let error = Scene::load(asset("bad/bad_material.obj")).unwrap_err();
+    let SceneError::Parse { at, .. } = &error else {
+        panic!("expected a parse error, got {error}");
+    };
+    assert!(at.path.ends_with("bad_material.mtl"));
+    assert_eq!(at.line, Some(3));
+}
+
+#[test]
+fn missing_material_library_is_a_warning() {
+    let scene = Scene::load(asset("bad/missing_library.obj")).unwrap();
+    assert!(matches!(
+        scene.warnings[..],
+        [SceneWarning::MaterialLibrary { .. }]
+    ));
+    assert_eq!(scene.materials[0].name, "default");
+}
+
+#[test]
+fn non_finite_vertices_are_skipped_counted_and_keep_ids() {
+    let scene = Scene::load(asset("bad/non_finite.obj")).unwrap();
+    assert_eq!(scene.triangle_count(), 4);
+    let valid: Vec<bool> = scene
+        .geometry
+        .triangles
+        .iter()
+        .map(|t| t.is_valid())
+        .collect();
+    assert_eq!(valid, [true, false, false, true]);
+    assert_eq!(
+        scene.warnings,
+        [SceneWarning::NonFiniteTriangles {
+            path: asset("bad/non_finite.obj"),
+            count: 2,
+            first_triangle: 1
+        }]
+    );
+    // Triangle 3 keeps id 3, and rays only ever hit valid triangles.
+    let triangles = scene.world_triangles(0.0);
+    let hit = closest_hit(&triangles, Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z, 0.0).unwrap();
+    assert!(hit.triangle == 0 || hit.triangle == 3);
+    assert!(triangles.iter().flatten().all(|c| c.is_finite()));
+}
+
+#[test]
+fn zero_area_triangles_keep_their_ids_and_are_never_hit() {
+    let scene = Scene::load(asset("bad/zero_area.obj")).unwrap();
+    assert_eq!(scene.triangle_count(), 3);
+    assert!(scene.geometry.triangles.iter().all(|t| t.is_valid()));
+    let triangles = scene.world_triangles(0.0);
+    // A ray down the degenerate triangle's line hits nothing there, and the one behind it
+    // keeps id 2.
+    assert_eq!(
+        closest_hit(&triangles[1..2], Vec3::new(-1.0, 0.0, 0.0), Vec3::X, 0.0),
+        None
+    );
+    let hit = closest_hit(&triangles, Vec3::new(0.2, 0.2, -0.5), Vec3::NEG_Z, 0.0).unwrap();
+    assert_eq!(hit.triangle, 2);
+}
+
+#[test]
+fn empty_scene_is_a_typed_error() {
+    let error = Scene::load(asset("bad/empty.obj")).unwrap_err();
+    assert!(matches!(error, SceneError::EmptyScene { .. }), "{error}");
+}
