@@ -192,3 +192,124 @@ fn empty_scene_is_a_typed_error() {
     let error = Scene::load(asset("bad/empty.obj")).unwrap_err();
     assert!(matches!(error, SceneError::EmptyScene { .. }), "{error}");
 }
+
+fn corner(scene: &Scene, time: f32, triangle: usize, corner: usize) -> Vec3 {
+    scene.world_triangles(time)[triangle][corner]
+}
+
+#[test]
+fn gltf_rigid_node_animation_samples_linear_step_and_cubic_spline() {
+    let scene = Scene::load(asset("gltf/animated.gltf")).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    assert_eq!(scene.triangle_count(), 3);
+    assert_eq!(scene.clip_names, ["clip", "other"]);
+    assert_eq!(scene.time_range, (0.0, 2.0));
+    // t = 1: translation (1,2,3) (LINEAR), rotation 90° about z (STEP, key 1), scale 2
+    // (CUBICSPLINE, zero tangents, s = 0.5), under root translation (0,0,-5).
+    assert!(close3(corner(&scene, 1.0, 0, 0), [1.0, 2.0, -2.0]));
+    assert!(close3(corner(&scene, 1.0, 0, 1), [1.0, 4.0, -2.0]));
+    // t = 0.5: translation (0.5,1,1.5), rotation identity (STEP, key 0), scale
+    // 1·h00(0.25) + 3·h01(0.25) = 0.84375 + 3·0.15625 = 1.3125.
+    assert!(close3(corner(&scene, 0.5, 0, 1), [1.8125, 1.0, -3.5]));
+}
+
+#[test]
+fn gltf_morph_weights_are_animated() {
+    let scene = Scene::load(asset("gltf/animated.gltf")).unwrap();
+    let frame = scene.frame_inputs(1.0);
+    assert_eq!(frame.morph_weights, [0.5, 0.25]);
+    // (0,0,0) + 0.5·(0,0,1) + 0.25·(1,0,0), then root (0,0,-5).
+    assert!(close3(corner(&scene, 1.0, 1, 0), [0.25, 0.0, -4.5]));
+    assert!(close3(corner(&scene, 1.0, 1, 1), [1.0, 0.0, -4.5]));
+    assert!(close3(corner(&scene, 0.0, 1, 1), [1.0, 0.0, -5.0]));
+}
+
+#[test]
+fn gltf_skinning_ignores_the_mesh_node_and_follows_joints() {
+    let scene = Scene::load(asset("gltf/animated.gltf")).unwrap();
+    // Bind pose at t = 0 (the node's own translation of 100 is ignored).
+    assert!(close3(corner(&scene, 0.0, 2, 2), [0.0, 2.0, -5.0]));
+    // t = 2: joint_b turned 90° about z around (0,1,-5): (0,2,-5) -> (-1,1,-5); the half/half
+    // vertex (1,1,-5) -> 0.5·(1,1,-5) + 0.5·(0,2,-5).
+    assert!(close3(corner(&scene, 2.0, 2, 0), [0.0, 1.0, -5.0]));
+    assert!(close3(corner(&scene, 2.0, 2, 1), [0.5, 1.5, -5.0]));
+    assert!(close3(corner(&scene, 2.0, 2, 2), [-1.0, 1.0, -5.0]));
+    // t = 1: slerp halfway, 45°.
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    assert!(close3(corner(&scene, 1.0, 2, 2), [-h, 1.0 + h, -5.0]));
+}
+
+#[test]
+fn gltf_camera_light_and_materials_are_mapped() {
+    let scene = Scene::load(asset("gltf/animated.gltf")).unwrap();
+    let frame = scene.frame_inputs(0.0);
+    let camera = frame.camera;
+    assert!(close3(camera.eye, [0.0, 0.0, 5.0]));
+    assert!(close3(camera.target, [0.0, 0.0, 4.0]));
+    assert!((camera.fov_y_degrees - 0.8f32.to_degrees()).abs() < 1e-4);
+    assert_eq!((camera.width, camera.height), (1440, 720));
+    assert_eq!(frame.lights.len(), 1);
+    let lamp = &frame.lights[0];
+    assert!(close3(lamp.position, [0.0, 3.0, -5.0]));
+    assert!(close3(lamp.direction, [0.0, -1.0, 0.0]));
+    assert_eq!(
+        lamp.kind,
+        crate::scene::LightKind::Spot {
+            inner_cone: 0.2,
+            outer_cone: 0.6
+        }
+    );
+    assert_eq!((lamp.intensity, lamp.range), (50.0, Some(20.0)));
+    let material = |t: usize| &scene.materials[scene.geometry.triangles[t].material as usize];
+    assert_eq!(material(0).name, "chrome");
+    assert_eq!(material(0).mirror, [0.9, 0.8, 0.7]);
+    assert_eq!(
+        (
+            material(1).transmission,
+            material(1).ior,
+            material(1).double_sided
+        ),
+        (0.9, 1.45, true)
+    );
+    assert_eq!(material(1).mirror, [0.0; 3]);
+    assert_eq!(material(2).emission, [4.0, 2.0, 1.0]);
+    let texture = material(2).texture.as_ref().unwrap();
+    assert_eq!(
+        (texture.width, texture.height, texture.path.clone()),
+        (2, 2, None)
+    );
+    assert_eq!(&texture.rgba8[0..4], &[255, 0, 0, 255]);
+}
+
+#[test]
+fn gltf_unsupported_required_extension_is_named() {
+    let error = Scene::load(asset("bad/draco_required.gltf")).unwrap_err();
+    assert!(
+        matches!(error, SceneError::UnsupportedGltf { .. }),
+        "{error}"
+    );
+    assert!(
+        error.to_string().contains("KHR_draco_mesh_compression"),
+        "{error}"
+    );
+}
+
+#[test]
+fn gltf_non_triangle_mode_is_named() {
+    let error = Scene::load(asset("bad/lines.gltf")).unwrap_err();
+    assert!(
+        matches!(error, SceneError::UnsupportedGltf { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("Lines"), "{error}");
+}
+
+#[test]
+fn gltf_json_errors_name_line_and_column() {
+    let error = Scene::load(asset("bad/broken.gltf")).unwrap_err();
+    let SceneError::Parse { at, .. } = &error else {
+        panic!("expected a parse error, got {error}");
+    };
+    assert_eq!(at.line, Some(4), "{error}");
+    assert!(at.column.is_some());
+}

@@ -36,6 +36,7 @@ mod camera;
 pub mod deform;
 mod error;
 mod geometry;
+mod gltf_import;
 mod light;
 #[cfg(test)]
 mod loader_tests;
@@ -186,6 +187,7 @@ impl Scene {
         match extension.as_deref() {
             Some("obj") if is_pattern => obj::load_sequence_scene(path),
             Some("obj") => obj::load_scene(path),
+            Some("gltf") | Some("glb") => gltf_import::load_scene(path),
             _ => Err(SceneError::UnknownFormat {
                 path: path.to_path_buf(),
             }),

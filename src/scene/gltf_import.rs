@@ -1,0 +1,660 @@
+//! glTF 2.0 loading (`.gltf` with embedded or external buffers, `.glb`).
+//!
+//! What is read: the default scene's node hierarchy (scene 0 if no default, all root nodes
+//! if there are no scenes), triangle meshes with normals, first UV set, first joint/weight
+//! set and morph targets; skins; the first perspective camera met in traversal order (the
+//! scene camera); `KHR_lights_punctual` point and spot lights; the first animation clip
+//! (translation, rotation, scale and morph-weight channels; STEP, LINEAR and CUBICSPLINE).
+//!
+//! Material mapping: `baseColorFactor`/`baseColorTexture` → base colour/texture;
+//! `metallicFactor >= 0.5` → mirror with reflectance = base colour; roughness r →
+//! specular `0.04 · (1 - r)` and Phong exponent `2 / max(r⁴, 1e-4) - 2`;
+//! `KHR_materials_transmission` → transmission; `KHR_materials_ior` → ior (default 1.5);
+//! `emissiveFactor · KHR_materials_emissive_strength` → emission; `doubleSided`. Primitives
+//! without a material get the crate's light grey diffuse material rather than glTF's
+//! default (which is fully metallic and would turn every such mesh into a mirror).
+//!
+//! Skinned meshes ignore their own node's transform, as the glTF specification requires:
+//! their palette entries are `world(joint) · inverseBindMatrix`.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{Mat4, Quat, Vec3};
+use gltf::json::extensions::scene::khr_lights_punctual::Type as LightType;
+use gltf::json::validation::{Checked, Error as ValidationError};
+
+use crate::scene::animation::{
+    CameraSource, Channel, ChannelTarget, Interpolation, Keyframes, LightSource, PaletteSource,
+    RigNode,
+};
+use crate::scene::builder::{SceneBuilder, Timing, DEFAULT_RESOLUTION};
+use crate::scene::error::{SceneError, SceneWarning, SourceLocation};
+use crate::scene::geometry::{Binding, MeshData, MorphTarget};
+use crate::scene::light::{Light, LightKind};
+use crate::scene::material::{Material, Texture};
+use crate::scene::Scene;
+
+/// Loads one glTF file as a scene.
+pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+    let mut builder = SceneBuilder::default();
+    import(&mut builder, path, None, None)?;
+    builder.finish(
+        path,
+        Timing {
+            start: None,
+            end: None,
+            frame_rate: None,
+        },
+    )
+}
+
+/// Adds the file's scene to `builder`, its root nodes under `parent` (a TOML object's node);
+/// `material_override` replaces every material when given.
+pub(crate) fn import(
+    builder: &mut SceneBuilder,
+    path: &Path,
+    parent: Option<usize>,
+    material_override: Option<u32>,
+) -> Result<(), SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|error| convert_error(path, error))?;
+    let base = path.parent();
+    let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
+        .map_err(|error| convert_error(path, error))?;
+    let mut importer = Importer {
+        builder,
+        path,
+        document: &gltf.document,
+        buffers: &buffers,
+        material_override,
+        rig_nodes: vec![None; gltf.document.nodes().len()],
+        node_slots: HashMap::new(),
+        skin_bases: HashMap::new(),
+        materials: HashMap::new(),
+        node_weights: HashMap::new(),
+    };
+    let order = importer.build_hierarchy(parent)?;
+    for &node in &order {
+        importer.add_node_contents(node)?;
+    }
+    importer.add_first_animation()
+}
+
+fn convert_error(path: &Path, error: gltf::Error) -> SceneError {
+    match error {
+        gltf::Error::Io(source) => SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        gltf::Error::Deserialize(json) => SceneError::Parse {
+            at: SourceLocation {
+                path: path.to_path_buf(),
+                line: Some(json.line()),
+                column: Some(json.column()),
+            },
+            reason: json.to_string(),
+        },
+        gltf::Error::Validation(problems) => {
+            if let Some((at, _)) = problems
+                .iter()
+                .find(|(_, e)| *e == ValidationError::Unsupported)
+            {
+                return SceneError::UnsupportedGltf {
+                    path: path.to_path_buf(),
+                    feature: at.to_string(),
+                };
+            }
+            let (field, reason) = problems.first().map_or(
+                ("document".to_string(), "invalid".to_string()),
+                |(at, e)| (at.to_string(), e.to_string()),
+            );
+            SceneError::Invalid {
+                at: SourceLocation::file(path),
+                field,
+                reason,
+            }
+        }
+        other => SceneError::Parse {
+            at: SourceLocation::file(path),
+            reason: other.to_string(),
+        },
+    }
+}
+
+struct Importer<'a> {
+    builder: &'a mut SceneBuilder,
+    path: &'a Path,
+    document: &'a gltf::Document,
+    buffers: &'a [gltf::buffer::Data],
+    material_override: Option<u32>,
+    /// glTF node index → rig node, for nodes of the loaded scene.
+    rig_nodes: Vec<Option<usize>>,
+    /// glTF node index → rigid palette slot.
+    node_slots: HashMap<usize, u32>,
+    /// glTF skin index → palette slot of its joint 0.
+    skin_bases: HashMap<usize, u32>,
+    /// glTF material index (None: no material) → scene material.
+    materials: HashMap<Option<usize>, u32>,
+    /// glTF node index → (first morph weight, target count).
+    node_weights: HashMap<usize, (u32, usize)>,
+}
+
+impl Importer<'_> {
+    fn invalid(&self, field: String, reason: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            at: SourceLocation::file(self.path),
+            field,
+            reason: reason.into(),
+        }
+    }
+
+    /// Creates rig nodes in traversal order (roots in order, depth-first pre-order) and
+    /// returns that order.
+    fn build_hierarchy(&mut self, parent: Option<usize>) -> Result<Vec<usize>, SceneError> {
+        let roots: Vec<usize> = match self
+            .document
+            .default_scene()
+            .or_else(|| self.document.scenes().next())
+        {
+            Some(scene) => scene.nodes().map(|n| n.index()).collect(),
+            None => {
+                let mut is_child = vec![false; self.rig_nodes.len()];
+                for node in self.document.nodes() {
+                    for child in node.children() {
+                        is_child[child.index()] = true;
+                    }
+                }
+                (0..is_child.len()).filter(|&i| !is_child[i]).collect()
+            }
+        };
+        let nodes: Vec<gltf::Node> = self.document.nodes().collect();
+        let mut order = Vec::new();
+        let mut stack: Vec<(usize, Option<usize>)> =
+            roots.iter().rev().map(|&r| (r, parent)).collect();
+        while let Some((index, parent_rig)) = stack.pop() {
+            if self.rig_nodes[index].is_some() {
+                return Err(self.invalid(
+                    format!("node {index}"),
+                    "appears more than once in the node hierarchy",
+                ));
+            }
+            let (translation, rotation, scale) = nodes[index].transform().decomposed();
+            let rig = self.builder.rig.add_node(RigNode {
+                parent: parent_rig,
+                translation: Vec3::from(translation),
+                rotation: Quat::from_array(rotation).normalize(),
+                scale: Vec3::from(scale),
+            });
+            self.rig_nodes[index] = Some(rig);
+            order.push(index);
+            stack.extend(
+                nodes[index]
+                    .children()
+                    .map(|c| (c.index(), Some(rig)))
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev(),
+            );
+        }
+        Ok(order)
+    }
+
+    fn add_node_contents(&mut self, index: usize) -> Result<(), SceneError> {
+        let node = self
+            .document
+            .nodes()
+            .nth(index)
+            .ok_or_else(|| self.invalid(format!("node {index}"), "missing"))?;
+        let rig = self.rig_nodes[index]
+            .ok_or_else(|| self.invalid(format!("node {index}"), "not in the scene"))?;
+        if let Some(mesh) = node.mesh() {
+            self.add_mesh(&node, &mesh, rig)?;
+        }
+        if let Some(camera) = node.camera() {
+            match camera.projection() {
+                gltf::camera::Projection::Perspective(perspective) => {
+                    let height = DEFAULT_RESOLUTION.1;
+                    let aspect = perspective.aspect_ratio().filter(|a| a.is_finite() && *a > 0.0);
+                    let width = aspect.map_or(DEFAULT_RESOLUTION.0, |a| ((height as f32 * a).round() as u32).max(1));
+                    self.builder.rig.cameras.push(CameraSource::Node {
+                        node: rig,
+                        fov_y_degrees: perspective.yfov().to_degrees(),
+                        width,
+                        height,
+                    });
+                }
+                gltf::camera::Projection::Orthographic(_) => self.builder.warnings.push(SceneWarning::Ignored {
+                    path: self.path.to_path_buf(),
+                    what: format!("orthographic camera on node {index} (only perspective cameras are supported)"),
+                }),
+            }
+        }
+        if let Some(light) = node.light() {
+            self.add_light(&light, rig);
+        }
+        Ok(())
+    }
+
+    fn add_light(&mut self, light: &gltf::khr_lights_punctual::Light, rig: usize) {
+        // Read the JSON directly: the crate's `kind()` unwraps fields a malformed file may lack.
+        let json = self
+            .document
+            .as_json()
+            .extensions
+            .as_ref()
+            .and_then(|e| e.khr_lights_punctual.as_ref())
+            .and_then(|l| l.lights.get(light.index()));
+        let kind = json.and_then(|json| match (&json.type_, &json.spot) {
+            (Checked::Valid(LightType::Point), _) => Some(LightKind::Point),
+            (Checked::Valid(LightType::Spot), Some(spot)) => Some(LightKind::Spot {
+                inner_cone: spot.inner_cone_angle,
+                outer_cone: spot.outer_cone_angle,
+            }),
+            _ => None,
+        });
+        let Some(kind) = kind else {
+            self.builder.warnings.push(SceneWarning::Ignored {
+                path: self.path.to_path_buf(),
+                what: format!(
+                    "light {} (only point and spot lights are supported)",
+                    light.index()
+                ),
+            });
+            return;
+        };
+        self.builder.rig.lights.push(LightSource::Node {
+            node: rig,
+            light: Light {
+                name: light
+                    .name()
+                    .map_or_else(|| format!("light {}", light.index()), str::to_string),
+                kind,
+                position: Vec3::ZERO,
+                direction: Vec3::NEG_Z,
+                color: light.color(),
+                intensity: light.intensity(),
+                range: light.range(),
+            },
+        });
+    }
+
+    fn material(&mut self, material: gltf::Material) -> u32 {
+        if let Some(forced) = self.material_override {
+            return forced;
+        }
+        if let Some(&known) = self.materials.get(&material.index()) {
+            return known;
+        }
+        let converted = match material.index() {
+            None => Material::fallback(),
+            Some(index) => self.convert_material(&material, index),
+        };
+        let id = self.builder.add_material(converted);
+        self.materials.insert(material.index(), id);
+        id
+    }
+
+    fn convert_material(&mut self, material: &gltf::Material, index: usize) -> Material {
+        let pbr = material.pbr_metallic_roughness();
+        let [r, g, b, _] = pbr.base_color_factor();
+        let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+        let texture = pbr
+            .base_color_texture()
+            .and_then(|info| self.texture(info.texture().source()));
+        let strength = material.emissive_strength().unwrap_or(1.0);
+        Material {
+            name: material
+                .name()
+                .map_or_else(|| format!("material {index}"), str::to_string),
+            base_color: [r, g, b],
+            texture,
+            specular: [0.04 * (1.0 - roughness); 3],
+            shininess: 2.0 / roughness.powi(4).max(1e-4) - 2.0,
+            mirror: if pbr.metallic_factor() >= 0.5 {
+                [r, g, b]
+            } else {
+                [0.0; 3]
+            },
+            transmission: material
+                .transmission()
+                .map_or(0.0, |t| t.transmission_factor()),
+            ior: material.ior().unwrap_or(1.5),
+            emission: material.emissive_factor().map(|c| c * strength),
+            double_sided: material.double_sided(),
+        }
+    }
+
+    fn texture(&mut self, image: gltf::Image) -> Option<std::sync::Arc<Texture>> {
+        let uri = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                Some(uri.to_string())
+            }
+            _ => None,
+        };
+        if let Some(uri) = &uri {
+            let file = self.path.parent().unwrap_or(Path::new("")).join(uri);
+            return self.builder.texture(file, self.path);
+        }
+        let described = format!("image {}", image.index());
+        let decoded =
+            gltf::image::Data::from_source(image.source(), self.path.parent(), self.buffers)
+                .map_err(|e| e.to_string())
+                .and_then(|data| {
+                    let rgba = match data.format {
+                        gltf::image::Format::R8G8B8A8 => data.pixels,
+                        gltf::image::Format::R8G8B8 => data
+                            .pixels
+                            .chunks_exact(3)
+                            .flat_map(|p| [p[0], p[1], p[2], 255])
+                            .collect(),
+                        gltf::image::Format::R8G8 => data
+                            .pixels
+                            .chunks_exact(2)
+                            .flat_map(|p| [p[0], p[0], p[0], p[1]])
+                            .collect(),
+                        gltf::image::Format::R8 => {
+                            data.pixels.iter().flat_map(|&p| [p, p, p, 255]).collect()
+                        }
+                        other => return Err(format!("pixel format {other:?} is not supported")),
+                    };
+                    Ok(Texture {
+                        path: None,
+                        width: data.width,
+                        height: data.height,
+                        rgba8: rgba,
+                    })
+                });
+        match decoded {
+            Ok(texture) => Some(std::sync::Arc::new(texture)),
+            Err(reason) => {
+                self.builder.warnings.push(SceneWarning::Texture {
+                    path: self.path.to_path_buf(),
+                    texture: described,
+                    reason,
+                });
+                None
+            }
+        }
+    }
+
+    fn add_mesh(
+        &mut self,
+        node: &gltf::Node,
+        mesh: &gltf::Mesh,
+        rig: usize,
+    ) -> Result<(), SceneError> {
+        let binding_base = match node.skin() {
+            Some(skin) => SkinOrSlot::Skin {
+                base: self.skin_slots(&skin)?,
+                joint_count: skin.joints().count(),
+            },
+            None => SkinOrSlot::Slot(
+                *self
+                    .node_slots
+                    .entry(node.index())
+                    .or_insert_with(|| self.builder.rig.add_palette(PaletteSource::Node(rig))),
+            ),
+        };
+        let target_count = mesh
+            .primitives()
+            .map(|p| p.morph_targets().count())
+            .max()
+            .unwrap_or(0);
+        let weight_base = if target_count > 0 {
+            let mut defaults = node
+                .weights()
+                .or(mesh.weights())
+                .map(<[f32]>::to_vec)
+                .unwrap_or_default();
+            defaults.resize(target_count, 0.0);
+            let base = self.builder.rig.add_weights(&defaults);
+            self.node_weights.insert(node.index(), (base, target_count));
+            base
+        } else {
+            0
+        };
+        let node_name = node.name().map(str::to_string);
+        for primitive in mesh.primitives() {
+            let field = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+            if primitive.mode() != gltf::mesh::Mode::Triangles {
+                return Err(SceneError::UnsupportedGltf {
+                    path: self.path.to_path_buf(),
+                    feature: format!(
+                        "primitive mode {:?} ({field}; only triangles are supported)",
+                        primitive.mode()
+                    ),
+                });
+            }
+            let reader =
+                primitive.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
+            let positions: Vec<[f32; 3]> = reader
+                .read_positions()
+                .ok_or_else(|| self.invalid(format!("{field} POSITION"), "missing or unreadable"))?
+                .collect();
+            let vertex_count = positions.len();
+            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
+            let uvs: Option<Vec<[f32; 2]>> =
+                reader.read_tex_coords(0).map(|t| t.into_f32().collect());
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(indices) => indices.into_u32().collect(),
+                None => (0..vertex_count as u32).collect(),
+            };
+            if indices.len() % 3 != 0 {
+                return Err(self.invalid(
+                    format!("{field} indices"),
+                    format!("count {} is not a multiple of 3", indices.len()),
+                ));
+            }
+            let binding = match binding_base {
+                SkinOrSlot::Slot(slot) => Binding::Rigid(slot),
+                SkinOrSlot::Skin { base, joint_count } => {
+                    let joints: Vec<[u16; 4]> = reader
+                        .read_joints(0)
+                        .ok_or_else(|| {
+                            self.invalid(format!("{field} JOINTS_0"), "a skinned mesh needs joints")
+                        })?
+                        .into_u16()
+                        .collect();
+                    let weights: Vec<[f32; 4]> = reader
+                        .read_weights(0)
+                        .ok_or_else(|| {
+                            self.invalid(
+                                format!("{field} WEIGHTS_0"),
+                                "a skinned mesh needs weights",
+                            )
+                        })?
+                        .into_f32()
+                        .collect();
+                    if reader.read_joints(1).is_some() {
+                        self.builder.warnings.push(SceneWarning::Ignored {
+                            path: self.path.to_path_buf(),
+                            what: format!(
+                                "{field} JOINTS_1/WEIGHTS_1 (only four influences are used)"
+                            ),
+                        });
+                    }
+                    if let Some(bad) = joints
+                        .iter()
+                        .flatten()
+                        .find(|&&j| j as usize >= joint_count)
+                    {
+                        return Err(self.invalid(
+                            format!("{field} JOINTS_0"),
+                            format!("joint {bad} but the skin has {joint_count}"),
+                        ));
+                    }
+                    Binding::PerVertex {
+                        joints: joints.iter().map(|j| j.map(|j| base + j as u32)).collect(),
+                        weights: weights.into_iter().map(normalised_weights).collect(),
+                    }
+                }
+            };
+            let mut morph_targets = Vec::new();
+            for (target, (positions, normals, _)) in reader.read_morph_targets().enumerate() {
+                morph_targets.push(MorphTarget {
+                    positions: positions
+                        .map_or_else(|| vec![[0.0; 3]; vertex_count], Iterator::collect),
+                    normals: normals.map(Iterator::collect),
+                });
+                if morph_targets[target].positions.len() != vertex_count {
+                    return Err(self.invalid(
+                        format!("{field} target {target}"),
+                        "length differs from POSITION",
+                    ));
+                }
+            }
+            if !morph_targets.is_empty() && morph_targets.len() != target_count {
+                return Err(self.invalid(
+                    field,
+                    "primitives of one mesh have different morph target counts",
+                ));
+            }
+            let material = self.material(primitive.material());
+            let triangles: Vec<[u32; 3]> = indices
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect();
+            let name = match &node_name {
+                Some(name) => format!("{name}/{}", primitive.index()),
+                None => format!("node {}/{}", node.index(), primitive.index()),
+            };
+            let mesh_data = MeshData {
+                name,
+                normals,
+                uvs,
+                materials: vec![material; triangles.len()],
+                binding,
+                weight_base: if morph_targets.is_empty() {
+                    0
+                } else {
+                    weight_base
+                },
+                morph_targets,
+                ..MeshData::rigid("", positions, triangles, material, 0)
+            };
+            if let Some(reason) = mesh_data.inconsistency() {
+                return Err(self.invalid(field, reason));
+            }
+            self.builder.add_mesh(mesh_data, self.path)?;
+        }
+        Ok(())
+    }
+
+    /// Palette slots for a skin's joints (created once per skin).
+    fn skin_slots(&mut self, skin: &gltf::Skin) -> Result<u32, SceneError> {
+        if let Some(&base) = self.skin_bases.get(&skin.index()) {
+            return Ok(base);
+        }
+        let reader = skin.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
+        let inverse_binds: Vec<Mat4> = reader
+            .read_inverse_bind_matrices()
+            .map(|matrices| matrices.map(|m| Mat4::from_cols_array_2d(&m)).collect())
+            .unwrap_or_default();
+        let base = self.builder.rig.palette.len() as u32;
+        for (j, joint) in skin.joints().enumerate() {
+            let node = self.rig_nodes[joint.index()].ok_or_else(|| {
+                self.invalid(
+                    format!("skin {} joint {j}", skin.index()),
+                    format!("node {} is not in the scene", joint.index()),
+                )
+            })?;
+            self.builder.rig.add_palette(PaletteSource::Joint {
+                node,
+                inverse_bind: inverse_binds.get(j).copied().unwrap_or(Mat4::IDENTITY),
+            });
+        }
+        self.skin_bases.insert(skin.index(), base);
+        Ok(base)
+    }
+
+    fn add_first_animation(&mut self) -> Result<(), SceneError> {
+        let animations: Vec<gltf::Animation> = self.document.animations().collect();
+        self.builder.clip_names.extend(animations.iter().map(|a| {
+            a.name()
+                .map_or_else(|| format!("animation {}", a.index()), str::to_string)
+        }));
+        let Some(animation) = animations.first() else {
+            return Ok(());
+        };
+        for channel in animation.channels() {
+            let field = format!(
+                "animation {} channel {}",
+                animation.index(),
+                channel.index()
+            );
+            let target = channel.target();
+            let Some(node) = self.rig_nodes.get(target.node().index()).copied().flatten() else {
+                continue; // drives a node outside the loaded scene
+            };
+            let reader =
+                channel.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
+            let times: Vec<f32> = reader
+                .read_inputs()
+                .ok_or_else(|| self.invalid(format!("{field} input"), "missing or unreadable"))?
+                .collect();
+            let outputs = reader
+                .read_outputs()
+                .ok_or_else(|| self.invalid(format!("{field} output"), "missing or unreadable"))?;
+            let interpolation = match channel.sampler().interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let (target, values, width): (ChannelTarget, Vec<f32>, usize) = match outputs {
+                gltf::animation::util::ReadOutputs::Translations(t) => {
+                    (ChannelTarget::Translation, t.flatten().collect(), 3)
+                }
+                gltf::animation::util::ReadOutputs::Rotations(r) => {
+                    (ChannelTarget::Rotation, r.into_f32().flatten().collect(), 4)
+                }
+                gltf::animation::util::ReadOutputs::Scales(s) => {
+                    (ChannelTarget::Scale, s.flatten().collect(), 3)
+                }
+                gltf::animation::util::ReadOutputs::MorphTargetWeights(w) => {
+                    let Some(&(base, count)) = self.node_weights.get(&target.node().index()) else {
+                        self.builder.warnings.push(SceneWarning::Ignored {
+                            path: self.path.to_path_buf(),
+                            what: format!(
+                                "{field} (drives weights of a node without morph targets)"
+                            ),
+                        });
+                        continue;
+                    };
+                    let target = ChannelTarget::MorphWeights {
+                        base: base as usize,
+                        count,
+                    };
+                    (target, w.into_f32().collect(), count)
+                }
+            };
+            let keys = Keyframes::new(times, values, width, interpolation)
+                .map_err(|reason| self.invalid(field, reason))?;
+            self.builder
+                .rig
+                .channels
+                .push(Channel { node, target, keys });
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum SkinOrSlot {
+    Slot(u32),
+    Skin { base: u32, joint_count: usize },
+}
+
+/// Rescales weights to sum to 1 (quantised weights often miss slightly); all-zero weights
+/// fall back to the first influence.
+fn normalised_weights(weights: [f32; 4]) -> [f32; 4] {
+    let sum: f32 = weights.iter().sum();
+    if sum > 0.0 && sum.is_finite() {
+        weights.map(|w| w / sum)
+    } else {
+        [1.0, 0.0, 0.0, 0.0]
+    }
+}
