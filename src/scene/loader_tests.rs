@@ -313,3 +313,69 @@ fn gltf_json_errors_name_line_and_column() {
     assert_eq!(at.line, Some(4), "{error}");
     assert!(at.column.is_some());
 }
+
+/// `../shared/scenes/<relative>`, or `None` (after saying why) when the folder is absent.
+fn shared(relative: &str) -> Option<PathBuf> {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    if !folder.is_dir() {
+        eprintln!("skipped: {} is absent", folder.display());
+        return None;
+    }
+    Some(folder.join(relative))
+}
+
+/// Loads a shared scene, checks its triangle count (from shared/scenes/README.md) and that
+/// every frame's triangles are finite at the start, middle and end.
+fn check_shared(relative: &str, triangles: usize) -> Option<Scene> {
+    let path = shared(relative)?;
+    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.triangle_count(), triangles, "{relative}");
+    let (start, end) = scene.time_range;
+    for time in [start, (start + end) / 2.0, end] {
+        let world = scene.world_triangles(time);
+        let finite = world.iter().flatten().all(|c| c.is_finite());
+        assert!(finite, "{relative} has non-finite vertices at t = {time}");
+    }
+    for warning in &scene.warnings {
+        eprintln!("{relative}: {warning}");
+    }
+    Some(scene)
+}
+
+#[test]
+fn shared_obj_scenes_load_with_readme_counts() {
+    check_shared("bunny/bunny.obj", 69_451);
+    check_shared("dragon/dragon_11k.obj", 11_102);
+    check_shared("cornell/CornellBox-Original.obj", 36);
+    if let Some(scene) = check_shared("cornell/CornellBox-Sphere.obj", 2_188) {
+        let by_name = |name: &str| scene.materials.iter().find(|m| m.name == name).unwrap().clone();
+        assert!(by_name("leftSphere").mirror.iter().all(|&c| c > 0.0));
+        assert_eq!(by_name("rightSphere").ior, 2.5);
+        assert!(by_name("rightSphere").transmission > 0.0);
+        assert!(by_name("light").emission.iter().any(|&c| c > 0.0));
+    }
+    check_shared("cornell/CornellBox-Water.obj", 7_088);
+    if let Some(scene) = check_shared("sibenik/sibenik.obj", 73_564) {
+        let textured = scene.materials.iter().filter(|m| m.texture.is_some()).count();
+        assert!(textured >= 3, "only {textured} textured materials");
+        assert!(scene.materials.iter().any(|m| m.transmission > 0.0));
+    }
+}
+
+#[test]
+fn shared_gltf_scenes_load_with_readme_counts() {
+    if let Some(scene) = check_shared("gltf/CesiumMan.glb", 4_672) {
+        assert!(scene.time_range.1 > scene.time_range.0);
+        assert!(scene.materials.iter().any(|m| m.texture.is_some()));
+        // Skinned: the pose changes over time.
+        assert_ne!(scene.world_triangles(0.0), scene.world_triangles(scene.time_range.1 / 2.0));
+    }
+    if let Some(scene) = check_shared("gltf/Fox.glb", 576) {
+        assert_eq!(scene.clip_names.len(), 3);
+    }
+    check_shared("gltf/SimpleSkin.gltf", 8);
+    check_shared("gltf/BrainStem.glb", 61_666);
+    if let Some(scene) = check_shared("gltf/CornellBox.glb", 36) {
+        assert!(scene.materials.iter().any(|m| m.emission.iter().any(|&c| c > 1.0)));
+    }
+}
