@@ -284,6 +284,8 @@ pub(crate) enum PaletteSource {
 }
 
 /// A camera over time.
+// A scene holds a handful of these; boxing the larger variant would only add indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum CameraSource {
     /// A glTF camera on a node: eye at the node, looking down its -z, up its +y.
@@ -305,6 +307,8 @@ pub(crate) enum CameraSource {
 }
 
 /// A light over time.
+// A scene holds a handful of these; boxing the larger variant would only add indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum LightSource {
     /// A glTF light on a node: at the node, pointing down its -z.

@@ -35,7 +35,11 @@ impl SourceLocation {
 
     /// The location of byte `offset` in `text` (which was read from `path`).
     pub fn at_offset(path: impl Into<PathBuf>, text: &str, offset: usize) -> Self {
-        let before = &text[..offset.min(text.len())];
+        let mut end = offset.min(text.len());
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let before = &text[..end];
         let line = before.matches('\n').count() + 1;
         let column = before.len() - before.rfind('\n').map_or(0, |newline| newline + 1) + 1;
         Self {

@@ -186,7 +186,7 @@ impl Importer<'_> {
             let rig = self.builder.rig.add_node(RigNode {
                 parent: parent_rig,
                 translation: Vec3::from(translation),
-                rotation: Quat::from_array(rotation).normalize(),
+                rotation: unit_or_identity(Quat::from_array(rotation)),
                 scale: Vec3::from(scale),
             });
             self.rig_nodes[index] = Some(rig);
@@ -656,5 +656,14 @@ fn normalised_weights(weights: [f32; 4]) -> [f32; 4] {
         weights.map(|w| w / sum)
     } else {
         [1.0, 0.0, 0.0, 0.0]
+    }
+}
+
+/// A zero or non-finite rotation (malformed file) becomes the identity instead of NaNs.
+fn unit_or_identity(rotation: Quat) -> Quat {
+    if rotation.is_finite() && rotation.length_squared() > 0.0 {
+        rotation.normalize()
+    } else {
+        Quat::IDENTITY
     }
 }

@@ -348,7 +348,14 @@ fn shared_obj_scenes_load_with_readme_counts() {
     check_shared("dragon/dragon_11k.obj", 11_102);
     check_shared("cornell/CornellBox-Original.obj", 36);
     if let Some(scene) = check_shared("cornell/CornellBox-Sphere.obj", 2_188) {
-        let by_name = |name: &str| scene.materials.iter().find(|m| m.name == name).unwrap().clone();
+        let by_name = |name: &str| {
+            scene
+                .materials
+                .iter()
+                .find(|m| m.name == name)
+                .unwrap()
+                .clone()
+        };
         assert!(by_name("leftSphere").mirror.iter().all(|&c| c > 0.0));
         assert_eq!(by_name("rightSphere").ior, 2.5);
         assert!(by_name("rightSphere").transmission > 0.0);
@@ -356,7 +363,11 @@ fn shared_obj_scenes_load_with_readme_counts() {
     }
     check_shared("cornell/CornellBox-Water.obj", 7_088);
     if let Some(scene) = check_shared("sibenik/sibenik.obj", 73_564) {
-        let textured = scene.materials.iter().filter(|m| m.texture.is_some()).count();
+        let textured = scene
+            .materials
+            .iter()
+            .filter(|m| m.texture.is_some())
+            .count();
         assert!(textured >= 3, "only {textured} textured materials");
         assert!(scene.materials.iter().any(|m| m.transmission > 0.0));
     }
@@ -368,7 +379,10 @@ fn shared_gltf_scenes_load_with_readme_counts() {
         assert!(scene.time_range.1 > scene.time_range.0);
         assert!(scene.materials.iter().any(|m| m.texture.is_some()));
         // Skinned: the pose changes over time.
-        assert_ne!(scene.world_triangles(0.0), scene.world_triangles(scene.time_range.1 / 2.0));
+        assert_ne!(
+            scene.world_triangles(0.0),
+            scene.world_triangles(scene.time_range.1 / 2.0)
+        );
     }
     if let Some(scene) = check_shared("gltf/Fox.glb", 576) {
         assert_eq!(scene.clip_names.len(), 3);
@@ -376,6 +390,119 @@ fn shared_gltf_scenes_load_with_readme_counts() {
     check_shared("gltf/SimpleSkin.gltf", 8);
     check_shared("gltf/BrainStem.glb", 61_666);
     if let Some(scene) = check_shared("gltf/CornellBox.glb", 36) {
-        assert!(scene.materials.iter().any(|m| m.emission.iter().any(|&c| c > 1.0)));
+        assert!(scene
+            .materials
+            .iter()
+            .any(|m| m.emission.iter().any(|&c| c > 1.0)));
     }
+}
+
+#[test]
+fn toml_example_composes_objects_in_file_order_with_sequences_last() {
+    let scene = Scene::load(asset("scenes/example.toml")).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let names: Vec<&str> = scene
+        .geometry
+        .meshes
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(names[0], "floor");
+    assert_eq!(names.last(), Some(&"frame_000.obj"), "{names:?}");
+    // floor 4x4x2 = 32, shapes.obj 8, box 12, animated.gltf 3, sphere 16·14 = 224, sequence 1.
+    let firsts: Vec<u32> = scene
+        .geometry
+        .meshes
+        .iter()
+        .map(|m| m.first_triangle)
+        .collect();
+    assert_eq!(firsts[1], 32);
+    assert_eq!(scene.triangle_count(), 32 + 8 + 12 + 3 + 224 + 1);
+    assert_eq!((scene.time_range, scene.frame_rate), ((0.0, 4.0), 24.0));
+    // Sequence at 2 fps: frame 1 (2 triangles) from t = 0.5.
+    assert_eq!(
+        scene.geometry_at(0.6).triangles.len(),
+        32 + 8 + 12 + 3 + 224 + 2
+    );
+    assert_ne!(scene.geometry_key(0.0), scene.geometry_key(0.6));
+    // The TOML camera wins over the glTF one.
+    let frame = scene.frame_inputs(2.0);
+    assert!(close3(frame.camera.eye, [1.5, 2.0, 7.5]));
+    assert_eq!((frame.camera.width, frame.camera.height), (640, 360));
+    // Two TOML lights plus the glTF lamp.
+    assert_eq!(frame.lights.len(), 3);
+    let sweep = frame.lights.iter().find(|l| l.name == "sweep").unwrap();
+    assert!(close3(
+        sweep.direction,
+        Vec3::new(0.7, -1.0, -0.4).normalize().to_array()
+    ));
+    // Material overrides and named materials.
+    let material = |t: usize| &scene.materials[scene.geometry.triangles[t].material as usize];
+    assert_eq!(material(0).name, "floor");
+    assert!(material(0).texture.is_some());
+    assert_eq!(material(0).mirror, [0.3; 3]);
+    assert_eq!(material(40).name, "gold");
+}
+
+#[test]
+fn toml_transforms_compose_and_animate() {
+    let scene = Scene::load(asset("scenes/example.toml")).unwrap();
+    // Box (ids 40..52) spins 360° over 4 s about y around (2, 0.5, 0): at t = 1 it has
+    // turned 90°, so the corner at local (+0.5, ., +0.5) is at local (+0.5, ., -0.5) rotated.
+    let box_corners = |time: f32| -> Vec<Vec3> {
+        scene.world_triangles(time)[40..52]
+            .iter()
+            .flatten()
+            .copied()
+            .collect()
+    };
+    let centre = |corners: &[Vec3]| corners.iter().sum::<Vec3>() / corners.len() as f32;
+    assert!(close3(centre(&box_corners(1.0)), [2.0, 0.5, 0.0]));
+    assert_ne!(box_corners(0.0), box_corners(1.0));
+    let mut at_zero: Vec<[i32; 3]> = box_corners(0.0)
+        .iter()
+        .map(|c| (*c * 1000.0).round().as_ivec3().to_array())
+        .collect();
+    let mut at_one: Vec<[i32; 3]> = box_corners(1.0)
+        .iter()
+        .map(|c| (*c * 1000.0).round().as_ivec3().to_array())
+        .collect();
+    at_zero.sort();
+    at_zero.dedup();
+    at_one.sort();
+    at_one.dedup();
+    assert_eq!(
+        at_zero, at_one,
+        "a quarter turn maps the box's corners onto themselves"
+    );
+    // The glTF rig (ids 52..55) sits under its object's transform: translate (0,0,3), scale
+    // 0.5. Its mover triangle's first corner at t = 1 is (1,2,-2) in file space.
+    assert!(close3(scene.world_triangles(1.0)[52][0], [0.5, 1.0, 2.0]));
+    // The ball rises linearly to y = 2 at t = 2.
+    let ball = &scene.world_triangles(2.0)[55..55 + 224];
+    let top = ball.iter().flatten().map(|c| c.y).fold(f32::MIN, f32::max);
+    assert!((top - 2.7).abs() < 1e-3);
+}
+
+#[test]
+fn toml_errors_carry_line_numbers() {
+    let error = Scene::load(asset("bad/unknown_key.toml")).unwrap_err();
+    let SceneError::Parse { at, reason } = &error else {
+        panic!("expected a parse error, got {error}");
+    };
+    assert_eq!(at.line, Some(6), "{reason}");
+    assert!(reason.contains("colour"), "{reason}");
+    for (file, line) in [
+        ("bad/two_sources.toml", 3),
+        ("bad/unknown_material.toml", 1),
+        ("bad/decreasing_keys.toml", 1),
+    ] {
+        let error = Scene::load(asset(file)).unwrap_err();
+        let SceneError::Invalid { at, .. } = &error else {
+            panic!("expected an invalid-value error for {file}, got {error}");
+        };
+        assert_eq!(at.line, Some(line), "{file}: {error}");
+    }
+    let error = Scene::load(asset("bad/lights_only.toml")).unwrap_err();
+    assert!(matches!(error, SceneError::EmptyScene { .. }), "{error}");
 }

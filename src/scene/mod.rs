@@ -44,6 +44,7 @@ mod material;
 mod obj;
 mod procedural;
 mod reference;
+mod toml_scene;
 
 use std::borrow::Cow;
 use std::fmt;
@@ -188,6 +189,7 @@ impl Scene {
             Some("obj") if is_pattern => obj::load_sequence_scene(path),
             Some("obj") => obj::load_scene(path),
             Some("gltf") | Some("glb") => gltf_import::load_scene(path),
+            Some("toml") => toml_scene::load_scene(path),
             _ => Err(SceneError::UnknownFormat {
                 path: path.to_path_buf(),
             }),

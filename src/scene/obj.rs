@@ -249,10 +249,17 @@ pub(crate) fn read_obj(
             .chunks_exact(3)
             .map(|c| [c[0], c[1], c[2]])
             .collect();
+        // tobj names objects without `o`/`g` "unnamed_object": the file name says more.
+        let name = if model.name == "unnamed_object" {
+            path.file_name()
+                .map_or(model.name, |f| f.to_string_lossy().into_owned())
+        } else {
+            model.name
+        };
         meshes.push(MeshData {
             normals,
             uvs,
-            ..MeshData::rigid(model.name, positions, triangles, material, slot)
+            ..MeshData::rigid(name, positions, triangles, material, slot)
         });
     }
     Ok(meshes)
