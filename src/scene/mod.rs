@@ -196,9 +196,9 @@ impl Scene {
         }
     }
 
-    /// The built-in procedural scene (no files needed); see [`builtin`](self) docs in
-    /// `builtin.rs`: a mirror-floored room, a point and a spot light, moving rigid objects,
-    /// a morphing sphere and a mesh that fractures into flying triangles.
+    /// The built-in procedural scene (no files needed), the renderer's default: a room with a
+    /// mirror floor, a point and a spot light, moving rigid objects, a morphing sphere and a
+    /// mesh that shatters into flying triangles (15,452 triangles, 8 s at 30 fps).
     pub fn builtin() -> Scene {
         builtin::scene()
     }
