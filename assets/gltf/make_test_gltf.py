@@ -125,3 +125,35 @@ gltf = {
 with open("animated.gltf", "w") as f:
     json.dump(gltf, f, indent=1)
     f.write("\n")
+
+# sparse.gltf: two triangles whose positions come from a sparse accessor over a zero base.
+# Sparse values set vertex 1 = (1,0,0), vertex 2 = (0,1,0) and vertex 3 = (NaN,0,0), so
+# triangle 0 is valid and triangle 1 must be kept as an invalid slot with a warning.
+sparse_blob = bytearray(struct.pack("<12f", *([0.0] * 12)))
+sparse_blob += struct.pack("<3H", 1, 2, 3) + b"\x00\x00"
+sparse_blob += struct.pack("<9f", 1, 0, 0, 0, 1, 0, float("nan"), 0, 0)
+sparse_blob += struct.pack("<6H", 0, 1, 2, 0, 1, 3)
+sparse = {
+    "asset": {"version": "2.0", "generator": "gridrt make_test_gltf.py (CC0)"},
+    "scene": 0,
+    "scenes": [{"nodes": [0]}],
+    "nodes": [{"name": "sparse", "mesh": 0}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+    "accessors": [
+        {"bufferView": 0, "componentType": FLOAT, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0],
+         "sparse": {"count": 3, "indices": {"bufferView": 1, "componentType": USHORT},
+                    "values": {"bufferView": 2}}},
+        {"bufferView": 3, "componentType": USHORT, "count": 6, "type": "SCALAR"},
+    ],
+    "bufferViews": [
+        {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+        {"buffer": 0, "byteOffset": 48, "byteLength": 6},
+        {"buffer": 0, "byteOffset": 56, "byteLength": 36},
+        {"buffer": 0, "byteOffset": 92, "byteLength": 12},
+    ],
+    "buffers": [{"byteLength": len(sparse_blob),
+                 "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(sparse_blob)).decode()}],
+}
+with open("sparse.gltf", "w") as f:
+    json.dump(sparse, f, indent=1)
+    f.write("\n")

@@ -63,6 +63,18 @@ pub(crate) fn import(
     })?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|error| convert_error(path, error))?;
     let base = path.parent();
+    // gltf's own error for a missing external buffer does not say which file it wanted.
+    for buffer in gltf.document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            let file = base.unwrap_or(Path::new("")).join(uri);
+            if !uri.starts_with("data:") && !file.is_file() {
+                return Err(SceneError::Io {
+                    path: file,
+                    source: std::io::Error::from(std::io::ErrorKind::NotFound),
+                });
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
         .map_err(|error| convert_error(path, error))?;
     let mut importer = Importer {

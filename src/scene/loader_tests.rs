@@ -506,3 +506,31 @@ fn toml_errors_carry_line_numbers() {
     let error = Scene::load(asset("bad/lights_only.toml")).unwrap_err();
     assert!(matches!(error, SceneError::EmptyScene { .. }), "{error}");
 }
+
+#[test]
+fn gltf_sparse_accessors_are_read_and_non_finite_vertices_keep_their_slot() {
+    let scene = Scene::load(asset("gltf/sparse.gltf")).unwrap();
+    assert_eq!(scene.triangle_count(), 2);
+    let triangles = scene.world_triangles(0.0);
+    assert!(close3(triangles[0][1], [1.0, 0.0, 0.0]));
+    assert!(close3(triangles[0][2], [0.0, 1.0, 0.0]));
+    assert!(scene.geometry.triangles[0].is_valid());
+    assert!(!scene.geometry.triangles[1].is_valid());
+    assert!(matches!(
+        scene.warnings[..],
+        [SceneWarning::NonFiniteTriangles {
+            count: 1,
+            first_triangle: 1,
+            ..
+        }]
+    ));
+}
+
+#[test]
+fn gltf_missing_external_buffer_names_the_buffer_file() {
+    let error = Scene::load(asset("bad/missing_buffer.gltf")).unwrap_err();
+    let SceneError::Io { path, .. } = &error else {
+        panic!("expected an I/O error, got {error}");
+    };
+    assert!(path.ends_with("missing.bin"), "{error}");
+}

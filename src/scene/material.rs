@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 /// A decoded texture image, 8-bit RGBA, rows top to bottom.
-#[derive(Debug, Clone, PartialEq)]
+// Eq lets `Arc<Texture>` comparisons short-cut on pointer equality.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Texture {
     /// The file it came from; `None` for embedded or generated images.
     pub path: Option<PathBuf>,
