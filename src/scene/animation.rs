@@ -67,11 +67,11 @@ impl Keyframes {
         })
     }
 
-    /// A track that holds `value` at all times.
+    /// A track that holds `value` at all times (an empty `value` holds the single value 0).
     pub fn constant(value: &[f32]) -> Self {
         Self {
             times: vec![0.0],
-            values: value.to_vec(),
+            values: if value.is_empty() { vec![0.0] } else { value.to_vec() },
             width: value.len().max(1),
             interpolation: Interpolation::Step,
         }
