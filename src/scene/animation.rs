@@ -71,7 +71,11 @@ impl Keyframes {
     pub fn constant(value: &[f32]) -> Self {
         Self {
             times: vec![0.0],
-            values: if value.is_empty() { vec![0.0] } else { value.to_vec() },
+            values: if value.is_empty() {
+                vec![0.0]
+            } else {
+                value.to_vec()
+            },
             width: value.len().max(1),
             interpolation: Interpolation::Step,
         }

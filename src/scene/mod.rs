@@ -58,7 +58,7 @@ pub use deform::{deform_vertex, deform_vertices, normal_matrix, DeformedVertices
 pub use error::{SceneError, SceneWarning, SourceLocation};
 pub use geometry::{DeformVertex, Geometry, MeshRange, MorphDelta, Triangle};
 pub use light::{GpuLight, Light, LightKind};
-pub use material::{Material, Texture};
+pub use material::{gpu_materials, GpuMaterial, Material, Texture};
 pub use reference::{closest_hit, Hit};
 
 use animation::Rig;
