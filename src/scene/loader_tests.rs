@@ -534,3 +534,86 @@ fn gltf_missing_external_buffer_names_the_buffer_file() {
     };
     assert!(path.ends_with("missing.bin"), "{error}");
 }
+
+/// Wraps glTF JSON in a GLB container (header + JSON chunk, no BIN chunk).
+fn glb_from_json(json: &[u8]) -> Vec<u8> {
+    let mut chunk = json.to_vec();
+    while chunk.len() % 4 != 0 {
+        chunk.push(b' ');
+    }
+    let total = 12 + 8 + chunk.len();
+    let mut glb = Vec::with_capacity(total);
+    glb.extend_from_slice(b"glTF");
+    glb.extend_from_slice(&2u32.to_le_bytes());
+    glb.extend_from_slice(&(total as u32).to_le_bytes());
+    glb.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"JSON");
+    glb.extend_from_slice(&chunk);
+    glb
+}
+
+#[test]
+fn garbage_and_truncated_inputs_are_errors_not_panics() {
+    let folder = std::env::temp_dir().join(format!("gridrt-scene-garbage-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).unwrap();
+    let gltf_text = std::fs::read(asset("gltf/animated.gltf")).unwrap();
+    let glb = glb_from_json(&gltf_text);
+    // The GLB form of the test asset loads like the .gltf.
+    std::fs::write(folder.join("whole.glb"), &glb).unwrap();
+    assert_eq!(
+        Scene::load(folder.join("whole.glb"))
+            .unwrap()
+            .triangle_count(),
+        3
+    );
+    let obj_text = std::fs::read(asset("obj/shapes.obj")).unwrap();
+    let toml_text = std::fs::read(asset("scenes/example.toml")).unwrap();
+    let noise: Vec<u8> = (0u32..4096)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
+    let mut cases: Vec<(&str, Vec<u8>)> = vec![
+        ("obj", vec![]),
+        ("gltf", vec![]),
+        ("glb", vec![]),
+        ("toml", vec![]),
+    ];
+    for extension in ["obj", "gltf", "glb", "toml"] {
+        cases.push((extension, noise.clone()));
+    }
+    for fraction in [1, 3, 5, 7, 9] {
+        let cut = |bytes: &[u8]| bytes[..bytes.len() * fraction / 10].to_vec();
+        cases.push(("gltf", cut(&gltf_text)));
+        cases.push(("glb", cut(&glb)));
+        cases.push(("obj", cut(&obj_text)));
+        cases.push(("toml", cut(&toml_text)));
+    }
+    for (index, (extension, bytes)) in cases.into_iter().enumerate() {
+        let path = folder.join(format!("case{index}.{extension}"));
+        std::fs::write(&path, &bytes).unwrap();
+        // Ok or Err are both acceptable (a cut OBJ may still hold whole faces); a panic is not.
+        if let Err(error) = Scene::load(&path) {
+            assert!(!error.to_string().is_empty());
+        }
+    }
+    std::fs::remove_dir_all(&folder).unwrap();
+}
+
+#[test]
+fn shared_glb_truncated_anywhere_is_an_error_not_a_panic() {
+    let Some(path) = shared("gltf/CesiumMan.glb") else {
+        return;
+    };
+    let bytes = std::fs::read(path).unwrap();
+    let folder =
+        std::env::temp_dir().join(format!("gridrt-scene-truncated-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).unwrap();
+    for fraction in [1, 10, 30, 50, 70, 90, 99] {
+        let cut = folder.join(format!("cut{fraction}.glb"));
+        std::fs::write(&cut, &bytes[..bytes.len() * fraction / 100]).unwrap();
+        assert!(
+            Scene::load(&cut).is_err(),
+            "a GLB cut to {fraction}% must not load"
+        );
+    }
+    std::fs::remove_dir_all(&folder).unwrap();
+}
