@@ -85,7 +85,7 @@ pub struct Scene {
     base_geometry: Geometry,
     rig: Rig,
     sequences: Vec<Sequence>,
-    /// Used when a scene has no camera: frames its bounds.
+    /// Camera for sampling frames before a scene's cameras are settled (while loading).
     fallback_camera: Camera,
 }
 
@@ -129,7 +129,7 @@ pub struct SceneInfo {
     pub materials: usize,
     /// Lights (including a generated headlight).
     pub lights: usize,
-    /// Cameras given by the file (0 means a generated framing camera is used).
+    /// Cameras (including a generated framing camera when the file has none).
     pub cameras: usize,
     /// Palette entries per frame.
     pub palette_entries: usize,
@@ -213,7 +213,8 @@ impl Scene {
         self.rig.lights.len()
     }
 
-    /// Number of cameras the file gave (0: a generated framing camera is used).
+    /// Number of cameras; a file without one gets a generated camera that frames the scene
+    /// from +z, counted here. The first camera is the one [`Scene::frame_inputs`] uses.
     pub fn camera_count(&self) -> usize {
         self.rig.cameras.len()
     }
