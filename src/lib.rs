@@ -33,6 +33,7 @@ pub mod kernel;
 pub mod layout;
 pub mod primitives;
 pub mod reference;
+pub mod scene;
 pub mod shader;
 pub mod timing;
 
