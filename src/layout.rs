@@ -42,18 +42,61 @@ macro_rules! gpu_struct {
         #[repr(C)]
         #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
         pub struct $name { $($(#[$fmeta])* pub $field: $ty),* }
+        $crate::impl_gpu_struct!($name, stringify!($name), [$($field),*]);
+    };
+}
+
+/// Records the layout of an existing `#[repr(C)]` Pod struct whose WGSL twin is named
+/// `$wgsl_name`; list every field in order.
+#[macro_export]
+macro_rules! impl_gpu_struct {
+    ($name:ty, $wgsl_name:expr, [$($field:ident),* $(,)?]) => {
         impl $crate::layout::GpuStruct for $name {
-            const WGSL_NAME: &'static str = stringify!($name);
+            const WGSL_NAME: &'static str = $wgsl_name;
             const FIELDS: &'static [(&'static str, usize)] =
                 &[$((stringify!($field), ::core::mem::offset_of!($name, $field))),*];
         }
     };
 }
 
+crate::impl_gpu_struct!(
+    crate::scene::DeformVertex,
+    "DeformVertex",
+    [
+        position,
+        morph_base,
+        normal,
+        morph_count,
+        uv,
+        weight_base,
+        _padding,
+        joints,
+        weights
+    ]
+);
+crate::impl_gpu_struct!(
+    crate::scene::MorphDelta,
+    "MorphDelta",
+    [position, _padding0, normal, _padding1]
+);
+crate::impl_gpu_struct!(crate::scene::Triangle, "Triangle", [indices, material]);
+crate::impl_gpu_struct!(
+    crate::reference::TriangleTransform,
+    "TriangleTransform",
+    [rows]
+);
+
 /// Every struct shared with WGSL; the layout test checks each against the shaders.
 pub fn all_gpu_structs() -> Vec<StructLayout> {
     vec![
         StructLayout::of::<crate::primitives::ScanLevel>(),
         StructLayout::of::<crate::primitives::SortPass>(),
+        StructLayout::of::<crate::primitives::CompactParams>(),
+        StructLayout::of::<crate::frame_setup::DeformParams>(),
+        StructLayout::of::<crate::frame_setup::SetupParams>(),
+        StructLayout::of::<crate::scene::DeformVertex>(),
+        StructLayout::of::<crate::scene::MorphDelta>(),
+        StructLayout::of::<crate::scene::Triangle>(),
+        StructLayout::of::<crate::reference::TriangleTransform>(),
     ]
 }

@@ -1,0 +1,396 @@
+//! Per-frame triangle setup on the GPU: animated world-space vertices (`deform_vertices.wgsl`),
+//! then per-triangle corners, Woop transforms, flags and bounds, and the scene bounds
+//! (`triangle_setup.wgsl`). Static arrays are uploaded when the geometry changes; each frame
+//! uploads only the palette and the morph weights, into buffers that are reused (grown only
+//! when a frame needs more). [`cpu`] holds the references.
+
+use glam::Vec3;
+
+use crate::error::GpuResult;
+use crate::gpu::Gpu;
+use crate::kernel::Kernel;
+use crate::scene::{FrameInputs, Geometry, Material};
+
+crate::gpu_struct! {
+    /// Parameters of `shaders/deform_vertices.wgsl`.
+    pub struct DeformParams {
+        pub vertex_count: u32,
+        pub palette_len: u32,
+        pub morph_delta_count: u32,
+        pub morph_weight_count: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// Parameters of `shaders/triangle_setup.wgsl`.
+    pub struct SetupParams {
+        pub triangle_count: u32,
+        pub vertex_count: u32,
+        pub material_count: u32,
+        pub _pad: u32,
+    }
+}
+
+/// `triangle_flags` bit: the triangle's material is double-sided (never back-face culled).
+pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
+/// `triangle_flags` bit: the triangle can be hit.
+pub const TRIANGLE_VALID: u32 = 2;
+
+/// A storage buffer that keeps its allocation while what it must hold fits.
+struct GrowableBuffer {
+    label: &'static str,
+    buffer: wgpu::Buffer,
+    capacity: u64,
+}
+
+impl GrowableBuffer {
+    fn new(gpu: &Gpu, label: &'static str, bytes: u64) -> GpuResult<Self> {
+        let capacity = bytes.max(16);
+        Ok(GrowableBuffer {
+            label,
+            buffer: gpu.storage_buffer(label, capacity, wgpu::BufferUsages::empty())?,
+            capacity,
+        })
+    }
+
+    /// Makes room for `bytes`; returns whether the buffer was reallocated.
+    fn reserve(&mut self, gpu: &Gpu, bytes: u64) -> GpuResult<bool> {
+        if bytes <= self.capacity {
+            return Ok(false);
+        }
+        // Grow geometrically so a slowly growing scene reallocates rarely.
+        let capacity = bytes.max(self.capacity + self.capacity / 2);
+        self.buffer = gpu.storage_buffer(self.label, capacity, wgpu::BufferUsages::empty())?;
+        self.capacity = capacity;
+        Ok(true)
+    }
+
+    fn write(&mut self, gpu: &Gpu, bytes: &[u8]) -> GpuResult<bool> {
+        let grown = self.reserve(gpu, bytes.len() as u64)?;
+        if !bytes.is_empty() {
+            gpu.queue.write_buffer(&self.buffer, 0, bytes);
+        }
+        Ok(grown)
+    }
+}
+
+/// The GPU's per-frame geometry of one scene.
+pub struct FrameSetup {
+    deform: Kernel,
+    setup: Kernel,
+    reset_bounds: Kernel,
+    deform_params: wgpu::Buffer,
+    setup_params: wgpu::Buffer,
+    vertices: GrowableBuffer,
+    morph_deltas: GrowableBuffer,
+    morph_weights: GrowableBuffer,
+    palette: GrowableBuffer,
+    triangles: GrowableBuffer,
+    material_double_sided: GrowableBuffer,
+    positions: GrowableBuffer,
+    normals: GrowableBuffer,
+    triangle_vertices: GrowableBuffer,
+    transforms: GrowableBuffer,
+    triangle_flags: GrowableBuffer,
+    triangle_bounds: GrowableBuffer,
+    scene_bounds: wgpu::Buffer,
+    triangle_count: wgpu::Buffer,
+    counts: SetupParams,
+    morph_delta_count: u32,
+    groups: Option<[wgpu::BindGroup; 3]>,
+}
+
+impl FrameSetup {
+    /// Empty buffers, grown by the first upload.
+    pub fn new(gpu: &Gpu) -> GpuResult<Self> {
+        let grow = |label| GrowableBuffer::new(gpu, label, 0);
+        Ok(FrameSetup {
+            deform: Kernel::new(gpu, "deform_vertices.wgsl", "deform", &[])?,
+            setup: Kernel::new(gpu, "triangle_setup.wgsl", "setup", &[])?,
+            reset_bounds: Kernel::new(gpu, "triangle_setup.wgsl", "reset_bounds", &[])?,
+            deform_params: gpu.uniform("deform params", &DeformParams::default()),
+            setup_params: gpu.uniform("setup params", &SetupParams::default()),
+            vertices: GrowableBuffer::new(gpu, "rest vertices", 80)?,
+            morph_deltas: GrowableBuffer::new(gpu, "morph deltas", 32)?,
+            morph_weights: grow("morph weights")?,
+            palette: GrowableBuffer::new(gpu, "palette", 64)?,
+            triangles: grow("triangles")?,
+            material_double_sided: grow("material sidedness")?,
+            positions: grow("world positions")?,
+            normals: grow("world normals")?,
+            triangle_vertices: GrowableBuffer::new(gpu, "triangle vertices", 48)?,
+            transforms: GrowableBuffer::new(gpu, "triangle transforms", 48)?,
+            triangle_flags: grow("triangle flags")?,
+            triangle_bounds: GrowableBuffer::new(gpu, "triangle bounds", 32)?,
+            scene_bounds: gpu.storage_buffer("scene bounds", 24, wgpu::BufferUsages::empty())?,
+            triangle_count: gpu.storage_buffer(
+                "triangle count",
+                4,
+                wgpu::BufferUsages::INDIRECT,
+            )?,
+            counts: SetupParams::default(),
+            morph_delta_count: 0,
+            groups: None,
+        })
+    }
+
+    /// Uploads the static arrays; call when the scene's geometry key changes.
+    pub fn upload_geometry(
+        &mut self,
+        gpu: &Gpu,
+        geometry: &Geometry,
+        materials: &[Material],
+    ) -> GpuResult<()> {
+        let vertex_count = geometry.vertices.len() as u64;
+        let triangle_count = geometry.triangles.len() as u64;
+        let sidedness: Vec<u32> = materials
+            .iter()
+            .map(|m| u32::from(m.double_sided))
+            .collect();
+        let mut grown = self
+            .vertices
+            .write(gpu, bytemuck::cast_slice(&geometry.vertices))?;
+        grown |= self
+            .morph_deltas
+            .write(gpu, bytemuck::cast_slice(&geometry.morph_deltas))?;
+        grown |= self
+            .triangles
+            .write(gpu, bytemuck::cast_slice(&geometry.triangles))?;
+        grown |= self
+            .material_double_sided
+            .write(gpu, bytemuck::cast_slice(&sidedness))?;
+        grown |= self.positions.reserve(gpu, 16 * vertex_count)?;
+        grown |= self.normals.reserve(gpu, 16 * vertex_count)?;
+        grown |= self.triangle_vertices.reserve(gpu, 48 * triangle_count)?;
+        grown |= self.transforms.reserve(gpu, 48 * triangle_count)?;
+        grown |= self.triangle_flags.reserve(gpu, 4 * triangle_count)?;
+        grown |= self.triangle_bounds.reserve(gpu, 32 * triangle_count)?;
+        if grown {
+            self.groups = None;
+        }
+        self.counts = SetupParams {
+            triangle_count: triangle_count as u32,
+            vertex_count: vertex_count as u32,
+            material_count: materials.len() as u32,
+            _pad: 0,
+        };
+        self.morph_delta_count = geometry.morph_deltas.len() as u32;
+        gpu.queue
+            .write_buffer(&self.setup_params, 0, bytemuck::bytes_of(&self.counts));
+        gpu.queue.write_buffer(
+            &self.triangle_count,
+            0,
+            bytemuck::bytes_of(&self.counts.triangle_count),
+        );
+        Ok(())
+    }
+
+    /// Uploads one frame's palette and morph weights.
+    pub fn upload_frame(&mut self, gpu: &Gpu, inputs: &FrameInputs) -> GpuResult<()> {
+        let mut grown = self
+            .palette
+            .write(gpu, bytemuck::cast_slice(&inputs.palette))?;
+        grown |= self
+            .morph_weights
+            .write(gpu, bytemuck::cast_slice(&inputs.morph_weights))?;
+        if grown {
+            self.groups = None;
+        }
+        let params = DeformParams {
+            vertex_count: self.counts.vertex_count,
+            palette_len: inputs.palette.len() as u32,
+            morph_delta_count: self.morph_delta_count,
+            morph_weight_count: inputs.morph_weights.len() as u32,
+        };
+        gpu.queue
+            .write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));
+        Ok(())
+    }
+
+    fn bind_groups(&self, gpu: &Gpu) -> GpuResult<[wgpu::BindGroup; 3]> {
+        Ok([
+            self.deform.bind(
+                gpu,
+                &[
+                    ("params", &self.deform_params),
+                    ("vertices", &self.vertices.buffer),
+                    ("morph_deltas", &self.morph_deltas.buffer),
+                    ("morph_weights", &self.morph_weights.buffer),
+                    ("palette", &self.palette.buffer),
+                    ("positions_out", &self.positions.buffer),
+                    ("normals_out", &self.normals.buffer),
+                ],
+            )?,
+            self.reset_bounds
+                .bind(gpu, &[("scene_bounds", &self.scene_bounds)])?,
+            self.setup.bind(
+                gpu,
+                &[
+                    ("params", &self.setup_params),
+                    ("triangles", &self.triangles.buffer),
+                    ("positions", &self.positions.buffer),
+                    ("material_double_sided", &self.material_double_sided.buffer),
+                    ("triangle_vertices", &self.triangle_vertices.buffer),
+                    ("transforms", &self.transforms.buffer),
+                    ("triangle_flags", &self.triangle_flags.buffer),
+                    ("triangle_bounds", &self.triangle_bounds.buffer),
+                    ("scene_bounds", &self.scene_bounds),
+                ],
+            )?,
+        ])
+    }
+
+    /// Records deformation and triangle setup for the uploaded frame.
+    pub fn record(&mut self, gpu: &Gpu, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
+        if self.groups.is_none() {
+            self.groups = Some(self.bind_groups(gpu)?);
+        }
+        let [deform, reset, setup] = self.groups.as_ref().expect("bound above");
+        self.deform
+            .dispatch(pass, deform, self.counts.vertex_count.div_ceil(256));
+        self.reset_bounds.dispatch(pass, reset, 1);
+        self.setup
+            .dispatch(pass, setup, self.counts.triangle_count.div_ceil(256));
+        Ok(())
+    }
+
+    /// Triangles in the uploaded geometry.
+    pub fn triangle_count(&self) -> u32 {
+        self.counts.triangle_count
+    }
+
+    /// One u32: the triangle count, for stages that read counts from the GPU.
+    pub fn triangle_count_buffer(&self) -> &wgpu::Buffer {
+        &self.triangle_count
+    }
+
+    /// `vec4<f32>` world positions, one per vertex.
+    pub fn positions(&self) -> &wgpu::Buffer {
+        &self.positions.buffer
+    }
+
+    /// `vec4<f32>` unit world normals (zero where the vertex has none), one per vertex.
+    pub fn normals(&self) -> &wgpu::Buffer {
+        &self.normals.buffer
+    }
+
+    /// `vec4<f32>` world corners, three per triangle.
+    pub fn triangle_vertices(&self) -> &wgpu::Buffer {
+        &self.triangle_vertices.buffer
+    }
+
+    /// `TriangleTransform` (48 bytes) per triangle.
+    pub fn transforms(&self) -> &wgpu::Buffer {
+        &self.transforms.buffer
+    }
+
+    /// u32 per triangle: [`TRIANGLE_VALID`], [`TRIANGLE_DOUBLE_SIDED`].
+    pub fn triangle_flags(&self) -> &wgpu::Buffer {
+        &self.triangle_flags.buffer
+    }
+
+    /// Two `vec4<f32>` (min, max corner) per triangle.
+    pub fn triangle_bounds(&self) -> &wgpu::Buffer {
+        &self.triangle_bounds.buffer
+    }
+
+    /// Six u32 order-preserving keys of the scene bounds (min xyz, max xyz); see
+    /// [`cpu::key_to_f32`].
+    pub fn scene_bounds(&self) -> &wgpu::Buffer {
+        &self.scene_bounds
+    }
+
+    /// Reads the scene bounds back (for tests and statistics, not inside a frame).
+    pub fn read_scene_bounds(&self, gpu: &Gpu) -> GpuResult<(Vec3, Vec3)> {
+        let keys: Vec<u32> = gpu.read_buffer(&self.scene_bounds, 6)?;
+        let f = |i: usize| cpu::key_to_f32(keys[i]);
+        Ok((Vec3::new(f(0), f(1), f(2)), Vec3::new(f(3), f(4), f(5))))
+    }
+}
+
+/// Plain-Rust references of the setup pass.
+pub mod cpu {
+    use glam::Vec3;
+
+    use super::{TRIANGLE_DOUBLE_SIDED, TRIANGLE_VALID};
+    use crate::reference::TriangleTransform;
+    use crate::scene::Triangle;
+
+    /// The order-preserving u32 key of an f32 (`ordered_key` in `triangle_setup.wgsl`).
+    pub fn f32_to_key(x: f32) -> u32 {
+        let bits = x.to_bits();
+        if bits & 0x8000_0000 != 0 {
+            !bits
+        } else {
+            bits | 0x8000_0000
+        }
+    }
+
+    /// The inverse of [`f32_to_key`].
+    pub fn key_to_f32(key: u32) -> f32 {
+        f32::from_bits(if key & 0x8000_0000 != 0 {
+            key & 0x7fff_ffff
+        } else {
+            !key
+        })
+    }
+
+    /// What the setup pass computes for every triangle.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct SetupOutput {
+        /// World corners per triangle.
+        pub corners: Vec<[Vec3; 3]>,
+        /// Woop transforms.
+        pub transforms: Vec<TriangleTransform>,
+        /// Flag bits per triangle.
+        pub flags: Vec<u32>,
+        /// Min and max corner of the hittable triangles (`+inf`/`-inf` when none).
+        pub scene_bounds: (Vec3, Vec3),
+    }
+
+    /// Triangle setup from world positions, mirroring the shader.
+    pub fn setup_triangles(
+        positions: &[Vec3],
+        triangles: &[Triangle],
+        material_double_sided: &[bool],
+    ) -> SetupOutput {
+        let mut out = SetupOutput {
+            corners: Vec::with_capacity(triangles.len()),
+            transforms: Vec::with_capacity(triangles.len()),
+            flags: Vec::with_capacity(triangles.len()),
+            scene_bounds: (Vec3::INFINITY, Vec3::NEG_INFINITY),
+        };
+        for triangle in triangles {
+            let corner = |k: usize| positions.get(triangle.indices[k] as usize).copied();
+            let corners = match (corner(0), corner(1), corner(2)) {
+                (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+                _ => None,
+            };
+            let transform = corners
+                .map(|[a, b, c]| TriangleTransform::new(a, b, c))
+                .unwrap_or(TriangleTransform::NEVER_HIT);
+            let double_sided = material_double_sided.get(triangle.material as usize);
+            let valid = corners.is_some() && double_sided.is_some() && transform.is_hittable();
+            let corners = corners.unwrap_or([Vec3::ZERO; 3]);
+            if valid {
+                let (lo, hi) = &mut out.scene_bounds;
+                for c in corners {
+                    *lo = lo.min(c);
+                    *hi = hi.max(c);
+                }
+            }
+            out.flags.push(match (valid, double_sided) {
+                (true, Some(true)) => TRIANGLE_VALID | TRIANGLE_DOUBLE_SIDED,
+                (true, _) => TRIANGLE_VALID,
+                (false, _) => 0,
+            });
+            out.transforms.push(if valid {
+                transform
+            } else {
+                TriangleTransform::NEVER_HIT
+            });
+            out.corners.push(corners);
+        }
+        out
+    }
+}

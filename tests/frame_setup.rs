@@ -1,0 +1,126 @@
+//! Per-frame GPU deformation and triangle setup against the CPU references.
+
+mod common;
+
+use common::gpu;
+use glam::Vec3;
+use gridrt::frame_setup::{cpu, FrameSetup};
+use gridrt::reference::TriangleTransform;
+use gridrt::scene::{deform_vertices, Scene};
+
+fn close(a: f32, b: f32, tolerance: f32) -> bool {
+    (a - b).abs() <= tolerance * (1.0 + a.abs().max(b.abs()))
+}
+
+/// Runs the GPU setup for `scene` at `time` on `setup` and compares every output.
+fn check_frame(setup: &mut FrameSetup, scene: &Scene, time: f32) {
+    let gpu = gpu();
+    let geometry = scene.geometry_at(time);
+    let inputs = scene.frame_inputs(time);
+    setup
+        .upload_geometry(gpu, &geometry, &scene.materials)
+        .unwrap();
+    setup.upload_frame(gpu, &inputs).unwrap();
+    let mut encoder = gpu.encoder("setup");
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        setup.record(gpu, &mut pass).unwrap();
+    }
+    gpu.submit_and_wait(encoder).unwrap();
+
+    let n = geometry.vertices.len();
+    let want = deform_vertices(&geometry, &inputs);
+    let positions: Vec<[f32; 4]> = gpu.read_buffer(setup.positions(), n).unwrap();
+    let normals: Vec<[f32; 4]> = gpu.read_buffer(setup.normals(), n).unwrap();
+    for i in 0..n {
+        for axis in 0..3 {
+            assert!(
+                close(positions[i][axis], want.positions[i][axis], 1e-5),
+                "{}: vertex {i} position {:?} vs CPU {:?}",
+                scene.source.display(),
+                positions[i],
+                want.positions[i]
+            );
+            assert!(
+                (normals[i][axis] - want.normals[i][axis]).abs() < 1e-4,
+                "vertex {i} normal {:?} vs CPU {:?}",
+                normals[i],
+                want.normals[i]
+            );
+        }
+    }
+
+    // Triangle setup is checked on the GPU's own positions, so it must match closely.
+    let world: Vec<Vec3> = positions
+        .iter()
+        .map(|p| Vec3::new(p[0], p[1], p[2]))
+        .collect();
+    let sidedness: Vec<bool> = scene.materials.iter().map(|m| m.double_sided).collect();
+    let reference = cpu::setup_triangles(&world, &geometry.triangles, &sidedness);
+    let t = geometry.triangles.len();
+    let flags: Vec<u32> = gpu.read_buffer(setup.triangle_flags(), t).unwrap();
+    assert_eq!(flags, reference.flags, "triangle flags");
+    let transforms: Vec<TriangleTransform> = gpu.read_buffer(setup.transforms(), t).unwrap();
+    for (i, (g, c)) in transforms.iter().zip(&reference.transforms).enumerate() {
+        let scale = c.rows.iter().flatten().fold(0f32, |m, x| m.max(x.abs()));
+        for (x, y) in g.rows.iter().flatten().zip(c.rows.iter().flatten()) {
+            assert!(
+                (x - y).abs() <= 1e-5 * (1.0 + scale),
+                "triangle {i}: {g:?} vs CPU {c:?}"
+            );
+        }
+    }
+    let corners: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_vertices(), 3 * t).unwrap();
+    for (i, c) in reference.corners.iter().enumerate() {
+        for k in 0..3 {
+            assert_eq!(
+                Vec3::from_slice(&corners[3 * i + k][..3]),
+                c[k],
+                "triangle {i} corner {k}"
+            );
+        }
+    }
+    assert_eq!(
+        setup.read_scene_bounds(gpu).unwrap(),
+        reference.scene_bounds,
+        "scene bounds"
+    );
+}
+
+#[test]
+fn builtin_scene_frames_match_cpu() {
+    let scene = Scene::builtin();
+    let mut setup = FrameSetup::new(gpu()).unwrap();
+    // Before, during and after the fracture; reusing one setup leaves stale data behind.
+    for time in [0.0, 2.9, 3.4, 5.0, 7.9] {
+        check_frame(&mut setup, &scene, time);
+    }
+}
+
+#[test]
+fn skinned_gltf_and_obj_sequence_match_cpu() {
+    let mut setup = FrameSetup::new(gpu()).unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let skinned = Scene::load(format!("{root}/assets/gltf/animated.gltf")).unwrap();
+    for time in [0.0, 0.3, 0.75, 1.0] {
+        check_frame(&mut setup, &skinned, time);
+    }
+    let obj = Scene::load(format!("{root}/assets/obj/shapes.obj")).unwrap();
+    check_frame(&mut setup, &obj, 0.0);
+    // Back to a bigger scene: the buffers grow and rebind.
+    check_frame(&mut setup, &Scene::builtin(), 1.0);
+}
+
+#[test]
+fn order_preserving_keys_round_trip() {
+    let values = [-f32::MAX, -2.5, -0.0, 0.0, 1e-30, 3.0, f32::MAX];
+    for pair in values.windows(2) {
+        assert!(
+            cpu::f32_to_key(pair[0]) <= cpu::f32_to_key(pair[1]),
+            "{pair:?}"
+        );
+    }
+    for v in values {
+        assert_eq!(cpu::key_to_f32(cpu::f32_to_key(v)).to_bits(), v.to_bits());
+    }
+}
