@@ -43,7 +43,6 @@ mod loader_tests;
 mod material;
 mod obj;
 mod procedural;
-mod reference;
 mod toml_scene;
 
 use std::borrow::Cow;
@@ -59,7 +58,6 @@ pub use error::{SceneError, SceneWarning, SourceLocation};
 pub use geometry::{DeformVertex, Geometry, MeshRange, MorphDelta, Triangle};
 pub use light::{GpuLight, Light, LightKind};
 pub use material::{gpu_materials, GpuMaterial, Material, Texture};
-pub use reference::{closest_hit, Hit};
 
 use animation::Rig;
 
@@ -304,4 +302,25 @@ impl Scene {
             })
             .collect()
     }
+}
+
+/// The closest hit among `triangles` (all double-sided) by the crate's reference tracer.
+#[cfg(test)]
+pub(crate) fn closest_hit(
+    triangles: &[[glam::Vec3; 3]],
+    origin: glam::Vec3,
+    direction: glam::Vec3,
+    t_min: f32,
+) -> Option<crate::reference::RayHit> {
+    let set = crate::reference::TriangleSet::new(triangles, &vec![true; triangles.len()])
+        .expect("one flag per triangle");
+    let hit = crate::reference::brute_force::closest_hit(
+        &set,
+        origin,
+        direction,
+        t_min,
+        f32::INFINITY,
+        crate::reference::CullMode::None,
+    );
+    hit.is_hit().then_some(hit)
 }
