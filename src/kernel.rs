@@ -233,6 +233,18 @@ impl Kernel {
         pass.dispatch_workgroups(x, y, z);
     }
 
+    /// Records a dispatch of an explicit workgroup grid (each dimension at most 65535).
+    pub fn dispatch_grid(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        [x, y, z]: [u32; 3],
+    ) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups(x, y, z);
+    }
+
     /// Records a dispatch whose workgroup counts (three u32) are read from `args` at `offset`.
     pub fn dispatch_indirect(
         &self,

@@ -85,6 +85,33 @@ crate::impl_gpu_struct!(
     "TriangleTransform",
     [rows]
 );
+crate::impl_gpu_struct!(crate::reference::RayHit, "RayHit", [t, triangle, u, v]);
+crate::impl_gpu_struct!(
+    crate::scene::GpuCamera,
+    "GpuCamera",
+    [eye, tan_half_fov, right, aspect, up, width, forward, height]
+);
+crate::impl_gpu_struct!(
+    crate::scene::GpuLight,
+    "GpuLight",
+    [position, kind, direction, range, color, intensity, cos_inner, cos_outer, _padding]
+);
+crate::impl_gpu_struct!(
+    crate::scene::GpuMaterial,
+    "GpuMaterial",
+    [
+        base_color,
+        texture,
+        specular,
+        shininess,
+        mirror,
+        transmission,
+        emission,
+        ior,
+        double_sided,
+        _padding
+    ]
+);
 
 /// Every struct shared with WGSL; the layout test checks each against the shaders.
 pub fn all_gpu_structs() -> Vec<StructLayout> {
@@ -98,5 +125,11 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::scene::MorphDelta>(),
         StructLayout::of::<crate::scene::Triangle>(),
         StructLayout::of::<crate::reference::TriangleTransform>(),
+        StructLayout::of::<crate::reference::RayHit>(),
+        StructLayout::of::<crate::scene::GpuCamera>(),
+        StructLayout::of::<crate::scene::GpuLight>(),
+        StructLayout::of::<crate::scene::GpuMaterial>(),
+        StructLayout::of::<crate::render::ShadeParams>(),
+        StructLayout::of::<crate::render::TextureInfo>(),
     ]
 }

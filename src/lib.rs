@@ -34,6 +34,7 @@ pub mod kernel;
 pub mod layout;
 pub mod primitives;
 pub mod reference;
+pub mod render;
 pub mod scene;
 pub mod shader;
 pub mod timing;

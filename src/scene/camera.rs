@@ -43,7 +43,7 @@ pub struct CameraBasis {
 /// `{ eye: vec3<f32>, tan_half_fov: f32, right: vec3<f32>, aspect: f32, up: vec3<f32>,
 /// width: u32, forward: vec3<f32>, height: u32 }`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuCamera {
     /// Ray origin.
     pub eye: [f32; 3],

@@ -39,7 +39,7 @@ pub struct Light {
 /// `{ position: vec3<f32>, kind: u32, direction: vec3<f32>, range: f32, color: vec3<f32>,
 /// intensity: f32, cos_inner: f32, cos_outer: f32, _padding: vec2<f32> }`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLight {
     /// World position.
     pub position: [f32; 3],

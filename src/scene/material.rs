@@ -94,7 +94,7 @@ impl Material {
 /// mirror: vec3<f32>, transmission: f32, emission: vec3<f32>, ior: f32, double_sided: u32,
 /// _padding0: u32, _padding1: u32, _padding2: u32 }`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuMaterial {
     /// Diffuse / base colour.
     pub base_color: [f32; 3],

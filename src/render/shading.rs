@@ -1,0 +1,266 @@
+//! The shading pass (`shaders/shade.wgsl`) and its CPU mirror.
+
+use std::sync::Arc;
+
+use crate::error::GpuResult;
+use crate::frame_setup::FrameSetup;
+use crate::gpu::Gpu;
+use crate::kernel::Kernel;
+use crate::scene::{
+    gpu_materials, Camera, GpuCamera, GpuLight, GpuMaterial, Light, Material, Texture,
+};
+
+crate::gpu_struct! {
+    /// Per-frame parameters of `shaders/shade.wgsl`.
+    pub struct ShadeParams {
+        pub background: [f32; 3],
+        pub light_count: u32,
+        pub ambient: [f32; 3],
+        pub exposure: f32,
+        pub triangle_count: u32,
+        pub material_count: u32,
+        pub texture_count: u32,
+        pub vertex_count: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// Where one texture's texels start in the packed texel buffer.
+    pub struct TextureInfo {
+        pub offset: u32,
+        pub width: u32,
+        pub height: u32,
+        pub _pad: u32,
+    }
+}
+
+/// Lighting constants of the shading pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShadingOptions {
+    /// Linear radiance of rays that hit nothing.
+    pub background: [f32; 3],
+    /// Ambient irradiance term, multiplied by the albedo.
+    pub ambient: [f32; 3],
+    /// Scale applied to radiance before tonemapping.
+    pub exposure: f32,
+}
+
+impl Default for ShadingOptions {
+    fn default() -> Self {
+        ShadingOptions {
+            background: [0.02, 0.02, 0.03],
+            ambient: [0.03, 0.03, 0.03],
+            exposure: 1.0,
+        }
+    }
+}
+
+/// Buffers and kernel of the shading pass.
+pub struct Shading {
+    kernel: Kernel,
+    params: wgpu::Buffer,
+    camera: wgpu::Buffer,
+    materials: wgpu::Buffer,
+    lights: wgpu::Buffer,
+    light_capacity: usize,
+    textures: wgpu::Buffer,
+    texels: wgpu::Buffer,
+    radiance: wgpu::Buffer,
+    rgba8: wgpu::Buffer,
+    counts: ShadeParams,
+    width: u32,
+    height: u32,
+}
+
+impl Shading {
+    /// Output buffers for `width x height` pixels.
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> GpuResult<Self> {
+        let pixels = u64::from(width) * u64::from(height);
+        let none = wgpu::BufferUsages::empty();
+        Ok(Shading {
+            kernel: Kernel::new(gpu, "shade.wgsl", "shade", &[])?,
+            params: gpu.uniform("shade params", &ShadeParams::default()),
+            camera: gpu.uniform("camera", &GpuCamera::default()),
+            materials: gpu.upload("materials", &[GpuMaterial::default()], none)?,
+            lights: gpu.upload("lights", &[GpuLight::default()], none)?,
+            light_capacity: 1,
+            textures: gpu.upload("textures", &[TextureInfo::default()], none)?,
+            texels: gpu.storage_buffer("texels", 4, none)?,
+            radiance: gpu.storage_buffer("radiance", 16 * pixels, none)?,
+            rgba8: gpu.storage_buffer("rgba8", 4 * pixels, none)?,
+            counts: ShadeParams::default(),
+            width,
+            height,
+        })
+    }
+
+    /// Uploads materials and their textures; call when the scene changes.
+    pub fn upload_materials(&mut self, gpu: &Gpu, materials: &[Material]) -> GpuResult<()> {
+        let (gpu_list, textures) = gpu_materials(materials);
+        let none = wgpu::BufferUsages::empty();
+        if !gpu_list.is_empty() {
+            self.materials = gpu.upload("materials", &gpu_list, none)?;
+        }
+        let (infos, texels) = pack_textures(&textures);
+        if !infos.is_empty() {
+            self.textures = gpu.upload("textures", &infos, none)?;
+            self.texels = gpu.upload("texels", &texels, none)?;
+        }
+        self.counts.material_count = gpu_list.len() as u32;
+        self.counts.texture_count = infos.len() as u32;
+        Ok(())
+    }
+
+    /// Uploads the frame's camera and lights.
+    pub fn upload_frame(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        lights: &[Light],
+        options: &ShadingOptions,
+        triangle_count: u32,
+        vertex_count: u32,
+    ) -> GpuResult<()> {
+        let gpu_lights: Vec<GpuLight> = lights.iter().map(Light::to_gpu).collect();
+        if gpu_lights.len() > self.light_capacity {
+            self.lights = gpu.upload("lights", &gpu_lights, wgpu::BufferUsages::empty())?;
+            self.light_capacity = gpu_lights.len();
+        } else if !gpu_lights.is_empty() {
+            gpu.queue
+                .write_buffer(&self.lights, 0, bytemuck::cast_slice(&gpu_lights));
+        }
+        self.counts = ShadeParams {
+            background: options.background,
+            light_count: gpu_lights.len() as u32,
+            ambient: options.ambient,
+            exposure: options.exposure,
+            triangle_count,
+            vertex_count,
+            ..self.counts
+        };
+        gpu.queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&self.counts));
+        let camera = camera.with_resolution(self.width, self.height).to_gpu();
+        gpu.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&camera));
+        Ok(())
+    }
+
+    /// Records the shading of `hits` (one `RayHit` per pixel).
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        hits: &wgpu::Buffer,
+        geometry: &FrameSetup,
+        rest_vertices: &wgpu::Buffer,
+        triangles: &wgpu::Buffer,
+    ) -> GpuResult<()> {
+        let group = self.kernel.bind(
+            gpu,
+            &[
+                ("params", &self.params),
+                ("camera", &self.camera),
+                ("hits", hits),
+                ("triangles", triangles),
+                ("rest_vertices", rest_vertices),
+                ("normals", geometry.normals()),
+                ("triangle_vertices", geometry.triangle_vertices()),
+                ("materials", &self.materials),
+                ("lights", &self.lights),
+                ("textures", &self.textures),
+                ("texels", &self.texels),
+                ("radiance_out", &self.radiance),
+                ("rgba8_out", &self.rgba8),
+            ],
+        )?;
+        self.kernel.dispatch_grid(
+            pass,
+            &group,
+            [self.width.div_ceil(8), self.height.div_ceil(8), 1],
+        );
+        Ok(())
+    }
+
+    /// `vec4<f32>` linear radiance per pixel.
+    pub fn radiance(&self) -> &wgpu::Buffer {
+        &self.radiance
+    }
+
+    /// Packed RGBA8 sRGB per pixel.
+    pub fn rgba8(&self) -> &wgpu::Buffer {
+        &self.rgba8
+    }
+}
+
+/// Every texture's RGBA8 texels in one u32 array, with where each starts.
+fn pack_textures(textures: &[Arc<Texture>]) -> (Vec<TextureInfo>, Vec<u32>) {
+    let mut infos = Vec::with_capacity(textures.len());
+    let mut texels = Vec::new();
+    for texture in textures {
+        infos.push(TextureInfo {
+            offset: texels.len() as u32,
+            width: texture.width.max(1),
+            height: texture.height.max(1),
+            _pad: 0,
+        });
+        texels.extend(
+            texture
+                .rgba8
+                .chunks_exact(4)
+                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
+        );
+        // A texture with no texels still gets one, so sampling stays in bounds.
+        if texture.rgba8.len() < 4 {
+            texels.push(u32::MAX);
+        }
+    }
+    (infos, texels)
+}
+
+/// Plain-Rust mirror of the shading math, for analytic tests.
+pub mod cpu {
+    use glam::Vec3;
+
+    use crate::scene::LightKind;
+
+    /// Irradiance at `point` with unit `normal` from one light, per the shader's
+    /// `light_attenuation` (inverse square, range window, smooth spot cone).
+    pub fn irradiance(light: &crate::scene::Light, point: Vec3, normal: Vec3) -> Vec3 {
+        let offset = light.position - point;
+        let distance = offset.length();
+        let to_light = offset / distance;
+        let cosine = normal.dot(to_light);
+        if cosine <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let mut attenuation = 1.0 / (distance * distance);
+        if let Some(range) = light.range.filter(|&r| r > 0.0) {
+            attenuation *= (1.0 - (distance / range).powi(4)).clamp(0.0, 1.0);
+        }
+        if let LightKind::Spot {
+            inner_cone,
+            outer_cone,
+        } = light.kind
+        {
+            let cos_angle = -light.direction.dot(to_light);
+            let scale = 1.0 / (inner_cone.cos() - outer_cone.cos()).max(1e-4);
+            let cone = ((cos_angle - outer_cone.cos()) * scale).clamp(0.0, 1.0);
+            attenuation *= cone * cone;
+        }
+        Vec3::from(light.color) * (light.intensity * cosine * attenuation)
+    }
+
+    /// Outgoing radiance of a Lambertian surface of albedo `albedo` under `lights`.
+    pub fn lambertian_radiance(
+        albedo: Vec3,
+        emission: Vec3,
+        ambient: Vec3,
+        lights: &[crate::scene::Light],
+        point: Vec3,
+        normal: Vec3,
+    ) -> Vec3 {
+        let irradiance: Vec3 = lights.iter().map(|l| irradiance(l, point, normal)).sum();
+        emission + albedo * (irradiance / std::f32::consts::PI + ambient)
+    }
+}
