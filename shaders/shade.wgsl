@@ -2,7 +2,7 @@
 // (inverse-square falloff, glTF KHR_lights_punctual range window and smooth cone falloff),
 // diffuse textures sampled with UVs, smooth vertex normals where given, emission and a small
 // ambient term. Writes linear HDR radiance and the tonemapped sRGB RGBA8 image. One
-// invocation per pixel. CPU mirror: `render::shading::cpu::shade_pixel`.
+// invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/vector.wgsl"

@@ -2,4 +2,4 @@
 
 mod shading;
 
-pub use shading::{cpu as shading_cpu, ShadeParams, Shading, ShadingOptions, TextureInfo};
+pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};

@@ -1,0 +1,174 @@
+//! The shading pass against closed-form radiance (a Lambertian plane under a point light and
+//! under a spotlight), with primary hits from the CPU reference tracer.
+
+mod common;
+
+use common::gpu;
+use glam::Vec3;
+use gridrt::frame_setup::FrameSetup;
+use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::render::{Shading, ShadingOptions};
+use gridrt::scene::Scene;
+
+const SIZE: u32 = 48;
+
+fn plane_scene(light: &str) -> Scene {
+    let toml = format!(
+        r#"
+[camera]
+eye = [0, 6, 0]
+target = [0, 0, 0]
+up = [0, 0, -1]
+fov_degrees = 60
+width = {SIZE}
+height = {SIZE}
+
+[[materials]]
+name = "matte"
+base_color = [0.5, 0.25, 0.75]
+
+[[lights]]
+{light}
+
+[[objects]]
+name = "floor"
+plane = {{ size = [20, 20], subdivisions = 3 }}
+material = "matte"
+"#
+    );
+    let dir = std::env::temp_dir().join(format!("gridrt-shading-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("plane-{}.toml", light.len()));
+    std::fs::write(&path, toml).unwrap();
+    Scene::load(&path).unwrap()
+}
+
+/// GPU radiance per pixel and the CPU hit it shaded.
+fn shade(scene: &Scene) -> (Vec<[f32; 4]>, Vec<RayHit>, Vec<(Vec3, Vec3)>) {
+    let gpu = gpu();
+    let inputs = scene.frame_inputs(0.0);
+    let camera = inputs.camera.with_resolution(SIZE, SIZE);
+    let triangles = scene.world_triangles(0.0);
+    let set = TriangleSet::new(&triangles, &vec![true; triangles.len()]).unwrap();
+    let bvh = Bvh::build(&set);
+    let mut rays = Vec::new();
+    let hits: Vec<RayHit> = (0..SIZE * SIZE)
+        .map(|i| {
+            let (o, d) = camera.ray(i % SIZE, i / SIZE);
+            rays.push((o, d));
+            bvh.closest_hit(o, d, 0.0, f32::INFINITY, CullMode::None)
+        })
+        .collect();
+    let mut setup = FrameSetup::new(gpu).unwrap();
+    setup
+        .upload_geometry(gpu, &scene.geometry, &scene.materials)
+        .unwrap();
+    setup.upload_frame(gpu, &inputs).unwrap();
+    let mut shading = Shading::new(gpu, SIZE, SIZE).unwrap();
+    shading.upload_materials(gpu, &scene.materials).unwrap();
+    let options = ShadingOptions {
+        ambient: [0.0; 3],
+        ..Default::default()
+    };
+    let vertex_count = scene.geometry.vertices.len() as u32;
+    shading
+        .upload_frame(
+            gpu,
+            &camera,
+            &inputs.lights,
+            &options,
+            setup.triangle_count(),
+            vertex_count,
+        )
+        .unwrap();
+    let hit_buffer = gpu
+        .upload("hits", &hits, wgpu::BufferUsages::empty())
+        .unwrap();
+    let rest = gpu
+        .upload(
+            "rest",
+            &scene.geometry.vertices,
+            wgpu::BufferUsages::empty(),
+        )
+        .unwrap();
+    let tris = gpu
+        .upload(
+            "tris",
+            &scene.geometry.triangles,
+            wgpu::BufferUsages::empty(),
+        )
+        .unwrap();
+    let mut encoder = gpu.encoder("shade");
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        setup.record(gpu, &mut pass).unwrap();
+        shading
+            .record(gpu, &mut pass, &hit_buffer, &setup, &rest, &tris)
+            .unwrap();
+    }
+    gpu.submit_and_wait(encoder).unwrap();
+    let radiance = gpu
+        .read_buffer(shading.radiance(), (SIZE * SIZE) as usize)
+        .unwrap();
+    (radiance, hits, rays)
+}
+
+fn check_against(scene: &Scene, closed_form: impl Fn(Vec3) -> Vec3) {
+    let (radiance, hits, rays) = shade(scene);
+    let mut lit = 0;
+    for (i, hit) in hits.iter().enumerate() {
+        assert!(hit.is_hit(), "pixel {i} sees the plane");
+        let (o, d) = rays[i];
+        let point = o + hit.t * d;
+        let want = closed_form(point);
+        let got = Vec3::from_slice(&radiance[i][..3]);
+        assert!(
+            (got - want).abs().max_element() <= 2e-3 * (1.0 + want.max_element()),
+            "pixel {i} at {point}: GPU {got}, closed form {want}"
+        );
+        lit += usize::from(want.max_element() > 0.0);
+    }
+    assert!(lit > 0, "some pixels are lit");
+}
+
+#[test]
+fn lambertian_plane_under_a_point_light() {
+    let height = 2.0;
+    let intensity = 10.0;
+    let scene = plane_scene(&format!(
+        r#"name = "bulb"
+kind = "point"
+position = [0.5, {height}, -0.25]
+intensity = {intensity}"#
+    ));
+    let albedo = Vec3::new(0.5, 0.25, 0.75);
+    check_against(&scene, |p| {
+        let to_light = Vec3::new(0.5, height, -0.25) - p;
+        let d = to_light.length();
+        // L = albedo/pi * I * cos(theta) / d^2 with cos(theta) = height / d.
+        albedo / std::f32::consts::PI * intensity * (height / d) / (d * d)
+    });
+}
+
+#[test]
+fn lambertian_plane_under_a_spotlight() {
+    let scene = plane_scene(
+        r#"name = "spot"
+kind = "spot"
+position = [0, 3, 0]
+direction = [0, -1, 0]
+intensity = 20
+inner_cone_degrees = 10
+outer_cone_degrees = 30"#,
+    );
+    let albedo = Vec3::new(0.5, 0.25, 0.75);
+    let (inner, outer) = (10f32.to_radians().cos(), 30f32.to_radians().cos());
+    check_against(&scene, |p| {
+        let to_light = Vec3::new(0.0, 3.0, 0.0) - p;
+        let d = to_light.length();
+        let cos_theta = 3.0 / d;
+        // glTF KHR_lights_punctual smooth cone: the angle to the axis is theta itself.
+        let cone = ((cos_theta - outer) / (inner - outer)).clamp(0.0, 1.0);
+        albedo / std::f32::consts::PI * 20.0 * cos_theta * cone * cone / (d * d)
+    });
+}
