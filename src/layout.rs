@@ -55,5 +55,12 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
     vec![
         StructLayout::of::<crate::primitives::ScanLevel>(),
         StructLayout::of::<crate::primitives::SortPass>(),
+        StructLayout::of::<crate::reference::TriangleTransform>(),
+        StructLayout::of::<crate::reference::RayHit>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuCamera>(),
+        StructLayout::of::<crate::camera_grid::gpu::GridConfig>(),
+        StructLayout::of::<crate::camera_grid::gpu::SliceBounds>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuCellSpan>(),
     ]
 }

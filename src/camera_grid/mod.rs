@@ -29,9 +29,11 @@
 //! re-checks facing with the exact test. So the grid trace returns
 //! bit-for-bit the closest hit the BVH returns for the same ray.
 
+pub mod gpu;
 pub mod projection;
 pub mod stages;
 
+pub use gpu::{GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs};
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
 };

@@ -1,0 +1,216 @@
+// Camera grid build, per-triangle stages (CPU model: `camera_grid::CameraGrid::build`):
+// `begin_frame` checks the triangle count and resets the frame's counters, `bin_triangles`
+// culls, clips and bounds each triangle and reduces the depth extent with atomics,
+// `finish_depth_extent` turns the extent into the slice layout, `count_pairs` takes each
+// triangle's cell span and pair count, and (after the scan of the counts) `prepare_pairs`
+// checks the pair total against capacity and sizes the per-pair dispatches.
+
+#import "shared/dispatch.wgsl"
+#import "shared/intersect.wgsl"
+#import "shared/projection.wgsl"
+#import "shared/camera_grid.wgsl"
+
+// Rounding margins of the CPU model (`camera_grid` module docs).
+const PIXEL_PAD: f32 = 0.01;
+const PIXEL_PAD_RELATIVE: f32 = 1e-5;
+const DEPTH_PAD_RELATIVE: f32 = 1e-4;
+const BACK_FACE_MARGIN: f32 = 1e-4;
+
+// Words of `build_atomics`.
+const DEPTH_MIN_BITS: u32 = 0u;
+const DEPTH_MAX_BITS: u32 = 1u;
+const PAIR_TOTAL: u32 = 2u;
+const PAIR_TOTAL_WRAPPED: u32 = 3u;
+
+@group(0) @binding(0) var<uniform> camera: GpuCamera;
+@group(0) @binding(1) var<uniform> config: GridConfig;
+@group(0) @binding(2) var<storage, read> triangle_count: array<u32>;
+@group(0) @binding(3) var<storage, read> vertices: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
+// Word 0: the frame's triangle count once checked against capacity (the scan's length).
+@group(0) @binding(5) var<storage, read_write> triangle_len: array<u32>;
+@group(0) @binding(6) var<storage, read_write> build_atomics: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read_write> overflow: array<u32>;
+@group(0) @binding(8) var<storage, read_write> counters: array<atomic<u32>>;
+@group(0) @binding(9) var<storage, read_write> dispatch_args: array<u32>;
+@group(0) @binding(10) var<storage, read_write> footprints: array<GpuFootprint>;
+@group(0) @binding(11) var<storage, read_write> slice_bounds: SliceBounds;
+@group(0) @binding(12) var<storage, read_write> spans: array<GpuCellSpan>;
+@group(0) @binding(13) var<storage, read_write> pair_counts: array<u32>;
+// Word 0: pairs to emit, sort and scan for cell ranges (0 after an overflow).
+@group(0) @binding(14) var<storage, read_write> pair_len: array<u32>;
+
+fn write_dispatch(offset: u32, workgroups: u32) {
+    let args = fold_dispatch(workgroups);
+    dispatch_args[offset] = args.x;
+    dispatch_args[offset + 1u] = args.y;
+    dispatch_args[offset + 2u] = args.z;
+}
+
+@compute @workgroup_size(1)
+fn begin_frame() {
+    var n = triangle_count[0];
+    overflow[OVERFLOW_PAIRS] = 0u;
+    overflow[OVERFLOW_TRIANGLES] = 0u;
+    if n > config.triangle_capacity {
+        overflow[OVERFLOW_TRIANGLES] = n;
+        n = 0u;
+    }
+    triangle_len[0] = n;
+    atomicStore(&build_atomics[DEPTH_MIN_BITS], bitcast<u32>(f32_infinity()));
+    atomicStore(&build_atomics[DEPTH_MAX_BITS], 0u);
+    atomicStore(&build_atomics[PAIR_TOTAL], 0u);
+    atomicStore(&build_atomics[PAIR_TOTAL_WRAPPED], 0u);
+    for (var i = 0u; i < 4u; i++) {
+        atomicStore(&counters[i], 0u);
+    }
+    write_dispatch(DISPATCH_PER_TRIANGLE, div_ceil(n, GROUP_SIZE));
+}
+
+fn padded_depth_min(f: GpuFootprint) -> f32 {
+    return f.depth_min - DEPTH_PAD_RELATIVE * abs(f.depth_min);
+}
+
+fn padded_depth_max(f: GpuFootprint) -> f32 {
+    return f.depth_max + DEPTH_PAD_RELATIVE * abs(f.depth_max);
+}
+
+// `bin_triangle` of the CPU model: the footprint, or binned = 0 if the triangle is never hit,
+// a clear back face of a single-sided triangle, behind the near clip or off screen.
+fn bin_triangle(id: u32) -> GpuFootprint {
+    let none = empty_footprint();
+    let flags = triangle_flags[id];
+    if (flags & TRIANGLE_VALID) == 0u {
+        return none;
+    }
+    let v = array<vec3<f32>, 3>(vertices[3u * id].xyz, vertices[3u * id + 1u].xyz, vertices[3u * id + 2u].xyz);
+    if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
+        let eye = camera.eye;
+        let n = cross3(v[1] - v[0], v[2] - v[0]);
+        var farthest_squared = 0.0;
+        for (var i = 0u; i < 3u; i++) {
+            farthest_squared = max(farthest_squared, dot3(v[i] - eye, v[i] - eye));
+        }
+        if dot3(n, v[0] - eye) > BACK_FACE_MARGIN * sqrt(dot3(n, n)) * sqrt(farthest_squared) {
+            return none;
+        }
+    }
+    let f = projection_footprint(camera, v, config.near_clip);
+    if f.binned == 0u {
+        return none;
+    }
+    let well_formed = f.x_min <= f.x_max && f.y_min <= f.y_max && f.depth_min <= f.depth_max
+        && f.depth_max >= config.near_clip;
+    let width = f32(camera.width);
+    let height = f32(camera.height);
+    let on_screen = f.x_max >= 0.0 && f.x_min <= width && f.y_max >= 0.0 && f.y_min <= height;
+    if !(well_formed && on_screen) {
+        return none;
+    }
+    return f;
+}
+
+@compute @workgroup_size(GROUP_SIZE)
+fn bin_triangles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if id >= triangle_len[0] {
+        return;
+    }
+    let f = bin_triangle(id);
+    footprints[id] = f;
+    if f.binned != 0u {
+        // Padded depths are positive (depth_min >= near_clip > 0), and positive floats order
+        // like their bit patterns.
+        atomicMin(&build_atomics[DEPTH_MIN_BITS], bitcast<u32>(padded_depth_min(f)));
+        atomicMax(&build_atomics[DEPTH_MAX_BITS], bitcast<u32>(padded_depth_max(f)));
+    }
+}
+
+// `depth_extent` + `SliceLayout::new`: near clamped to near_clip; the scale is computed once
+// here, so binning and tracing slice with the same value.
+@compute @workgroup_size(1)
+fn finish_depth_extent() {
+    let max_bits = atomicLoad(&build_atomics[DEPTH_MAX_BITS]);
+    if max_bits == 0u {
+        slice_bounds = SliceBounds(0.0, 0.0, 0.0, 0u);
+        return;
+    }
+    let near = max(bitcast<f32>(atomicLoad(&build_atomics[DEPTH_MIN_BITS])), config.near_clip);
+    let far = bitcast<f32>(max_bits);
+    var scale: f32;
+    if config.spacing == SPACING_UNIFORM {
+        scale = f32(config.slices) / (far - near);
+    } else {
+        scale = f32(config.slices) / log(far / near);
+    }
+    slice_bounds = SliceBounds(near, far, scale, 1u);
+}
+
+fn pixel_pad(v: f32) -> f32 {
+    return PIXEL_PAD + PIXEL_PAD_RELATIVE * abs(v);
+}
+
+// First and last tile of a padded screen interval, clamped in float before converting.
+fn tile_range(lo: f32, hi: f32, tile_count: u32) -> vec2<u32> {
+    let s = f32(config.tile_size);
+    let limit = f32(tile_count) * s;
+    let lo_clamped = min(max(lo - pixel_pad(lo), 0.0), limit);
+    let hi_clamped = min(max(hi + pixel_pad(hi), 0.0), limit);
+    return vec2<u32>(
+        min(u32(floor(lo_clamped / s)), tile_count - 1u),
+        min(u32(floor(hi_clamped / s)), tile_count - 1u),
+    );
+}
+
+@compute @workgroup_size(GROUP_SIZE)
+fn count_pairs(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if id >= triangle_len[0] {
+        return;
+    }
+    let f = footprints[id];
+    let bounds = slice_bounds;
+    if f.binned == 0u || bounds.visible == 0u {
+        pair_counts[id] = 0u;
+        return;
+    }
+    let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
+    let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
+    let s0 = slice_of(config, bounds, padded_depth_min(f));
+    let s1 = slice_of(config, bounds, padded_depth_max(f));
+    spans[id] = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, s0, s1, 0u, 0u);
+    // At most cell_count, which fits u32.
+    let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u) * (s1 - s0 + 1u);
+    pair_counts[id] = count;
+    atomicAdd(&counters[COUNTER_BINNED_TRIANGLES], 1u);
+    // A wrapping add means the true total is at least 2^32: the pair indices would not fit.
+    let before = atomicAdd(&build_atomics[PAIR_TOTAL], count);
+    if before + count < before {
+        atomicStore(&build_atomics[PAIR_TOTAL_WRAPPED], 1u);
+    }
+}
+
+// After the scan: the pair total against capacity (recorded in `overflow`, then nothing is
+// emitted) and the per-pair dispatch size.
+@compute @workgroup_size(1)
+fn prepare_pairs() {
+    var total = atomicLoad(&build_atomics[PAIR_TOTAL]);
+    if atomicLoad(&build_atomics[PAIR_TOTAL_WRAPPED]) != 0u {
+        overflow[OVERFLOW_PAIRS] = 0xffffffffu;
+        total = 0u;
+    } else if total > config.pair_capacity {
+        overflow[OVERFLOW_PAIRS] = total;
+        total = 0u;
+    }
+    pair_len[0] = total;
+    atomicStore(&counters[COUNTER_PAIRS], total);
+    write_dispatch(DISPATCH_PER_PAIR, div_ceil(total, GROUP_SIZE));
+}

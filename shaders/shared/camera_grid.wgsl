@@ -1,0 +1,78 @@
+// Parameters and helpers shared by the camera-grid stages (`camera_grid::gpu`). Mirrors the
+// CPU model in `camera_grid`: cell key (tile_y * tiles_x + tile_x) * slices + slice, slices
+// between the binned geometry's near and far depth.
+
+const SPACING_UNIFORM: u32 = 0u;
+const SPACING_GEOMETRIC: u32 = 1u;
+
+struct GridConfig {
+    tiles_x: u32,
+    tiles_y: u32,
+    slices: u32,
+    tile_size: u32,
+    // Tracing workgroups cover tiles_per_group x tiles_per_group tiles.
+    tiles_per_group: u32,
+    groups_x: u32,
+    groups_y: u32,
+    spacing: u32,
+    near_clip: f32,
+    triangle_capacity: u32,
+    pair_capacity: u32,
+    cell_count: u32,
+}
+
+// The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.
+struct SliceBounds {
+    near: f32,
+    far: f32,
+    scale: f32,
+    visible: u32,
+}
+
+// Inclusive tile and slice ranges of one binned triangle (`CellSpan`).
+struct GpuCellSpan {
+    tile_x0: u32,
+    tile_x1: u32,
+    tile_y0: u32,
+    tile_y1: u32,
+    slice0: u32,
+    slice1: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Words of the `counters` buffer (`BuildStats` order).
+const COUNTER_BINNED_TRIANGLES: u32 = 0u;
+const COUNTER_PAIRS: u32 = 1u;
+const COUNTER_NON_EMPTY_CELLS: u32 = 2u;
+const COUNTER_LARGEST_CELL: u32 = 3u;
+
+// Words of the `overflow` buffer: what a frame asked for beyond capacity (0: it fitted).
+const OVERFLOW_PAIRS: u32 = 0u;
+const OVERFLOW_TRIANGLES: u32 = 1u;
+
+// Offsets (in u32) of the indirect dispatch arguments.
+const DISPATCH_PER_TRIANGLE: u32 = 0u;
+const DISPATCH_PER_PAIR: u32 = 3u;
+
+const GROUP_SIZE: u32 = 256u;
+
+fn cell_key(config: GridConfig, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
+    return (tile_y * config.tiles_x + tile_x) * config.slices + slice;
+}
+
+// `SliceLayout::slice_of`: the slice holding `depth`, clamped to [0, slices - 1]; binning
+// and the trace's stopping test both call it.
+fn slice_of(config: GridConfig, bounds: SliceBounds, depth: f32) -> u32 {
+    var position: f32;
+    if config.spacing == SPACING_UNIFORM {
+        position = (depth - bounds.near) * bounds.scale;
+    } else {
+        position = log(depth / bounds.near) * bounds.scale;
+    }
+    let last = f32(config.slices - 1u);
+    if position > 0.0 {
+        return u32(floor(min(position, last)));
+    }
+    return 0u;
+}

@@ -1,0 +1,765 @@
+//! The camera grid on the GPU: the stages of [`super::CameraGrid`] as WGSL kernels, built every
+//! frame with no CPU readback, and the tile tracer.
+//!
+//! Per frame ([`GpuCameraGrid::record_frame`]), in one compute pass:
+//!
+//! 1. `camera_grid_bin.wgsl`: `begin_frame` (triangle count against capacity, counter reset),
+//!    `bin_triangles` (cull, near clip, footprint, depth extent by atomic min/max on the f32
+//!    bits), `finish_depth_extent` (slice layout), `count_pairs` (cell span and pair count);
+//! 2. [`Scan`] of the pair counts; `prepare_pairs` (pair total against capacity, dispatch
+//!    sizes);
+//! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts);
+//! 4. [`RadixSort`] on the `ceil(log2(cell_count))` key bits;
+//! 5. `camera_grid_cells.wgsl`: cell ranges by boundary detection, counters;
+//! 6. `camera_grid_trace.wgsl`: the tile tracer.
+//!
+//! Counts chain through GPU buffers and indirect dispatch. A frame that needs more triangles
+//! or pairs than the capacities records what it needed in the overflow buffer and builds an
+//! empty grid; [`GpuCameraGrid::grow_if_overflowed`] reads that after the frame, grows, and the
+//! caller redoes the frame. Outputs are bit-identical to the CPU model for the same inputs.
+
+use super::{BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, SliceSpacing};
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+use crate::kernel::Kernel;
+use crate::primitives::{RadixSort, Scan};
+use crate::reference::{RayHit, TriangleSet, TriangleTransform};
+
+/// `triangle_flags` bit: the triangle may be hit from behind.
+pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
+/// `triangle_flags` bit: the triangle is valid and hittable (finite, non-degenerate).
+pub const TRIANGLE_VALID: u32 = 2;
+
+/// The most tiles per side of a tracing workgroup (`MAX_GROUP_TILES` = 16 in the shader).
+pub const MAX_TILES_PER_GROUP: u32 = 4;
+
+/// Invocations of the per-element kernels (`GROUP_SIZE` in `shaders/shared/camera_grid.wgsl`).
+const GROUP_SIZE: u32 = 256;
+
+crate::gpu_struct! {
+    /// The projection uniform (`shaders/shared/projection.wgsl`).
+    pub struct GpuCamera {
+        pub eye: [f32; 3],
+        pub projection_kind: u32,
+        pub forward: [f32; 3],
+        pub tan_half_fov_y: f32,
+        pub right: [f32; 3],
+        pub width: u32,
+        pub up: [f32; 3],
+        pub height: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// Fixed grid parameters (`shaders/shared/camera_grid.wgsl`).
+    pub struct GridConfig {
+        pub tiles_x: u32,
+        pub tiles_y: u32,
+        pub slices: u32,
+        pub tile_size: u32,
+        pub tiles_per_group: u32,
+        pub groups_x: u32,
+        pub groups_y: u32,
+        pub spacing: u32,
+        pub near_clip: f32,
+        pub triangle_capacity: u32,
+        pub pair_capacity: u32,
+        pub cell_count: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// The frame's slice layout, written on the GPU (`SliceLayout`; `visible` = 0 when
+    /// nothing was binned).
+    pub struct SliceBounds {
+        pub near: f32,
+        pub far: f32,
+        pub scale: f32,
+        pub visible: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// A triangle's footprint as binned on the GPU (`binned` = 0: culled).
+    pub struct GpuFootprint {
+        pub x_min: f32,
+        pub x_max: f32,
+        pub y_min: f32,
+        pub y_max: f32,
+        pub depth_min: f32,
+        pub depth_max: f32,
+        pub binned: u32,
+        pub _pad: u32,
+    }
+}
+
+crate::gpu_struct! {
+    /// A binned triangle's inclusive tile and slice ranges (`CellSpan`).
+    pub struct GpuCellSpan {
+        pub tile_x0: u32,
+        pub tile_x1: u32,
+        pub tile_y0: u32,
+        pub tile_y1: u32,
+        pub slice0: u32,
+        pub slice1: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
+}
+
+/// A projection the GPU grid can be built for. The shader dispatches on the kind, so a
+/// spherical light projection can join with the same build and trace kernels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum GpuProjection {
+    /// A pinhole camera (primary rays).
+    Pinhole(PinholeProjection),
+}
+
+impl GpuProjection {
+    /// `(width, height)` of the image.
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            GpuProjection::Pinhole(p) => {
+                (super::Projection::width(p), super::Projection::height(p))
+            }
+        }
+    }
+
+    /// The uniform the shaders read.
+    pub fn uniform(&self) -> GpuCamera {
+        match self {
+            GpuProjection::Pinhole(p) => {
+                let (width, height) = self.size();
+                GpuCamera {
+                    eye: super::Projection::eye(p).to_array(),
+                    projection_kind: 0,
+                    forward: p.forward().to_array(),
+                    tan_half_fov_y: p.tan_half_fov_y(),
+                    right: p.right().to_array(),
+                    width,
+                    up: p.up().to_array(),
+                    height,
+                }
+            }
+        }
+    }
+}
+
+impl From<PinholeProjection> for GpuProjection {
+    fn from(p: PinholeProjection) -> Self {
+        GpuProjection::Pinhole(p)
+    }
+}
+
+/// The triangle buffers a frame is built from (the triangle-setup pass produces them).
+#[derive(Clone, Copy, Debug)]
+pub struct GridInputs<'a> {
+    /// `array<vec4<f32>>`: 3 world-space vertices per triangle, `w` ignored.
+    pub vertices: &'a wgpu::Buffer,
+    /// `array<TriangleTransform>` (48 bytes each), as [`TriangleSet::transforms`].
+    pub transforms: &'a wgpu::Buffer,
+    /// `array<u32>`: [`TRIANGLE_DOUBLE_SIDED`] | [`TRIANGLE_VALID`] bits per triangle.
+    pub triangle_flags: &'a wgpu::Buffer,
+    /// Word 0: the number of triangles.
+    pub triangle_count: &'a wgpu::Buffer,
+}
+
+/// [`GridInputs`] uploaded from a [`TriangleSet`] (for tests and tools).
+pub struct GpuTriangles {
+    /// See [`GridInputs::vertices`].
+    pub vertices: wgpu::Buffer,
+    /// See [`GridInputs::transforms`].
+    pub transforms: wgpu::Buffer,
+    /// See [`GridInputs::triangle_flags`].
+    pub triangle_flags: wgpu::Buffer,
+    /// See [`GridInputs::triangle_count`].
+    pub triangle_count: wgpu::Buffer,
+}
+
+impl GpuTriangles {
+    /// Uploads the vertices, transforms and flags of `set`.
+    pub fn upload(gpu: &Gpu, set: &TriangleSet) -> GpuResult<Self> {
+        let none = wgpu::BufferUsages::empty();
+        let vertices: Vec<[f32; 4]> = set
+            .vertices()
+            .iter()
+            .flat_map(|tri| tri.map(|v| v.extend(0.0).to_array()))
+            .collect();
+        let flags: Vec<u32> = (0..set.len())
+            .map(|i| {
+                let double_sided = if set.double_sided()[i] {
+                    TRIANGLE_DOUBLE_SIDED
+                } else {
+                    0
+                };
+                let valid = if set.is_hittable(i as u32) {
+                    TRIANGLE_VALID
+                } else {
+                    0
+                };
+                double_sided | valid
+            })
+            .collect();
+        Ok(GpuTriangles {
+            vertices: gpu.upload("triangle vertices", &vertices, none)?,
+            transforms: gpu.upload("triangle transforms", set.transforms(), none)?,
+            triangle_flags: gpu.upload("triangle flags", &flags, none)?,
+            triangle_count: gpu.upload("triangle count", &[set.len() as u32], none)?,
+        })
+    }
+
+    /// The buffers as grid inputs.
+    pub fn inputs(&self) -> GridInputs<'_> {
+        GridInputs {
+            vertices: &self.vertices,
+            transforms: &self.transforms,
+            triangle_flags: &self.triangle_flags,
+            triangle_count: &self.triangle_count,
+        }
+    }
+}
+
+/// Everything fixed when a [`GpuCameraGrid`] is made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpuGridConfig {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Tile size, slices, spacing and near clip, as for the CPU model.
+    pub params: GridParams,
+    /// A tracing workgroup covers this many tiles per side (1 = direct mapping); at most
+    /// [`MAX_TILES_PER_GROUP`], and `(tiles_per_group * tile_size)^2` pixels must fit one
+    /// workgroup.
+    pub tiles_per_group: u32,
+    /// Triangles a frame may hold before it overflows.
+    pub triangle_capacity: u32,
+    /// (cell, triangle) pairs a frame may emit before it overflows.
+    pub pair_capacity: u32,
+}
+
+/// Buffers and primitives sized by the triangle capacity.
+struct TriangleStage {
+    capacity: u32,
+    footprints: wgpu::Buffer,
+    spans: wgpu::Buffer,
+    pair_counts: wgpu::Buffer,
+    pair_offsets: wgpu::Buffer,
+    scan: Scan,
+}
+
+impl TriangleStage {
+    fn new(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
+        let n = u64::from(capacity.max(1));
+        let none = wgpu::BufferUsages::empty();
+        Ok(TriangleStage {
+            capacity,
+            footprints: gpu.storage_buffer("grid footprints", 32 * n, none)?,
+            spans: gpu.storage_buffer("grid spans", 32 * n, none)?,
+            pair_counts: gpu.storage_buffer("grid pair counts", 4 * n, none)?,
+            pair_offsets: gpu.storage_buffer("grid pair offsets", 4 * n, none)?,
+            scan: Scan::exclusive(gpu, capacity.max(1))?,
+        })
+    }
+}
+
+/// Buffers and the sort sized by the pair capacity.
+struct PairStage {
+    capacity: u32,
+    keys: wgpu::Buffer,
+    triangles: wgpu::Buffer,
+    sort: RadixSort,
+}
+
+impl PairStage {
+    fn new(gpu: &Gpu, capacity: u32, key_bits: u32) -> GpuResult<Self> {
+        let bytes = 4 * u64::from(capacity.max(1));
+        let none = wgpu::BufferUsages::empty();
+        Ok(PairStage {
+            capacity,
+            keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
+            triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
+            sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
+        })
+    }
+}
+
+/// The kernels of the build and trace.
+struct Kernels {
+    begin_frame: Kernel,
+    bin_triangles: Kernel,
+    finish_depth_extent: Kernel,
+    count_pairs: Kernel,
+    prepare_pairs: Kernel,
+    emit_pairs: Kernel,
+    clear_cells: Kernel,
+    find_cell_ranges: Kernel,
+    cell_stats: Kernel,
+    trace: Kernel,
+}
+
+/// A perspective grid built and traced on the GPU every frame.
+pub struct GpuCameraGrid {
+    config: GpuGridConfig,
+    dims: GridDims,
+    key_bits: u32,
+    groups: [u32; 2],
+    kernels: Kernels,
+    camera: wgpu::Buffer,
+    grid_config: wgpu::Buffer,
+    triangle_len: wgpu::Buffer,
+    pair_len: wgpu::Buffer,
+    build_atomics: wgpu::Buffer,
+    overflow: wgpu::Buffer,
+    counters: wgpu::Buffer,
+    dispatch_args: wgpu::Buffer,
+    slice_bounds: wgpu::Buffer,
+    cell_ranges: wgpu::Buffer,
+    hits: wgpu::Buffer,
+    triangles_tested: wgpu::Buffer,
+    triangle_stage: TriangleStage,
+    pair_stage: PairStage,
+}
+
+/// Reads of the overflow buffer: what a frame asked for beyond capacity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GridOverflow {
+    /// Pairs the frame needed (`u32::MAX`: at least 2^32), or 0 if they fitted.
+    pub pairs: u32,
+    /// Triangles the frame held, or 0 if they fitted.
+    pub triangles: u32,
+}
+
+impl GpuCameraGrid {
+    /// Compiles the kernels and allocates every buffer for `config`.
+    pub fn new(gpu: &Gpu, config: GpuGridConfig) -> GpuResult<Self> {
+        let dims = check_config(gpu, &config)?;
+        let key_bits = u32::BITS - (dims.cell_count() - 1).leading_zeros();
+        let side = config.tiles_per_group * config.params.tile_size;
+        let groups = [config.width.div_ceil(side), config.height.div_ceil(side)];
+        let trace_constants = [("GROUP_PIXELS", f64::from(side * side))];
+        let kernel = |shader: &str, entry: &str| Kernel::new(gpu, shader, entry, &[]);
+        let bin = "camera_grid_bin.wgsl";
+        let cells = "camera_grid_cells.wgsl";
+        let kernels = Kernels {
+            begin_frame: kernel(bin, "begin_frame")?,
+            bin_triangles: kernel(bin, "bin_triangles")?,
+            finish_depth_extent: kernel(bin, "finish_depth_extent")?,
+            count_pairs: kernel(bin, "count_pairs")?,
+            prepare_pairs: kernel(bin, "prepare_pairs")?,
+            emit_pairs: kernel("camera_grid_emit.wgsl", "emit_pairs")?,
+            clear_cells: kernel(cells, "clear_cells")?,
+            find_cell_ranges: kernel(cells, "find_cell_ranges")?,
+            cell_stats: kernel(cells, "cell_stats")?,
+            trace: Kernel::new(gpu, "camera_grid_trace.wgsl", "trace", &trace_constants)?,
+        };
+        let none = wgpu::BufferUsages::empty();
+        let indirect = wgpu::BufferUsages::INDIRECT;
+        let pixels = u64::from(config.width) * u64::from(config.height);
+        let mut grid = GpuCameraGrid {
+            config,
+            dims,
+            key_bits,
+            groups,
+            kernels,
+            camera: gpu.uniform("grid camera", &GpuCamera::default()),
+            grid_config: gpu.uniform("grid config", &GridConfig::default()),
+            triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
+            pair_len: gpu.storage_buffer("grid pair len", 4, none)?,
+            build_atomics: gpu.storage_buffer("grid build atomics", 16, none)?,
+            overflow: gpu.storage_buffer("grid overflow", 8, none)?,
+            counters: gpu.storage_buffer("grid counters", 16, none)?,
+            dispatch_args: gpu.storage_buffer("grid dispatch", 24, indirect)?,
+            slice_bounds: gpu.storage_buffer("grid slice bounds", 16, none)?,
+            cell_ranges: gpu.storage_buffer(
+                "grid cell ranges",
+                8 * u64::from(dims.cell_count()),
+                none,
+            )?,
+            hits: gpu.storage_buffer("grid hits", 16 * pixels, none)?,
+            triangles_tested: gpu.storage_buffer("grid triangles tested", 4 * pixels, none)?,
+            triangle_stage: TriangleStage::new(gpu, config.triangle_capacity)?,
+            pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits)?,
+        };
+        grid.write_config(gpu);
+        Ok(grid)
+    }
+
+    fn write_config(&mut self, gpu: &Gpu) {
+        let p = &self.config.params;
+        let uniform = GridConfig {
+            tiles_x: self.dims.tiles_x,
+            tiles_y: self.dims.tiles_y,
+            slices: self.dims.slices,
+            tile_size: p.tile_size,
+            tiles_per_group: self.config.tiles_per_group,
+            groups_x: self.groups[0],
+            groups_y: self.groups[1],
+            spacing: match p.spacing {
+                SliceSpacing::Uniform => 0,
+                SliceSpacing::Geometric => 1,
+            },
+            near_clip: p.near_clip,
+            triangle_capacity: self.triangle_stage.capacity,
+            pair_capacity: self.pair_stage.capacity,
+            cell_count: self.dims.cell_count(),
+        };
+        gpu.queue
+            .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
+    }
+
+    /// The configuration (with the capacities grown so far).
+    pub fn config(&self) -> GpuGridConfig {
+        GpuGridConfig {
+            triangle_capacity: self.triangle_stage.capacity,
+            pair_capacity: self.pair_stage.capacity,
+            ..self.config
+        }
+    }
+
+    /// Tile and slice counts.
+    pub fn dims(&self) -> GridDims {
+        self.dims
+    }
+
+    /// Key bits the pair sort sorts on: `ceil(log2(cell_count))`.
+    pub fn key_bits(&self) -> u32 {
+        self.key_bits
+    }
+
+    /// Sets the projection of the next frames (written to the camera uniform before the next
+    /// submission). Its image size must be the grid's.
+    pub fn set_projection(&self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
+        let size = projection.size();
+        if size != (self.config.width, self.config.height) {
+            return Err(GpuError::InvalidArgument(format!(
+                "projection is {}x{}, the grid was made for {}x{}",
+                size.0, size.1, self.config.width, self.config.height
+            )));
+        }
+        gpu.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&projection.uniform()));
+        Ok(())
+    }
+
+    /// Records the build and the trace of one frame.
+    pub fn record_frame(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+    ) -> GpuResult<()> {
+        self.record_build(gpu, pass, inputs)?;
+        self.record_trace(gpu, pass, inputs)
+    }
+
+    /// Records the grid build: bin, count, scan, emit, sort, cell ranges.
+    pub fn record_build(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+    ) -> GpuResult<()> {
+        let k = &self.kernels;
+        let t = &self.triangle_stage;
+        let p = &self.pair_stage;
+        let begin = k.begin_frame.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("triangle_count", inputs.triangle_count),
+                ("triangle_len", &self.triangle_len),
+                ("build_atomics", &self.build_atomics),
+                ("overflow", &self.overflow),
+                ("counters", &self.counters),
+                ("dispatch_args", &self.dispatch_args),
+            ],
+        )?;
+        k.begin_frame.dispatch(pass, &begin, 1);
+        let bin = k.bin_triangles.bind(
+            gpu,
+            &[
+                ("camera", &self.camera),
+                ("config", &self.grid_config),
+                ("vertices", inputs.vertices),
+                ("triangle_flags", inputs.triangle_flags),
+                ("triangle_len", &self.triangle_len),
+                ("build_atomics", &self.build_atomics),
+                ("footprints", &t.footprints),
+            ],
+        )?;
+        k.bin_triangles
+            .dispatch_indirect(pass, &bin, &self.dispatch_args, 0);
+        let extent = k.finish_depth_extent.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("build_atomics", &self.build_atomics),
+                ("slice_bounds", &self.slice_bounds),
+            ],
+        )?;
+        k.finish_depth_extent.dispatch(pass, &extent, 1);
+        let count = k.count_pairs.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("triangle_len", &self.triangle_len),
+                ("build_atomics", &self.build_atomics),
+                ("counters", &self.counters),
+                ("footprints", &t.footprints),
+                ("slice_bounds", &self.slice_bounds),
+                ("spans", &t.spans),
+                ("pair_counts", &t.pair_counts),
+            ],
+        )?;
+        k.count_pairs
+            .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
+        t.scan.record(
+            gpu,
+            pass,
+            &t.pair_counts,
+            None,
+            &t.pair_offsets,
+            &self.triangle_len,
+        )?;
+        let prepare = k.prepare_pairs.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("build_atomics", &self.build_atomics),
+                ("overflow", &self.overflow),
+                ("counters", &self.counters),
+                ("dispatch_args", &self.dispatch_args),
+                ("pair_len", &self.pair_len),
+            ],
+        )?;
+        k.prepare_pairs.dispatch(pass, &prepare, 1);
+        let per_pair = 12;
+        let emit = k.emit_pairs.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("triangle_len", &self.triangle_len),
+                ("pair_len", &self.pair_len),
+                ("pair_offsets", &t.pair_offsets),
+                ("spans", &t.spans),
+                ("pair_keys", &p.keys),
+                ("pair_triangles", &p.triangles),
+            ],
+        )?;
+        k.emit_pairs
+            .dispatch_indirect(pass, &emit, &self.dispatch_args, per_pair);
+        p.sort
+            .record(gpu, pass, &p.keys, &p.triangles, &self.pair_len)?;
+        let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
+        let clear = k.clear_cells.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("cell_ranges", &self.cell_ranges),
+            ],
+        )?;
+        k.clear_cells.dispatch(pass, &clear, cell_groups);
+        let ranges = k.find_cell_ranges.bind(
+            gpu,
+            &[
+                ("pair_len", &self.pair_len),
+                ("pair_keys", &p.keys),
+                ("cell_ranges", &self.cell_ranges),
+            ],
+        )?;
+        k.find_cell_ranges
+            .dispatch_indirect(pass, &ranges, &self.dispatch_args, per_pair);
+        let stats = k.cell_stats.bind(
+            gpu,
+            &[
+                ("config", &self.grid_config),
+                ("cell_ranges", &self.cell_ranges),
+                ("counters", &self.counters),
+            ],
+        )?;
+        k.cell_stats.dispatch(pass, &stats, cell_groups);
+        Ok(())
+    }
+
+    /// Records the trace of the grid built last into [`GpuCameraGrid::hits`] and
+    /// [`GpuCameraGrid::triangles_tested`].
+    pub fn record_trace(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+    ) -> GpuResult<()> {
+        let trace = self.kernels.trace.bind(
+            gpu,
+            &[
+                ("camera", &self.camera),
+                ("config", &self.grid_config),
+                ("slice_bounds", &self.slice_bounds),
+                ("cell_ranges", &self.cell_ranges),
+                ("pair_triangles", &self.pair_stage.triangles),
+                ("transforms", inputs.transforms),
+                ("triangle_flags", inputs.triangle_flags),
+                ("hits", &self.hits),
+                ("triangles_tested", &self.triangles_tested),
+            ],
+        )?;
+        self.kernels
+            .trace
+            .dispatch(pass, &trace, self.groups[0] * self.groups[1]);
+        Ok(())
+    }
+
+    /// Reads the overflow words of the last frame (a readback: after the frame, not inside it).
+    pub fn read_overflow(&self, gpu: &Gpu) -> GpuResult<GridOverflow> {
+        let words: Vec<u32> = gpu.read_buffer(&self.overflow, 2)?;
+        Ok(GridOverflow {
+            pairs: words[0],
+            triangles: words[1],
+        })
+    }
+
+    /// After a frame: if it overflowed a capacity, grows that capacity to what the frame
+    /// needed (at least doubling) and returns `true`; the caller then redoes the frame.
+    /// Fails if the needed size exceeds what the device can bind.
+    pub fn grow_if_overflowed(&mut self, gpu: &Gpu) -> GpuResult<bool> {
+        let overflow = self.read_overflow(gpu)?;
+        if overflow == GridOverflow::default() {
+            return Ok(false);
+        }
+        if overflow.triangles > 0 {
+            let capacity = grown(self.triangle_stage.capacity, overflow.triangles);
+            self.triangle_stage = TriangleStage::new(gpu, capacity)?;
+        }
+        if overflow.pairs > 0 {
+            if overflow.pairs == u32::MAX {
+                return Err(GpuError::CapacityTooLarge {
+                    what: "camera grid pairs (at least 2^32)",
+                    requested: 8 << 32,
+                    limit: gpu.max_storage_binding(),
+                });
+            }
+            let capacity = grown(self.pair_stage.capacity, overflow.pairs);
+            self.pair_stage = PairStage::new(gpu, capacity, self.key_bits)?;
+        }
+        self.write_config(gpu);
+        Ok(true)
+    }
+
+    /// Per pixel (row-major), the closest hit: `array<RayHit>`, 16 bytes each.
+    pub fn hits(&self) -> &wgpu::Buffer {
+        &self.hits
+    }
+
+    /// Per pixel, the ray-triangle tests its ray made: `array<u32>`.
+    pub fn triangles_tested(&self) -> &wgpu::Buffer {
+        &self.triangles_tested
+    }
+
+    /// `[binned triangles, pairs, non-empty cells, largest cell]` (u32 each, [`BuildStats`]).
+    pub fn counters(&self) -> &wgpu::Buffer {
+        &self.counters
+    }
+
+    /// Sorted pair keys (`array<u32>`, the first `counters[1]` valid).
+    pub fn pair_keys(&self) -> &wgpu::Buffer {
+        &self.pair_stage.keys
+    }
+
+    /// Triangle ids of the sorted pairs (`array<u32>`).
+    pub fn pair_triangles(&self) -> &wgpu::Buffer {
+        &self.pair_stage.triangles
+    }
+
+    /// Per cell key, `[start, end)` into the sorted pairs (`array<vec2<u32>>`).
+    pub fn cell_ranges(&self) -> &wgpu::Buffer {
+        &self.cell_ranges
+    }
+
+    /// The frame's slice layout (one [`SliceBounds`]).
+    pub fn slice_bounds(&self) -> &wgpu::Buffer {
+        &self.slice_bounds
+    }
+
+    /// Reads the counters of the last frame back (after the frame).
+    pub fn read_stats(&self, gpu: &Gpu) -> GpuResult<BuildStats> {
+        let c: Vec<u32> = gpu.read_buffer(&self.counters, 4)?;
+        Ok(BuildStats {
+            binned_triangles: c[0],
+            pairs: c[1],
+            non_empty_cells: c[2],
+            largest_cell: c[3],
+        })
+    }
+
+    /// Reads the last frame's hits and per-pixel test counts back (after the frame).
+    pub fn read_trace(&self, gpu: &Gpu) -> GpuResult<super::TraceOutput> {
+        let pixels = self.config.width as usize * self.config.height as usize;
+        Ok(super::TraceOutput {
+            hits: gpu.read_buffer::<RayHit>(&self.hits, pixels)?,
+            triangles_tested: gpu.read_buffer(&self.triangles_tested, pixels)?,
+        })
+    }
+}
+
+/// The capacity after an overflow that needed `needed`: at least double, at least `needed`.
+fn grown(current: u32, needed: u32) -> u32 {
+    needed.max(current.saturating_mul(2))
+}
+
+/// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.
+fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
+    let p = &config.params;
+    let model_error = |e: CameraGridError| GpuError::InvalidArgument(e.to_string());
+    if p.tile_size == 0 {
+        return Err(model_error(CameraGridError::ZeroTileSize));
+    }
+    if p.slice_count == 0 {
+        return Err(model_error(CameraGridError::ZeroSliceCount));
+    }
+    if !(p.near_clip > 0.0 && p.near_clip.is_finite()) {
+        return Err(model_error(CameraGridError::InvalidNearClip(p.near_clip)));
+    }
+    if config.width == 0 || config.height == 0 {
+        return Err(model_error(CameraGridError::EmptyImage {
+            width: config.width,
+            height: config.height,
+        }));
+    }
+    let k = config.tiles_per_group;
+    let side = u64::from(k) * u64::from(p.tile_size);
+    let max_invocations = u64::from(gpu.limits.max_compute_invocations_per_workgroup).min(256);
+    if k == 0 || k > MAX_TILES_PER_GROUP || side * side > max_invocations {
+        return Err(GpuError::InvalidArgument(format!(
+            "tiles_per_group {k} with tile size {}: need 1..={MAX_TILES_PER_GROUP} tiles per \
+             side and at most {max_invocations} pixels per workgroup",
+            p.tile_size
+        )));
+    }
+    let dims = GridDims {
+        tiles_x: config.width.div_ceil(p.tile_size),
+        tiles_y: config.height.div_ceil(p.tile_size),
+        slices: p.slice_count,
+    };
+    let cells = u64::from(dims.tiles_x) * u64::from(dims.tiles_y) * u64::from(dims.slices);
+    if cells > u64::from(u32::MAX) {
+        return Err(model_error(CameraGridError::TooManyCells { cells }));
+    }
+    Ok(dims)
+}
+
+impl crate::layout::GpuStruct for TriangleTransform {
+    const WGSL_NAME: &'static str = "TriangleTransform";
+    const FIELDS: &'static [(&'static str, usize)] =
+        &[("rows", core::mem::offset_of!(TriangleTransform, rows))];
+}
+
+impl crate::layout::GpuStruct for RayHit {
+    const WGSL_NAME: &'static str = "RayHit";
+    const FIELDS: &'static [(&'static str, usize)] = &[
+        ("t", core::mem::offset_of!(RayHit, t)),
+        ("triangle", core::mem::offset_of!(RayHit, triangle)),
+        ("u", core::mem::offset_of!(RayHit, u)),
+        ("v", core::mem::offset_of!(RayHit, v)),
+    ];
+}
