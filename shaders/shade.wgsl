@@ -4,23 +4,11 @@
 // ambient term. Writes linear HDR radiance and the tonemapped sRGB RGBA8 image. One
 // invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
 
-#import "shared/dispatch.wgsl"
-#import "shared/vector.wgsl"
+#import "shared/projection.wgsl"
+#import "shared/intersect.wgsl"
 
 const PI: f32 = 3.14159265358979;
-const MISS: u32 = 0xffffffffu;
 const NO_TEXTURE: u32 = 0xffffffffu;
-
-struct GpuCamera {
-    eye: vec3<f32>,
-    tan_half_fov: f32,
-    right: vec3<f32>,
-    aspect: f32,
-    up: vec3<f32>,
-    width: u32,
-    forward: vec3<f32>,
-    height: u32,
-}
 
 struct ShadeParams {
     background: vec3<f32>,
@@ -31,13 +19,6 @@ struct ShadeParams {
     material_count: u32,
     texture_count: u32,
     vertex_count: u32,
-}
-
-struct RayHit {
-    t: f32,
-    triangle: u32,
-    u: f32,
-    v: f32,
 }
 
 struct Triangle {
@@ -104,14 +85,8 @@ struct TextureInfo {
 @group(0) @binding(10) var<storage, read> texels: array<u32>;
 @group(0) @binding(11) var<storage, read_write> radiance_out: array<vec4<f32>>;
 @group(0) @binding(12) var<storage, read_write> rgba8_out: array<u32>;
-
-// The camera convention of `scene::Camera::ray`.
-fn pixel_direction(x: u32, y: u32) -> vec3<f32> {
-    let sx = (2.0 * (f32(x) + 0.5) / f32(camera.width) - 1.0) * camera.tan_half_fov * camera.aspect;
-    let sy = (1.0 - 2.0 * (f32(y) + 0.5) / f32(camera.height)) * camera.tan_half_fov;
-    let d = sx * camera.right + sy * camera.up + camera.forward;
-    return d / sqrt(dot3(d, d));
-}
+// The shading normal (facing the viewer) per pixel; zero for a miss.
+@group(0) @binding(13) var<storage, read_write> normal_out: array<vec4<f32>>;
 
 fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
@@ -158,8 +133,10 @@ fn tonemap(x: vec3<f32>) -> vec3<f32> {
     return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
-fn shade_hit(hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
+// Radiance towards the camera; also stores the shading normal of `pixel`.
+fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     if hit.triangle >= params.triangle_count {
+        normal_out[pixel] = vec4<f32>(0.0);
         return params.background;
     }
     let triangle = triangles[hit.triangle];
@@ -188,6 +165,7 @@ fn shade_hit(hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     if dot3(normal, geometric) < 0.0 {
         normal = -normal;
     }
+    normal_out[pixel] = vec4<f32>(normal, 0.0);
     var base = vec3<f32>(0.8);
     var emission = vec3<f32>(0.0);
     if triangle.material < params.material_count {
@@ -218,7 +196,7 @@ fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = id.y * camera.width + id.x;
-    let radiance = shade_hit(hits[pixel], pixel_direction(id.x, id.y));
+    let radiance = shade_hit(pixel, hits[pixel], pixel_ray(camera, id.x, id.y));
     radiance_out[pixel] = vec4<f32>(radiance, 1.0);
     let mapped = tonemap(radiance * params.exposure);
     let encoded = vec4<f32>(linear_to_srgb(mapped.x), linear_to_srgb(mapped.y), linear_to_srgb(mapped.z), 1.0);

@@ -264,6 +264,21 @@ impl FrameSetup {
         &self.triangle_count
     }
 
+    /// The rest-pose `DeformVertex` array (UVs live there).
+    pub fn rest_vertices(&self) -> &wgpu::Buffer {
+        &self.vertices.buffer
+    }
+
+    /// The `Triangle` array (indices and material).
+    pub fn triangles(&self) -> &wgpu::Buffer {
+        &self.triangles.buffer
+    }
+
+    /// Vertices in the uploaded geometry.
+    pub fn vertex_count(&self) -> u32 {
+        self.counts.vertex_count
+    }
+
     /// `vec4<f32>` world positions, one per vertex.
     pub fn positions(&self) -> &wgpu::Buffer {
         &self.positions.buffer

@@ -87,11 +87,6 @@ crate::impl_gpu_struct!(
 );
 crate::impl_gpu_struct!(crate::reference::RayHit, "RayHit", [t, triangle, u, v]);
 crate::impl_gpu_struct!(
-    crate::scene::GpuCamera,
-    "GpuCamera",
-    [eye, tan_half_fov, right, aspect, up, width, forward, height]
-);
-crate::impl_gpu_struct!(
     crate::scene::GpuLight,
     "GpuLight",
     [position, kind, direction, range, color, intensity, cos_inner, cos_outer, _padding]
@@ -126,10 +121,14 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::scene::Triangle>(),
         StructLayout::of::<crate::reference::TriangleTransform>(),
         StructLayout::of::<crate::reference::RayHit>(),
-        StructLayout::of::<crate::scene::GpuCamera>(),
         StructLayout::of::<crate::scene::GpuLight>(),
         StructLayout::of::<crate::scene::GpuMaterial>(),
         StructLayout::of::<crate::render::ShadeParams>(),
         StructLayout::of::<crate::render::TextureInfo>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuCamera>(),
+        StructLayout::of::<crate::camera_grid::gpu::GridConfig>(),
+        StructLayout::of::<crate::camera_grid::gpu::SliceBounds>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
+        StructLayout::of::<crate::camera_grid::gpu::GpuCellSpan>(),
     ]
 }

@@ -5,6 +5,8 @@ mod common;
 
 use common::gpu;
 use glam::Vec3;
+use gridrt::camera_grid::gpu::GpuProjection;
+use gridrt::camera_grid::PinholeProjection;
 use gridrt::frame_setup::FrameSetup;
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::render::{Shading, ShadingOptions};
@@ -70,41 +72,30 @@ fn shade(scene: &Scene) -> (Vec<[f32; 4]>, Vec<RayHit>, Vec<(Vec3, Vec3)>) {
         ambient: [0.0; 3],
         ..Default::default()
     };
-    let vertex_count = scene.geometry.vertices.len() as u32;
-    shading
-        .upload_frame(
-            gpu,
-            &camera,
-            &inputs.lights,
-            &options,
-            setup.triangle_count(),
-            vertex_count,
+    let basis = camera.basis();
+    let projection = GpuProjection::Pinhole(
+        PinholeProjection::new(
+            camera.eye,
+            basis.forward,
+            basis.right,
+            basis.up,
+            (camera.fov_y_degrees.to_radians() * 0.5).tan(),
+            SIZE,
+            SIZE,
         )
+        .unwrap(),
+    );
+    shading
+        .upload_frame(gpu, &projection.uniform(), &inputs.lights, &options, &setup)
         .unwrap();
     let hit_buffer = gpu
         .upload("hits", &hits, wgpu::BufferUsages::empty())
-        .unwrap();
-    let rest = gpu
-        .upload(
-            "rest",
-            &scene.geometry.vertices,
-            wgpu::BufferUsages::empty(),
-        )
-        .unwrap();
-    let tris = gpu
-        .upload(
-            "tris",
-            &scene.geometry.triangles,
-            wgpu::BufferUsages::empty(),
-        )
         .unwrap();
     let mut encoder = gpu.encoder("shade");
     {
         let mut pass = encoder.begin_compute_pass(&Default::default());
         setup.record(gpu, &mut pass).unwrap();
-        shading
-            .record(gpu, &mut pass, &hit_buffer, &setup, &rest, &tris)
-            .unwrap();
+        shading.record(gpu, &mut pass, &hit_buffer, &setup).unwrap();
     }
     gpu.submit_and_wait(encoder).unwrap();
     let radiance = gpu

@@ -1,5 +1,304 @@
-//! The renderer: the frame's passes, shading, and the frames it returns.
+//! The renderer: per-frame geometry, the camera grid, primary rays and shading, recorded as
+//! the frame graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
+//!
+//! ```no_run
+//! use gridrt::render::{RenderOptions, Renderer};
+//! use gridrt::{scene::Scene, Gpu};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let gpu = Gpu::new()?;
+//! let scene = Scene::builtin();
+//! let mut renderer = Renderer::new(&gpu, RenderOptions { width: 128, height: 128, ..Default::default() })?;
+//! let frame = renderer.render(&scene, 1.0)?;
+//! assert_eq!(frame.rgba8.len(), 128 * 128 * 4);
+//! println!("{:?}", frame.stats.pass_ms);
+//! # Ok(())
+//! # }
+//! ```
 
+pub mod graph;
 mod shading;
 
+use std::time::Instant;
+
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
+
+use crate::camera_grid::gpu::{GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs};
+use crate::camera_grid::{GridParams, PinholeProjection, SliceSpacing};
+use crate::error::{GpuError, GpuResult};
+use crate::frame_setup::FrameSetup;
+use crate::gpu::Gpu;
+use crate::scene::{Camera, GeometryKey, Scene};
+use crate::timing::PassTimer;
+
+/// How frames are rendered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Camera-grid tile size, slices, spacing and near clip.
+    pub grid: GridParams,
+    /// Tiles per tracing workgroup side (k of the paper's indirect mapping; 1 = direct).
+    pub tiles_per_group: u32,
+    /// Lighting constants.
+    pub shading: ShadingOptions,
+    /// Replaces the scene's camera (its resolution is taken from `width` x `height`).
+    pub camera: Option<Camera>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            width: 256,
+            height: 256,
+            grid: GridParams {
+                tile_size: 8,
+                slice_count: 16,
+                spacing: SliceSpacing::Uniform,
+                near_clip: 1e-3,
+            },
+            tiles_per_group: 2,
+            shading: ShadingOptions::default(),
+            camera: None,
+        }
+    }
+}
+
+/// Per-pixel outputs besides the image, row-major.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Aovs {
+    /// Hit distance along the normalized ray, `+inf` for a miss.
+    pub depth: Vec<f32>,
+    /// Triangle id, `u32::MAX` for a miss.
+    pub prim: Vec<u32>,
+    /// Shading normal facing the camera, zero for a miss.
+    pub normal: Vec<[f32; 3]>,
+    /// Triangles tested by the pixel's ray (the paper's Fig. 2 heat map).
+    pub heat: Vec<u32>,
+}
+
+/// What one frame cost and what its stages counted.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct FrameStats {
+    /// Scene time of the frame, seconds.
+    pub time: f32,
+    /// GPU milliseconds per pass (timestamp queries), or one "frame" entry timed on the CPU.
+    pub pass_ms: Vec<(String, f64)>,
+    /// Wall-clock milliseconds of the whole frame, uploads and readback included.
+    pub wall_ms: f64,
+    /// Triangles in the scene.
+    pub triangles: u32,
+    /// Triangles that survived culling and were binned into the camera grid.
+    pub binned_triangles: u32,
+    /// (cell, triangle) pairs of the camera grid.
+    pub pairs: u32,
+    /// Non-empty camera-grid cells.
+    pub non_empty_cells: u32,
+    /// Most triangles in one cell.
+    pub largest_cell: u32,
+    /// Ray-triangle tests of all primary rays.
+    pub triangles_tested: u64,
+    /// Times the frame was redone after a buffer grew.
+    pub redone: u32,
+}
+
+/// One rendered frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// 8-bit sRGB RGBA, row 0 at the top.
+    pub rgba8: Vec<u8>,
+    /// Linear HDR radiance, RGBA.
+    pub linear: Vec<[f32; 4]>,
+    /// Depth, triangle id, normal and heat per pixel.
+    pub aovs: Aovs,
+    /// Timings and counters.
+    pub stats: FrameStats,
+}
+
+/// Renders frames of scenes on one GPU, reusing its buffers from frame to frame.
+pub struct Renderer<'g> {
+    gpu: &'g Gpu,
+    options: RenderOptions,
+    setup: FrameSetup,
+    grid: GpuCameraGrid,
+    shading: Shading,
+    timer: PassTimer,
+    uploaded: Option<(std::path::PathBuf, GeometryKey)>,
+}
+
+impl<'g> Renderer<'g> {
+    /// Compiles the passes and allocates the buffers for `options`.
+    pub fn new(gpu: &'g Gpu, options: RenderOptions) -> GpuResult<Self> {
+        if options.width == 0 || options.height == 0 {
+            return Err(GpuError::InvalidArgument(format!(
+                "image size {}x{} has no pixels",
+                options.width, options.height
+            )));
+        }
+        let grid = GpuCameraGrid::new(
+            gpu,
+            GpuGridConfig {
+                width: options.width,
+                height: options.height,
+                params: options.grid,
+                tiles_per_group: options.tiles_per_group,
+                triangle_capacity: 1 << 12,
+                pair_capacity: 1 << 16,
+            },
+        )?;
+        Ok(Renderer {
+            gpu,
+            setup: FrameSetup::new(gpu)?,
+            shading: Shading::new(gpu, options.width, options.height)?,
+            timer: PassTimer::new(gpu, graph::FRAME_PASSES.len() as u32),
+            grid,
+            options,
+            uploaded: None,
+        })
+    }
+
+    /// The options the renderer was made with.
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    /// Renders `scene` at `time` seconds.
+    pub fn render(&mut self, scene: &Scene, time: f32) -> GpuResult<Frame> {
+        let start = Instant::now();
+        let gpu = self.gpu;
+        let key = (scene.source.clone(), scene.geometry_key(time));
+        if self.uploaded.as_ref() != Some(&key) {
+            let geometry = scene.geometry_at(time);
+            self.setup
+                .upload_geometry(gpu, &geometry, &scene.materials)?;
+            self.shading.upload_materials(gpu, &scene.materials)?;
+            self.uploaded = Some(key);
+        }
+        let inputs = scene.frame_inputs(time);
+        self.setup.upload_frame(gpu, &inputs)?;
+        let camera = self
+            .options
+            .camera
+            .unwrap_or(inputs.camera)
+            .with_resolution(self.options.width, self.options.height);
+        if let Some(problem) = camera.problem() {
+            return Err(GpuError::InvalidArgument(format!("camera: {problem}")));
+        }
+        let basis = camera.basis();
+        let projection = PinholeProjection::new(
+            camera.eye,
+            basis.forward,
+            basis.right,
+            basis.up,
+            (camera.fov_y_degrees.to_radians() * 0.5).tan(),
+            camera.width,
+            camera.height,
+        )
+        .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
+        let projection = GpuProjection::Pinhole(projection);
+        self.grid.set_projection(gpu, &projection)?;
+        self.shading.upload_frame(
+            gpu,
+            &projection.uniform(),
+            &inputs.lights,
+            &self.options.shading,
+            &self.setup,
+        )?;
+        let mut redone = 0;
+        let pass_ms = loop {
+            let pass_ms = self.record_and_submit()?;
+            // Growing needs the frame's overflow words: read once the frame is done.
+            if !self.grid.grow_if_overflowed(gpu)? {
+                break pass_ms;
+            }
+            redone += 1;
+        };
+        self.read_frame(time, pass_ms, redone, start)
+    }
+
+    fn record_and_submit(&mut self) -> GpuResult<Vec<(String, f64)>> {
+        let gpu = self.gpu;
+        let mut encoder = gpu.encoder("frame");
+        let start = Instant::now();
+        for pass in graph::FRAME_PASSES {
+            let mut compute = self.timer.begin_pass(&mut encoder, pass.name)?;
+            self.record_pass(pass.name, &mut compute)?;
+        }
+        self.timer.resolve(&mut encoder);
+        gpu.submit_and_wait(encoder)?;
+        let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(self
+            .timer
+            .read(gpu)?
+            .unwrap_or_else(|| vec![("frame".to_string(), cpu_ms)]))
+    }
+
+    /// Records one pass of [`graph::FRAME_PASSES`].
+    fn record_pass(&mut self, name: &str, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
+        let gpu = self.gpu;
+        let inputs = GridInputs {
+            vertices: self.setup.triangle_vertices(),
+            transforms: self.setup.transforms(),
+            triangle_flags: self.setup.triangle_flags(),
+            triangle_count: self.setup.triangle_count_buffer(),
+        };
+        match name {
+            "triangle setup" => self.setup.record(gpu, pass),
+            "camera grid build" => self.grid.record_build(gpu, pass, inputs),
+            "primary trace" => self.grid.record_trace(gpu, pass, inputs),
+            "shading" => self
+                .shading
+                .record(gpu, pass, self.grid.hits(), &self.setup),
+            other => Err(GpuError::InvalidArgument(format!(
+                "the frame graph names a pass {other:?} that the renderer cannot record"
+            ))),
+        }
+    }
+
+    fn read_frame(
+        &self,
+        time: f32,
+        pass_ms: Vec<(String, f64)>,
+        redone: u32,
+        start: Instant,
+    ) -> GpuResult<Frame> {
+        let gpu = self.gpu;
+        let pixels = (self.options.width * self.options.height) as usize;
+        let rgba: Vec<u32> = gpu.read_buffer(self.shading.rgba8(), pixels)?;
+        let linear: Vec<[f32; 4]> = gpu.read_buffer(self.shading.radiance(), pixels)?;
+        let hits: Vec<crate::reference::RayHit> = gpu.read_buffer(self.grid.hits(), pixels)?;
+        let heat: Vec<u32> = gpu.read_buffer(self.grid.triangles_tested(), pixels)?;
+        let normals: Vec<[f32; 4]> = gpu.read_buffer(self.shading.normals(), pixels)?;
+        let build = self.grid.read_stats(gpu)?;
+        let stats = FrameStats {
+            time,
+            pass_ms,
+            wall_ms: start.elapsed().as_secs_f64() * 1e3,
+            triangles: self.setup.triangle_count(),
+            binned_triangles: build.binned_triangles,
+            pairs: build.pairs,
+            non_empty_cells: build.non_empty_cells,
+            largest_cell: build.largest_cell,
+            triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
+            redone,
+        };
+        Ok(Frame {
+            width: self.options.width,
+            height: self.options.height,
+            rgba8: bytemuck::cast_slice(&rgba).to_vec(),
+            linear,
+            aovs: Aovs {
+                depth: hits.iter().map(|h| h.t).collect(),
+                prim: hits.iter().map(|h| h.triangle).collect(),
+                normal: normals.iter().map(|n| [n[0], n[1], n[2]]).collect(),
+                heat,
+            },
+            stats,
+        })
+    }
+}

@@ -1,14 +1,14 @@
-//! The shading pass (`shaders/shade.wgsl`) and its CPU mirror.
+//! The shading pass (`shaders/shade.wgsl`), checked against closed forms in
+//! `tests/shading.rs`.
 
 use std::sync::Arc;
 
+use crate::camera_grid::gpu::GpuCamera;
 use crate::error::GpuResult;
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
-use crate::scene::{
-    gpu_materials, Camera, GpuCamera, GpuLight, GpuMaterial, Light, Material, Texture,
-};
+use crate::scene::{gpu_materials, GpuLight, GpuMaterial, Light, Material, Texture};
 
 crate::gpu_struct! {
     /// Per-frame parameters of `shaders/shade.wgsl`.
@@ -67,6 +67,7 @@ pub struct Shading {
     texels: wgpu::Buffer,
     radiance: wgpu::Buffer,
     rgba8: wgpu::Buffer,
+    normals: wgpu::Buffer,
     counts: ShadeParams,
     width: u32,
     height: u32,
@@ -88,6 +89,7 @@ impl Shading {
             texels: gpu.storage_buffer("texels", 4, none)?,
             radiance: gpu.storage_buffer("radiance", 16 * pixels, none)?,
             rgba8: gpu.storage_buffer("rgba8", 4 * pixels, none)?,
+            normals: gpu.storage_buffer("normal aov", 16 * pixels, none)?,
             counts: ShadeParams::default(),
             width,
             height,
@@ -111,15 +113,14 @@ impl Shading {
         Ok(())
     }
 
-    /// Uploads the frame's camera and lights.
+    /// Uploads the frame's camera (the primary grid's) and lights.
     pub fn upload_frame(
         &mut self,
         gpu: &Gpu,
-        camera: &Camera,
+        camera: &GpuCamera,
         lights: &[Light],
         options: &ShadingOptions,
-        triangle_count: u32,
-        vertex_count: u32,
+        geometry: &FrameSetup,
     ) -> GpuResult<()> {
         let gpu_lights: Vec<GpuLight> = lights.iter().map(Light::to_gpu).collect();
         if gpu_lights.len() > self.light_capacity {
@@ -134,15 +135,14 @@ impl Shading {
             light_count: gpu_lights.len() as u32,
             ambient: options.ambient,
             exposure: options.exposure,
-            triangle_count,
-            vertex_count,
+            triangle_count: geometry.triangle_count(),
+            vertex_count: geometry.vertex_count(),
             ..self.counts
         };
         gpu.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&self.counts));
-        let camera = camera.with_resolution(self.width, self.height).to_gpu();
         gpu.queue
-            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&camera));
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
         Ok(())
     }
 
@@ -153,8 +153,6 @@ impl Shading {
         pass: &mut wgpu::ComputePass<'_>,
         hits: &wgpu::Buffer,
         geometry: &FrameSetup,
-        rest_vertices: &wgpu::Buffer,
-        triangles: &wgpu::Buffer,
     ) -> GpuResult<()> {
         let group = self.kernel.bind(
             gpu,
@@ -162,8 +160,8 @@ impl Shading {
                 ("params", &self.params),
                 ("camera", &self.camera),
                 ("hits", hits),
-                ("triangles", triangles),
-                ("rest_vertices", rest_vertices),
+                ("triangles", geometry.triangles()),
+                ("rest_vertices", geometry.rest_vertices()),
                 ("normals", geometry.normals()),
                 ("triangle_vertices", geometry.triangle_vertices()),
                 ("materials", &self.materials),
@@ -172,6 +170,7 @@ impl Shading {
                 ("texels", &self.texels),
                 ("radiance_out", &self.radiance),
                 ("rgba8_out", &self.rgba8),
+                ("normal_out", &self.normals),
             ],
         )?;
         self.kernel.dispatch_grid(
@@ -185,6 +184,11 @@ impl Shading {
     /// `vec4<f32>` linear radiance per pixel.
     pub fn radiance(&self) -> &wgpu::Buffer {
         &self.radiance
+    }
+
+    /// `vec4<f32>` shading normal per pixel (zero for a miss).
+    pub fn normals(&self) -> &wgpu::Buffer {
+        &self.normals
     }
 
     /// Packed RGBA8 sRGB per pixel.
