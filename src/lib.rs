@@ -28,6 +28,7 @@
 
 pub mod camera_grid;
 pub mod error;
+pub mod export;
 pub mod frame_setup;
 pub mod gpu;
 pub mod kernel;

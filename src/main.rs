@@ -1,13 +1,272 @@
-//! The `gridrt` command.
+//! The `gridrt` command: renders scenes and animations to PNG or EXR, and describes scenes and
+//! the GPU.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-fn usage() -> &'static str {
-    "usage: gridrt info    print the GPU adapter and its limits"
+use clap::{Parser, Subcommand};
+use glam::Vec3;
+use gridrt::render::{RenderOptions, Renderer};
+use gridrt::scene::{Camera, Scene};
+
+#[derive(Parser)]
+#[command(
+    name = "gridrt",
+    version,
+    about = "Ray traces dynamic triangle scenes on the GPU with per-frame grids"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
 }
 
-fn info() -> Result<(), gridrt::GpuError> {
-    let gpu = gridrt::Gpu::new()?;
+#[derive(Subcommand)]
+enum Command {
+    /// Render frames of a scene (without SCENE: the built-in dynamic scene).
+    Render(RenderArgs),
+    /// Describe a scene (without SCENE: the GPU adapter and its limits).
+    Info {
+        /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file.
+        scene: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// An OBJ, OBJ sequence pattern (frames/f_%03d.obj), glTF/GLB or TOML scene file.
+    scene: Option<PathBuf>,
+    /// Frames to render: A..B (half-open) or A..=B (inclusive); default: the whole animation.
+    #[arg(long)]
+    frames: Option<String>,
+    /// Image size WxH.
+    #[arg(long, default_value = "256x256", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Output path; `####` becomes the zero-padded frame number; `.png` writes 8-bit sRGB,
+    /// `.exr` linear float.
+    #[arg(long, default_value = "out/frame_####.png")]
+    out: String,
+    /// Also write an EXR per frame with layers depth, prim, normal and heat.
+    #[arg(long)]
+    aov: bool,
+    /// Write per-frame statistics (pass timings and counters) as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Camera position x,y,z (overrides the scene's camera).
+    #[arg(long, value_parser = parse_vec3)]
+    eye: Option<Vec3>,
+    /// Camera target x,y,z.
+    #[arg(long, value_parser = parse_vec3)]
+    target: Option<Vec3>,
+    /// Camera up x,y,z.
+    #[arg(long, value_parser = parse_vec3)]
+    up: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    #[arg(long)]
+    fov: Option<f32>,
+    /// Scale of every light's intensity.
+    #[arg(long, default_value_t = 1.0)]
+    light_scale: f32,
+    /// Exposure applied before tonemapping.
+    #[arg(long, default_value_t = 1.0)]
+    exposure: f32,
+    /// Camera-grid tile size in pixels.
+    #[arg(long, default_value_t = 8)]
+    tile_size: u32,
+    /// Camera-grid depth slices.
+    #[arg(long, default_value_t = 16)]
+    slices: u32,
+    /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping).
+    #[arg(long, default_value_t = 2)]
+    tiles_per_group: u32,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH such as 640x360, got {s:?}"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=16384).contains(&n))
+            .ok_or_else(|| format!("size {v:?} must be a whole number from 1 to 16384"))
+    };
+    Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected three numbers x,y,z, got {s:?}"))?;
+    match parts[..] {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!("expected three finite numbers x,y,z, got {s:?}")),
+    }
+}
+
+/// Frame numbers from `A..B` or `A..=B`.
+fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, String> {
+    let bad = || format!("--frames expects A..B or A..=B with whole numbers, got {s:?}");
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let b: usize = if b.trim().is_empty() {
+        frame_count
+    } else {
+        b.trim().parse::<usize>().map_err(|_| bad())? + usize::from(inclusive)
+    };
+    if a >= b {
+        return Err(format!("--frames {s:?} selects no frame"));
+    }
+    Ok(a..b)
+}
+
+/// `pattern` with its run of `#` replaced by the zero-padded frame number.
+fn frame_path(pattern: &str, frame: usize) -> PathBuf {
+    match pattern.find('#') {
+        Some(start) => {
+            let width = pattern[start..].chars().take_while(|&c| c == '#').count();
+            let number = format!("{frame:0width$}");
+            PathBuf::from(format!(
+                "{}{number}{}",
+                &pattern[..start],
+                &pattern[start + width..]
+            ))
+        }
+        None => PathBuf::from(pattern),
+    }
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
+    match path {
+        None => Ok(Scene::builtin()),
+        Some(path) => Scene::load(path).map_err(|e| e.to_string()),
+    }
+}
+
+fn render(args: RenderArgs) -> Result<(), String> {
+    let scene = load_scene(args.scene.as_deref())?;
+    for warning in &scene.warnings {
+        eprintln!("warning: {warning}");
+    }
+    let frames = match &args.frames {
+        Some(spec) => parse_frames(spec, scene.frame_count())?,
+        None => 0..scene.frame_count().max(1),
+    };
+    let extension = Path::new(&args.out)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let exr = match extension.as_deref() {
+        Some("png") => false,
+        Some("exr") => true,
+        _ => return Err(format!("--out {:?} must end in .png or .exr", args.out)),
+    };
+    if frames.len() > 1 && !args.out.contains('#') {
+        return Err(format!(
+            "--out {:?} has no #### for the frame number, so {} frames would overwrite one file",
+            args.out,
+            frames.len()
+        ));
+    }
+    let camera = camera_override(&scene, &args);
+    let (width, height) = args.size;
+    let mut options = RenderOptions {
+        width,
+        height,
+        tiles_per_group: args.tiles_per_group,
+        camera,
+        ..Default::default()
+    };
+    options.grid.tile_size = args.tile_size;
+    options.grid.slice_count = args.slices;
+    options.shading.exposure = args.exposure;
+    options.shading.light_scale = args.light_scale;
+    let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
+    let mut renderer = Renderer::new(&gpu, options).map_err(|e| e.to_string())?;
+    let progress = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(frames.len() as u64)
+    };
+    progress.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}  {msg}",
+        )
+        .expect("valid template"),
+    );
+    let mut all_stats = Vec::new();
+    for frame_number in frames {
+        let time = scene.frame_time(frame_number);
+        let mut frame = renderer
+            .render(&scene, time)
+            .map_err(|e| format!("frame {frame_number}: {e}"))?;
+        frame.stats.time = time;
+        let path = frame_path(&args.out, frame_number);
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
+        if exr {
+            gridrt::export::write_exr(&path, &frame)
+        } else {
+            gridrt::export::write_png(&path, &frame)
+        }
+        .map_err(|e| e.to_string())?;
+        if args.aov {
+            let aov_path = path.with_file_name(format!(
+                "{}_aov.exr",
+                path.file_stem().and_then(|s| s.to_str()).unwrap_or("frame")
+            ));
+            gridrt::export::write_aov_exr(&aov_path, &frame).map_err(|e| e.to_string())?;
+        }
+        progress.set_message(path.display().to_string());
+        progress.inc(1);
+        all_stats.push(frame.stats);
+    }
+    progress.finish();
+    if let Some(stats_path) = &args.stats {
+        let json = serde_json::to_string_pretty(&all_stats).expect("stats serialize");
+        std::fs::write(stats_path, json)
+            .map_err(|e| format!("cannot write {}: {e}", stats_path.display()))?;
+    }
+    Ok(())
+}
+
+fn camera_override(scene: &Scene, args: &RenderArgs) -> Option<Camera> {
+    if args.eye.is_none() && args.target.is_none() && args.up.is_none() && args.fov.is_none() {
+        return None;
+    }
+    let base = scene.frame_inputs(0.0).camera;
+    Some(Camera {
+        eye: args.eye.unwrap_or(base.eye),
+        target: args.target.unwrap_or(base.target),
+        up: args.up.unwrap_or(base.up),
+        fov_y_degrees: args.fov.unwrap_or(base.fov_y_degrees),
+        ..base
+    })
+}
+
+fn info(scene: Option<PathBuf>) -> Result<(), String> {
+    if let Some(path) = scene {
+        let scene = Scene::load(&path).map_err(|e| e.to_string())?;
+        println!("{}", scene.info());
+        for warning in &scene.warnings {
+            println!("warning: {warning}");
+        }
+        return Ok(());
+    }
+    let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
     println!("adapter: {}", gpu.describe());
     println!(
@@ -43,22 +302,16 @@ fn info() -> Result<(), gridrt::GpuError> {
 }
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        Some("info") if args.len() == 1 => match info() {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("gridrt info: {e}");
-                ExitCode::FAILURE
-            }
-        },
-        Some("-h" | "--help") => {
-            println!("{}", usage());
-            ExitCode::SUCCESS
-        }
-        _ => {
-            eprintln!("{}", usage());
-            ExitCode::from(2)
+    let cli = Cli::parse();
+    let (name, result) = match cli.command {
+        Command::Render(args) => ("render", render(args)),
+        Command::Info { scene } => ("info", info(scene)),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("gridrt {name}: {message}");
+            ExitCode::FAILURE
         }
     }
 }

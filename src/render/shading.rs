@@ -43,6 +43,8 @@ pub struct ShadingOptions {
     pub ambient: [f32; 3],
     /// Scale applied to radiance before tonemapping.
     pub exposure: f32,
+    /// Scale applied to every light's intensity.
+    pub light_scale: f32,
 }
 
 impl Default for ShadingOptions {
@@ -51,6 +53,7 @@ impl Default for ShadingOptions {
             background: [0.02, 0.02, 0.03],
             ambient: [0.03, 0.03, 0.03],
             exposure: 1.0,
+            light_scale: 1.0,
         }
     }
 }
@@ -122,7 +125,13 @@ impl Shading {
         options: &ShadingOptions,
         geometry: &FrameSetup,
     ) -> GpuResult<()> {
-        let gpu_lights: Vec<GpuLight> = lights.iter().map(Light::to_gpu).collect();
+        let gpu_lights: Vec<GpuLight> = lights
+            .iter()
+            .map(|light| GpuLight {
+                intensity: light.intensity * options.light_scale,
+                ..light.to_gpu()
+            })
+            .collect();
         if gpu_lights.len() > self.light_capacity {
             self.lights = gpu.upload("lights", &gpu_lights, wgpu::BufferUsages::empty())?;
             self.light_capacity = gpu_lights.len();
