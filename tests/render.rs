@@ -1,0 +1,175 @@
+//! Whole frames of the built-in scene: determinism, a stored snapshot, and the CLI.
+//!
+//! The snapshot `tests/snapshots/builtin_128_t1.png` is the built-in scene at t = 1 s,
+//! 128x128, default options. Regenerate it after an intended change to the image with
+//! `GRIDRT_UPDATE_SNAPSHOTS=1 cargo test --release --test render` and look at the new file
+//! before committing it.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use common::gpu;
+use gridrt::render::{RenderOptions, Renderer};
+use gridrt::scene::Scene;
+
+fn options(size: u32) -> RenderOptions {
+    RenderOptions {
+        width: size,
+        height: size,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn two_renders_of_a_frame_are_bit_identical() {
+    let scene = Scene::builtin();
+    let mut a = Renderer::new(gpu(), options(96)).unwrap();
+    let mut b = Renderer::new(gpu(), options(96)).unwrap();
+    // Renderer `a` renders another frame first, so reused buffers hold stale data.
+    a.render(&scene, 4.0).unwrap();
+    let first = a.render(&scene, 3.5).unwrap();
+    let second = b.render(&scene, 3.5).unwrap();
+    assert_eq!(first.rgba8, second.rgba8, "image");
+    assert_eq!(first.aovs, second.aovs, "AOVs");
+    assert!(
+        first.aovs.prim.iter().any(|&p| p != u32::MAX),
+        "the camera sees geometry"
+    );
+}
+
+#[test]
+fn builtin_scene_matches_its_snapshot() {
+    let scene = Scene::builtin();
+    let frame = Renderer::new(gpu(), options(128))
+        .unwrap()
+        .render(&scene, 1.0)
+        .unwrap();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots/builtin_128_t1.png");
+    if std::env::var_os("GRIDRT_UPDATE_SNAPSHOTS").is_some() {
+        gridrt::export::write_png(&path, &frame).unwrap();
+        eprintln!("updated {}", path.display());
+        return;
+    }
+    let reference = image::open(&path)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (see this file's docs to regenerate)",
+                path.display()
+            )
+        })
+        .to_rgba8();
+    assert_eq!(reference.dimensions(), (128, 128));
+    // Tolerance: drivers may round transcendental functions differently, so a channel may
+    // differ by a few levels; more than 0.5% of pixels differing by more than 8 is a change.
+    let differing = reference
+        .as_raw()
+        .chunks_exact(4)
+        .zip(frame.rgba8.chunks_exact(4))
+        .filter(|(r, f)| r.iter().zip(f.iter()).any(|(a, b)| a.abs_diff(*b) > 8))
+        .count();
+    assert!(
+        differing <= 128 * 128 / 200,
+        "{differing} pixels differ from {} by more than 8 levels",
+        path.display()
+    );
+}
+
+fn gridrt() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gridrt"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gridrt-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn render_command_exercises_every_flag() {
+    let dir = temp_dir("flags");
+    let out = dir.join("f_####.exr");
+    let stats = dir.join("stats.json");
+    let status = gridrt()
+        .args([
+            "render", "--frames", "2..=3", "--size", "48x32", "--aov", "--quiet",
+        ])
+        .args([
+            "--out",
+            out.to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ])
+        .args([
+            "--eye", "0,2,6", "--target", "0,1,0", "--up", "0,1,0", "--fov", "50",
+        ])
+        .args(["--light-scale", "2", "--exposure", "0.8"])
+        .args([
+            "--tile-size",
+            "16",
+            "--slices",
+            "8",
+            "--tiles-per-group",
+            "1",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for name in [
+        "f_0002.exr",
+        "f_0003.exr",
+        "f_0002_aov.exr",
+        "f_0003_aov.exr",
+    ] {
+        assert!(dir.join(name).is_file(), "{name} written");
+    }
+    assert!(
+        !dir.join("f_0004.exr").exists(),
+        "..= is inclusive, no more"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), 2);
+    assert!(json[0]["pass_ms"].as_array().unwrap().len() >= 1);
+
+    let png = dir.join("one.png");
+    let status = gridrt()
+        .args([
+            "render", "--frames", "0..1", "--size", "16x16", "--quiet", "--out",
+        ])
+        .arg(&png)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert_eq!(image::open(&png).unwrap().to_rgba8().dimensions(), (16, 16));
+}
+
+#[test]
+fn info_describes_a_scene_file() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/obj/shapes.obj");
+    let output = gridrt().args(["info", scene]).output().unwrap();
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("triangles"), "{text}");
+}
+
+#[test]
+fn bad_arguments_get_clear_messages() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "--size", "12"], "WxH"),
+        (&["render", "--size", "0x4"], "1 to 16384"),
+        (&["render", "--frames", "5..2"], "selects no frame"),
+        (&["render", "--frames", "x"], "A..B"),
+        (&["render", "--out", "a.jpg"], ".png or .exr"),
+        (&["render", "--frames", "0..2", "--out", "same.png"], "####"),
+        (&["render", "--eye", "1,2"], "x,y,z"),
+        (&["render", "missing.obj"], "missing.obj"),
+    ];
+    for (args, expected) in cases {
+        let output = gridrt().args(*args).output().unwrap();
+        assert!(!output.status.success(), "{args:?} must fail");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+}
