@@ -167,6 +167,11 @@ impl<'g> Renderer<'g> {
         &self.options
     }
 
+    /// Replaces the camera override (`None`: the scene's own camera) for later frames.
+    pub fn set_camera(&mut self, camera: Option<Camera>) {
+        self.options.camera = camera;
+    }
+
     /// Renders `scene` at `time` seconds.
     pub fn render(&mut self, scene: &Scene, time: f32) -> GpuResult<Frame> {
         let start = Instant::now();

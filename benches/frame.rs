@@ -1,0 +1,150 @@
+//! `cargo bench --bench frame`: whole frames of the built-in dynamic scene and the shared
+//! scenes (`../shared/scenes`, skipped with a message when absent) at 256x256 and 1024x1024
+//! (`GRIDRT_BENCH_SIZES=256,1024` overrides), then a per-pass table in the layout of the
+//! paper's Table 1 (GPU milliseconds per pass from timestamp queries, median of the samples).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use criterion::Criterion;
+use gridrt::render::{graph::FRAME_PASSES, FrameStats, RenderOptions, Renderer};
+use gridrt::scene::Scene;
+use gridrt::Gpu;
+
+type Samples = BTreeMap<(String, u32), Vec<FrameStats>>;
+static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
+
+fn scenes() -> Vec<(String, Scene)> {
+    let mut scenes = vec![("built-in (dynamic)".to_string(), Scene::builtin())];
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    for file in [
+        "bunny/bunny.obj",
+        "dragon/dragon_203k.obj",
+        "sibenik/sibenik.obj",
+    ] {
+        let path = shared.join(file);
+        if !path.is_file() {
+            eprintln!("skipping {file}: {} not found", path.display());
+            continue;
+        }
+        match Scene::load(&path) {
+            Ok(scene) => scenes.push((file.to_string(), scene)),
+            Err(e) => eprintln!("skipping {file}: {e}"),
+        }
+    }
+    scenes
+}
+
+fn bench(c: &mut Criterion) {
+    let gpu = Gpu::new().expect("a GPU adapter");
+    eprintln!("adapter: {}", gpu.describe());
+    let sizes: Vec<u32> = std::env::var("GRIDRT_BENCH_SIZES")
+        .map(|s| {
+            s.split(',')
+                .map(|x| x.trim().parse().expect("sizes are integers"))
+                .collect()
+        })
+        .unwrap_or_else(|_| vec![256, 1024]);
+    let scenes = scenes();
+    let mut group = c.benchmark_group("frame");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500));
+    for (name, scene) in &scenes {
+        for &size in &sizes {
+            let options = RenderOptions {
+                width: size,
+                height: size,
+                ..Default::default()
+            };
+            let mut renderer = Renderer::new(&gpu, options).expect("renderer");
+            let frames = scene.frame_count().max(1);
+            let mut frame = 0;
+            group.bench_function(format!("{name}/{size}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        // Animated scenes advance a frame per sample: the grids are rebuilt
+                        // for new geometry every time, as in an animation.
+                        let time = scene.frame_time(frame % frames);
+                        frame += 1;
+                        let stats = renderer.render(scene, time).expect("frame").stats;
+                        let gpu_ms: f64 = stats.pass_ms.iter().map(|(_, ms)| ms).sum();
+                        total += Duration::from_secs_f64(gpu_ms * 1e-3);
+                        SAMPLES
+                            .lock()
+                            .unwrap()
+                            .entry((name.clone(), size))
+                            .or_default()
+                            .push(stats);
+                    }
+                    total
+                })
+            });
+        }
+    }
+    group.finish();
+    print_table(&gpu);
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+fn print_table(gpu: &Gpu) {
+    let samples = SAMPLES.lock().unwrap();
+    println!("\nframes on {}", gpu.describe());
+    let passes: Vec<&str> = FRAME_PASSES.iter().map(|p| p.name).collect();
+    println!(
+        "| scene | triangles | size | {} | total ms | fps | pairs | non-empty cells | largest cell | tests/ray |",
+        passes.join(" ms | ") + " ms"
+    );
+    println!(
+        "|---|---:|---:|{}---:|---:|---:|---:|---:|---:|",
+        "---:|".repeat(passes.len())
+    );
+    for ((name, size), stats) in samples.iter() {
+        let per_pass: Vec<f64> = passes
+            .iter()
+            .map(|p| {
+                median(
+                    stats
+                        .iter()
+                        .filter_map(|s| s.pass_ms.iter().find(|(n, _)| n == p).map(|(_, ms)| *ms))
+                        .collect(),
+                )
+            })
+            .collect();
+        let total: f64 = per_pass.iter().sum();
+        let last = stats.last().expect("one sample at least");
+        let rays = f64::from(size * size);
+        let tests = median(
+            stats
+                .iter()
+                .map(|s| s.triangles_tested as f64 / rays)
+                .collect(),
+        );
+        println!(
+            "| {name} | {} | {size} | {} | {total:.1} | {:.1} | {} | {} | {} | {tests:.1} |",
+            last.triangles,
+            per_pass
+                .iter()
+                .map(|ms| format!("{ms:.1}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            1e3 / total,
+            last.pairs,
+            last.non_empty_cells,
+            last.largest_cell,
+        );
+    }
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+    c.final_summary();
+}
