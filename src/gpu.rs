@@ -96,7 +96,9 @@ impl Gpu {
 
     /// The largest buffer one storage binding may hold, in bytes.
     pub fn max_storage_binding(&self) -> u64 {
-        u64::from(self.limits.max_storage_buffer_binding_size).min(self.limits.max_buffer_size)
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
     }
 
     /// A one-line description of the adapter.

@@ -131,7 +131,7 @@ fn render_command_exercises_every_flag() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), 2);
-    assert!(json[0]["pass_ms"].as_array().unwrap().len() >= 1);
+    assert!(!json[0]["pass_ms"].as_array().unwrap().is_empty());
 
     let png = dir.join("one.png");
     let status = gridrt()

@@ -45,8 +45,17 @@ material = "matte"
     Scene::load(&path).unwrap()
 }
 
-/// GPU radiance per pixel and the CPU hit it shaded.
-fn shade(scene: &Scene) -> (Vec<[f32; 4]>, Vec<RayHit>, Vec<(Vec3, Vec3)>) {
+/// What the shading test compares, per pixel.
+struct Shaded {
+    /// GPU linear radiance.
+    radiance: Vec<[f32; 4]>,
+    /// The CPU reference hit that was shaded.
+    hits: Vec<RayHit>,
+    /// The pixel's ray (origin, unit direction).
+    rays: Vec<(Vec3, Vec3)>,
+}
+
+fn shade(scene: &Scene) -> Shaded {
     let gpu = gpu();
     let inputs = scene.frame_inputs(0.0);
     let camera = inputs.camera.with_resolution(SIZE, SIZE);
@@ -101,11 +110,19 @@ fn shade(scene: &Scene) -> (Vec<[f32; 4]>, Vec<RayHit>, Vec<(Vec3, Vec3)>) {
     let radiance = gpu
         .read_buffer(shading.radiance(), (SIZE * SIZE) as usize)
         .unwrap();
-    (radiance, hits, rays)
+    Shaded {
+        radiance,
+        hits,
+        rays,
+    }
 }
 
 fn check_against(scene: &Scene, closed_form: impl Fn(Vec3) -> Vec3) {
-    let (radiance, hits, rays) = shade(scene);
+    let Shaded {
+        radiance,
+        hits,
+        rays,
+    } = shade(scene);
     let mut lit = 0;
     for (i, hit) in hits.iter().enumerate() {
         assert!(hit.is_hit(), "pixel {i} sees the plane");
