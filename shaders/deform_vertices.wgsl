@@ -4,25 +4,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/vector.wgsl"
-
-struct DeformVertex {
-    position: vec3<f32>,
-    morph_base: u32,
-    normal: vec3<f32>,
-    morph_count: u32,
-    uv: vec2<f32>,
-    weight_base: u32,
-    _padding: u32,
-    joints: vec4<u32>,
-    weights: vec4<f32>,
-}
-
-struct MorphDelta {
-    position: vec3<f32>,
-    _padding0: f32,
-    normal: vec3<f32>,
-    _padding1: f32,
-}
+#import "shared/scene_types.wgsl"
 
 struct DeformParams {
     vertex_count: u32,

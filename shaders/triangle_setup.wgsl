@@ -4,11 +4,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/triangle.wgsl"
-
-struct Triangle {
-    indices: vec3<u32>,
-    material: u32,
-}
+#import "shared/scene_types.wgsl"
 
 struct SetupParams {
     triangle_count: u32,
