@@ -6,7 +6,6 @@ mod common;
 use common::gpu;
 use glam::Vec3;
 use gridrt::camera_grid::gpu::GpuProjection;
-use gridrt::camera_grid::PinholeProjection;
 use gridrt::frame_setup::FrameSetup;
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::render::{Shading, ShadingOptions};
@@ -81,19 +80,7 @@ fn shade(scene: &Scene) -> Shaded {
         ambient: [0.0; 3],
         ..Default::default()
     };
-    let basis = camera.basis();
-    let projection = GpuProjection::Pinhole(
-        PinholeProjection::new(
-            camera.eye,
-            basis.forward,
-            basis.right,
-            basis.up,
-            (camera.fov_y_degrees.to_radians() * 0.5).tan(),
-            SIZE,
-            SIZE,
-        )
-        .unwrap(),
-    );
+    let projection = GpuProjection::Pinhole(camera.projection().unwrap());
     shading
         .upload_frame(gpu, &projection.uniform(), &inputs.lights, &options, &setup)
         .unwrap();

@@ -23,7 +23,7 @@ use std::time::Instant;
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
 
 use crate::camera_grid::gpu::{GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs};
-use crate::camera_grid::{GridParams, PinholeProjection, SliceSpacing};
+use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -194,17 +194,9 @@ impl<'g> Renderer<'g> {
         if let Some(problem) = camera.problem() {
             return Err(GpuError::InvalidArgument(format!("camera: {problem}")));
         }
-        let basis = camera.basis();
-        let projection = PinholeProjection::new(
-            camera.eye,
-            basis.forward,
-            basis.right,
-            basis.up,
-            (camera.fov_y_degrees.to_radians() * 0.5).tan(),
-            camera.width,
-            camera.height,
-        )
-        .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
+        let projection = camera
+            .projection()
+            .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
         let projection = GpuProjection::Pinhole(projection);
         self.grid.set_projection(gpu, &projection)?;
         self.shading.upload_frame(

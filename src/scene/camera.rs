@@ -39,30 +39,6 @@ pub struct CameraBasis {
     pub up: Vec3,
 }
 
-/// The camera as the GPU reads it: 64 bytes, laid out like the WGSL struct
-/// `{ eye: vec3<f32>, tan_half_fov: f32, right: vec3<f32>, aspect: f32, up: vec3<f32>,
-/// width: u32, forward: vec3<f32>, height: u32 }`.
-#[repr(C)]
-#[derive(Debug, Default, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct GpuCamera {
-    /// Ray origin.
-    pub eye: [f32; 3],
-    /// `tan(fov_y / 2)`.
-    pub tan_half_fov: f32,
-    /// Unit right vector.
-    pub right: [f32; 3],
-    /// `width / height`.
-    pub aspect: f32,
-    /// Unit up vector (orthogonalised).
-    pub up: [f32; 3],
-    /// Image width in pixels.
-    pub width: u32,
-    /// Unit view direction.
-    pub forward: [f32; 3],
-    /// Image height in pixels.
-    pub height: u32,
-}
-
 impl Camera {
     /// Why this camera cannot form a frame, if it cannot (eye on target, up parallel to the
     /// view direction, a field of view outside (0, 180), an empty image, a non-finite value).
@@ -123,19 +99,21 @@ impl Camera {
         }
     }
 
-    /// The plain-data form the GPU mirrors.
-    pub fn to_gpu(&self) -> GpuCamera {
+    /// The pinhole projection the camera grid is built for (its GPU uniform is
+    /// `camera_grid::gpu::GpuProjection::uniform`).
+    pub fn projection(
+        &self,
+    ) -> Result<crate::camera_grid::PinholeProjection, crate::camera_grid::ProjectionError> {
         let basis = self.basis();
-        GpuCamera {
-            eye: self.eye.to_array(),
-            tan_half_fov: (self.fov_y_degrees.to_radians() * 0.5).tan(),
-            right: basis.right.to_array(),
-            aspect: self.aspect(),
-            up: basis.up.to_array(),
-            width: self.width,
-            forward: basis.forward.to_array(),
-            height: self.height,
-        }
+        crate::camera_grid::PinholeProjection::new(
+            self.eye,
+            basis.forward,
+            basis.right,
+            basis.up,
+            (self.fov_y_degrees.to_radians() * 0.5).tan(),
+            self.width,
+            self.height,
+        )
     }
 }
 
@@ -201,14 +179,19 @@ mod tests {
     }
 
     #[test]
-    fn gpu_form_carries_the_same_frame() {
+    fn projection_carries_the_same_frame() {
+        use crate::camera_grid::Projection;
         let camera = looking_down_minus_z();
-        let gpu = camera.to_gpu();
-        assert_eq!(std::mem::size_of::<GpuCamera>(), 64);
-        assert!((gpu.tan_half_fov - 1.0).abs() < 1e-6);
-        assert!((gpu.aspect - 2.0).abs() < 1e-6);
-        assert_eq!(gpu.forward, [0.0, 0.0, -1.0]);
-        assert_eq!((gpu.width, gpu.height), (4, 2));
+        let projection = camera.projection().unwrap();
+        assert!((projection.tan_half_fov_y() - 1.0).abs() < 1e-6);
+        assert_eq!(projection.forward(), Vec3::NEG_Z);
+        assert_eq!((projection.width(), projection.height()), (4, 2));
+        for (x, y) in [(0, 0), (3, 1), (2, 0)] {
+            assert!(
+                close(projection.pixel_ray(x, y), camera.ray(x, y).1),
+                "pixel {x},{y}"
+            );
+        }
     }
 
     #[test]

@@ -52,7 +52,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 pub use animation::{rotation_from_euler_degrees, Interpolation, Keyframes};
-pub use camera::{Camera, CameraBasis, GpuCamera};
+pub use camera::{Camera, CameraBasis};
 pub use deform::{deform_vertex, deform_vertices, normal_matrix, DeformedVertices, FrameInputs};
 pub use error::{SceneError, SceneWarning, SourceLocation};
 pub use geometry::{DeformVertex, Geometry, MeshRange, MorphDelta, Triangle};
