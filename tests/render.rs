@@ -128,6 +128,24 @@ fn render_command_exercises_every_flag() {
         !dir.join("f_0004.exr").exists(),
         "..= is inclusive, no more"
     );
+    let aov = exr::prelude::read_all_data_from_file(dir.join("f_0002_aov.exr")).unwrap();
+    let mut layers: Vec<String> = aov
+        .layer_data
+        .iter()
+        .map(|l| {
+            l.attributes
+                .layer_name
+                .as_ref()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        })
+        .collect();
+    layers.sort();
+    assert_eq!(layers, ["depth", "heat", "normal", "prim"]);
+    assert!(aov
+        .layer_data
+        .iter()
+        .all(|l| l.size.0 == 48 && l.size.1 == 32));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), 2);
