@@ -32,11 +32,15 @@ fn ordered_key(x: f32) -> u32 {
     return select(bits | 0x80000000u, ~bits, (bits & 0x80000000u) != 0u);
 }
 
+// The keys of +inf and -inf: an empty scene's bounds decode to (+inf, -inf), as on the CPU.
+const KEY_POSITIVE_INFINITY: u32 = 0xff800000u;
+const KEY_NEGATIVE_INFINITY: u32 = 0x007fffffu;
+
 @compute @workgroup_size(1)
 fn reset_bounds() {
     for (var axis = 0u; axis < 3u; axis++) {
-        atomicStore(&scene_bounds[axis], 0xffffffffu);
-        atomicStore(&scene_bounds[3u + axis], 0u);
+        atomicStore(&scene_bounds[axis], KEY_POSITIVE_INFINITY);
+        atomicStore(&scene_bounds[3u + axis], KEY_NEGATIVE_INFINITY);
     }
 }
 
@@ -50,8 +54,8 @@ fn setup(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     if lid < 3u {
-        atomicStore(&group_min[lid], 0xffffffffu);
-        atomicStore(&group_max[lid], 0u);
+        atomicStore(&group_min[lid], KEY_POSITIVE_INFINITY);
+        atomicStore(&group_max[lid], KEY_NEGATIVE_INFINITY);
     }
     workgroupBarrier();
     let i = linear_workgroup_id(wid, nwg) * 256u + lid;

@@ -58,8 +58,11 @@ impl GrowableBuffer {
         if bytes <= self.capacity {
             return Ok(false);
         }
-        // Grow geometrically so a slowly growing scene reallocates rarely.
-        let capacity = bytes.max(self.capacity + self.capacity / 2);
+        // Grow geometrically so a slowly growing scene reallocates rarely, but never past what
+        // one binding holds when `bytes` itself fits.
+        let capacity = bytes
+            .max(self.capacity + self.capacity / 2)
+            .min(gpu.max_storage_binding().max(bytes));
         self.buffer = gpu.storage_buffer(self.label, capacity, wgpu::BufferUsages::empty())?;
         self.capacity = capacity;
         Ok(true)

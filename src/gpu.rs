@@ -147,7 +147,8 @@ impl Gpu {
         }
     }
 
-    /// A storage buffer of `size` bytes (rounded up to 4, at least 4) with copy usages.
+    /// A storage buffer of `size` bytes (rounded up to 4, at least 4) with copy usages; at most
+    /// what one storage binding may hold.
     pub fn storage_buffer(
         &self,
         label: &str,
@@ -155,11 +156,11 @@ impl Gpu {
         extra: wgpu::BufferUsages,
     ) -> GpuResult<wgpu::Buffer> {
         let size = size.max(4).next_multiple_of(4);
-        if size > self.limits.max_buffer_size {
+        if size > self.max_storage_binding() {
             return Err(GpuError::CapacityTooLarge {
-                what: "buffer",
+                what: "storage buffer",
                 requested: size,
-                limit: self.limits.max_buffer_size,
+                limit: self.max_storage_binding(),
             });
         }
         self.checked(&format!("allocating {label} ({size} bytes)"), || {
@@ -203,7 +204,10 @@ impl Gpu {
 
     /// Submits an encoder and blocks until the GPU has finished it.
     pub fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> GpuResult<()> {
-        let index = self.queue.submit([encoder.finish()]);
+        // Recording errors surface at finish and submit: catch them as typed errors.
+        let index = self.checked("submitting GPU work", || {
+            self.queue.submit([encoder.finish()])
+        })?;
         self.device.poll(wgpu::PollType::Wait {
             submission_index: Some(index),
             timeout: None,

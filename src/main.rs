@@ -123,10 +123,20 @@ fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, S
     let b: usize = if b.trim().is_empty() {
         frame_count
     } else {
-        b.trim().parse::<usize>().map_err(|_| bad())? + usize::from(inclusive)
+        b.trim()
+            .parse::<usize>()
+            .ok()
+            .and_then(|b| b.checked_add(usize::from(inclusive)))
+            .ok_or_else(bad)?
     };
     if a >= b {
         return Err(format!("--frames {s:?} selects no frame"));
+    }
+    if b > frame_count {
+        eprintln!(
+            "warning: --frames {s:?} goes past the animation's {frame_count} frames; \
+             the last pose holds"
+        );
     }
     Ok(a..b)
 }
@@ -179,13 +189,11 @@ fn render(args: RenderArgs) -> Result<(), String> {
             frames.len()
         ));
     }
-    let camera = camera_override(&scene, &args);
     let (width, height) = args.size;
     let mut options = RenderOptions {
         width,
         height,
         tiles_per_group: args.tiles_per_group,
-        camera,
         ..Default::default()
     };
     options.grid.tile_size = args.tile_size;
@@ -208,6 +216,7 @@ fn render(args: RenderArgs) -> Result<(), String> {
     let mut all_stats = Vec::new();
     for frame_number in frames {
         let time = scene.frame_time(frame_number);
+        renderer.set_camera(camera_override(&scene, &args, time));
         let mut frame = renderer
             .render(&scene, time)
             .map_err(|e| format!("frame {frame_number}: {e}"))?;
@@ -243,11 +252,13 @@ fn render(args: RenderArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn camera_override(scene: &Scene, args: &RenderArgs) -> Option<Camera> {
+/// The scene's camera at `time` with the fields given on the command line replaced, or
+/// `None` when none is given.
+fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera> {
     if args.eye.is_none() && args.target.is_none() && args.up.is_none() && args.fov.is_none() {
         return None;
     }
-    let base = scene.frame_inputs(0.0).camera;
+    let base = scene.frame_inputs(time).camera;
     Some(Camera {
         eye: args.eye.unwrap_or(base.eye),
         target: args.target.unwrap_or(base.target),

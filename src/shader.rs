@@ -41,12 +41,6 @@ fn compose_into(
         name: name.to_string(),
         message,
     };
-    if stack.iter().any(|s| s == name) {
-        return Err(error(format!(
-            "import cycle: {} -> {name}",
-            stack.join(" -> ")
-        )));
-    }
     let text = shader_file(name).ok_or_else(|| error("no such file under shaders/".into()))?;
     stack.push(name.to_string());
     for (line_no, line) in text.lines().enumerate() {
@@ -56,6 +50,13 @@ fn compose_into(
                 return Err(error(format!(
                     "line {}: expected #import \"shared/NAME.wgsl\"",
                     line_no + 1
+                )));
+            }
+            if stack.iter().any(|s| s == target) {
+                return Err(error(format!(
+                    "line {}: import cycle: {} -> {target}",
+                    line_no + 1,
+                    stack.join(" -> ")
                 )));
             }
             if !included.iter().any(|s| s == target) {

@@ -13,8 +13,9 @@ pub struct PassTimer {
 }
 
 impl PassTimer {
-    /// A timer for up to `max_passes` passes per submission.
+    /// A timer for up to `max_passes` passes per submission (at least one).
     pub fn new(gpu: &Gpu, max_passes: u32) -> Self {
+        let max_passes = max_passes.max(1);
         let queries = gpu.supports_timestamps().then(|| {
             let set = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("pass timestamps"),
@@ -39,6 +40,11 @@ impl PassTimer {
     /// Whether passes are timed on the GPU.
     pub fn is_gpu_timed(&self) -> bool {
         self.queries.is_some()
+    }
+
+    /// Forgets the passes begun so far (call before recording a new submission).
+    pub fn reset(&mut self) {
+        self.labels.clear();
     }
 
     /// Opens a compute pass named `label`, timed when timestamps are available.

@@ -85,6 +85,21 @@ fn check_frame(setup: &mut FrameSetup, scene: &Scene, time: f32) {
         reference.scene_bounds,
         "scene bounds"
     );
+    let bounds: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_bounds(), 2 * t).unwrap();
+    for (i, c) in reference.corners.iter().enumerate() {
+        let lo = c[0].min(c[1]).min(c[2]);
+        let hi = c[0].max(c[1]).max(c[2]);
+        assert_eq!(
+            Vec3::from_slice(&bounds[2 * i][..3]),
+            lo,
+            "triangle {i} min"
+        );
+        assert_eq!(
+            Vec3::from_slice(&bounds[2 * i + 1][..3]),
+            hi,
+            "triangle {i} max"
+        );
+    }
 }
 
 #[test]
@@ -109,6 +124,84 @@ fn skinned_gltf_and_obj_sequence_match_cpu() {
     check_frame(&mut setup, &obj, 0.0);
     // Back to a bigger scene: the buffers grow and rebind.
     check_frame(&mut setup, &Scene::builtin(), 1.0);
+}
+
+#[test]
+fn invalid_triangles_are_flagged_and_an_empty_scene_has_infinite_bounds() {
+    use gridrt::scene::{Camera, DeformVertex, FrameInputs, Geometry, Material, Triangle};
+    let gpu = gpu();
+    let vertex = |position: [f32; 3]| DeformVertex {
+        position,
+        morph_base: 0,
+        normal: [0.0; 3],
+        morph_count: 0,
+        uv: [0.0; 2],
+        weight_base: 0,
+        _padding: 0,
+        joints: [0; 4],
+        weights: [1.0, 0.0, 0.0, 0.0],
+    };
+    let geometry = Geometry {
+        vertices: vec![
+            vertex([0.0; 3]),
+            vertex([1.0, 0.0, 0.0]),
+            vertex([0.0, 1.0, 0.0]),
+        ],
+        morph_deltas: Vec::new(),
+        triangles: vec![
+            // An index past the vertices, a material past the materials, zero area, and
+            // the loaders' marker for a NaN triangle.
+            Triangle {
+                indices: [0, 1, 7],
+                material: 0,
+            },
+            Triangle {
+                indices: [0, 1, 2],
+                material: 5,
+            },
+            Triangle {
+                indices: [0, 0, 1],
+                material: 0,
+            },
+            Triangle {
+                indices: [0, 1, 2],
+                material: Triangle::INVALID,
+            },
+        ],
+        meshes: Vec::new(),
+    };
+    let materials = vec![Material::fallback()];
+    let inputs = FrameInputs {
+        time: 0.0,
+        palette: vec![glam::Mat4::IDENTITY],
+        morph_weights: Vec::new(),
+        camera: Camera {
+            eye: Vec3::Z,
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_degrees: 45.0,
+            width: 4,
+            height: 4,
+        },
+        lights: Vec::new(),
+    };
+    let mut setup = FrameSetup::new(gpu).unwrap();
+    setup.upload_geometry(gpu, &geometry, &materials).unwrap();
+    setup.upload_frame(gpu, &inputs).unwrap();
+    let mut encoder = gpu.encoder("setup");
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        setup.record(gpu, &mut pass).unwrap();
+    }
+    gpu.submit_and_wait(encoder).unwrap();
+    let flags: Vec<u32> = gpu.read_buffer(setup.triangle_flags(), 4).unwrap();
+    assert_eq!(flags, vec![0; 4], "no triangle can be hit");
+    let (lo, hi) = setup.read_scene_bounds(gpu).unwrap();
+    assert_eq!((lo, hi), (Vec3::INFINITY, Vec3::NEG_INFINITY));
+    // Per-triangle bounds cover the corners even of triangles that cannot be hit.
+    let bounds: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_bounds(), 8).unwrap();
+    assert_eq!(&bounds[2][..3], &[0.0, 0.0, 0.0]);
+    assert_eq!(&bounds[3][..3], &[1.0, 1.0, 0.0]);
 }
 
 #[test]

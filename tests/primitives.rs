@@ -5,8 +5,7 @@ mod common;
 use common::*;
 use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
 
-/// Lengths from the brief: empty, tiny, around one workgroup, around the 65535 dispatch limit
-/// of upper levels, and a million.
+/// Lengths from the brief: empty, tiny, around one workgroup of 256, 65,537 and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
 /// More than 65535 workgroups of 256 elements (one per invocation): the dispatch must fold
 /// into 2D.
@@ -255,19 +254,30 @@ fn over_capacity_sets_overflow_and_writes_nothing() {
     );
 
     let sort = RadixSort::new(gpu, 10, 8).unwrap();
+    // Descending keys: a sort that ran would reorder them.
+    let descending: Vec<u32> = (0..11).rev().collect();
     let keys = gpu
-        .upload("k", &[5u32; 11], wgpu::BufferUsages::empty())
+        .upload("k", &descending, wgpu::BufferUsages::empty())
         .unwrap();
     let values = garbage_buffer(11, 5);
+    let values_before = read_u32(&values, 11);
     let len = len_buffer(11);
     run_pass(|pass| sort.record(gpu, pass, &keys, &values, &len).unwrap());
     assert_eq!(read_u32(sort.overflow(), 1), vec![11]);
+    assert_eq!(
+        read_u32(&keys, 11),
+        descending,
+        "an overflowed sort moves no key"
+    );
+    assert_eq!(read_u32(&values, 11), values_before, "nor any value");
 
     let compaction = Compaction::new(gpu, 10).unwrap();
     let count = garbage_buffer(1, 6);
+    let indices = garbage_buffer(11, 7);
+    let indices_before = read_u32(&indices, 11);
     run_pass(|pass| {
         compaction
-            .record(gpu, pass, &keys, &len, &values, &count)
+            .record(gpu, pass, &keys, &len, &indices, &count)
             .unwrap()
     });
     assert_eq!(read_u32(compaction.overflow(), 1), vec![11]);
@@ -275,6 +285,27 @@ fn over_capacity_sets_overflow_and_writes_nothing() {
         read_u32(&count, 1),
         vec![0],
         "an overflowed compaction reports no indices"
+    );
+    assert_eq!(read_u32(&indices, 11), indices_before, "and writes none");
+
+    // The overflow word is sticky until the caller clears it; a fitting call then works.
+    let fits = len_buffer(5);
+    let mut encoder = gpu.encoder("clear");
+    encoder.clear_buffer(scan.overflow(), 0, None);
+    gpu.submit_and_wait(encoder).unwrap();
+    run_pass(|pass| {
+        scan.record(gpu, pass, &input, None, &output, &fits)
+            .unwrap()
+    });
+    assert_eq!(read_u32(scan.overflow(), 1), vec![0]);
+    assert_eq!(read_u32(&output, 5), vec![0, 1, 2, 3, 4]);
+
+    let no_bits = RadixSort::new(gpu, 10, 0).unwrap();
+    run_pass(|pass| no_bits.record(gpu, pass, &keys, &values, &len).unwrap());
+    assert_eq!(
+        read_u32(no_bits.overflow(), 1),
+        vec![11],
+        "0 key bits still checks the length"
     );
 }
 

@@ -1,6 +1,6 @@
 // Scans across one workgroup of WORKGROUP_SIZE invocations, one value each, in workgroup
 // memory (no subgroup operations, so it runs on every backend). Raking keeps the barriers to
-// five: RAKE_WIDTH invocations each scan RAKE_WIDTH consecutive values serially, one scans the
+// six: RAKE_WIDTH invocations each scan RAKE_WIDTH consecutive values serially, one scans the
 // rakers' totals, and every invocation combines the two. Barriers dominate on CPU devices
 // such as lavapipe, while the short serial runs cost little on GPUs. Call from uniform
 // control flow.

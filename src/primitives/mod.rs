@@ -6,7 +6,9 @@
 //! and indirect dispatch, folding counts beyond 65535 workgroups into 2D. Each has a capacity
 //! fixed at creation: a count above it is written to the primitive's `overflow` buffer (the
 //! count that was asked for) and nothing is processed, so the caller can grow and redo the
-//! pass. The overflow word is sticky: the caller clears it. No workgroup ever waits on another
+//! pass. The overflow word is sticky: the caller clears it. The caller's buffers must hold at
+//! least `len[0]` elements: the length lives on the GPU, so the CPU cannot check it, and
+//! WGSL's bounds rules would clamp accesses past the end instead of failing. No workgroup ever waits on another
 //! (reduce-then-scan), so the primitives run where forward progress is not guaranteed.
 //! [`cpu`] holds the plain-Rust references.
 

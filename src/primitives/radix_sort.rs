@@ -33,6 +33,7 @@ pub struct RadixSort {
     scatter: Kernel,
     histogram_scan: Scan,
     passes: Vec<wgpu::Buffer>,
+    no_pass: wgpu::Buffer,
     sizes: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
     overflow: wgpu::Buffer,
@@ -93,6 +94,15 @@ impl RadixSort {
             scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
             histogram_scan: Scan::exclusive(gpu, histogram_len)?,
             passes,
+            no_pass: gpu.uniform(
+                "sort without passes",
+                &SortPass {
+                    shift: 0,
+                    bits: 1,
+                    capacity,
+                    _pad: 0,
+                },
+            ),
             sizes: count_buffer(gpu, "sort sizes", 3)?,
             dispatch_args: count_buffer(gpu, "sort dispatch", 3)?,
             overflow: count_buffer(gpu, "sort overflow", 1)?,
@@ -127,9 +137,8 @@ impl RadixSort {
         values: &wgpu::Buffer,
         len: &wgpu::Buffer,
     ) -> GpuResult<()> {
-        let Some(first_pass) = self.passes.first() else {
-            return Ok(());
-        };
+        // With no key bits there is nothing to sort, but `prepare` still checks the length.
+        let first_pass = self.passes.first().unwrap_or(&self.no_pass);
         let prepare = self.prepare.bind(
             gpu,
             &[
@@ -141,6 +150,9 @@ impl RadixSort {
             ],
         )?;
         self.prepare.dispatch(pass, &prepare, 1);
+        if self.passes.is_empty() {
+            return Ok(());
+        }
         let caller = (keys, values);
         let spare = (&self.spare_keys, &self.spare_values);
         // Passes alternate between the two buffer pairs; an odd count starts from a copy in the

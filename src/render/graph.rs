@@ -1,7 +1,10 @@
-//! The frame graph: each frame is a list of named passes, each declaring the buffers it reads
-//! and writes. [`FRAME_PASSES`] is the one place that decides their order; adding a stage (the
-//! light grids and shadow rays, the uniform grid and secondary rays) means adding its entry
-//! there and its recording function in [`super::Renderer::record_pass`].
+//! The frame graph: each frame is a list of named passes, each declaring the resources it
+//! reads and writes. [`FRAME_PASSES`] is the one place that decides their order, and
+//! [`validate`] checks that no pass reads what no earlier pass (or the CPU upload) produced.
+//! The declarations describe the passes; the kernels' bindings are checked separately, by
+//! name, when their bind groups are made. Adding a stage (the light grids and shadow rays,
+//! the uniform grid and secondary rays) means adding its entry here and its recording arm in
+//! `Renderer::record_pass`.
 
 /// What one pass of the frame does with the frame's named resources.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,6 +23,7 @@ pub const FRAME_INPUTS: &[&str] = &[
     "morph deltas",
     "triangles",
     "materials",
+    "textures",
     "palette",
     "morph weights",
     "camera",
@@ -40,15 +44,23 @@ pub const FRAME_PASSES: &[PassInfo] = &[
         ],
         writes: &[
             "world vertices",
+            "world normals",
             "triangle vertices",
             "triangle transforms",
             "triangle flags",
+            "triangle bounds",
+            "triangle count",
             "scene bounds",
         ],
     },
     PassInfo {
         name: "camera grid build",
-        reads: &["camera", "triangle vertices", "triangle flags"],
+        reads: &[
+            "camera",
+            "triangle vertices",
+            "triangle flags",
+            "triangle count",
+        ],
         writes: &["camera grid"],
     },
     PassInfo {
@@ -68,12 +80,13 @@ pub const FRAME_PASSES: &[PassInfo] = &[
             "primary hits",
             "triangles",
             "rest vertices",
-            "world vertices",
+            "world normals",
             "triangle vertices",
             "materials",
+            "textures",
             "lights",
         ],
-        writes: &["radiance", "image"],
+        writes: &["radiance", "image", "normal aov"],
     },
 ];
 

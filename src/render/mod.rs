@@ -30,6 +30,9 @@ use crate::gpu::Gpu;
 use crate::scene::{Camera, GeometryKey, Scene};
 use crate::timing::PassTimer;
 
+/// Regrow-and-redo rounds allowed per frame.
+const MAX_FRAME_REDOS: u32 = 4;
+
 /// How frames are rendered.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderOptions {
@@ -128,7 +131,7 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shading: Shading,
     timer: PassTimer,
-    uploaded: Option<(std::path::PathBuf, GeometryKey)>,
+    uploaded: Option<(u64, GeometryKey)>,
 }
 
 impl<'g> Renderer<'g> {
@@ -167,6 +170,12 @@ impl<'g> Renderer<'g> {
         &self.options
     }
 
+    /// Forgets the uploaded geometry and materials, so the next frame uploads them again
+    /// (needed after changing a drawn scene's `geometry` or `materials` in place).
+    pub fn invalidate(&mut self) {
+        self.uploaded = None;
+    }
+
     /// Replaces the camera override (`None`: the scene's own camera) for later frames.
     pub fn set_camera(&mut self, camera: Option<Camera>) {
         self.options.camera = camera;
@@ -176,7 +185,7 @@ impl<'g> Renderer<'g> {
     pub fn render(&mut self, scene: &Scene, time: f32) -> GpuResult<Frame> {
         let start = Instant::now();
         let gpu = self.gpu;
-        let key = (scene.source.clone(), scene.geometry_key(time));
+        let key = (scene.identity(), scene.geometry_key(time));
         if self.uploaded.as_ref() != Some(&key) {
             let geometry = scene.geometry_at(time);
             self.setup
@@ -214,6 +223,13 @@ impl<'g> Renderer<'g> {
                 break pass_ms;
             }
             redone += 1;
+            // Each growth at least covers what the frame asked for, so a frame needs one
+            // redo per stage at most; more means a stage keeps misreporting.
+            if redone > MAX_FRAME_REDOS {
+                return Err(GpuError::InvalidArgument(format!(
+                    "frame at t = {time}: buffers still overflow after {MAX_FRAME_REDOS} regrowths"
+                )));
+            }
         };
         self.read_frame(time, pass_ms, redone, start)
     }
@@ -221,6 +237,8 @@ impl<'g> Renderer<'g> {
     fn record_and_submit(&mut self) -> GpuResult<Vec<(String, f64)>> {
         let gpu = self.gpu;
         let mut encoder = gpu.encoder("frame");
+        // A frame that failed while recording may have left passes in the timer.
+        self.timer.reset();
         let start = Instant::now();
         for pass in graph::FRAME_PASSES {
             let mut compute = self.timer.begin_pass(&mut encoder, pass.name)?;

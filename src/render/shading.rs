@@ -125,6 +125,12 @@ impl Shading {
         options: &ShadingOptions,
         geometry: &FrameSetup,
     ) -> GpuResult<()> {
+        if (camera.width, camera.height) != (self.width, self.height) {
+            return Err(crate::error::GpuError::InvalidArgument(format!(
+                "camera is {}x{} but the shading pass was made for {}x{}",
+                camera.width, camera.height, self.width, self.height
+            )));
+        }
         let gpu_lights: Vec<GpuLight> = lights
             .iter()
             .map(|light| GpuLight {
@@ -217,16 +223,18 @@ fn pack_textures(textures: &[Arc<Texture>]) -> (Vec<TextureInfo>, Vec<u32>) {
             height: texture.height.max(1),
             _pad: 0,
         });
+        // Exactly width * height texels, so sampling never reads a neighbour's (short data is
+        // padded with white).
+        let count = (texture.width.max(1) * texture.height.max(1)) as usize;
+        let start = texels.len();
         texels.extend(
             texture
                 .rgba8
                 .chunks_exact(4)
+                .take(count)
                 .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
         );
-        // A texture with no texels still gets one, so sampling stays in bounds.
-        if texture.rgba8.len() < 4 {
-            texels.push(u32::MAX);
-        }
+        texels.resize(start + count, u32::MAX);
     }
     (infos, texels)
 }

@@ -119,6 +119,7 @@ impl SceneBuilder {
             .unwrap_or(DEFAULT_FRAME_RATE);
 
         let mut scene = Scene {
+            identity: super::next_scene_identity(),
             source: source.to_path_buf(),
             geometry: Geometry::default(),
             base_geometry: self.geometry,

@@ -85,6 +85,14 @@ pub struct Scene {
     sequences: Vec<Sequence>,
     /// Camera for sampling frames before a scene's cameras are settled (while loading).
     fallback_camera: Camera,
+    /// See [`Scene::identity`].
+    identity: u64,
+}
+
+/// A fresh value for [`Scene::identity`].
+pub(crate) fn next_scene_identity() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// The frames of one OBJ sequence; frame `i` shows from `start_time + i / frame_rate`.
@@ -199,6 +207,13 @@ impl Scene {
     /// mesh that shatters into flying triangles (15,452 triangles, 8 s at 30 fps).
     pub fn builtin() -> Scene {
         builtin::scene()
+    }
+
+    /// Unique to each loaded or built scene (clones share it). Renderers key their uploaded
+    /// geometry on it: after changing `geometry` or `materials` of a scene a renderer has
+    /// drawn, call `Renderer::invalidate`.
+    pub fn identity(&self) -> u64 {
+        self.identity
     }
 
     /// Number of triangles at the start time (invalid ones included: they hold ids).
