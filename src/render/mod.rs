@@ -131,7 +131,41 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shading: Shading,
     timer: PassTimer,
+    readback: wgpu::Buffer,
     uploaded: Option<(u64, GeometryKey)>,
+}
+
+/// Where each output lies in the renderer's one readback buffer: every output is copied
+/// there at the end of the frame's commands and mapped once.
+#[derive(Clone, Copy)]
+struct ReadbackLayout {
+    rgba8: u64,
+    radiance: u64,
+    hits: u64,
+    heat: u64,
+    normals: u64,
+    counters: u64,
+    total: u64,
+}
+
+impl ReadbackLayout {
+    fn new(pixels: u64) -> Self {
+        let rgba8 = 0;
+        let radiance = rgba8 + 4 * pixels;
+        let hits = radiance + 16 * pixels;
+        let heat = hits + 16 * pixels;
+        let normals = heat + 4 * pixels;
+        let counters = normals + 16 * pixels;
+        ReadbackLayout {
+            rgba8,
+            radiance,
+            hits,
+            heat,
+            normals,
+            counters,
+            total: counters + 16,
+        }
+    }
 }
 
 impl<'g> Renderer<'g> {
@@ -154,8 +188,16 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
+        let layout = ReadbackLayout::new(u64::from(options.width) * u64::from(options.height));
+        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame readback"),
+            size: layout.total,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         Ok(Renderer {
             gpu,
+            readback,
             setup: FrameSetup::new(gpu)?,
             shading: Shading::new(gpu, options.width, options.height)?,
             timer: PassTimer::new(gpu, graph::FRAME_PASSES.len() as u32),
@@ -245,6 +287,19 @@ impl<'g> Renderer<'g> {
             self.record_pass(pass.name, &mut compute)?;
         }
         self.timer.resolve(&mut encoder);
+        let layout = self.readback_layout();
+        let pixels = layout.radiance / 4;
+        let copies = [
+            (self.shading.rgba8(), layout.rgba8, 4 * pixels),
+            (self.shading.radiance(), layout.radiance, 16 * pixels),
+            (self.grid.hits(), layout.hits, 16 * pixels),
+            (self.grid.triangles_tested(), layout.heat, 4 * pixels),
+            (self.shading.normals(), layout.normals, 16 * pixels),
+            (self.grid.counters(), layout.counters, 16),
+        ];
+        for (source, offset, bytes) in copies {
+            encoder.copy_buffer_to_buffer(source, 0, &self.readback, offset, bytes);
+        }
         gpu.submit_and_wait(encoder)?;
         let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(self
@@ -275,6 +330,10 @@ impl<'g> Renderer<'g> {
         }
     }
 
+    fn readback_layout(&self) -> ReadbackLayout {
+        ReadbackLayout::new(u64::from(self.options.width) * u64::from(self.options.height))
+    }
+
     fn read_frame(
         &self,
         time: f32,
@@ -282,30 +341,58 @@ impl<'g> Renderer<'g> {
         redone: u32,
         start: Instant,
     ) -> GpuResult<Frame> {
-        let gpu = self.gpu;
-        let pixels = (self.options.width * self.options.height) as usize;
-        let rgba: Vec<u32> = gpu.read_buffer(self.shading.rgba8(), pixels)?;
-        let linear: Vec<[f32; 4]> = gpu.read_buffer(self.shading.radiance(), pixels)?;
-        let hits: Vec<crate::reference::RayHit> = gpu.read_buffer(self.grid.hits(), pixels)?;
-        let heat: Vec<u32> = gpu.read_buffer(self.grid.triangles_tested(), pixels)?;
-        let normals: Vec<[f32; 4]> = gpu.read_buffer(self.shading.normals(), pixels)?;
-        let build = self.grid.read_stats(gpu)?;
+        let layout = self.readback_layout();
+        let (sender, receiver) = std::sync::mpsc::channel();
+        self.readback
+            .map_async(wgpu::MapMode::Read, .., move |result| {
+                let _ = sender.send(result);
+            });
+        self.gpu.device.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        })?;
+        receiver.recv().expect("map callback runs during poll")?;
+        let (rgba8, linear, hits, heat, normals, counters) = {
+            let view = self
+                .readback
+                .get_mapped_range(..)
+                .map_err(|e| GpuError::Device {
+                    context: "reading the frame back".into(),
+                    message: e.to_string(),
+                })?;
+            let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
+            (
+                bytes(layout.rgba8, layout.radiance).to_vec(),
+                bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(layout.radiance, layout.hits)),
+                bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
+                    layout.hits,
+                    layout.heat,
+                )),
+                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
+                bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
+                    layout.normals,
+                    layout.counters,
+                )),
+                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.counters, layout.total)),
+            )
+        };
+        self.readback.unmap();
         let stats = FrameStats {
             time,
             pass_ms,
             wall_ms: start.elapsed().as_secs_f64() * 1e3,
             triangles: self.setup.triangle_count(),
-            binned_triangles: build.binned_triangles,
-            pairs: build.pairs,
-            non_empty_cells: build.non_empty_cells,
-            largest_cell: build.largest_cell,
+            binned_triangles: counters[0],
+            pairs: counters[1],
+            non_empty_cells: counters[2],
+            largest_cell: counters[3],
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
         };
         Ok(Frame {
             width: self.options.width,
             height: self.options.height,
-            rgba8: bytemuck::cast_slice(&rgba).to_vec(),
+            rgba8,
             linear,
             aovs: Aovs {
                 depth: hits.iter().map(|h| h.t).collect(),
