@@ -7,7 +7,7 @@
 //! ([`kernel`]), GPU structs declared once ([`layout`]), pass timing ([`timing`]) and the
 //! data-parallel [`primitives`] every grid build stands on.
 //!
-//! ```no_run
+//! ```
 //! use gridrt::{primitives::Scan, Gpu};
 //! # fn main() -> Result<(), gridrt::GpuError> {
 //! let gpu = Gpu::new()?;

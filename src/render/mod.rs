@@ -1,7 +1,7 @@
 //! The renderer: per-frame geometry, the camera grid, primary rays and shading, recorded as
 //! the frame graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
 //!
-//! ```no_run
+//! ```
 //! use gridrt::render::{RenderOptions, Renderer};
 //! use gridrt::{scene::Scene, Gpu};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
