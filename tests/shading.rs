@@ -48,13 +48,16 @@ material = "matte"
 struct Shaded {
     /// GPU linear radiance.
     radiance: Vec<[f32; 4]>,
+    /// GPU tonemapped sRGB, packed RGBA8.
+    rgba8: Vec<u32>,
     /// The CPU reference hit that was shaded.
     hits: Vec<RayHit>,
     /// The pixel's ray (origin, unit direction).
     rays: Vec<(Vec3, Vec3)>,
 }
 
-fn shade(scene: &Scene) -> Shaded {
+/// Shades the CPU reference's primary hits of `scene`, or only misses when `all_miss`.
+fn shade(scene: &Scene, all_miss: bool) -> Shaded {
     let gpu = gpu();
     let inputs = scene.frame_inputs(0.0);
     let camera = inputs.camera.with_resolution(SIZE, SIZE);
@@ -66,7 +69,11 @@ fn shade(scene: &Scene) -> Shaded {
         .map(|i| {
             let (o, d) = camera.ray(i % SIZE, i / SIZE);
             rays.push((o, d));
-            bvh.closest_hit(o, d, 0.0, f32::INFINITY, CullMode::None)
+            if all_miss {
+                RayHit::MISS
+            } else {
+                bvh.closest_hit(o, d, 0.0, f32::INFINITY, CullMode::None)
+            }
         })
         .collect();
     let mut setup = FrameSetup::new(gpu).unwrap();
@@ -97,8 +104,12 @@ fn shade(scene: &Scene) -> Shaded {
     let radiance = gpu
         .read_buffer(shading.radiance(), (SIZE * SIZE) as usize)
         .unwrap();
+    let rgba8 = gpu
+        .read_buffer(shading.rgba8(), (SIZE * SIZE) as usize)
+        .unwrap();
     Shaded {
         radiance,
+        rgba8,
         hits,
         rays,
     }
@@ -109,7 +120,8 @@ fn check_against(scene: &Scene, closed_form: impl Fn(Vec3) -> Vec3) {
         radiance,
         hits,
         rays,
-    } = shade(scene);
+        ..
+    } = shade(scene, false);
     let mut lit = 0;
     for (i, hit) in hits.iter().enumerate() {
         assert!(hit.is_hit(), "pixel {i} sees the plane");
@@ -166,4 +178,41 @@ outer_cone_degrees = 30"#,
         let cone = ((cos_theta - outer) / (inner - outer)).clamp(0.0, 1.0);
         albedo / std::f32::consts::PI * 20.0 * cos_theta * cone * cone / (d * d)
     });
+}
+
+#[test]
+fn misses_show_the_tonemapped_background() {
+    let scene = plane_scene(
+        r#"name = "bulb"
+kind = "point"
+position = [0, 2, 0]
+intensity = 1"#,
+    );
+    let shaded = shade(&scene, true);
+    let background = ShadingOptions::default().background;
+    // Narkowicz's ACES fit, then the sRGB transfer function, then 8-bit rounding.
+    let encode = |x: f32| {
+        let mapped = ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0);
+        let srgb = if mapped <= 0.0031308 {
+            12.92 * mapped
+        } else {
+            1.055 * mapped.powf(1.0 / 2.4) - 0.055
+        };
+        (srgb * 255.0 + 0.5).floor() as u32
+    };
+    let want = encode(background[0])
+        | encode(background[1]) << 8
+        | encode(background[2]) << 16
+        | 255 << 24;
+    for (i, (radiance, rgba)) in shaded.radiance.iter().zip(&shaded.rgba8).enumerate() {
+        assert_eq!(&radiance[..3], &background, "pixel {i} radiance");
+        let got = rgba.to_le_bytes();
+        let expected = want.to_le_bytes();
+        for c in 0..4 {
+            assert!(
+                got[c].abs_diff(expected[c]) <= 1,
+                "pixel {i}: {got:?} vs {expected:?}"
+            );
+        }
+    }
 }
