@@ -68,11 +68,11 @@ fn begin_frame() {
 }
 
 fn padded_depth_min(f: GpuFootprint) -> f32 {
-    return f.depth_min - DEPTH_PAD_RELATIVE * abs(f.depth_min);
+    return f.depth_min - mul(DEPTH_PAD_RELATIVE, abs(f.depth_min));
 }
 
 fn padded_depth_max(f: GpuFootprint) -> f32 {
-    return f.depth_max + DEPTH_PAD_RELATIVE * abs(f.depth_max);
+    return f.depth_max + mul(DEPTH_PAD_RELATIVE, abs(f.depth_max));
 }
 
 // `bin_triangle` of the CPU model: the footprint, or binned = 0 if the triangle is never hit,
@@ -116,6 +116,7 @@ fn bin_triangles(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    contraction_guard = config.contraction_guard;
     let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;
@@ -151,7 +152,7 @@ fn finish_depth_extent() {
 }
 
 fn pixel_pad(v: f32) -> f32 {
-    return PIXEL_PAD + PIXEL_PAD_RELATIVE * abs(v);
+    return PIXEL_PAD + mul(PIXEL_PAD_RELATIVE, abs(v));
 }
 
 // First and last tile of a padded screen interval, clamped in float before converting.
@@ -172,6 +173,7 @@ fn count_pairs(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    contraction_guard = config.contraction_guard;
     let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;

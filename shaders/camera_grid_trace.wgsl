@@ -44,6 +44,7 @@ fn trace(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    contraction_guard = config.contraction_guard;
     let group = linear_workgroup_id(wid, nwg);
     if group >= config.groups_x * config.groups_y {
         return;
@@ -162,7 +163,7 @@ fn trace(
             }
             // Final once the hit's slice has been searched: anything at smaller or equal
             // depth starts in a slice no later than it.
-            if !done && best.triangle != NO_TRIANGLE && slice_of(config, bounds, best.t * depth_per_t) <= slice {
+            if !done && best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice {
                 done = true;
                 atomicSub(&pending_rays[my_tile], 1u);
             }

@@ -19,6 +19,8 @@ struct GridConfig {
     triangle_capacity: u32,
     pair_capacity: u32,
     cell_count: u32,
+    // Always 0; see `shared/exact_math.wgsl`.
+    contraction_guard: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.

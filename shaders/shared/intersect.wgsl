@@ -2,6 +2,8 @@
 // module docs): sums written out left to right, never the `dot` builtin, so CPU and GPU give
 // the same bits.
 
+#import "shared/exact_math.wgsl"
+
 // Rows of the inverse affine map of a triangle (`reference::TriangleTransform`).
 struct TriangleTransform {
     rows: array<vec4<f32>, 3>,
@@ -40,18 +42,18 @@ fn intersect_triangle(
     t_max: f32,
     cull_back_face: bool,
 ) -> vec4<f32> {
-    let dz = r2.x * d.x + r2.y * d.y + r2.z * d.z;
+    let dz = dot3(r2.xyz, d);
     if dz == 0.0 || (cull_back_face && dz > 0.0) {
         return vec4<f32>(0.0);
     }
-    let oz = r2.x * o.x + r2.y * o.y + r2.z * o.z + r2.w;
+    let oz = plane3(r2, o);
     let t = -oz / dz;
     // Conjunctions fail for NaN, as the CPU's negated forms do.
     if !(t > t_min && t < t_max) {
         return vec4<f32>(0.0);
     }
-    let u = (r0.x * o.x + r0.y * o.y + r0.z * o.z + r0.w) + t * (r0.x * d.x + r0.y * d.y + r0.z * d.z);
-    let v = (r1.x * o.x + r1.y * o.y + r1.z * o.z + r1.w) + t * (r1.x * d.x + r1.y * d.y + r1.z * d.z);
+    let u = plane3(r0, o) + mul(t, dot3(r0.xyz, d));
+    let v = plane3(r1, o) + mul(t, dot3(r1.xyz, d));
     if !(u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
         return vec4<f32>(0.0);
     }

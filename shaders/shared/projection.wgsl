@@ -28,14 +28,6 @@ struct GpuFootprint {
     _pad: u32,
 }
 
-fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
-    return a.x * b.x + a.y * b.y + a.z * b.z;
-}
-
-fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
-}
-
 fn unit3(v: vec3<f32>) -> vec3<f32> {
     return v / sqrt(dot3(v, v));
 }
@@ -46,7 +38,7 @@ fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     let h = f32(camera.height);
     let sx = (2.0 * (f32(x) + 0.5) / w - 1.0) * camera.tan_half_fov_y * w / h;
     let sy = (1.0 - 2.0 * (f32(y) + 0.5) / h) * camera.tan_half_fov_y;
-    return unit3(camera.right * sx + camera.up * sy + camera.forward);
+    return unit3(mul3(camera.right, sx) + mul3(camera.up, sy) + camera.forward);
 }
 
 // Depth per unit of ray parameter along a pixel ray (`Projection::depth_per_unit_t`).
@@ -103,7 +95,7 @@ fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) 
         }
         if a_in != b_in {
             let s = (near_clip - a.z) / (b.z - a.z);
-            var p = a + (b - a) * s;
+            var p = a + mul3(b - a, s);
             p.z = near_clip;
             add_to_footprint(&f, camera, p);
         }

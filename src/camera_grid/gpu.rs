@@ -65,6 +65,8 @@ crate::gpu_struct! {
         pub triangle_capacity: u32,
         pub pair_capacity: u32,
         pub cell_count: u32,
+        /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
+        pub contraction_guard: u32,
     }
 }
 
@@ -403,6 +405,7 @@ impl GpuCameraGrid {
             triangle_capacity: self.triangle_stage.capacity,
             pair_capacity: self.pair_stage.capacity,
             cell_count: self.dims.cell_count(),
+            contraction_guard: 0,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
