@@ -259,3 +259,377 @@ fn random_soups_match_the_cpu_model_and_the_bvh() {
         );
     }
 }
+
+fn uniform_params() -> GridParams {
+    params(8, 16, SliceSpacing::Uniform)
+}
+
+#[test]
+fn closed_mesh_from_outside_and_inside() {
+    let sphere = icosphere(Vec3::ZERO, 1.0, 3);
+    let outside = camera(Vec3::new(0.4, 0.8, 3.0), Vec3::ZERO, 64, 64);
+    let set = set_of(&sphere, false);
+    let got = check_scene("sphere outside", &outside, &set, uniform_params(), 2);
+    assert_matches_bvh("sphere outside", &got, &outside, &set);
+    // From inside, a single-sided sphere shows only back faces: every ray misses.
+    let inside = camera(Vec3::new(0.1, 0.2, 0.1), Vec3::new(1.0, 0.0, 0.3), 48, 48);
+    let got = check_scene("sphere inside", &inside, &set, uniform_params(), 1);
+    assert!(got.hits.iter().all(|h| !h.is_hit()));
+    let double = set_of(&sphere, true);
+    let got = check_scene(
+        "double-sided sphere inside",
+        &inside,
+        &double,
+        uniform_params(),
+        2,
+    );
+    assert!(
+        got.hits.iter().all(|h| h.is_hit()),
+        "closed: every ray hits"
+    );
+    assert_matches_bvh("double-sided sphere inside", &got, &inside, &double);
+}
+
+#[test]
+fn triangles_larger_than_the_screen_crossing_the_near_plane_and_behind_the_eye() {
+    let eye = Vec3::new(0.0, 0.0, 2.0);
+    let cam = camera(eye, Vec3::ZERO, 64, 40);
+    let triangles = [
+        // Far larger than the screen, in front.
+        [
+            Vec3::new(-50.0, -50.0, -1.0),
+            Vec3::new(50.0, -50.0, -1.0),
+            Vec3::new(0.0, 80.0, -1.0),
+        ],
+        // Crossing the near plane (one vertex behind the eye), tilted.
+        [
+            Vec3::new(-0.5, -0.3, 3.0),
+            Vec3::new(0.6, -0.2, 0.5),
+            Vec3::new(0.0, 0.5, 0.2),
+        ],
+        // Entirely behind the eye.
+        [
+            Vec3::new(-1.0, -1.0, 4.0),
+            Vec3::new(1.0, -1.0, 4.0),
+            Vec3::new(0.0, 1.0, 4.0),
+        ],
+        // Two vertices behind the eye, one far in front.
+        [
+            Vec3::new(-0.2, 0.1, 2.5),
+            Vec3::new(0.3, -0.4, 2.2),
+            Vec3::new(0.1, 0.0, -3.0),
+        ],
+    ];
+    let set = set_of(&triangles, true);
+    for tiles_per_group in [1, 2] {
+        let got = check_scene(
+            "large and clipped",
+            &cam,
+            &set,
+            uniform_params(),
+            tiles_per_group,
+        );
+        assert_matches_bvh("large and clipped", &got, &cam, &set);
+        assert!(
+            got.hits.iter().all(|h| h.is_hit()),
+            "the big triangle fills the screen"
+        );
+    }
+}
+
+#[test]
+fn camera_inside_the_scene_bounds() {
+    let set = random_soup(11, 1500, 0.15);
+    let cam = camera(
+        Vec3::new(0.05, 0.02, 0.1),
+        Vec3::new(-1.0, 0.3, -0.5),
+        64,
+        64,
+    );
+    let got = check_scene(
+        "inside soup",
+        &cam,
+        &set,
+        params(8, 32, SliceSpacing::Uniform),
+        2,
+    );
+    assert_matches_bvh("inside soup", &got, &cam, &set);
+}
+
+#[test]
+fn grazing_view_over_a_tessellated_floor() {
+    let n = 40;
+    let mut floor = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x0, z0) = (
+                i as f32 / n as f32 * 8.0 - 4.0,
+                j as f32 / n as f32 * 8.0 - 4.0,
+            );
+            let step = 8.0 / n as f32;
+            let a = Vec3::new(x0, 0.0, z0);
+            let b = Vec3::new(x0 + step, 0.0, z0);
+            let c = Vec3::new(x0, 0.0, z0 + step);
+            let d = Vec3::new(x0 + step, 0.0, z0 + step);
+            floor.push([a, c, b]);
+            floor.push([b, c, d]);
+        }
+    }
+    let set = set_of(&floor, false);
+    let cam = camera(
+        Vec3::new(-3.9, 0.02, 3.9),
+        Vec3::new(4.0, 0.0, -4.0),
+        96,
+        32,
+    );
+    let got = check_scene(
+        "grazing floor",
+        &cam,
+        &set,
+        params(8, 24, SliceSpacing::Uniform),
+        2,
+    );
+    assert_matches_bvh("grazing floor", &got, &cam, &set);
+    assert!(got.hits.iter().any(|h| h.is_hit()) && got.hits.iter().any(|h| !h.is_hit()));
+}
+
+#[test]
+fn empty_view_and_empty_set() {
+    let set = random_soup(5, 200, 0.2);
+    let away = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::new(0.0, 0.0, 10.0), 32, 32);
+    let got = check_scene("looking away", &away, &set, uniform_params(), 1);
+    assert!(got.hits.iter().all(|h| *h == RayHit::MISS));
+    let empty = TriangleSet::new(&[], &[]).unwrap();
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 32, 32);
+    let got = check_scene("empty set", &cam, &empty, uniform_params(), 2);
+    assert!(got.hits.iter().all(|h| *h == RayHit::MISS));
+    assert!(got.triangles_tested.iter().all(|&n| n == 0));
+}
+
+#[test]
+fn one_tile_holding_thousands_of_triangles() {
+    // 3000 small triangles stacked in depth in front of one 8x8 tile (about 4 pixels off the
+    // screen centre, which is a tile corner).
+    let mut r = rng(9);
+    let triangles: Vec<[Vec3; 3]> = (0..3000)
+        .map(|_| {
+            let c = Vec3::new(
+                0.25 + r.random_range(-0.02..0.02),
+                0.25 + r.random_range(-0.02..0.02),
+                r.random_range(-2.0..0.0),
+            );
+            [
+                c + Vec3::new(-0.01, -0.01, 0.0),
+                c + Vec3::new(0.01, -0.01, 0.0),
+                c + Vec3::new(0.0, 0.012, 0.0),
+            ]
+        })
+        .collect();
+    let set = set_of(&triangles, true);
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 64, 64);
+    let one_slice = params(8, 1, SliceSpacing::Uniform);
+    let cpu = CameraGrid::build(cam, &set, one_slice).unwrap();
+    assert!(cpu.stats().largest_cell > 2000, "{:?}", cpu.stats());
+    for (grid_params, tiles_per_group) in [(one_slice, 1), (one_slice, 2), (uniform_params(), 2)] {
+        let got = check_scene("crowded tile", &cam, &set, grid_params, tiles_per_group);
+        assert_matches_bvh("crowded tile", &got, &cam, &set);
+    }
+}
+
+#[test]
+fn single_and_double_sided_culling() {
+    // The same quad facing away from the camera, once single- and once double-sided.
+    let quad = [
+        [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+        ],
+        [
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+        ],
+    ];
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 32, 32);
+    let single = check_scene(
+        "back faces",
+        &cam,
+        &set_of(&quad, false),
+        uniform_params(),
+        1,
+    );
+    assert!(
+        single.hits.iter().all(|h| !h.is_hit()),
+        "single-sided back faces are culled"
+    );
+    let double = check_scene(
+        "double-sided",
+        &cam,
+        &set_of(&quad, true),
+        uniform_params(),
+        2,
+    );
+    assert!(double.hits.iter().filter(|h| h.is_hit()).count() > 100);
+    // Mixed: the random soups alternate sidedness.
+    let mixed = random_soup(21, 400, 0.3);
+    let got = check_scene("mixed sidedness", &cam, &mixed, uniform_params(), 2);
+    assert_matches_bvh("mixed sidedness", &got, &cam, &mixed);
+}
+
+#[test]
+fn tiles_per_group_tile_sizes_and_slice_counts_give_identical_hits() {
+    let set = random_soup(31, 800, 0.2);
+    let cam = camera(Vec3::new(0.6, -0.4, 3.2), Vec3::ZERO, 72, 56);
+    let reference = check_scene("8x8, 16 slices, k=1", &cam, &set, uniform_params(), 1);
+    let configs = [
+        (8, 16, SliceSpacing::Uniform, 2),
+        (4, 16, SliceSpacing::Uniform, 1),
+        (4, 16, SliceSpacing::Uniform, 2),
+        (4, 8, SliceSpacing::Uniform, 4),
+        (16, 1, SliceSpacing::Uniform, 1),
+        (8, 64, SliceSpacing::Uniform, 2),
+        (8, 32, SliceSpacing::Geometric, 2),
+        (2, 5, SliceSpacing::Geometric, 1),
+    ];
+    for (tile, slices, spacing, k) in configs {
+        let what = format!("{tile}x{tile}, {slices} {spacing:?} slices, k={k}");
+        let got = check_scene(&what, &cam, &set, params(tile, slices, spacing), k);
+        let bits = |t: &TraceOutput| t.hits.iter().map(hit_bits).collect::<Vec<_>>();
+        assert!(bits(&got) == bits(&reference), "{what}: hits differ");
+        if (tile, slices, spacing) == (8, 16, SliceSpacing::Uniform) {
+            assert_eq!(got.triangles_tested, reference.triangles_tested, "{what}");
+        }
+    }
+}
+
+#[test]
+fn overflow_grows_and_the_redone_frame_is_the_same_image() {
+    let set = random_soup(41, 3000, 0.1);
+    let cam = camera(Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, 64, 64);
+    let gpu = gpu();
+    let small = GpuGridConfig {
+        width: 64,
+        height: 64,
+        params: uniform_params(),
+        tiles_per_group: 2,
+        triangle_capacity: 100,
+        pair_capacity: 100,
+    };
+    let mut grid = GpuCameraGrid::new(gpu, small).unwrap();
+    let redone = gpu_frame(&mut grid, &cam, &set);
+    assert!(redone >= 1, "the frame overflowed and was redone");
+    let grown = grid.config();
+    assert!(
+        grown.triangle_capacity >= 3000 && grown.pair_capacity > 100,
+        "{grown:?}"
+    );
+    let after_growth = grid.read_trace(gpu).unwrap();
+    let mut ample = GpuCameraGrid::new(
+        gpu,
+        GpuGridConfig {
+            triangle_capacity: 4096,
+            pair_capacity: 1 << 20,
+            ..small
+        },
+    )
+    .unwrap();
+    assert_eq!(gpu_frame(&mut ample, &cam, &set), 0);
+    let want = ample.read_trace(gpu).unwrap();
+    assert_same_trace("grown grid", &after_growth, &want, 64);
+    // The same inputs again: bit-identical, with nothing to grow.
+    assert_eq!(gpu_frame(&mut grid, &cam, &set), 0);
+    assert_same_trace("second frame", &grid.read_trace(gpu).unwrap(), &want, 64);
+}
+
+#[test]
+fn an_overflowed_frame_reports_what_it_needed() {
+    let set = random_soup(43, 500, 0.3);
+    let cam = camera(Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, 32, 32);
+    let gpu = gpu();
+    let mut grid = GpuCameraGrid::new(
+        gpu,
+        GpuGridConfig {
+            width: 32,
+            height: 32,
+            params: uniform_params(),
+            tiles_per_group: 1,
+            triangle_capacity: 1000,
+            pair_capacity: 10,
+        },
+    )
+    .unwrap();
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    grid.set_projection(gpu, &cam.into()).unwrap();
+    run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+    let cpu = CameraGrid::build(cam, &set, uniform_params()).unwrap();
+    let overflow = grid.read_overflow(gpu).unwrap();
+    assert_eq!((overflow.pairs, overflow.triangles), (cpu.stats().pairs, 0));
+    // Nothing was emitted, so nothing is traced: no silent truncation.
+    assert_eq!(grid.read_stats(gpu).unwrap().pairs, 0);
+    assert!(grid
+        .read_trace(gpu)
+        .unwrap()
+        .hits
+        .iter()
+        .all(|h| !h.is_hit()));
+    assert!(grid.grow_if_overflowed(gpu).unwrap());
+    assert_eq!(grid.config().pair_capacity, cpu.stats().pairs.max(20));
+}
+
+#[test]
+fn invalid_triangles_are_not_binned() {
+    let mut triangles = icosphere(Vec3::ZERO, 1.0, 1);
+    triangles[3] = [Vec3::splat(f32::NAN); 3];
+    triangles[7] = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+    let set = set_of(&triangles, false);
+    let cam = camera(Vec3::new(0.2, 0.1, 3.0), Vec3::ZERO, 48, 48);
+    let got = check_scene("invalid triangles", &cam, &set, uniform_params(), 2);
+    assert!(got.hits.iter().all(|h| h.triangle != 3 && h.triangle != 7));
+    assert_matches_bvh("invalid triangles", &got, &cam, &set);
+}
+
+#[test]
+fn invalid_configurations_are_errors() {
+    let gpu = gpu();
+    let ok = GpuGridConfig {
+        width: 32,
+        height: 32,
+        params: uniform_params(),
+        tiles_per_group: 2,
+        triangle_capacity: 10,
+        pair_capacity: 10,
+    };
+    let bad = [
+        GpuGridConfig {
+            tiles_per_group: 0,
+            ..ok
+        },
+        GpuGridConfig {
+            tiles_per_group: 3,
+            ..ok
+        },
+        GpuGridConfig { width: 0, ..ok },
+        GpuGridConfig {
+            params: params(0, 4, SliceSpacing::Uniform),
+            ..ok
+        },
+        GpuGridConfig {
+            params: params(8, 0, SliceSpacing::Uniform),
+            ..ok
+        },
+        GpuGridConfig {
+            params: GridParams {
+                near_clip: f32::NAN,
+                ..uniform_params()
+            },
+            ..ok
+        },
+    ];
+    for config in bad {
+        assert!(GpuCameraGrid::new(gpu, config).is_err(), "{config:?}");
+    }
+    let grid = GpuCameraGrid::new(gpu, ok).unwrap();
+    let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
+    assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());
+}

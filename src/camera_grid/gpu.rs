@@ -182,11 +182,17 @@ impl GpuTriangles {
     /// Uploads the vertices, transforms and flags of `set`.
     pub fn upload(gpu: &Gpu, set: &TriangleSet) -> GpuResult<Self> {
         let none = wgpu::BufferUsages::empty();
-        let vertices: Vec<[f32; 4]> = set
+        // A binding must hold at least one element, even for an empty set.
+        let mut vertices: Vec<[f32; 4]> = set
             .vertices()
             .iter()
             .flat_map(|tri| tri.map(|v| v.extend(0.0).to_array()))
             .collect();
+        let mut transforms = set.transforms().to_vec();
+        if set.is_empty() {
+            vertices.resize(3, [0.0; 4]);
+            transforms.push(TriangleTransform::NEVER_HIT);
+        }
         let flags: Vec<u32> = (0..set.len())
             .map(|i| {
                 let double_sided = if set.double_sided()[i] {
@@ -204,7 +210,7 @@ impl GpuTriangles {
             .collect();
         Ok(GpuTriangles {
             vertices: gpu.upload("triangle vertices", &vertices, none)?,
-            transforms: gpu.upload("triangle transforms", set.transforms(), none)?,
+            transforms: gpu.upload("triangle transforms", &transforms, none)?,
             triangle_flags: gpu.upload("triangle flags", &flags, none)?,
             triangle_count: gpu.upload("triangle count", &[set.len() as u32], none)?,
         })
