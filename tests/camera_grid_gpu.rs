@@ -7,8 +7,8 @@ mod common;
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
-    CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
-    SliceSpacing, TraceOutput,
+    CameraGrid, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams,
+    PinholeProjection, SliceSpacing, TraceOutput,
 };
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use rand::Rng;
@@ -632,4 +632,23 @@ fn invalid_configurations_are_errors() {
     let grid = GpuCameraGrid::new(gpu, ok).unwrap();
     let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
     assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());
+}
+
+#[test]
+fn brute_force_kernel_matches_the_bvh() {
+    let gpu = gpu();
+    let set = random_soup(51, 120, 0.4);
+    let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 40, 32);
+    let tracer = GpuBruteForce::new(gpu, 40, 32, NEAR_CLIP).unwrap();
+    tracer.set_projection(gpu, &cam.into()).unwrap();
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    fill_garbage(tracer.hits(), 5);
+    run_pass(|pass| tracer.record(gpu, pass, triangles.inputs()).unwrap());
+    let hits: Vec<RayHit> = gpu.read_buffer(tracer.hits(), 40 * 32).unwrap();
+    let got = TraceOutput {
+        hits,
+        triangles_tested: Vec::new(),
+    };
+    assert_matches_bvh("brute force", &got, &cam, &set);
+    assert!(got.hits.iter().any(|h| h.is_hit()));
 }

@@ -772,3 +772,97 @@ impl crate::layout::GpuStruct for RayHit {
         ("v", core::mem::offset_of!(RayHit, v)),
     ];
 }
+
+crate::gpu_struct! {
+    /// Parameters of `shaders/brute_force_trace.wgsl`.
+    pub struct BruteForceParams {
+        pub near_clip: f32,
+        pub contraction_guard: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
+}
+
+/// Every pixel ray against every triangle on the GPU, with the grid tracer's intersection
+/// code: the ceiling of ray-triangle tests per second that the grid tracer is measured
+/// against (for small sets; it tests `pixels * triangles` pairs).
+pub struct GpuBruteForce {
+    width: u32,
+    height: u32,
+    kernel: Kernel,
+    camera: wgpu::Buffer,
+    params: wgpu::Buffer,
+    hits: wgpu::Buffer,
+}
+
+/// Rays per workgroup of `trace_all` (`BATCH` in the shader).
+const BRUTE_FORCE_GROUP: u32 = 64;
+
+impl GpuBruteForce {
+    /// A tracer for `width x height` pixel rays starting at `near_clip` depth.
+    pub fn new(gpu: &Gpu, width: u32, height: u32, near_clip: f32) -> GpuResult<Self> {
+        let pixels = u64::from(width) * u64::from(height);
+        Ok(GpuBruteForce {
+            width,
+            height,
+            kernel: Kernel::new(gpu, "brute_force_trace.wgsl", "trace_all", &[])?,
+            camera: gpu.uniform("brute force camera", &GpuCamera::default()),
+            params: gpu.uniform(
+                "brute force params",
+                &BruteForceParams {
+                    near_clip,
+                    ..Default::default()
+                },
+            ),
+            hits: gpu.storage_buffer(
+                "brute force hits",
+                16 * pixels,
+                wgpu::BufferUsages::empty(),
+            )?,
+        })
+    }
+
+    /// Sets the projection (its image size must be the tracer's).
+    pub fn set_projection(&self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
+        if projection.size() != (self.width, self.height) {
+            return Err(GpuError::InvalidArgument(format!(
+                "projection is {:?}, the tracer was made for {}x{}",
+                projection.size(),
+                self.width,
+                self.height
+            )));
+        }
+        gpu.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&projection.uniform()));
+        Ok(())
+    }
+
+    /// Records the trace of every pixel against every triangle of `inputs`.
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+    ) -> GpuResult<()> {
+        let group = self.kernel.bind(
+            gpu,
+            &[
+                ("camera", &self.camera),
+                ("params", &self.params),
+                ("triangle_count", inputs.triangle_count),
+                ("transforms", inputs.transforms),
+                ("triangle_flags", inputs.triangle_flags),
+                ("hits", &self.hits),
+            ],
+        )?;
+        let pixels = self.width * self.height;
+        self.kernel
+            .dispatch(pass, &group, pixels.div_ceil(BRUTE_FORCE_GROUP));
+        Ok(())
+    }
+
+    /// Per pixel (row-major), the closest hit: `array<RayHit>`.
+    pub fn hits(&self) -> &wgpu::Buffer {
+        &self.hits
+    }
+}

@@ -33,7 +33,9 @@ pub mod gpu;
 pub mod projection;
 pub mod stages;
 
-pub use gpu::{GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs};
+pub use gpu::{
+    GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
+};
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
 };

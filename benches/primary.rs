@@ -1,0 +1,430 @@
+//! `cargo bench --bench primary`: GPU camera-grid build and trace per frame, direct mapping
+//! (k = 1) against indirect mapping (k = 2), on the shared scenes (`../shared/scenes`:
+//! bunny 69k, dragon 203k, sibenik 75k; skipped with a note when absent) and a procedural
+//! field of spheres, beside a brute-force kernel's ray-triangle tests per second on the same
+//! device (the ceiling). GPU times come from timestamp queries where the adapter has them,
+//! else from the wall clock around each submission. Prints a table after criterion's output.
+//! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use criterion::Criterion;
+use glam::Vec3;
+use gridrt::camera_grid::{
+    GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
+    GridParams, PinholeProjection, SliceSpacing,
+};
+use gridrt::reference::TriangleSet;
+use gridrt::timing::PassTimer;
+use gridrt::Gpu;
+
+const NEAR_CLIP: f32 = 1e-3;
+const TILE_SIZE: u32 = 8;
+const SLICES: u32 = 32;
+/// Triangles of the brute-force ceiling measurement (every ray tests all of them).
+const BRUTE_FORCE_TRIANGLES: usize = 512;
+
+/// Per (scene, size, k): build seconds, trace seconds.
+type Samples = BTreeMap<(String, u32, u32), Vec<(f64, f64)>>;
+static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
+
+/// Positions of an OBJ file's faces (fan-triangulated; negative indices are relative).
+fn load_obj(path: &Path) -> Option<Vec<[Vec3; 3]>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+                positions.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            Some("f") => {
+                let corners: Vec<usize> = words
+                    .filter_map(|w| w.split('/').next()?.parse::<i64>().ok())
+                    .map(|i| {
+                        if i < 0 {
+                            (positions.len() as i64 + i) as usize
+                        } else {
+                            i as usize - 1
+                        }
+                    })
+                    .collect();
+                for k in 1..corners.len().saturating_sub(1) {
+                    triangles.push([
+                        positions[corners[0]],
+                        positions[corners[k]],
+                        positions[corners[k + 1]],
+                    ]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Some(triangles)
+}
+
+/// A closed sphere of 20 * 4^subdivisions triangles.
+fn icosphere(centre: Vec3, radius: f32, subdivisions: u32) -> Vec<[Vec3; 3]> {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let v = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .map(|(x, y, z)| Vec3::new(x, y, z).normalize());
+    let faces: [[usize; 3]; 20] = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| v[i])).collect();
+    for _ in 0..subdivisions {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (
+                    (a + b).normalize(),
+                    (b + c).normalize(),
+                    (c + a).normalize(),
+                );
+                [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris.iter()
+        .map(|tri| tri.map(|p| centre + p * radius))
+        .collect()
+}
+
+/// 8 x 8 spheres of 1280 triangles on a plane (82k triangles).
+fn sphere_field() -> Vec<[Vec3; 3]> {
+    let mut tris = Vec::new();
+    for i in 0..8 {
+        for j in 0..8 {
+            let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
+            tris.extend(icosphere(centre, 0.5, 3));
+        }
+    }
+    tris
+}
+
+struct Scene {
+    name: String,
+    set: TriangleSet,
+    /// Eye and target for an image of any size.
+    view: (Vec3, Vec3),
+}
+
+fn bounds(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
+    tris.iter().flatten().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+fn scenes() -> Vec<Scene> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    let mut scenes = Vec::new();
+    for (name, file, inside) in [
+        ("bunny", "bunny/bunny.obj", false),
+        ("dragon", "dragon/dragon_203k.obj", false),
+        ("sibenik", "sibenik/sibenik.obj", true),
+    ] {
+        let path = root.join(file);
+        let Some(tris) = load_obj(&path) else {
+            println!(
+                "skipping {name}: {} not found or unreadable",
+                path.display()
+            );
+            continue;
+        };
+        let (lo, hi) = bounds(&tris);
+        let (centre, extent) = ((lo + hi) * 0.5, hi - lo);
+        let view = if inside {
+            // Inside the nave, looking along its long axis.
+            let eye = centre - Vec3::new(0.4 * extent.x, 0.15 * extent.y, 0.0);
+            (eye, eye + Vec3::new(1.0, 0.05, 0.0))
+        } else {
+            let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * 1.1;
+            (eye, centre)
+        };
+        let set = TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle");
+        scenes.push(Scene {
+            name: format!("{name} {}k", tris.len() / 1000),
+            set,
+            view,
+        });
+    }
+    let tris = sphere_field();
+    scenes.push(Scene {
+        name: format!("sphere field {}k", tris.len() / 1000),
+        set: TriangleSet::new(&tris, &vec![false; tris.len()]).expect("one flag per triangle"),
+        view: (Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO),
+    });
+    scenes
+}
+
+fn projection(view: (Vec3, Vec3), size: u32) -> GpuProjection {
+    PinholeProjection::look_at(view.0, view.1, Vec3::Y, 50f32.to_radians(), size, size)
+        .expect("valid camera")
+        .into()
+}
+
+/// One frame's GPU (build, trace) seconds: two timed passes, or two timed submissions.
+fn time_frame(
+    gpu: &Gpu,
+    timer: &mut PassTimer,
+    grid: &GpuCameraGrid,
+    inputs: GridInputs<'_>,
+) -> (f64, f64) {
+    if timer.is_gpu_timed() {
+        let mut encoder = gpu.encoder("frame");
+        {
+            let mut pass = timer.begin_pass(&mut encoder, "build").unwrap();
+            grid.record_build(gpu, &mut pass, inputs).unwrap();
+        }
+        {
+            let mut pass = timer.begin_pass(&mut encoder, "trace").unwrap();
+            grid.record_trace(gpu, &mut pass, inputs).unwrap();
+        }
+        timer.resolve(&mut encoder);
+        gpu.submit_and_wait(encoder).unwrap();
+        let passes = timer.read(gpu).unwrap().expect("GPU-timed");
+        (passes[0].1 * 1e-3, passes[1].1 * 1e-3)
+    } else {
+        let mut wall = |record: &dyn Fn(&mut wgpu::ComputePass<'_>)| {
+            let mut encoder = gpu.encoder("frame");
+            record(&mut encoder.begin_compute_pass(&Default::default()));
+            let start = Instant::now();
+            gpu.submit_and_wait(encoder).unwrap();
+            start.elapsed().as_secs_f64()
+        };
+        let build = wall(&|p| grid.record_build(gpu, p, inputs).unwrap());
+        let trace = wall(&|p| grid.record_trace(gpu, p, inputs).unwrap());
+        (build, trace)
+    }
+}
+
+/// Seconds of one brute-force trace of `size`² rays against the first triangles of the
+/// sphere field, and the tests it made.
+fn brute_force_ceiling(gpu: &Gpu, timer: &mut PassTimer, size: u32) -> (f64, f64) {
+    let tris: Vec<[Vec3; 3]> = sphere_field()
+        .into_iter()
+        .take(BRUTE_FORCE_TRIANGLES)
+        .collect();
+    let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP).unwrap();
+    tracer
+        .set_projection(
+            gpu,
+            &projection((Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO), size),
+        )
+        .unwrap();
+    let mut samples = Vec::new();
+    for _ in 0..3 {
+        let mut encoder = gpu.encoder("brute force");
+        {
+            let mut pass = timer.begin_pass(&mut encoder, "brute force").unwrap();
+            tracer.record(gpu, &mut pass, triangles.inputs()).unwrap();
+        }
+        timer.resolve(&mut encoder);
+        let start = Instant::now();
+        gpu.submit_and_wait(encoder).unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        samples.push(match timer.read(gpu).unwrap() {
+            Some(p) => p[0].1 * 1e-3,
+            None => wall,
+        });
+    }
+    samples.sort_by(f64::total_cmp);
+    let tests = f64::from(size) * f64::from(size) * tris.len() as f64;
+    (samples[1], tests)
+}
+
+struct Row {
+    scene: String,
+    triangles: usize,
+    size: u32,
+    k: u32,
+    pairs: u32,
+    tests_per_ray: f64,
+    hit_fraction: f64,
+}
+
+fn bench(c: &mut Criterion) {
+    let gpu = Gpu::new().expect("a GPU adapter");
+    let sizes: Vec<u32> = std::env::var("GRIDRT_BENCH_SIZES")
+        .map(|s| {
+            s.split(',')
+                .map(|x| x.trim().parse().expect("sizes are integers"))
+                .collect()
+        })
+        .unwrap_or_else(|_| vec![256, 1024]);
+    eprintln!("adapter: {}", gpu.describe());
+    let mut timer = PassTimer::new(&gpu, 2);
+    let mut group = c.benchmark_group("primary");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(200))
+        .measurement_time(Duration::from_secs(2));
+    let mut rows = Vec::new();
+    let scenes = scenes();
+    for scene in &scenes {
+        let triangles = GpuTriangles::upload(&gpu, &scene.set).unwrap();
+        for &size in &sizes {
+            for k in [1, 2] {
+                let params = GridParams {
+                    tile_size: TILE_SIZE,
+                    slice_count: SLICES,
+                    spacing: SliceSpacing::Uniform,
+                    near_clip: NEAR_CLIP,
+                };
+                let mut grid = GpuCameraGrid::new(
+                    &gpu,
+                    GpuGridConfig {
+                        width: size,
+                        height: size,
+                        params,
+                        tiles_per_group: k,
+                        triangle_capacity: scene.set.len() as u32,
+                        pair_capacity: 4 * scene.set.len() as u32,
+                    },
+                )
+                .unwrap();
+                grid.set_projection(&gpu, &projection(scene.view, size))
+                    .unwrap();
+                // Warm-up frames until the capacities fit.
+                loop {
+                    time_frame(&gpu, &mut timer, &grid, triangles.inputs());
+                    if !grid.grow_if_overflowed(&gpu).unwrap() {
+                        break;
+                    }
+                }
+                let key = (scene.name.clone(), size, k);
+                group.bench_function(format!("{}/{size}/k{k}", scene.name), |b| {
+                    b.iter_custom(|iters| {
+                        let mut total = 0.0;
+                        for _ in 0..iters {
+                            let (build, trace) =
+                                time_frame(&gpu, &mut timer, &grid, triangles.inputs());
+                            SAMPLES
+                                .lock()
+                                .unwrap()
+                                .entry(key.clone())
+                                .or_default()
+                                .push((build, trace));
+                            total += build + trace;
+                        }
+                        Duration::from_secs_f64(total)
+                    })
+                });
+                let stats = grid.read_stats(&gpu).unwrap();
+                let out = grid.read_trace(&gpu).unwrap();
+                let rays = out.hits.len() as f64;
+                rows.push(Row {
+                    scene: scene.name.clone(),
+                    triangles: scene.set.len(),
+                    size,
+                    k,
+                    pairs: stats.pairs,
+                    tests_per_ray: out
+                        .triangles_tested
+                        .iter()
+                        .map(|&n| f64::from(n))
+                        .sum::<f64>()
+                        / rays,
+                    hit_fraction: out.hits.iter().filter(|h| h.is_hit()).count() as f64 / rays,
+                });
+            }
+        }
+    }
+    group.finish();
+    let ceiling_size = sizes.iter().copied().min().unwrap_or(256);
+    let (seconds, tests) = brute_force_ceiling(&gpu, &mut timer, ceiling_size);
+    let ceiling = tests / seconds;
+    print_table(&gpu, &rows, ceiling, ceiling_size);
+}
+
+fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
+    let samples = SAMPLES.lock().unwrap();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "\nprimary rays on {} ({} timing); grid: {TILE_SIZE}x{TILE_SIZE} tiles, {SLICES} uniform slices",
+        gpu.describe(),
+        if gpu.supports_timestamps() {
+            "timestamp-query"
+        } else {
+            "wall-clock"
+        }
+    );
+    println!(
+        "brute-force ceiling: {:.1} M ray-triangle tests/s ({ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
+        ceiling * 1e-6
+    );
+    println!("| scene | triangles | size | k | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for row in rows {
+        let Some(s) = samples.get(&(row.scene.clone(), row.size, row.k)) else {
+            continue;
+        };
+        let build = median(s.iter().map(|x| x.0).collect());
+        let trace = median(s.iter().map(|x| x.1).collect());
+        let tests = row.tests_per_ray * f64::from(row.size) * f64::from(row.size);
+        let rate = tests / trace;
+        println!(
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
+            row.scene,
+            row.triangles,
+            row.size,
+            row.k,
+            build * 1e3,
+            trace * 1e3,
+            row.pairs,
+            row.tests_per_ray,
+            100.0 * row.hit_fraction,
+            rate * 1e-6,
+            100.0 * rate / ceiling
+        );
+    }
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+    c.final_summary();
+}
