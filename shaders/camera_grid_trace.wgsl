@@ -36,7 +36,50 @@ var<workgroup> batch_triangle: array<u32, BATCH>;
 var<workgroup> batch_cull: array<u32, BATCH>;
 // Rays not yet final, per tile of the workgroup.
 var<workgroup> pending_rays: array<atomic<u32>, MAX_GROUP_TILES>;
-var<workgroup> pending_snapshot: array<u32, MAX_GROUP_TILES>;
+
+// The current slice's cells of the workgroup's tiles, concatenated in tile order; the cells
+// of tiles whose rays are all final count as empty.
+struct SliceTable {
+    // Triangles over all the tiles' cells.
+    total: u32,
+    // Rays of the workgroup not yet final.
+    pending_rays: u32,
+}
+var<workgroup> slice_table: SliceTable;
+// Per tile: first pair of its cell, the cell's length, and where it starts in the
+// concatenation.
+var<workgroup> cell_start: array<u32, MAX_GROUP_TILES>;
+var<workgroup> cell_length: array<u32, MAX_GROUP_TILES>;
+var<workgroup> cell_first: array<u32, MAX_GROUP_TILES>;
+
+// The cell of tile `i` (in the workgroup's k x k tiles, row-major) in `slice`, [start, end).
+fn group_cell_range(group_x: u32, group_y: u32, i: u32, slice: u32) -> vec2<u32> {
+    let k = config.tiles_per_group;
+    let tile_x = group_x * k + i % k;
+    let tile_y = group_y * k + i / k;
+    if tile_x < config.tiles_x && tile_y < config.tiles_y {
+        return cell_ranges[cell_key(config, tile_x, tile_y, slice)];
+    }
+    return vec2<u32>(0u, 0u);
+}
+
+// One invocation fills the slice table (at most 16 tiles: cheaper than a parallel scan's
+// barriers). Call between barriers.
+fn fill_slice_table(group_x: u32, group_y: u32, slice: u32) {
+    var total = 0u;
+    var pending = 0u;
+    for (var i = 0u; i < config.tiles_per_group * config.tiles_per_group; i++) {
+        let range = group_cell_range(group_x, group_y, i, slice);
+        let tile_pending = atomicLoad(&pending_rays[i]);
+        let length = select(0u, range.y - range.x, tile_pending > 0u);
+        cell_start[i] = range.x;
+        cell_length[i] = length;
+        cell_first[i] = total;
+        total += length;
+        pending += tile_pending;
+    }
+    slice_table = SliceTable(total, pending);
+}
 
 @compute @workgroup_size(GROUP_PIXELS)
 fn trace(
@@ -78,59 +121,39 @@ fn trace(
     }
     if bounds.visible != 0u {
         for (var slice = 0u; slice < config.slices; slice++) {
-            // This slice's cells of the workgroup's tiles, concatenated in tile order.
-            var starts: array<u32, MAX_GROUP_TILES>;
-            var lens: array<u32, MAX_GROUP_TILES>;
-            var total = 0u;
+            // Whether any of the workgroup's tiles has triangles in this slice (uniform:
+            // read-only storage at uniform indices).
+            var any_triangles = false;
             for (var i = 0u; i < group_tiles; i++) {
-                let tile_x = group_x * k + i % k;
-                let tile_y = group_y * k + i / k;
-                var range = vec2<u32>(0u, 0u);
-                if tile_x < config.tiles_x && tile_y < config.tiles_y {
-                    range = cell_ranges[cell_key(config, tile_x, tile_y, slice)];
-                }
-                starts[i] = range.x;
-                lens[i] = range.y - range.x;
-                total += lens[i];
+                let range = group_cell_range(group_x, group_y, i, slice);
+                any_triangles = any_triangles || range.y > range.x;
             }
-            if total > 0u {
-                // Orders earlier slices' finality updates before the snapshot, and frees the
+            if any_triangles {
+                // Orders earlier slices' finality updates before the table, and frees the
                 // batch memory.
                 workgroupBarrier();
-                if lid < group_tiles {
-                    pending_snapshot[lid] = atomicLoad(&pending_rays[lid]);
+                if lid == 0u {
+                    fill_slice_table(group_x, group_y, slice);
                 }
-                let pending = workgroupUniformLoad(&pending_snapshot);
-                var pending_total = 0u;
-                total = 0u;
-                for (var i = 0u; i < group_tiles; i++) {
-                    pending_total += pending[i];
-                    if pending[i] == 0u {
-                        lens[i] = 0u;
-                    }
-                    total += lens[i];
-                }
-                if pending_total == 0u {
+                let table = workgroupUniformLoad(&slice_table);
+                if table.pending_rays == 0u {
                     break;
                 }
-                var my_first = 0u;
-                for (var i = 0u; i < my_tile; i++) {
-                    my_first += lens[i];
-                }
-                let my_end = my_first + lens[my_tile];
-                for (var batch_start = 0u; batch_start < total; batch_start += BATCH) {
+                let my_first = cell_first[my_tile];
+                let my_end = my_first + cell_length[my_tile];
+                for (var batch_start = 0u; batch_start < table.total; batch_start += BATCH) {
                     if batch_start > 0u {
                         workgroupBarrier();
                     }
                     for (var j = lid; j < BATCH; j += GROUP_PIXELS) {
-                        var rest = batch_start + j;
-                        if rest < total {
-                            var i = 0u;
-                            while rest >= lens[i] {
-                                rest -= lens[i];
-                                i++;
+                        let position = batch_start + j;
+                        if position < table.total {
+                            // The tile whose run of the concatenation holds this position.
+                            var tile = 0u;
+                            while position >= cell_first[tile] + cell_length[tile] {
+                                tile++;
                             }
-                            let triangle = pair_triangles[starts[i] + rest];
+                            let triangle = pair_triangles[cell_start[tile] + position - cell_first[tile]];
                             let transform = transforms[triangle];
                             batch_row0[j] = transform.rows[0];
                             batch_row1[j] = transform.rows[1];
