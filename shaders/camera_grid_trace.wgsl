@@ -106,8 +106,14 @@ fn trace(
     let in_image = x < camera.width && y < camera.height;
     let bounds = slice_bounds;
 
+    // Every in-image ray starts pending. Counted per tile here, before the barrier, so that
+    // later reads can only see too many pending rays (stale), never too few.
     if lid < group_tiles {
-        atomicStore(&pending_rays[lid], 0u);
+        let tile_x = group_x * k + lid % k;
+        let tile_y = group_y * k + lid / k;
+        let columns = min(tile_size, camera.width - min(camera.width, tile_x * tile_size));
+        let rows = min(tile_size, camera.height - min(camera.height, tile_y * tile_size));
+        atomicStore(&pending_rays[lid], columns * rows);
     }
     workgroupBarrier();
     let dir = pixel_ray(camera, x, y);
@@ -116,9 +122,6 @@ fn trace(
     var best = ray_miss();
     var tested = 0u;
     var done = !in_image || bounds.visible == 0u;
-    if !done {
-        atomicAdd(&pending_rays[my_tile], 1u);
-    }
     if bounds.visible != 0u {
         for (var slice = 0u; slice < config.slices; slice++) {
             // Whether any of the workgroup's tiles has triangles in this slice (uniform:
@@ -129,9 +132,11 @@ fn trace(
                 any_triangles = any_triangles || range.y > range.x;
             }
             if any_triangles {
-                // Orders earlier slices' finality updates before the table, and frees the
-                // batch memory.
-                workgroupBarrier();
+                // No barrier first: after the last batch's barrier nobody reads the table, and
+                // the uniform load's barrier keeps the batch memory until all tests are done.
+                // The pending counts may miss the last slice's finality updates of other
+                // invocations; that only delays skipping and stopping by a slice (outputs do
+                // not depend on it), and saves a barrier per slice.
                 if lid == 0u {
                     fill_slice_table(group_x, group_y, slice);
                 }
@@ -139,8 +144,14 @@ fn trace(
                 if table.pending_rays == 0u {
                     break;
                 }
-                let my_first = cell_first[my_tile];
-                let my_end = my_first + cell_length[my_tile];
+                // Read the table only when a batch follows: its barrier keeps lid 0 from
+                // refilling the table before these reads.
+                var my_first = 0u;
+                var my_end = 0u;
+                if table.total > 0u {
+                    my_first = cell_first[my_tile];
+                    my_end = my_first + cell_length[my_tile];
+                }
                 for (var batch_start = 0u; batch_start < table.total; batch_start += BATCH) {
                     if batch_start > 0u {
                         workgroupBarrier();
