@@ -22,13 +22,15 @@ use gridrt::timing::PassTimer;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
-const TILE_SIZE: u32 = 8;
-const SLICES: u32 = 32;
+const SLICES: u32 = 8;
+/// (tile size, tiles per workgroup side): direct mapping, and indirect mapping with the same
+/// tiles and with the same workgroup size.
+const MAPPINGS: [(u32, u32); 3] = [(8, 1), (8, 2), (4, 2)];
 /// Triangles of the brute-force ceiling measurement (every ray tests all of them).
 const BRUTE_FORCE_TRIANGLES: usize = 512;
 
-/// Per (scene, size, k): build seconds, trace seconds.
-type Samples = BTreeMap<(String, u32, u32), Vec<(f64, f64)>>;
+/// Per (scene, size, tile size, k): build seconds, trace seconds.
+type Samples = BTreeMap<(String, u32, u32, u32), Vec<(f64, f64)>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
 /// Positions of an OBJ file's faces (fan-triangulated; negative indices are relative).
@@ -277,6 +279,7 @@ struct Row {
     scene: String,
     triangles: usize,
     size: u32,
+    tile_size: u32,
     k: u32,
     pairs: u32,
     tests_per_ray: f64,
@@ -304,9 +307,9 @@ fn bench(c: &mut Criterion) {
     for scene in &scenes {
         let triangles = GpuTriangles::upload(&gpu, &scene.set).unwrap();
         for &size in &sizes {
-            for k in [1, 2] {
+            for (tile_size, k) in MAPPINGS {
                 let params = GridParams {
-                    tile_size: TILE_SIZE,
+                    tile_size,
                     slice_count: SLICES,
                     spacing: SliceSpacing::Uniform,
                     near_clip: NEAR_CLIP,
@@ -332,8 +335,8 @@ fn bench(c: &mut Criterion) {
                         break;
                     }
                 }
-                let key = (scene.name.clone(), size, k);
-                group.bench_function(format!("{}/{size}/k{k}", scene.name), |b| {
+                let key = (scene.name.clone(), size, tile_size, k);
+                group.bench_function(format!("{}/{size}/s{tile_size}k{k}", scene.name), |b| {
                     b.iter_custom(|iters| {
                         let mut total = 0.0;
                         for _ in 0..iters {
@@ -357,6 +360,7 @@ fn bench(c: &mut Criterion) {
                     scene: scene.name.clone(),
                     triangles: scene.set.len(),
                     size,
+                    tile_size,
                     k,
                     pairs: stats.pairs,
                     tests_per_ray: out
@@ -384,7 +388,7 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         v[v.len() / 2]
     };
     println!(
-        "\nprimary rays on {} ({} timing); grid: {TILE_SIZE}x{TILE_SIZE} tiles, {SLICES} uniform slices",
+        "\nprimary rays on {} ({} timing); grid: {SLICES} uniform slices",
         gpu.describe(),
         if gpu.supports_timestamps() {
             "timestamp-query"
@@ -396,10 +400,10 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         "brute-force ceiling: {:.1} M ray-triangle tests/s ({ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
         ceiling * 1e-6
     );
-    println!("| scene | triangles | size | k | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | triangles | size | tile | k | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for row in rows {
-        let Some(s) = samples.get(&(row.scene.clone(), row.size, row.k)) else {
+        let Some(s) = samples.get(&(row.scene.clone(), row.size, row.tile_size, row.k)) else {
             continue;
         };
         let build = median(s.iter().map(|x| x.0).collect());
@@ -407,10 +411,11 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         let tests = row.tests_per_ray * f64::from(row.size) * f64::from(row.size);
         let rate = tests / trace;
         println!(
-            "| {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
+            "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
             row.scene,
             row.triangles,
             row.size,
+            row.tile_size,
             row.k,
             build * 1e3,
             trace * 1e3,
