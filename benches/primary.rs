@@ -207,7 +207,7 @@ fn projection(view: (Vec3, Vec3), size: u32) -> GpuProjection {
 fn time_frame(
     gpu: &Gpu,
     timer: &mut PassTimer,
-    grid: &GpuCameraGrid,
+    grid: &mut GpuCameraGrid,
     inputs: GridInputs<'_>,
 ) -> (f64, f64) {
     if timer.is_gpu_timed() {
@@ -225,15 +225,22 @@ fn time_frame(
         let passes = timer.read(gpu).unwrap().expect("GPU-timed");
         (passes[0].1 * 1e-3, passes[1].1 * 1e-3)
     } else {
-        let mut wall = |record: &dyn Fn(&mut wgpu::ComputePass<'_>)| {
+        let wall = |grid: &mut GpuCameraGrid, build: bool| {
             let mut encoder = gpu.encoder("frame");
-            record(&mut encoder.begin_compute_pass(&Default::default()));
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                if build {
+                    grid.record_build(gpu, &mut pass, inputs).unwrap();
+                } else {
+                    grid.record_trace(gpu, &mut pass, inputs).unwrap();
+                }
+            }
             let start = Instant::now();
             gpu.submit_and_wait(encoder).unwrap();
             start.elapsed().as_secs_f64()
         };
-        let build = wall(&|p| grid.record_build(gpu, p, inputs).unwrap());
-        let trace = wall(&|p| grid.record_trace(gpu, p, inputs).unwrap());
+        let build = wall(grid, true);
+        let trace = wall(grid, false);
         (build, trace)
     }
 }
@@ -330,7 +337,7 @@ fn bench(c: &mut Criterion) {
                     .unwrap();
                 // Warm-up frames until the capacities fit.
                 loop {
-                    time_frame(&gpu, &mut timer, &grid, triangles.inputs());
+                    time_frame(&gpu, &mut timer, &mut grid, triangles.inputs());
                     if !grid.grow_if_overflowed(&gpu).unwrap() {
                         break;
                     }
@@ -341,7 +348,7 @@ fn bench(c: &mut Criterion) {
                         let mut total = 0.0;
                         for _ in 0..iters {
                             let (build, trace) =
-                                time_frame(&gpu, &mut timer, &grid, triangles.inputs());
+                                time_frame(&gpu, &mut timer, &mut grid, triangles.inputs());
                             SAMPLES
                                 .lock()
                                 .unwrap()

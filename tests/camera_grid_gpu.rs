@@ -508,14 +508,8 @@ fn overflow_grows_and_the_redone_frame_is_the_same_image() {
     let set = random_soup(41, 3000, 0.1);
     let cam = camera(Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, 64, 64);
     let gpu = gpu();
-    let small = GpuGridConfig {
-        width: 64,
-        height: 64,
-        params: uniform_params(),
-        tiles_per_group: 2,
-        triangle_capacity: 100,
-        pair_capacity: 100,
-    };
+    // The defaults, with capacities far too small.
+    let small = GpuGridConfig::new(64, 64, NEAR_CLIP, 100);
     let mut grid = GpuCameraGrid::new(gpu, small).unwrap();
     let redone = gpu_frame(&mut grid, &cam, &set);
     assert!(redone >= 1, "the frame overflowed and was redone");
@@ -651,4 +645,25 @@ fn brute_force_kernel_matches_the_bvh() {
     };
     assert_matches_bvh("brute force", &got, &cam, &set);
     assert!(got.hits.iter().any(|h| h.is_hit()));
+}
+
+#[test]
+fn one_grid_serves_changing_scenes_and_cameras() {
+    // Frames alternate between two triangle sets and move the camera: bind groups made for
+    // one set must not leak into frames of the other.
+    let gpu = gpu();
+    let sets = [
+        random_soup(61, 400, 0.2),
+        set_of(&icosphere(Vec3::ZERO, 1.0, 2), false),
+    ];
+    let mut grid = grid_for(48, 48, uniform_params(), 2);
+    for frame in 0..4u32 {
+        let set = &sets[frame as usize % 2];
+        let eye = Vec3::new(0.5 * frame as f32 - 1.0, 0.4, 3.0);
+        let cam = camera(eye, Vec3::ZERO, 48, 48);
+        gpu_frame(&mut grid, &cam, set);
+        let cpu = CameraGrid::build(cam, set, uniform_params()).unwrap();
+        let what = format!("frame {frame}");
+        assert_same_trace(&what, &grid.read_trace(gpu).unwrap(), &cpu.trace(), 48);
+    }
 }

@@ -246,6 +246,36 @@ pub struct GpuGridConfig {
     pub pair_capacity: u32,
 }
 
+/// Default tile size: with [`DEFAULT_TILES_PER_GROUP`], 8 x 8-pixel workgroups.
+pub const DEFAULT_TILE_SIZE: u32 = 4;
+/// Default tiles per workgroup side. Measured on lavapipe at 256x256 (`benches/primary.rs`):
+/// 4 x 4 tiles traced 2 x 2 per workgroup tested 3x fewer triangles per ray than 8 x 8 tiles
+/// traced one per workgroup, and traced faster on bunny, dragon and sibenik.
+pub const DEFAULT_TILES_PER_GROUP: u32 = 2;
+/// Default slices per tile: on lavapipe each non-empty cell costs barriers, and 8 slices
+/// traced faster than 16 or 32 at about the same tests per ray.
+pub const DEFAULT_SLICE_COUNT: u32 = 8;
+
+impl GpuGridConfig {
+    /// The measured defaults (uniform slices) for a `width x height` image, with room for
+    /// `triangle_capacity` triangles and four pairs per triangle to start with.
+    pub fn new(width: u32, height: u32, near_clip: f32, triangle_capacity: u32) -> Self {
+        GpuGridConfig {
+            width,
+            height,
+            params: GridParams {
+                tile_size: DEFAULT_TILE_SIZE,
+                slice_count: DEFAULT_SLICE_COUNT,
+                spacing: SliceSpacing::Uniform,
+                near_clip,
+            },
+            tiles_per_group: DEFAULT_TILES_PER_GROUP,
+            triangle_capacity,
+            pair_capacity: triangle_capacity.saturating_mul(4),
+        }
+    }
+}
+
 /// Buffers and primitives sized by the triangle capacity.
 struct TriangleStage {
     capacity: u32,
@@ -306,6 +336,21 @@ struct Kernels {
     trace: Kernel,
 }
 
+/// Bind groups of one set of input buffers.
+struct FrameBindings {
+    inputs: [wgpu::Buffer; 4],
+    begin_frame: wgpu::BindGroup,
+    bin_triangles: wgpu::BindGroup,
+    finish_depth_extent: wgpu::BindGroup,
+    count_pairs: wgpu::BindGroup,
+    prepare_pairs: wgpu::BindGroup,
+    emit_pairs: wgpu::BindGroup,
+    clear_cells: wgpu::BindGroup,
+    find_cell_ranges: wgpu::BindGroup,
+    cell_stats: wgpu::BindGroup,
+    trace: wgpu::BindGroup,
+}
+
 /// A perspective grid built and traced on the GPU every frame.
 pub struct GpuCameraGrid {
     config: GpuGridConfig,
@@ -327,6 +372,7 @@ pub struct GpuCameraGrid {
     triangles_tested: wgpu::Buffer,
     triangle_stage: TriangleStage,
     pair_stage: PairStage,
+    bindings: Option<FrameBindings>,
 }
 
 /// Reads of the overflow buffer: what a frame asked for beyond capacity.
@@ -388,6 +434,7 @@ impl GpuCameraGrid {
             triangles_tested: gpu.storage_buffer("grid triangles tested", 4 * pixels, none)?,
             triangle_stage: TriangleStage::new(gpu, config.triangle_capacity)?,
             pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits)?,
+            bindings: None,
         };
         grid.write_config(gpu);
         Ok(grid)
@@ -453,7 +500,7 @@ impl GpuCameraGrid {
 
     /// Records the build and the trace of one frame.
     pub fn record_frame(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
@@ -462,67 +509,162 @@ impl GpuCameraGrid {
         self.record_trace(gpu, pass, inputs)
     }
 
+    /// The bind groups of `inputs`, made on the first frame with these buffers (and after
+    /// growth), then reused.
+    fn bindings(&mut self, gpu: &Gpu, inputs: GridInputs<'_>) -> GpuResult<&FrameBindings> {
+        let key = [
+            inputs.vertices.clone(),
+            inputs.transforms.clone(),
+            inputs.triangle_flags.clone(),
+            inputs.triangle_count.clone(),
+        ];
+        if self.bindings.as_ref().is_none_or(|b| b.inputs != key) {
+            self.bindings = Some(self.make_bindings(gpu, inputs, key)?);
+        }
+        Ok(self.bindings.as_ref().expect("just made"))
+    }
+
+    fn make_bindings(
+        &self,
+        gpu: &Gpu,
+        inputs: GridInputs<'_>,
+        key: [wgpu::Buffer; 4],
+    ) -> GpuResult<FrameBindings> {
+        let k = &self.kernels;
+        let t = &self.triangle_stage;
+        let p = &self.pair_stage;
+        Ok(FrameBindings {
+            inputs: key,
+            begin_frame: k.begin_frame.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_count", inputs.triangle_count),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("overflow", &self.overflow),
+                    ("counters", &self.counters),
+                    ("dispatch_args", &self.dispatch_args),
+                ],
+            )?,
+            bin_triangles: k.bin_triangles.bind(
+                gpu,
+                &[
+                    ("camera", &self.camera),
+                    ("config", &self.grid_config),
+                    ("vertices", inputs.vertices),
+                    ("triangle_flags", inputs.triangle_flags),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("footprints", &t.footprints),
+                ],
+            )?,
+            finish_depth_extent: k.finish_depth_extent.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("build_atomics", &self.build_atomics),
+                    ("slice_bounds", &self.slice_bounds),
+                ],
+            )?,
+            count_pairs: k.count_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("counters", &self.counters),
+                    ("footprints", &t.footprints),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("spans", &t.spans),
+                    ("pair_counts", &t.pair_counts),
+                ],
+            )?,
+            prepare_pairs: k.prepare_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("build_atomics", &self.build_atomics),
+                    ("overflow", &self.overflow),
+                    ("counters", &self.counters),
+                    ("dispatch_args", &self.dispatch_args),
+                    ("pair_len", &self.pair_len),
+                ],
+            )?,
+            emit_pairs: k.emit_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("pair_len", &self.pair_len),
+                    ("pair_offsets", &t.pair_offsets),
+                    ("spans", &t.spans),
+                    ("pair_keys", &p.keys),
+                    ("pair_triangles", &p.triangles),
+                ],
+            )?,
+            clear_cells: k.clear_cells.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("cell_ranges", &self.cell_ranges),
+                ],
+            )?,
+            find_cell_ranges: k.find_cell_ranges.bind(
+                gpu,
+                &[
+                    ("pair_len", &self.pair_len),
+                    ("pair_keys", &p.keys),
+                    ("cell_ranges", &self.cell_ranges),
+                ],
+            )?,
+            cell_stats: k.cell_stats.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("cell_ranges", &self.cell_ranges),
+                    ("counters", &self.counters),
+                ],
+            )?,
+            trace: k.trace.bind(
+                gpu,
+                &[
+                    ("camera", &self.camera),
+                    ("config", &self.grid_config),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("cell_ranges", &self.cell_ranges),
+                    ("pair_triangles", &p.triangles),
+                    ("transforms", inputs.transforms),
+                    ("triangle_flags", inputs.triangle_flags),
+                    ("hits", &self.hits),
+                    ("triangles_tested", &self.triangles_tested),
+                ],
+            )?,
+        })
+    }
+
     /// Records the grid build: bin, count, scan, emit, sort, cell ranges.
     pub fn record_build(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
+        self.bindings(gpu, inputs)?;
+        let b = self.bindings.as_ref().expect("made above");
         let k = &self.kernels;
         let t = &self.triangle_stage;
         let p = &self.pair_stage;
-        let begin = k.begin_frame.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_count", inputs.triangle_count),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("overflow", &self.overflow),
-                ("counters", &self.counters),
-                ("dispatch_args", &self.dispatch_args),
-            ],
-        )?;
-        k.begin_frame.dispatch(pass, &begin, 1);
-        let bin = k.bin_triangles.bind(
-            gpu,
-            &[
-                ("camera", &self.camera),
-                ("config", &self.grid_config),
-                ("vertices", inputs.vertices),
-                ("triangle_flags", inputs.triangle_flags),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("footprints", &t.footprints),
-            ],
-        )?;
+        let args = &self.dispatch_args;
+        // Byte offset of the per-pair dispatch arguments (`DISPATCH_PER_PAIR` words).
+        let per_pair = 12;
+        k.begin_frame.dispatch(pass, &b.begin_frame, 1);
         k.bin_triangles
-            .dispatch_indirect(pass, &bin, &self.dispatch_args, 0);
-        let extent = k.finish_depth_extent.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("build_atomics", &self.build_atomics),
-                ("slice_bounds", &self.slice_bounds),
-            ],
-        )?;
-        k.finish_depth_extent.dispatch(pass, &extent, 1);
-        let count = k.count_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("counters", &self.counters),
-                ("footprints", &t.footprints),
-                ("slice_bounds", &self.slice_bounds),
-                ("spans", &t.spans),
-                ("pair_counts", &t.pair_counts),
-            ],
-        )?;
+            .dispatch_indirect(pass, &b.bin_triangles, args, 0);
+        k.finish_depth_extent
+            .dispatch(pass, &b.finish_depth_extent, 1);
         k.count_pairs
-            .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
+            .dispatch_indirect(pass, &b.count_pairs, args, 0);
         t.scan.record(
             gpu,
             pass,
@@ -531,91 +673,32 @@ impl GpuCameraGrid {
             &t.pair_offsets,
             &self.triangle_len,
         )?;
-        let prepare = k.prepare_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("build_atomics", &self.build_atomics),
-                ("overflow", &self.overflow),
-                ("counters", &self.counters),
-                ("dispatch_args", &self.dispatch_args),
-                ("pair_len", &self.pair_len),
-            ],
-        )?;
-        k.prepare_pairs.dispatch(pass, &prepare, 1);
-        let per_pair = 12;
-        let emit = k.emit_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_len", &self.triangle_len),
-                ("pair_len", &self.pair_len),
-                ("pair_offsets", &t.pair_offsets),
-                ("spans", &t.spans),
-                ("pair_keys", &p.keys),
-                ("pair_triangles", &p.triangles),
-            ],
-        )?;
+        k.prepare_pairs.dispatch(pass, &b.prepare_pairs, 1);
         k.emit_pairs
-            .dispatch_indirect(pass, &emit, &self.dispatch_args, per_pair);
+            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
         p.sort
             .record(gpu, pass, &p.keys, &p.triangles, &self.pair_len)?;
         let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
-        let clear = k.clear_cells.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("cell_ranges", &self.cell_ranges),
-            ],
-        )?;
-        k.clear_cells.dispatch(pass, &clear, cell_groups);
-        let ranges = k.find_cell_ranges.bind(
-            gpu,
-            &[
-                ("pair_len", &self.pair_len),
-                ("pair_keys", &p.keys),
-                ("cell_ranges", &self.cell_ranges),
-            ],
-        )?;
+        k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
         k.find_cell_ranges
-            .dispatch_indirect(pass, &ranges, &self.dispatch_args, per_pair);
-        let stats = k.cell_stats.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("cell_ranges", &self.cell_ranges),
-                ("counters", &self.counters),
-            ],
-        )?;
-        k.cell_stats.dispatch(pass, &stats, cell_groups);
+            .dispatch_indirect(pass, &b.find_cell_ranges, args, per_pair);
+        k.cell_stats.dispatch(pass, &b.cell_stats, cell_groups);
         Ok(())
     }
 
     /// Records the trace of the grid built last into [`GpuCameraGrid::hits`] and
     /// [`GpuCameraGrid::triangles_tested`].
     pub fn record_trace(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
-        let trace = self.kernels.trace.bind(
-            gpu,
-            &[
-                ("camera", &self.camera),
-                ("config", &self.grid_config),
-                ("slice_bounds", &self.slice_bounds),
-                ("cell_ranges", &self.cell_ranges),
-                ("pair_triangles", &self.pair_stage.triangles),
-                ("transforms", inputs.transforms),
-                ("triangle_flags", inputs.triangle_flags),
-                ("hits", &self.hits),
-                ("triangles_tested", &self.triangles_tested),
-            ],
-        )?;
+        self.bindings(gpu, inputs)?;
+        let b = self.bindings.as_ref().expect("made above");
         self.kernels
             .trace
-            .dispatch(pass, &trace, self.groups[0] * self.groups[1]);
+            .dispatch(pass, &b.trace, self.groups[0] * self.groups[1]);
         Ok(())
     }
 
@@ -651,6 +734,7 @@ impl GpuCameraGrid {
             let capacity = grown(self.pair_stage.capacity, overflow.pairs);
             self.pair_stage = PairStage::new(gpu, capacity, self.key_bits)?;
         }
+        self.bindings = None;
         self.write_config(gpu);
         Ok(true)
     }
