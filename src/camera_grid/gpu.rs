@@ -518,7 +518,7 @@ impl GpuCameraGrid {
             inputs.triangle_flags.clone(),
             inputs.triangle_count.clone(),
         ];
-        if self.bindings.as_ref().is_none_or(|b| b.inputs != key) {
+        if !matches!(&self.bindings, Some(b) if b.inputs == key) {
             self.bindings = Some(self.make_bindings(gpu, inputs, key)?);
         }
         Ok(self.bindings.as_ref().expect("just made"))
