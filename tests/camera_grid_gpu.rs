@@ -206,8 +206,8 @@ fn assert_matches_bvh(
     }
 }
 
-/// Builds and traces on the GPU and the CPU model; compares hits, test counts, counters and
-/// (for uniform spacing) the pair and cell buffers.
+/// Builds and traces on the GPU and the CPU model; compares hits, and for uniform spacing also
+/// test counts, counters and the pair and cell buffers.
 fn check_scene(
     what: &str,
     camera: &PinholeProjection,
@@ -222,10 +222,18 @@ fn check_scene(
     gpu_frame(&mut grid, camera, set);
     let cpu = CameraGrid::build(*camera, set, params).unwrap();
     let got = grid.read_trace(gpu).unwrap();
-    assert_same_trace(what, &got, &cpu.trace(), width);
+    let want = cpu.trace();
+    if params.spacing == SliceSpacing::Geometric {
+        // WGSL's `log` need not round like Rust's `ln`, so slices (and test counts) may
+        // differ; the hits may not.
+        let bits = |t: &TraceOutput| t.hits.iter().map(hit_bits).collect::<Vec<_>>();
+        assert!(bits(&got) == bits(&want), "{what}: hits differ");
+        return got;
+    }
+    assert_same_trace(what, &got, &want, width);
     let stats = grid.read_stats(gpu).unwrap();
     assert_eq!(stats, cpu.stats(), "{what}: counters");
-    if params.spacing == SliceSpacing::Uniform {
+    {
         let n = stats.pairs as usize;
         let keys = read_u32(grid.pair_keys(), n);
         let triangles = read_u32(grid.pair_triangles(), n);

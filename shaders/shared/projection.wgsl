@@ -103,7 +103,11 @@ fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) 
     return f;
 }
 
+// The footprint under the camera's projection kind; an unknown kind bins nothing. The
+// spherical light projection joins here (and in `pixel_ray` and `depth_per_unit_t`).
 fn projection_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
-    // Only the pinhole kind exists; the spherical light projection joins here.
-    return pinhole_footprint(camera, v, near_clip);
+    if camera.projection_kind == PROJECTION_PINHOLE {
+        return pinhole_footprint(camera, v, near_clip);
+    }
+    return empty_footprint();
 }

@@ -30,6 +30,10 @@ pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
 /// `triangle_flags` bit: the triangle is valid and hittable (finite, non-degenerate).
 pub const TRIANGLE_VALID: u32 = 2;
 
+/// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
+/// `shaders/shared/projection.wgsl`).
+pub const PROJECTION_PINHOLE: u32 = 0;
+
 /// The most tiles per side of a tracing workgroup (`MAX_GROUP_TILES` = 16 in the shader).
 pub const MAX_TILES_PER_GROUP: u32 = 4;
 
@@ -134,7 +138,7 @@ impl GpuProjection {
                 let (width, height) = self.size();
                 GpuCamera {
                     eye: super::Projection::eye(p).to_array(),
-                    projection_kind: 0,
+                    projection_kind: PROJECTION_PINHOLE,
                     forward: p.forward().to_array(),
                     tan_half_fov_y: p.tan_half_fov_y(),
                     right: p.right().to_array(),
@@ -246,14 +250,16 @@ pub struct GpuGridConfig {
     pub pair_capacity: u32,
 }
 
-/// Default tile size: with [`DEFAULT_TILES_PER_GROUP`], 8 x 8-pixel workgroups.
-pub const DEFAULT_TILE_SIZE: u32 = 4;
-/// Default tiles per workgroup side. Measured on lavapipe at 256x256 (`benches/primary.rs`):
-/// 4 x 4 tiles traced 2 x 2 per workgroup tested 3x fewer triangles per ray than 8 x 8 tiles
-/// traced one per workgroup, and traced faster on bunny, dragon and sibenik.
-pub const DEFAULT_TILES_PER_GROUP: u32 = 2;
-/// Default slices per tile: on lavapipe each non-empty cell costs barriers, and 8 slices
-/// traced faster than 16 or 32 at about the same tests per ray.
+/// Default tile size in pixels.
+pub const DEFAULT_TILE_SIZE: u32 = 8;
+/// Default tiles per workgroup side: direct mapping. Measured on lavapipe
+/// (`benches/primary.rs`, BENCHMARKS.md): 8x8 tiles one per workgroup gave the shortest frame
+/// (build + trace) on 7 of the 8 scene and size pairs. 4x4 tiles two per workgroup side test
+/// 2-3x fewer triangles per ray but have 4x the cells, and on lavapipe every non-empty cell
+/// costs tens of microseconds of barriers; on a GPU with cheap barriers that trade may turn.
+pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
+/// Default slices per tile: on lavapipe 8 slices traced faster than 16 or 32 at about the
+/// same tests per ray.
 pub const DEFAULT_SLICE_COUNT: u32 = 8;
 
 impl GpuGridConfig {

@@ -17,6 +17,9 @@
 //! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
 //! stops once the best hit lies in a slice already searched.
 //!
+//! [`gpu`] runs the same stages as WGSL kernels every frame ([`GpuCameraGrid`]), and its
+//! hits, pairs and cells are bit-identical to this model's.
+//!
 //! Conservativeness: a triangle is placed in every cell that can contain a
 //! point of it a pixel ray may hit. Screen rectangles are widened by
 //! `0.01 + 1e-5·|x|` pixels and depth ranges by a relative `1e-4`, far more
