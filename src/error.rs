@@ -50,6 +50,9 @@ pub enum GpuError {
         /// The device's limit in bytes.
         limit: u64,
     },
+    /// Camera-grid parameters the grid cannot be built with.
+    #[error("camera grid: {0}")]
+    CameraGrid(#[from] crate::camera_grid::CameraGridError),
     /// An argument is out of its documented range.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),

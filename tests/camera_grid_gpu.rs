@@ -7,10 +7,11 @@ mod common;
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
-    CameraGrid, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams,
-    PinholeProjection, SliceSpacing, TraceOutput,
+    CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
+    GridParams, PinholeProjection, SliceSpacing, TraceOutput,
 };
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::GpuError;
 use rand::Rng;
 
 const NEAR_CLIP: f32 = 1e-3;
@@ -631,6 +632,14 @@ fn invalid_configurations_are_errors() {
     for config in bad {
         assert!(GpuCameraGrid::new(gpu, config).is_err(), "{config:?}");
     }
+    let zero_tiles = GpuGridConfig {
+        params: params(0, 4, SliceSpacing::Uniform),
+        ..ok
+    };
+    assert!(matches!(
+        GpuCameraGrid::new(gpu, zero_tiles),
+        Err(GpuError::CameraGrid(CameraGridError::ZeroTileSize))
+    ));
     let grid = GpuCameraGrid::new(gpu, ok).unwrap();
     let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
     assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());

@@ -2,8 +2,8 @@
 // CPU model in `camera_grid`: cell key (tile_y * tiles_x + tile_x) * slices + slice, slices
 // between the binned geometry's near and far depth.
 
+// `GridConfig::spacing`: uniform slices; any other value (1) is geometric.
 const SPACING_UNIFORM: u32 = 0u;
-const SPACING_GEOMETRIC: u32 = 1u;
 
 struct GridConfig {
     tiles_x: u32,

@@ -16,7 +16,14 @@
 //! Counts chain through GPU buffers and indirect dispatch. A frame that needs more triangles
 //! or pairs than the capacities records what it needed in the overflow buffer and builds an
 //! empty grid; [`GpuCameraGrid::grow_if_overflowed`] reads that after the frame, grows, and the
-//! caller redoes the frame. Outputs are bit-identical to the CPU model for the same inputs.
+//! caller redoes the frame. Same inputs give bit-identical outputs, and on a device whose f32
+//! division and square root are correctly rounded (lavapipe's are) they are bit-identical to
+//! the CPU model: the shaders keep products out of fused multiply-adds
+//! (`shaders/shared/exact_math.wgsl`). With geometric slices, WGSL's `log` may pick other
+//! slices than Rust's `ln` (same hits, other test counts).
+//!
+//! The bind groups of this type are made once per set of input buffers; the [`Scan`] and
+//! [`RadixSort`] primitives still make theirs on every call.
 
 use super::{BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
@@ -809,21 +816,21 @@ fn grown(current: u32, needed: u32) -> u32 {
 /// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.
 fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
     let p = &config.params;
-    let model_error = |e: CameraGridError| GpuError::InvalidArgument(e.to_string());
     if p.tile_size == 0 {
-        return Err(model_error(CameraGridError::ZeroTileSize));
+        return Err(CameraGridError::ZeroTileSize.into());
     }
     if p.slice_count == 0 {
-        return Err(model_error(CameraGridError::ZeroSliceCount));
+        return Err(CameraGridError::ZeroSliceCount.into());
     }
     if !(p.near_clip > 0.0 && p.near_clip.is_finite()) {
-        return Err(model_error(CameraGridError::InvalidNearClip(p.near_clip)));
+        return Err(CameraGridError::InvalidNearClip(p.near_clip).into());
     }
     if config.width == 0 || config.height == 0 {
-        return Err(model_error(CameraGridError::EmptyImage {
+        return Err(CameraGridError::EmptyImage {
             width: config.width,
             height: config.height,
-        }));
+        }
+        .into());
     }
     let k = config.tiles_per_group;
     let side = u64::from(k) * u64::from(p.tile_size);
@@ -842,7 +849,7 @@ fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
     };
     let cells = u64::from(dims.tiles_x) * u64::from(dims.tiles_y) * u64::from(dims.slices);
     if cells > u64::from(u32::MAX) {
-        return Err(model_error(CameraGridError::TooManyCells { cells }));
+        return Err(CameraGridError::TooManyCells { cells }.into());
     }
     Ok(dims)
 }
