@@ -684,3 +684,22 @@ fn one_grid_serves_changing_scenes_and_cameras() {
         assert_same_trace(&what, &grid.read_trace(gpu).unwrap(), &cpu.trace(), 48);
     }
 }
+
+#[test]
+fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
+    // 260 x 256 tiles of 4x4 pixels, one per workgroup: 66560 workgroups.
+    let set = set_of(&icosphere(Vec3::ZERO, 1.0, 2), false);
+    let cam = camera(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, 1040, 1024);
+    let got = check_scene(
+        "folded trace",
+        &cam,
+        &set,
+        params(4, 2, SliceSpacing::Uniform),
+        1,
+    );
+    assert!(
+        got.hits[0..1040].iter().all(|h| !h.is_hit()),
+        "top row misses"
+    );
+    assert!(got.hits[512 * 1040 + 520].is_hit(), "centre hits");
+}
