@@ -703,3 +703,49 @@ fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
     );
     assert!(got.hits[512 * 1040 + 520].is_hit(), "centre hits");
 }
+
+#[test]
+fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
+    use gridrt::camera_grid::SphericalProjection;
+    let gpu = gpu();
+    let set = random_soup(14, 1500, 0.2);
+    // A light inside the soup sees it all around; one outside sees a small patch.
+    for (light, min_hits) in [
+        (Vec3::new(0.05, -0.1, 0.02), 1000),
+        (Vec3::new(2.5, 1.5, 0.5), 50),
+    ] {
+        let projection =
+            SphericalProjection::new(light, Vec3::Z, Vec3::X, -Vec3::Y, 64, 32).unwrap();
+        for (spacing, k) in [(SliceSpacing::Geometric, 1), (SliceSpacing::Uniform, 2)] {
+            let grid_params = params(8, 8, spacing);
+            let mut grid = grid_for(64, 32, grid_params, k);
+            let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+            grid.set_projection(gpu, &projection.into()).unwrap();
+            loop {
+                fill_garbage(grid.hits(), 3);
+                run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+                if !grid.grow_if_overflowed(gpu).unwrap() {
+                    break;
+                }
+            }
+            let got = grid.read_trace(gpu).unwrap().hits;
+            let want = CameraGrid::build(projection, &set, grid_params)
+                .unwrap()
+                .trace()
+                .hits;
+            // WGSL's sin and cos may round differently from Rust's, so ray directions can
+            // differ in the last bits: same triangle and t within 1e-5 relative, except for
+            // rare rays that graze an edge.
+            let close = |g: &RayHit, w: &RayHit| {
+                g.triangle == w.triangle && (!w.is_hit() || (g.t - w.t).abs() <= 1e-5 * w.t)
+            };
+            let differing = got.iter().zip(&want).filter(|(g, w)| !close(g, w)).count();
+            let hits = got.iter().filter(|h| h.is_hit()).count();
+            assert!(
+                differing * 200 <= got.len(),
+                "{light} {spacing:?}: {differing} rays differ"
+            );
+            assert!(hits > min_hits, "{light}: {hits} hits");
+        }
+    }
+}

@@ -1,8 +1,17 @@
 // Projections of the camera grid, as `camera_grid::projection` computes them. `GpuCamera`
-// carries a projection kind so that the light-space (spherical) grid can reuse the same build
-// and trace kernels; only the pinhole kind exists so far.
+// carries a projection kind, so the light-space (spherical) grid of shadow rays uses the same
+// build and trace kernels as the pinhole camera of primary rays. Pinhole arithmetic matches
+// the CPU bit for bit; the spherical one uses WGSL's trigonometry, which need not round like
+// Rust's, and its footprints are padded by far more than that difference.
 
 const PROJECTION_PINHOLE: u32 = 0u;
+const PROJECTION_SPHERICAL: u32 = 1u;
+
+const PI: f32 = 3.14159265358979323846;
+const TAU: f32 = 6.28318530717958647692;
+const HALF_PI: f32 = 1.57079632679489661923;
+// Angular padding of spherical footprints (`SPHERICAL_ANGLE_PAD`).
+const SPHERICAL_ANGLE_PAD: f32 = 1e-4;
 
 struct GpuCamera {
     eye: vec3<f32>,
@@ -34,6 +43,9 @@ fn unit3(v: vec3<f32>) -> vec3<f32> {
 
 // Unit direction through the centre of pixel (x, y) (`Projection::pixel_ray`).
 fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
+    if camera.projection_kind == PROJECTION_SPHERICAL {
+        return spherical_pixel_ray(camera, x, y);
+    }
     let w = f32(camera.width);
     let h = f32(camera.height);
     let sx = (2.0 * (f32(x) + 0.5) / w - 1.0) * camera.tan_half_fov_y * w / h;
@@ -43,7 +55,77 @@ fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
 
 // Depth per unit of ray parameter along a pixel ray (`Projection::depth_per_unit_t`).
 fn depth_per_unit_t(camera: GpuCamera, dir: vec3<f32>) -> f32 {
+    if camera.projection_kind == PROJECTION_SPHERICAL {
+        // Unit pixel rays: t is the distance from the light.
+        return 1.0;
+    }
     return dot3(dir, camera.forward);
+}
+
+// Azimuth -pi + 2 pi (x + 0.5) / W (0 = forward, pi/2 = right), elevation
+// pi/2 - pi (y + 0.5) / H (pi/2 = up).
+fn spherical_pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
+    let azimuth = -PI + TAU * (f32(x) + 0.5) / f32(camera.width);
+    let elevation = HALF_PI - PI * (f32(y) + 0.5) / f32(camera.height);
+    let horizontal = mul3(camera.forward, cos(azimuth)) + mul3(camera.right, sin(azimuth));
+    return unit3(mul3(horizontal, cos(elevation)) + mul3(camera.up, sin(elevation)));
+}
+
+fn x_of_azimuth(camera: GpuCamera, azimuth: f32) -> f32 {
+    return (azimuth + PI) / TAU * f32(camera.width);
+}
+
+fn y_of_elevation(camera: GpuCamera, elevation: f32) -> f32 {
+    return (HALF_PI - elevation) / PI * f32(camera.height);
+}
+
+// `SphericalProjection::footprint`: the cone around the mean vertex direction that holds
+// the three vertex directions; the whole width when the cone holds a pole or crosses the
+// seam, the whole image when it is a half space or wider. Depth between the distance to the
+// triangle's plane and the farthest vertex.
+fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
+    let q = array<vec3<f32>, 3>(v[0] - camera.eye, v[1] - camera.eye, v[2] - camera.eye);
+    let distance = vec3<f32>(sqrt(dot3(q[0], q[0])), sqrt(dot3(q[1], q[1])), sqrt(dot3(q[2], q[2])));
+    let depth_max = max(max(distance.x, distance.y), distance.z);
+    if depth_max < near_clip {
+        return empty_footprint();
+    }
+    let n = cross3(q[1] - q[0], q[2] - q[0]);
+    let depth_min = max(abs(dot3(n, q[0])) / sqrt(dot3(n, n)), 0.0);
+    var f = GpuFootprint(0.0, f32(camera.width), 0.0, f32(camera.height), depth_min, depth_max, 1u, 0u);
+    if !(distance.x > 0.0 && distance.y > 0.0 && distance.z > 0.0) {
+        return f;
+    }
+    let d0 = q[0] / distance.x;
+    let d1 = q[1] / distance.y;
+    let d2 = q[2] / distance.z;
+    let sum = d0 + d1 + d2;
+    if dot3(sum, sum) <= 1e-6 {
+        return f;
+    }
+    let centre = unit3(sum);
+    let cos_alpha = min(min(1.0, dot3(d0, centre)), min(dot3(d1, centre), dot3(d2, centre)));
+    let alpha = acos(clamp(cos_alpha, -1.0, 1.0)) + SPHERICAL_ANGLE_PAD;
+    if alpha >= HALF_PI {
+        return f;
+    }
+    let azimuth = atan2(dot3(centre, camera.right), dot3(centre, camera.forward));
+    let elevation = asin(clamp(dot3(centre, camera.up) / sqrt(dot3(centre, centre)), -1.0, 1.0));
+    f.y_min = y_of_elevation(camera, elevation + alpha);
+    f.y_max = y_of_elevation(camera, elevation - alpha);
+    if abs(elevation) + alpha < HALF_PI {
+        let sin_half_width = sin(alpha) / cos(elevation);
+        if sin_half_width < 1.0 {
+            let half_width = asin(sin_half_width) + SPHERICAL_ANGLE_PAD;
+            let lo = azimuth - half_width;
+            let hi = azimuth + half_width;
+            if lo >= -PI && hi <= PI {
+                f.x_min = x_of_azimuth(camera, lo);
+                f.x_max = x_of_azimuth(camera, hi);
+            }
+        }
+    }
+    return f;
 }
 
 fn camera_space(camera: GpuCamera, p: vec3<f32>) -> vec3<f32> {
@@ -103,11 +185,13 @@ fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) 
     return f;
 }
 
-// The footprint under the camera's projection kind; an unknown kind bins nothing. The
-// spherical light projection joins here (and in `pixel_ray` and `depth_per_unit_t`).
+// The footprint under the camera's projection kind; an unknown kind bins nothing.
 fn projection_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
     if camera.projection_kind == PROJECTION_PINHOLE {
         return pinhole_footprint(camera, v, near_clip);
+    }
+    if camera.projection_kind == PROJECTION_SPHERICAL {
+        return spherical_footprint(camera, v, near_clip);
     }
     return empty_footprint();
 }

@@ -25,7 +25,10 @@
 //! The bind groups of this type are made once per set of input buffers; the [`Scan`] and
 //! [`RadixSort`] primitives still make theirs on every call.
 
-use super::{BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, SliceSpacing};
+use super::{
+    BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, Projection, SliceSpacing,
+    SphericalProjection,
+};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -40,6 +43,8 @@ pub const TRIANGLE_VALID: u32 = 2;
 /// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
 /// `shaders/shared/projection.wgsl`).
 pub const PROJECTION_PINHOLE: u32 = 0;
+/// `GpuCamera::projection_kind` of a spherical light projection.
+pub const PROJECTION_SPHERICAL: u32 = 1;
 
 /// The most tiles per side of a tracing workgroup (`MAX_GROUP_TILES` = 16 in the shader).
 pub const MAX_TILES_PER_GROUP: u32 = 4;
@@ -120,41 +125,57 @@ crate::gpu_struct! {
     }
 }
 
-/// A projection the GPU grid can be built for. The shader dispatches on the kind, so a
-/// spherical light projection can join with the same build and trace kernels.
+/// A projection the GPU grid can be built for. The shaders dispatch on the kind, so both use
+/// the same build and trace kernels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GpuProjection {
-    /// A pinhole camera (primary rays).
+    /// A pinhole camera (primary rays); bit-identical to the CPU model.
     Pinhole(PinholeProjection),
+    /// A point light's equirectangular image (shadow rays). The GPU's trigonometry need not
+    /// round like the CPU's, so ray directions may differ from the CPU model's by an ulp or so.
+    Spherical(SphericalProjection),
 }
 
 impl GpuProjection {
     /// `(width, height)` of the image.
     pub fn size(&self) -> (u32, u32) {
         match self {
-            GpuProjection::Pinhole(p) => {
-                (super::Projection::width(p), super::Projection::height(p))
-            }
+            GpuProjection::Pinhole(p) => (p.width(), p.height()),
+            GpuProjection::Spherical(p) => (p.width(), p.height()),
         }
     }
 
     /// The uniform the shaders read.
     pub fn uniform(&self) -> GpuCamera {
+        let (width, height) = self.size();
         match self {
-            GpuProjection::Pinhole(p) => {
-                let (width, height) = self.size();
-                GpuCamera {
-                    eye: super::Projection::eye(p).to_array(),
-                    projection_kind: PROJECTION_PINHOLE,
-                    forward: p.forward().to_array(),
-                    tan_half_fov_y: p.tan_half_fov_y(),
-                    right: p.right().to_array(),
-                    width,
-                    up: p.up().to_array(),
-                    height,
-                }
-            }
+            GpuProjection::Pinhole(p) => GpuCamera {
+                eye: p.eye().to_array(),
+                projection_kind: PROJECTION_PINHOLE,
+                forward: p.forward().to_array(),
+                tan_half_fov_y: p.tan_half_fov_y(),
+                right: p.right().to_array(),
+                width,
+                up: p.up().to_array(),
+                height,
+            },
+            GpuProjection::Spherical(p) => GpuCamera {
+                eye: p.eye().to_array(),
+                projection_kind: PROJECTION_SPHERICAL,
+                forward: p.forward().to_array(),
+                tan_half_fov_y: 0.0,
+                right: p.right().to_array(),
+                width,
+                up: p.up().to_array(),
+                height,
+            },
         }
+    }
+}
+
+impl From<SphericalProjection> for GpuProjection {
+    fn from(p: SphericalProjection) -> Self {
+        GpuProjection::Spherical(p)
     }
 }
 
