@@ -298,3 +298,39 @@ fn invalid_arguments_are_typed_errors() {
         Err(gridrt::GpuError::InvalidArgument(_))
     ));
 }
+
+/// Repeated calls with the same buffers reuse their bind groups; new data and new lengths in
+/// those buffers must still be what is scanned and sorted.
+#[test]
+fn repeated_calls_on_the_same_buffers_see_new_data() {
+    let gpu = gpu();
+    let n = 5000;
+    let scan = Scan::exclusive(gpu, n as u32).unwrap();
+    let sort = RadixSort::new(gpu, n as u32, 13).unwrap();
+    let input = garbage_buffer(n, 1);
+    let output = garbage_buffer(n, 2);
+    let keys = garbage_buffer(n, 3);
+    let values = garbage_buffer(n, 4);
+    let len = len_buffer(n);
+    for (round, m) in [(0u64, n), (1, 1234), (2, n)] {
+        let data = random_u32(10 + round, m, 1 << 13);
+        let positions: Vec<u32> = (0..m as u32).collect();
+        gpu.queue
+            .write_buffer(&input, 0, bytemuck::cast_slice(&data));
+        gpu.queue
+            .write_buffer(&keys, 0, bytemuck::cast_slice(&data));
+        gpu.queue
+            .write_buffer(&values, 0, bytemuck::cast_slice(&positions));
+        gpu.queue
+            .write_buffer(&len, 0, bytemuck::bytes_of(&(m as u32)));
+        run_pass(|pass| {
+            scan.record(gpu, pass, &input, None, &output, &len).unwrap();
+            sort.record(gpu, pass, &keys, &values, &len).unwrap();
+        });
+        let what = format!("round {round}");
+        assert_same(&what, &read_u32(&output, m), &cpu::exclusive_scan(&data));
+        let (want_keys, want_values) = cpu::radix_sort_pairs(&data, &positions, 13);
+        assert_same(&what, &read_u32(&keys, m), &want_keys);
+        assert_same(&what, &read_u32(&values, m), &want_values);
+    }
+}

@@ -22,8 +22,9 @@
 //! (`shaders/shared/exact_math.wgsl`). With geometric slices, WGSL's `log` may pick other
 //! slices than Rust's `ln` (same hits, other test counts).
 //!
-//! The bind groups of this type are made once per set of input buffers; the [`Scan`] and
-//! [`RadixSort`] primitives still make theirs on every call.
+//! No GPU object is created per frame in steady state: buffers live as long as the grid (or
+//! until it grows), and bind groups, here and in [`Scan`] and [`RadixSort`], are made once
+//! per set of caller buffers and then reused.
 
 use super::{
     BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, Projection, SliceSpacing,

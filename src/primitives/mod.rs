@@ -6,7 +6,8 @@
 //! and indirect dispatch, folding counts beyond 65535 workgroups into 2D. Each has a capacity
 //! fixed at creation: a count above it is written to the primitive's `overflow` buffer (the
 //! count that was asked for) and nothing is processed, so the caller can grow and redo the
-//! pass. The overflow word is sticky: the caller clears it. No workgroup ever waits on another
+//! pass. The overflow word is sticky: the caller clears it. Bind groups are cached per set of caller
+//! buffers, so repeating a call with the same buffers creates no GPU objects. No workgroup ever waits on another
 //! (reduce-then-scan), so the primitives run where forward progress is not guaranteed.
 //! [`cpu`] holds the plain-Rust references.
 
@@ -39,6 +40,38 @@ fn check_items(items: u32, max: u32) -> GpuResult<()> {
         )));
     }
     Ok(())
+}
+
+/// The bind groups of a primitive's last call, reused while it is called with the same
+/// caller buffers, so that a frame repeating the same calls creates no GPU objects.
+struct BindGroupCache {
+    cached: std::sync::Mutex<Option<(Vec<wgpu::Buffer>, Vec<wgpu::BindGroup>)>>,
+}
+
+impl BindGroupCache {
+    fn new() -> Self {
+        BindGroupCache {
+            cached: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Runs `record` with the bind groups for the caller buffers `key`, made by `make` when
+    /// they differ from the last call's.
+    fn with_groups<R>(
+        &self,
+        key: &[&wgpu::Buffer],
+        make: impl FnOnce() -> GpuResult<Vec<wgpu::BindGroup>>,
+        record: impl FnOnce(&[wgpu::BindGroup]) -> GpuResult<R>,
+    ) -> GpuResult<R> {
+        let mut cached = self.cached.lock().expect("bind group cache poisoned");
+        let same = matches!(&*cached, Some((k, _))
+            if k.len() == key.len() && k.iter().zip(key).all(|(a, b)| a == *b));
+        if !same {
+            let groups = make()?;
+            *cached = Some((key.iter().map(|b| (*b).clone()).collect(), groups));
+        }
+        record(&cached.as_ref().expect("filled above").1)
+    }
 }
 
 /// Buffer usages of the small buffers a primitive writes its counts and dispatch sizes to.

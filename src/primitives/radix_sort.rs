@@ -1,6 +1,6 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, Scan, WORKGROUP_SIZE};
+use super::{check_capacity, check_items, count_buffer, BindGroupCache, Scan, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -40,6 +40,7 @@ pub struct RadixSort {
     offsets: wgpu::Buffer,
     spare_keys: wgpu::Buffer,
     spare_values: wgpu::Buffer,
+    bind_groups: BindGroupCache,
 }
 
 impl RadixSort {
@@ -100,6 +101,7 @@ impl RadixSort {
             offsets: gpu.storage_buffer("sort offsets", histogram_bytes, none)?,
             spare_keys: gpu.storage_buffer("sort spare keys", pairs_bytes, none)?,
             spare_values: gpu.storage_buffer("sort spare values", pairs_bytes, none)?,
+            bind_groups: BindGroupCache::new(),
         })
     }
 
@@ -127,20 +129,58 @@ impl RadixSort {
         values: &wgpu::Buffer,
         len: &wgpu::Buffer,
     ) -> GpuResult<()> {
-        let Some(first_pass) = self.passes.first() else {
+        if self.passes.is_empty() {
             return Ok(());
-        };
-        let prepare = self.prepare.bind(
+        }
+        self.bind_groups.with_groups(
+            &[keys, values, len],
+            || self.make_bind_groups(gpu, keys, values, len),
+            |groups| {
+                // prepare, the copy for an odd pass count, then count and scatter per pass.
+                let mut groups = groups.iter();
+                let mut next = || groups.next().expect("one group per dispatch");
+                self.prepare.dispatch(pass, next(), 1);
+                if self.passes.len() % 2 == 1 {
+                    self.copy_pairs
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                }
+                for _ in &self.passes {
+                    self.count_digits
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                    self.histogram_scan.record(
+                        gpu,
+                        pass,
+                        &self.histogram,
+                        None,
+                        &self.offsets,
+                        &self.sizes,
+                    )?;
+                    self.scatter
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                }
+                Ok(())
+            },
+        )
+    }
+
+    /// The bind groups of one call, in dispatch order.
+    fn make_bind_groups(
+        &self,
+        gpu: &Gpu,
+        keys: &wgpu::Buffer,
+        values: &wgpu::Buffer,
+        len: &wgpu::Buffer,
+    ) -> GpuResult<Vec<wgpu::BindGroup>> {
+        let mut groups = vec![self.prepare.bind(
             gpu,
             &[
-                ("params", first_pass),
+                ("params", &self.passes[0]),
                 ("len", len),
                 ("sizes_out", &self.sizes),
                 ("dispatch_args", &self.dispatch_args),
                 ("overflow", &self.overflow),
             ],
-        )?;
-        self.prepare.dispatch(pass, &prepare, 1);
+        )?];
         let caller = (keys, values);
         let spare = (&self.spare_keys, &self.spare_values);
         // Passes alternate between the two buffer pairs; an odd count starts from a copy in the
@@ -148,7 +188,7 @@ impl RadixSort {
         let mut from = caller;
         let mut to = spare;
         if self.passes.len() % 2 == 1 {
-            let copy = self.copy_pairs.bind(
+            groups.push(self.copy_pairs.bind(
                 gpu,
                 &[
                     ("sizes", &self.sizes),
@@ -157,13 +197,11 @@ impl RadixSort {
                     ("keys_out", &self.spare_keys),
                     ("values_out", &self.spare_values),
                 ],
-            )?;
-            self.copy_pairs
-                .dispatch_indirect(pass, &copy, &self.dispatch_args, 0);
+            )?);
             std::mem::swap(&mut from, &mut to);
         }
         for params in &self.passes {
-            let count = self.count_digits.bind(
+            groups.push(self.count_digits.bind(
                 gpu,
                 &[
                     ("params", params),
@@ -171,18 +209,8 @@ impl RadixSort {
                     ("keys_in", from.0),
                     ("histogram", &self.histogram),
                 ],
-            )?;
-            self.count_digits
-                .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
-            self.histogram_scan.record(
-                gpu,
-                pass,
-                &self.histogram,
-                None,
-                &self.offsets,
-                &self.sizes,
-            )?;
-            let scatter = self.scatter.bind(
+            )?);
+            groups.push(self.scatter.bind(
                 gpu,
                 &[
                     ("params", params),
@@ -193,11 +221,9 @@ impl RadixSort {
                     ("keys_out", to.0),
                     ("values_out", to.1),
                 ],
-            )?;
-            self.scatter
-                .dispatch_indirect(pass, &scatter, &self.dispatch_args, 0);
+            )?);
             std::mem::swap(&mut from, &mut to);
         }
-        Ok(())
+        Ok(groups)
     }
 }

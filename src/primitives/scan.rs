@@ -1,6 +1,9 @@
 //! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE};
+use super::{
+    check_capacity, check_items, count_buffer, BindGroupCache, DEFAULT_ITEMS_PER_THREAD,
+    WORKGROUP_SIZE,
+};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -40,6 +43,7 @@ pub struct Scan {
     overflow: wgpu::Buffer,
     unused_read: wgpu::Buffer,
     unused_write: wgpu::Buffer,
+    bind_groups: BindGroupCache,
 }
 
 impl Scan {
@@ -119,6 +123,7 @@ impl Scan {
             overflow: count_buffer(gpu, "scan overflow", 1)?,
             unused_read: count_buffer(gpu, "scan unused (read)", 1)?,
             unused_write: count_buffer(gpu, "scan unused (write)", 1)?,
+            bind_groups: BindGroupCache::new(),
         })
     }
 
@@ -160,7 +165,45 @@ impl Scan {
                 if self.segmented { "needs" } else { "takes no" }
             )));
         }
-        let prepare = self.prepare.bind(
+        let flags = head_flags.unwrap_or(&self.unused_read);
+        self.bind_groups.with_groups(
+            &[input, flags, output, len],
+            || self.make_bind_groups(gpu, input, head_flags, output, len),
+            |groups| {
+                // prepare, then reduce per level upwards, then scan_blocks per level downwards.
+                let top = self.upper.len();
+                self.prepare.dispatch(pass, &groups[0], 1);
+                for level in 0..top {
+                    self.reduce.dispatch_indirect(
+                        pass,
+                        &groups[1 + level],
+                        &self.dispatch_args,
+                        12 * level as u64,
+                    );
+                }
+                for (i, level) in (0..=top).rev().enumerate() {
+                    self.scan_blocks.dispatch_indirect(
+                        pass,
+                        &groups[1 + top + i],
+                        &self.dispatch_args,
+                        12 * level as u64,
+                    );
+                }
+                Ok(())
+            },
+        )
+    }
+
+    /// The bind groups of one call, in dispatch order.
+    fn make_bind_groups(
+        &self,
+        gpu: &Gpu,
+        input: &wgpu::Buffer,
+        head_flags: Option<&wgpu::Buffer>,
+        output: &wgpu::Buffer,
+        len: &wgpu::Buffer,
+    ) -> GpuResult<Vec<wgpu::BindGroup>> {
+        let mut groups = vec![self.prepare.bind(
             gpu,
             &[
                 ("params", &self.params[0]),
@@ -169,8 +212,7 @@ impl Scan {
                 ("dispatch_args", &self.dispatch_args),
                 ("overflow", &self.overflow),
             ],
-        )?;
-        self.prepare.dispatch(pass, &prepare, 1);
+        )?];
         let top = self.upper.len();
         // Level k's input: the caller's data at 0, else the sums of the level below.
         let input_of = |level: usize| -> (&wgpu::Buffer, &wgpu::Buffer) {
@@ -186,7 +228,7 @@ impl Scan {
         for level in 0..top {
             let (values_in, flags_in) = input_of(level);
             let next = &self.upper[level];
-            let group = self.reduce.bind(
+            groups.push(self.reduce.bind(
                 gpu,
                 &[
                     ("params", &self.params[level]),
@@ -196,9 +238,7 @@ impl Scan {
                     ("sums_out", &next.sums),
                     ("flags_out", self.level_flags(level + 1, &self.unused_write)),
                 ],
-            )?;
-            self.reduce
-                .dispatch_indirect(pass, &group, &self.dispatch_args, 12 * level as u64);
+            )?);
         }
         for level in (0..=top).rev() {
             let (values_in, flags_in) = input_of(level);
@@ -212,7 +252,7 @@ impl Scan {
             } else {
                 &self.unused_read
             };
-            let group = self.scan_blocks.bind(
+            groups.push(self.scan_blocks.bind(
                 gpu,
                 &[
                     ("params", &self.params[level]),
@@ -222,14 +262,8 @@ impl Scan {
                     ("carries_in", carries_in),
                     ("values_out", values_out),
                 ],
-            )?;
-            self.scan_blocks.dispatch_indirect(
-                pass,
-                &group,
-                &self.dispatch_args,
-                12 * level as u64,
-            );
+            )?);
         }
-        Ok(())
+        Ok(groups)
     }
 }
