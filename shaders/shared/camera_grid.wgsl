@@ -2,8 +2,8 @@
 // CPU model in `camera_grid`: cell key (tile_y * tiles_x + tile_x) * slices + slice, slices
 // between the binned geometry's near and far depth.
 
+// `GridConfig::spacing`: uniform slices; any other value (1) is geometric.
 const SPACING_UNIFORM: u32 = 0u;
-const SPACING_GEOMETRIC: u32 = 1u;
 
 struct GridConfig {
     tiles_x: u32,
@@ -19,6 +19,8 @@ struct GridConfig {
     triangle_capacity: u32,
     pair_capacity: u32,
     cell_count: u32,
+    // Always 0; see `shared/exact_math.wgsl`.
+    contraction_guard: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.

@@ -16,9 +16,20 @@
 //! Counts chain through GPU buffers and indirect dispatch. A frame that needs more triangles
 //! or pairs than the capacities records what it needed in the overflow buffer and builds an
 //! empty grid; [`GpuCameraGrid::grow_if_overflowed`] reads that after the frame, grows, and the
-//! caller redoes the frame. Outputs are bit-identical to the CPU model for the same inputs.
+//! caller redoes the frame. Same inputs give bit-identical outputs, and on a device whose f32
+//! division and square root are correctly rounded (lavapipe's are) they are bit-identical to
+//! the CPU model: the shaders keep products out of fused multiply-adds
+//! (`shaders/shared/exact_math.wgsl`). With geometric slices, WGSL's `log` may pick other
+//! slices than Rust's `ln` (same hits, other test counts).
+//!
+//! No GPU object is created per frame in steady state: buffers live as long as the grid (or
+//! until it grows), and bind groups, here and in [`Scan`] and [`RadixSort`], are made once
+//! per set of caller buffers and then reused.
 
-use super::{BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, SliceSpacing};
+use super::{
+    BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, Projection, SliceSpacing,
+    SphericalProjection,
+};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -29,6 +40,12 @@ use crate::reference::{RayHit, TriangleSet};
 pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
 /// `triangle_flags` bit: the triangle is valid and hittable (finite, non-degenerate).
 pub const TRIANGLE_VALID: u32 = 2;
+
+/// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
+/// `shaders/shared/projection.wgsl`).
+pub const PROJECTION_PINHOLE: u32 = 0;
+/// `GpuCamera::projection_kind` of a spherical light projection.
+pub const PROJECTION_SPHERICAL: u32 = 1;
 
 /// The most tiles per side of a tracing workgroup (`MAX_GROUP_TILES` = 16 in the shader).
 pub const MAX_TILES_PER_GROUP: u32 = 4;
@@ -65,6 +82,8 @@ crate::gpu_struct! {
         pub triangle_capacity: u32,
         pub pair_capacity: u32,
         pub cell_count: u32,
+        /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
+        pub contraction_guard: u32,
     }
 }
 
@@ -107,41 +126,57 @@ crate::gpu_struct! {
     }
 }
 
-/// A projection the GPU grid can be built for. The shader dispatches on the kind, so a
-/// spherical light projection can join with the same build and trace kernels.
+/// A projection the GPU grid can be built for. The shaders dispatch on the kind, so both use
+/// the same build and trace kernels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GpuProjection {
-    /// A pinhole camera (primary rays).
+    /// A pinhole camera (primary rays); bit-identical to the CPU model.
     Pinhole(PinholeProjection),
+    /// A point light's equirectangular image (shadow rays). The GPU's trigonometry need not
+    /// round like the CPU's, so ray directions may differ from the CPU model's by an ulp or so.
+    Spherical(SphericalProjection),
 }
 
 impl GpuProjection {
     /// `(width, height)` of the image.
     pub fn size(&self) -> (u32, u32) {
         match self {
-            GpuProjection::Pinhole(p) => {
-                (super::Projection::width(p), super::Projection::height(p))
-            }
+            GpuProjection::Pinhole(p) => (p.width(), p.height()),
+            GpuProjection::Spherical(p) => (p.width(), p.height()),
         }
     }
 
     /// The uniform the shaders read.
     pub fn uniform(&self) -> GpuCamera {
+        let (width, height) = self.size();
         match self {
-            GpuProjection::Pinhole(p) => {
-                let (width, height) = self.size();
-                GpuCamera {
-                    eye: super::Projection::eye(p).to_array(),
-                    projection_kind: 0,
-                    forward: p.forward().to_array(),
-                    tan_half_fov_y: p.tan_half_fov_y(),
-                    right: p.right().to_array(),
-                    width,
-                    up: p.up().to_array(),
-                    height,
-                }
-            }
+            GpuProjection::Pinhole(p) => GpuCamera {
+                eye: p.eye().to_array(),
+                projection_kind: PROJECTION_PINHOLE,
+                forward: p.forward().to_array(),
+                tan_half_fov_y: p.tan_half_fov_y(),
+                right: p.right().to_array(),
+                width,
+                up: p.up().to_array(),
+                height,
+            },
+            GpuProjection::Spherical(p) => GpuCamera {
+                eye: p.eye().to_array(),
+                projection_kind: PROJECTION_SPHERICAL,
+                forward: p.forward().to_array(),
+                tan_half_fov_y: 0.0,
+                right: p.right().to_array(),
+                width,
+                up: p.up().to_array(),
+                height,
+            },
         }
+    }
+}
+
+impl From<SphericalProjection> for GpuProjection {
+    fn from(p: SphericalProjection) -> Self {
+        GpuProjection::Spherical(p)
     }
 }
 
@@ -180,11 +215,17 @@ impl GpuTriangles {
     /// Uploads the vertices, transforms and flags of `set`.
     pub fn upload(gpu: &Gpu, set: &TriangleSet) -> GpuResult<Self> {
         let none = wgpu::BufferUsages::empty();
-        let vertices: Vec<[f32; 4]> = set
+        // A binding must hold at least one element, even for an empty set.
+        let mut vertices: Vec<[f32; 4]> = set
             .vertices()
             .iter()
             .flat_map(|tri| tri.map(|v| v.extend(0.0).to_array()))
             .collect();
+        let mut transforms = set.transforms().to_vec();
+        if set.is_empty() {
+            vertices.resize(3, [0.0; 4]);
+            transforms.push(TriangleTransform::NEVER_HIT);
+        }
         let flags: Vec<u32> = (0..set.len())
             .map(|i| {
                 let double_sided = if set.double_sided()[i] {
@@ -202,7 +243,7 @@ impl GpuTriangles {
             .collect();
         Ok(GpuTriangles {
             vertices: gpu.upload("triangle vertices", &vertices, none)?,
-            transforms: gpu.upload("triangle transforms", set.transforms(), none)?,
+            transforms: gpu.upload("triangle transforms", &transforms, none)?,
             triangle_flags: gpu.upload("triangle flags", &flags, none)?,
             triangle_count: gpu.upload("triangle count", &[set.len() as u32], none)?,
         })
@@ -236,6 +277,38 @@ pub struct GpuGridConfig {
     pub triangle_capacity: u32,
     /// (cell, triangle) pairs a frame may emit before it overflows.
     pub pair_capacity: u32,
+}
+
+/// Default tile size in pixels.
+pub const DEFAULT_TILE_SIZE: u32 = 8;
+/// Default tiles per workgroup side: direct mapping. Measured on lavapipe
+/// (`benches/primary.rs`, BENCHMARKS.md): 8x8 tiles one per workgroup gave the shortest frame
+/// (build + trace) on 7 of the 8 scene and size pairs. 4x4 tiles two per workgroup side test
+/// 2-3x fewer triangles per ray but have 4x the cells, and on lavapipe every non-empty cell
+/// costs tens of microseconds of barriers; on a GPU with cheap barriers that trade may turn.
+pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
+/// Default slices per tile: on lavapipe 8 slices traced faster than 16 or 32 at about the
+/// same tests per ray.
+pub const DEFAULT_SLICE_COUNT: u32 = 8;
+
+impl GpuGridConfig {
+    /// The measured defaults (uniform slices) for a `width x height` image, with room for
+    /// `triangle_capacity` triangles and four pairs per triangle to start with.
+    pub fn new(width: u32, height: u32, near_clip: f32, triangle_capacity: u32) -> Self {
+        GpuGridConfig {
+            width,
+            height,
+            params: GridParams {
+                tile_size: DEFAULT_TILE_SIZE,
+                slice_count: DEFAULT_SLICE_COUNT,
+                spacing: SliceSpacing::Uniform,
+                near_clip,
+            },
+            tiles_per_group: DEFAULT_TILES_PER_GROUP,
+            triangle_capacity,
+            pair_capacity: triangle_capacity.saturating_mul(4),
+        }
+    }
 }
 
 /// Buffers and primitives sized by the triangle capacity.
@@ -298,6 +371,21 @@ struct Kernels {
     trace: Kernel,
 }
 
+/// Bind groups of one set of input buffers.
+struct FrameBindings {
+    inputs: [wgpu::Buffer; 4],
+    begin_frame: wgpu::BindGroup,
+    bin_triangles: wgpu::BindGroup,
+    finish_depth_extent: wgpu::BindGroup,
+    count_pairs: wgpu::BindGroup,
+    prepare_pairs: wgpu::BindGroup,
+    emit_pairs: wgpu::BindGroup,
+    clear_cells: wgpu::BindGroup,
+    find_cell_ranges: wgpu::BindGroup,
+    cell_stats: wgpu::BindGroup,
+    trace: wgpu::BindGroup,
+}
+
 /// A perspective grid built and traced on the GPU every frame.
 pub struct GpuCameraGrid {
     config: GpuGridConfig,
@@ -319,6 +407,7 @@ pub struct GpuCameraGrid {
     triangles_tested: wgpu::Buffer,
     triangle_stage: TriangleStage,
     pair_stage: PairStage,
+    bindings: Option<FrameBindings>,
 }
 
 /// Reads of the overflow buffer: what a frame asked for beyond capacity.
@@ -380,6 +469,7 @@ impl GpuCameraGrid {
             triangles_tested: gpu.storage_buffer("grid triangles tested", 4 * pixels, none)?,
             triangle_stage: TriangleStage::new(gpu, config.triangle_capacity)?,
             pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits)?,
+            bindings: None,
         };
         grid.write_config(gpu);
         Ok(grid)
@@ -403,6 +493,7 @@ impl GpuCameraGrid {
             triangle_capacity: self.triangle_stage.capacity,
             pair_capacity: self.pair_stage.capacity,
             cell_count: self.dims.cell_count(),
+            contraction_guard: 0,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
@@ -444,7 +535,7 @@ impl GpuCameraGrid {
 
     /// Records the build and the trace of one frame.
     pub fn record_frame(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
@@ -453,67 +544,162 @@ impl GpuCameraGrid {
         self.record_trace(gpu, pass, inputs)
     }
 
+    /// The bind groups of `inputs`, made on the first frame with these buffers (and after
+    /// growth), then reused.
+    fn bindings(&mut self, gpu: &Gpu, inputs: GridInputs<'_>) -> GpuResult<&FrameBindings> {
+        let key = [
+            inputs.vertices.clone(),
+            inputs.transforms.clone(),
+            inputs.triangle_flags.clone(),
+            inputs.triangle_count.clone(),
+        ];
+        if !matches!(&self.bindings, Some(b) if b.inputs == key) {
+            self.bindings = Some(self.make_bindings(gpu, inputs, key)?);
+        }
+        Ok(self.bindings.as_ref().expect("just made"))
+    }
+
+    fn make_bindings(
+        &self,
+        gpu: &Gpu,
+        inputs: GridInputs<'_>,
+        key: [wgpu::Buffer; 4],
+    ) -> GpuResult<FrameBindings> {
+        let k = &self.kernels;
+        let t = &self.triangle_stage;
+        let p = &self.pair_stage;
+        Ok(FrameBindings {
+            inputs: key,
+            begin_frame: k.begin_frame.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_count", inputs.triangle_count),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("overflow", &self.overflow),
+                    ("counters", &self.counters),
+                    ("dispatch_args", &self.dispatch_args),
+                ],
+            )?,
+            bin_triangles: k.bin_triangles.bind(
+                gpu,
+                &[
+                    ("camera", &self.camera),
+                    ("config", &self.grid_config),
+                    ("vertices", inputs.vertices),
+                    ("triangle_flags", inputs.triangle_flags),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("footprints", &t.footprints),
+                ],
+            )?,
+            finish_depth_extent: k.finish_depth_extent.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("build_atomics", &self.build_atomics),
+                    ("slice_bounds", &self.slice_bounds),
+                ],
+            )?,
+            count_pairs: k.count_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("build_atomics", &self.build_atomics),
+                    ("counters", &self.counters),
+                    ("footprints", &t.footprints),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("spans", &t.spans),
+                    ("pair_counts", &t.pair_counts),
+                ],
+            )?,
+            prepare_pairs: k.prepare_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("build_atomics", &self.build_atomics),
+                    ("overflow", &self.overflow),
+                    ("counters", &self.counters),
+                    ("dispatch_args", &self.dispatch_args),
+                    ("pair_len", &self.pair_len),
+                ],
+            )?,
+            emit_pairs: k.emit_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("pair_len", &self.pair_len),
+                    ("pair_offsets", &t.pair_offsets),
+                    ("spans", &t.spans),
+                    ("pair_keys", &p.keys),
+                    ("pair_triangles", &p.triangles),
+                ],
+            )?,
+            clear_cells: k.clear_cells.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("cell_ranges", &self.cell_ranges),
+                ],
+            )?,
+            find_cell_ranges: k.find_cell_ranges.bind(
+                gpu,
+                &[
+                    ("pair_len", &self.pair_len),
+                    ("pair_keys", &p.keys),
+                    ("cell_ranges", &self.cell_ranges),
+                ],
+            )?,
+            cell_stats: k.cell_stats.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("cell_ranges", &self.cell_ranges),
+                    ("counters", &self.counters),
+                ],
+            )?,
+            trace: k.trace.bind(
+                gpu,
+                &[
+                    ("camera", &self.camera),
+                    ("config", &self.grid_config),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("cell_ranges", &self.cell_ranges),
+                    ("pair_triangles", &p.triangles),
+                    ("transforms", inputs.transforms),
+                    ("triangle_flags", inputs.triangle_flags),
+                    ("hits", &self.hits),
+                    ("triangles_tested", &self.triangles_tested),
+                ],
+            )?,
+        })
+    }
+
     /// Records the grid build: bin, count, scan, emit, sort, cell ranges.
     pub fn record_build(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
+        self.bindings(gpu, inputs)?;
+        let b = self.bindings.as_ref().expect("made above");
         let k = &self.kernels;
         let t = &self.triangle_stage;
         let p = &self.pair_stage;
-        let begin = k.begin_frame.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_count", inputs.triangle_count),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("overflow", &self.overflow),
-                ("counters", &self.counters),
-                ("dispatch_args", &self.dispatch_args),
-            ],
-        )?;
-        k.begin_frame.dispatch(pass, &begin, 1);
-        let bin = k.bin_triangles.bind(
-            gpu,
-            &[
-                ("camera", &self.camera),
-                ("config", &self.grid_config),
-                ("vertices", inputs.vertices),
-                ("triangle_flags", inputs.triangle_flags),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("footprints", &t.footprints),
-            ],
-        )?;
+        let args = &self.dispatch_args;
+        // Byte offset of the per-pair dispatch arguments (`DISPATCH_PER_PAIR` words).
+        let per_pair = 12;
+        k.begin_frame.dispatch(pass, &b.begin_frame, 1);
         k.bin_triangles
-            .dispatch_indirect(pass, &bin, &self.dispatch_args, 0);
-        let extent = k.finish_depth_extent.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("build_atomics", &self.build_atomics),
-                ("slice_bounds", &self.slice_bounds),
-            ],
-        )?;
-        k.finish_depth_extent.dispatch(pass, &extent, 1);
-        let count = k.count_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_len", &self.triangle_len),
-                ("build_atomics", &self.build_atomics),
-                ("counters", &self.counters),
-                ("footprints", &t.footprints),
-                ("slice_bounds", &self.slice_bounds),
-                ("spans", &t.spans),
-                ("pair_counts", &t.pair_counts),
-            ],
-        )?;
+            .dispatch_indirect(pass, &b.bin_triangles, args, 0);
+        k.finish_depth_extent
+            .dispatch(pass, &b.finish_depth_extent, 1);
         k.count_pairs
-            .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
+            .dispatch_indirect(pass, &b.count_pairs, args, 0);
         t.scan.record(
             gpu,
             pass,
@@ -522,91 +708,32 @@ impl GpuCameraGrid {
             &t.pair_offsets,
             &self.triangle_len,
         )?;
-        let prepare = k.prepare_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("build_atomics", &self.build_atomics),
-                ("overflow", &self.overflow),
-                ("counters", &self.counters),
-                ("dispatch_args", &self.dispatch_args),
-                ("pair_len", &self.pair_len),
-            ],
-        )?;
-        k.prepare_pairs.dispatch(pass, &prepare, 1);
-        let per_pair = 12;
-        let emit = k.emit_pairs.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("triangle_len", &self.triangle_len),
-                ("pair_len", &self.pair_len),
-                ("pair_offsets", &t.pair_offsets),
-                ("spans", &t.spans),
-                ("pair_keys", &p.keys),
-                ("pair_triangles", &p.triangles),
-            ],
-        )?;
+        k.prepare_pairs.dispatch(pass, &b.prepare_pairs, 1);
         k.emit_pairs
-            .dispatch_indirect(pass, &emit, &self.dispatch_args, per_pair);
+            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
         p.sort
             .record(gpu, pass, &p.keys, &p.triangles, &self.pair_len)?;
         let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
-        let clear = k.clear_cells.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("cell_ranges", &self.cell_ranges),
-            ],
-        )?;
-        k.clear_cells.dispatch(pass, &clear, cell_groups);
-        let ranges = k.find_cell_ranges.bind(
-            gpu,
-            &[
-                ("pair_len", &self.pair_len),
-                ("pair_keys", &p.keys),
-                ("cell_ranges", &self.cell_ranges),
-            ],
-        )?;
+        k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
         k.find_cell_ranges
-            .dispatch_indirect(pass, &ranges, &self.dispatch_args, per_pair);
-        let stats = k.cell_stats.bind(
-            gpu,
-            &[
-                ("config", &self.grid_config),
-                ("cell_ranges", &self.cell_ranges),
-                ("counters", &self.counters),
-            ],
-        )?;
-        k.cell_stats.dispatch(pass, &stats, cell_groups);
+            .dispatch_indirect(pass, &b.find_cell_ranges, args, per_pair);
+        k.cell_stats.dispatch(pass, &b.cell_stats, cell_groups);
         Ok(())
     }
 
     /// Records the trace of the grid built last into [`GpuCameraGrid::hits`] and
     /// [`GpuCameraGrid::triangles_tested`].
     pub fn record_trace(
-        &self,
+        &mut self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
-        let trace = self.kernels.trace.bind(
-            gpu,
-            &[
-                ("camera", &self.camera),
-                ("config", &self.grid_config),
-                ("slice_bounds", &self.slice_bounds),
-                ("cell_ranges", &self.cell_ranges),
-                ("pair_triangles", &self.pair_stage.triangles),
-                ("transforms", inputs.transforms),
-                ("triangle_flags", inputs.triangle_flags),
-                ("hits", &self.hits),
-                ("triangles_tested", &self.triangles_tested),
-            ],
-        )?;
+        self.bindings(gpu, inputs)?;
+        let b = self.bindings.as_ref().expect("made above");
         self.kernels
             .trace
-            .dispatch(pass, &trace, self.groups[0] * self.groups[1]);
+            .dispatch(pass, &b.trace, self.groups[0] * self.groups[1]);
         Ok(())
     }
 
@@ -642,6 +769,7 @@ impl GpuCameraGrid {
             let capacity = grown(self.pair_stage.capacity, overflow.pairs);
             self.pair_stage = PairStage::new(gpu, capacity, self.key_bits)?;
         }
+        self.bindings = None;
         self.write_config(gpu);
         Ok(true)
     }
@@ -710,21 +838,21 @@ fn grown(current: u32, needed: u32) -> u32 {
 /// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.
 fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
     let p = &config.params;
-    let model_error = |e: CameraGridError| GpuError::InvalidArgument(e.to_string());
     if p.tile_size == 0 {
-        return Err(model_error(CameraGridError::ZeroTileSize));
+        return Err(CameraGridError::ZeroTileSize.into());
     }
     if p.slice_count == 0 {
-        return Err(model_error(CameraGridError::ZeroSliceCount));
+        return Err(CameraGridError::ZeroSliceCount.into());
     }
     if !(p.near_clip > 0.0 && p.near_clip.is_finite()) {
-        return Err(model_error(CameraGridError::InvalidNearClip(p.near_clip)));
+        return Err(CameraGridError::InvalidNearClip(p.near_clip).into());
     }
     if config.width == 0 || config.height == 0 {
-        return Err(model_error(CameraGridError::EmptyImage {
+        return Err(CameraGridError::EmptyImage {
             width: config.width,
             height: config.height,
-        }));
+        }
+        .into());
     }
     let k = config.tiles_per_group;
     let side = u64::from(k) * u64::from(p.tile_size);
@@ -743,7 +871,101 @@ fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
     };
     let cells = u64::from(dims.tiles_x) * u64::from(dims.tiles_y) * u64::from(dims.slices);
     if cells > u64::from(u32::MAX) {
-        return Err(model_error(CameraGridError::TooManyCells { cells }));
+        return Err(CameraGridError::TooManyCells { cells }.into());
     }
     Ok(dims)
+}
+
+crate::gpu_struct! {
+    /// Parameters of `shaders/brute_force_trace.wgsl`.
+    pub struct BruteForceParams {
+        pub near_clip: f32,
+        pub contraction_guard: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+    }
+}
+
+/// Every pixel ray against every triangle on the GPU, with the grid tracer's intersection
+/// code: the ceiling of ray-triangle tests per second that the grid tracer is measured
+/// against (for small sets; it tests `pixels * triangles` pairs).
+pub struct GpuBruteForce {
+    width: u32,
+    height: u32,
+    kernel: Kernel,
+    camera: wgpu::Buffer,
+    params: wgpu::Buffer,
+    hits: wgpu::Buffer,
+}
+
+/// Rays per workgroup of `trace_all` (`BATCH` in the shader).
+const BRUTE_FORCE_GROUP: u32 = 64;
+
+impl GpuBruteForce {
+    /// A tracer for `width x height` pixel rays starting at `near_clip` depth.
+    pub fn new(gpu: &Gpu, width: u32, height: u32, near_clip: f32) -> GpuResult<Self> {
+        let pixels = u64::from(width) * u64::from(height);
+        Ok(GpuBruteForce {
+            width,
+            height,
+            kernel: Kernel::new(gpu, "brute_force_trace.wgsl", "trace_all", &[])?,
+            camera: gpu.uniform("brute force camera", &GpuCamera::default()),
+            params: gpu.uniform(
+                "brute force params",
+                &BruteForceParams {
+                    near_clip,
+                    ..Default::default()
+                },
+            ),
+            hits: gpu.storage_buffer(
+                "brute force hits",
+                16 * pixels,
+                wgpu::BufferUsages::empty(),
+            )?,
+        })
+    }
+
+    /// Sets the projection (its image size must be the tracer's).
+    pub fn set_projection(&self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
+        if projection.size() != (self.width, self.height) {
+            return Err(GpuError::InvalidArgument(format!(
+                "projection is {:?}, the tracer was made for {}x{}",
+                projection.size(),
+                self.width,
+                self.height
+            )));
+        }
+        gpu.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&projection.uniform()));
+        Ok(())
+    }
+
+    /// Records the trace of every pixel against every triangle of `inputs`.
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+    ) -> GpuResult<()> {
+        let group = self.kernel.bind(
+            gpu,
+            &[
+                ("camera", &self.camera),
+                ("params", &self.params),
+                ("triangle_count", inputs.triangle_count),
+                ("transforms", inputs.transforms),
+                ("triangle_flags", inputs.triangle_flags),
+                ("hits", &self.hits),
+            ],
+        )?;
+        let pixels = self.width * self.height;
+        self.kernel
+            .dispatch(pass, &group, pixels.div_ceil(BRUTE_FORCE_GROUP));
+        Ok(())
+    }
+
+    /// Per pixel (row-major), the closest hit: `array<RayHit>`.
+    pub fn hits(&self) -> &wgpu::Buffer {
+        &self.hits
+    }
 }

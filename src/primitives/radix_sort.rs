@@ -1,6 +1,6 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, Scan, WORKGROUP_SIZE};
+use super::{check_capacity, check_items, count_buffer, BindGroupCache, Scan, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
@@ -41,6 +41,7 @@ pub struct RadixSort {
     offsets: wgpu::Buffer,
     spare_keys: wgpu::Buffer,
     spare_values: wgpu::Buffer,
+    bind_groups: BindGroupCache,
 }
 
 impl RadixSort {
@@ -110,6 +111,7 @@ impl RadixSort {
             offsets: gpu.storage_buffer("sort offsets", histogram_bytes, none)?,
             spare_keys: gpu.storage_buffer("sort spare keys", pairs_bytes, none)?,
             spare_values: gpu.storage_buffer("sort spare values", pairs_bytes, none)?,
+            bind_groups: BindGroupCache::new(),
         })
     }
 
@@ -137,22 +139,57 @@ impl RadixSort {
         values: &wgpu::Buffer,
         len: &wgpu::Buffer,
     ) -> GpuResult<()> {
-        // With no key bits there is nothing to sort, but `prepare` still checks the length.
-        let first_pass = self.passes.first().unwrap_or(&self.no_pass);
-        let prepare = self.prepare.bind(
+        self.bind_groups.with_groups(
+            &[keys, values, len],
+            || self.make_bind_groups(gpu, keys, values, len),
+            |groups| {
+                // prepare, the copy for an odd pass count, then count and scatter per pass.
+                let mut groups = groups.iter();
+                let mut next = || groups.next().expect("one group per dispatch");
+                self.prepare.dispatch(pass, next(), 1);
+                if self.passes.len() % 2 == 1 {
+                    self.copy_pairs
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                }
+                for _ in &self.passes {
+                    self.count_digits
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                    self.histogram_scan.record(
+                        gpu,
+                        pass,
+                        &self.histogram,
+                        None,
+                        &self.offsets,
+                        &self.sizes,
+                    )?;
+                    self.scatter
+                        .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
+                }
+                Ok(())
+            },
+        )
+    }
+
+    /// The bind groups of one call, in dispatch order.
+    fn make_bind_groups(
+        &self,
+        gpu: &Gpu,
+        keys: &wgpu::Buffer,
+        values: &wgpu::Buffer,
+        len: &wgpu::Buffer,
+    ) -> GpuResult<Vec<wgpu::BindGroup>> {
+        let mut groups = vec![self.prepare.bind(
             gpu,
             &[
-                ("params", first_pass),
+                // With no key bits there is nothing to sort, but `prepare` still checks
+                // the length against the capacity.
+                ("params", self.passes.first().unwrap_or(&self.no_pass)),
                 ("len", len),
                 ("sizes_out", &self.sizes),
                 ("dispatch_args", &self.dispatch_args),
                 ("overflow", &self.overflow),
             ],
-        )?;
-        self.prepare.dispatch(pass, &prepare, 1);
-        if self.passes.is_empty() {
-            return Ok(());
-        }
+        )?];
         let caller = (keys, values);
         let spare = (&self.spare_keys, &self.spare_values);
         // Passes alternate between the two buffer pairs; an odd count starts from a copy in the
@@ -160,7 +197,7 @@ impl RadixSort {
         let mut from = caller;
         let mut to = spare;
         if self.passes.len() % 2 == 1 {
-            let copy = self.copy_pairs.bind(
+            groups.push(self.copy_pairs.bind(
                 gpu,
                 &[
                     ("sizes", &self.sizes),
@@ -169,13 +206,11 @@ impl RadixSort {
                     ("keys_out", &self.spare_keys),
                     ("values_out", &self.spare_values),
                 ],
-            )?;
-            self.copy_pairs
-                .dispatch_indirect(pass, &copy, &self.dispatch_args, 0);
+            )?);
             std::mem::swap(&mut from, &mut to);
         }
         for params in &self.passes {
-            let count = self.count_digits.bind(
+            groups.push(self.count_digits.bind(
                 gpu,
                 &[
                     ("params", params),
@@ -183,18 +218,8 @@ impl RadixSort {
                     ("keys_in", from.0),
                     ("histogram", &self.histogram),
                 ],
-            )?;
-            self.count_digits
-                .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
-            self.histogram_scan.record(
-                gpu,
-                pass,
-                &self.histogram,
-                None,
-                &self.offsets,
-                &self.sizes,
-            )?;
-            let scatter = self.scatter.bind(
+            )?);
+            groups.push(self.scatter.bind(
                 gpu,
                 &[
                     ("params", params),
@@ -205,11 +230,9 @@ impl RadixSort {
                     ("keys_out", to.0),
                     ("values_out", to.1),
                 ],
-            )?;
-            self.scatter
-                .dispatch_indirect(pass, &scatter, &self.dispatch_args, 0);
+            )?);
             std::mem::swap(&mut from, &mut to);
         }
-        Ok(())
+        Ok(groups)
     }
 }
