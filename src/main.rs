@@ -70,13 +70,13 @@ struct RenderArgs {
     #[arg(long, default_value_t = 1.0)]
     exposure: f32,
     /// Camera-grid tile size in pixels.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE)]
     tile_size: u32,
     /// Camera-grid depth slices.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT)]
     slices: u32,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP)]
     tiles_per_group: u32,
     /// Hide the progress bar.
     #[arg(long)]

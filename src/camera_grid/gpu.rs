@@ -34,7 +34,7 @@ use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 use crate::primitives::{RadixSort, Scan};
-use crate::reference::{RayHit, TriangleSet};
+use crate::reference::{RayHit, TriangleSet, TriangleTransform};
 
 /// `triangle_flags` bit: the triangle may be hit from behind.
 pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;

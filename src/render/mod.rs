@@ -22,7 +22,10 @@ use std::time::Instant;
 
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
 
-use crate::camera_grid::gpu::{GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs};
+use crate::camera_grid::gpu::{
+    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, DEFAULT_SLICE_COUNT,
+    DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
+};
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
@@ -55,13 +58,14 @@ impl Default for RenderOptions {
         RenderOptions {
             width: 256,
             height: 256,
+            // The camera grid's measured defaults (BENCHMARKS.md, primary rays).
             grid: GridParams {
-                tile_size: 8,
-                slice_count: 16,
+                tile_size: DEFAULT_TILE_SIZE,
+                slice_count: DEFAULT_SLICE_COUNT,
                 spacing: SliceSpacing::Uniform,
                 near_clip: 1e-3,
             },
-            tiles_per_group: 2,
+            tiles_per_group: DEFAULT_TILES_PER_GROUP,
             shading: ShadingOptions::default(),
             camera: None,
         }
