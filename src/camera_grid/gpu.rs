@@ -283,7 +283,7 @@ pub struct GpuGridConfig {
 pub const DEFAULT_TILE_SIZE: u32 = 8;
 /// Default tiles per workgroup side: direct mapping. Measured on lavapipe
 /// (`benches/primary.rs`, BENCHMARKS.md): 8x8 tiles one per workgroup gave the shortest frame
-/// (build + trace) on 7 of the 8 scene and size pairs. 4x4 tiles two per workgroup side test
+/// (build + trace) on 7 and 6 of the 8 scene and size pairs in two runs. 4x4 tiles two per workgroup side test
 /// 2-3x fewer triangles per ray but have 4x the cells, and on lavapipe every non-empty cell
 /// costs tens of microseconds of barriers; on a GPU with cheap barriers that trade may turn.
 pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
