@@ -3,7 +3,7 @@
 // vertex. CPU mirror: `scene::deform::deform_vertex`.
 
 #import "shared/dispatch.wgsl"
-#import "shared/vector.wgsl"
+#import "shared/exact_math.wgsl"
 #import "shared/scene_types.wgsl"
 
 struct DeformParams {

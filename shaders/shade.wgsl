@@ -8,7 +8,6 @@
 #import "shared/intersect.wgsl"
 #import "shared/scene_types.wgsl"
 
-const PI: f32 = 3.14159265358979;
 const NO_TEXTURE: u32 = 0xffffffffu;
 
 struct ShadeParams {

@@ -1,16 +1,17 @@
 // Per-frame triangle setup: each triangle's world-space corners, its Woop transform (the
-// paper's per-triangle intersection data), its flags and its bounds, plus the scene bounds
-// reduced on the GPU. CPU mirror: `frame_setup::cpu::setup_triangles`.
+// paper's per-triangle intersection data, bit-identical to the CPU's thanks to the
+// contraction guard), its flags and its bounds, plus the scene bounds reduced on the GPU. CPU mirror: `frame_setup::cpu::setup_triangles`.
 
 #import "shared/dispatch.wgsl"
-#import "shared/triangle.wgsl"
+#import "shared/intersect.wgsl"
 #import "shared/scene_types.wgsl"
 
 struct SetupParams {
     triangle_count: u32,
     vertex_count: u32,
     material_count: u32,
-    _pad: u32,
+    // 0; see `shared/exact_math.wgsl`.
+    contraction_guard: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: SetupParams;
@@ -53,6 +54,7 @@ fn setup(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    contraction_guard = params.contraction_guard;
     if lid < 3u {
         atomicStore(&group_min[lid], KEY_POSITIVE_INFINITY);
         atomicStore(&group_max[lid], KEY_NEGATIVE_INFINITY);

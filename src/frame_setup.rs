@@ -27,14 +27,12 @@ crate::gpu_struct! {
         pub triangle_count: u32,
         pub vertex_count: u32,
         pub material_count: u32,
-        pub _pad: u32,
+        pub contraction_guard: u32,
     }
 }
 
-/// `triangle_flags` bit: the triangle's material is double-sided (never back-face culled).
-pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
-/// `triangle_flags` bit: the triangle can be hit.
-pub const TRIANGLE_VALID: u32 = 2;
+/// The `triangle_flags` bits the setup pass writes and the tracers read.
+pub use crate::camera_grid::gpu::{TRIANGLE_DOUBLE_SIDED, TRIANGLE_VALID};
 
 /// A storage buffer that keeps its allocation while what it must hold fits.
 struct GrowableBuffer {
@@ -175,7 +173,7 @@ impl FrameSetup {
             triangle_count: triangle_count as u32,
             vertex_count: vertex_count as u32,
             material_count: materials.len() as u32,
-            _pad: 0,
+            contraction_guard: 0,
         };
         self.morph_delta_count = geometry.morph_deltas.len() as u32;
         gpu.queue

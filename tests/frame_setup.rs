@@ -60,15 +60,11 @@ fn check_frame(setup: &mut FrameSetup, scene: &Scene, time: f32) {
     let t = geometry.triangles.len();
     let flags: Vec<u32> = gpu.read_buffer(setup.triangle_flags(), t).unwrap();
     assert_eq!(flags, reference.flags, "triangle flags");
+    // The setup shader guards its products against fused multiply-adds, so its transforms
+    // are the CPU's to the bit.
     let transforms: Vec<TriangleTransform> = gpu.read_buffer(setup.transforms(), t).unwrap();
     for (i, (g, c)) in transforms.iter().zip(&reference.transforms).enumerate() {
-        let scale = c.rows.iter().flatten().fold(0f32, |m, x| m.max(x.abs()));
-        for (x, y) in g.rows.iter().flatten().zip(c.rows.iter().flatten()) {
-            assert!(
-                (x - y).abs() <= 1e-5 * (1.0 + scale),
-                "triangle {i}: {g:?} vs CPU {c:?}"
-            );
-        }
+        assert_eq!(g, c, "triangle {i} transform");
     }
     let corners: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_vertices(), 3 * t).unwrap();
     for (i, c) in reference.corners.iter().enumerate() {

@@ -76,6 +76,71 @@ fn builtin_scene_matches_its_snapshot() {
     );
 }
 
+#[test]
+fn primary_hits_match_the_cpu_reference_tracer() {
+    use gridrt::camera_grid::Projection;
+    use gridrt::reference::{Bvh, CullMode, TriangleSet};
+    let scene = Scene::builtin();
+    let size = 64;
+    // Mid-fracture: flying fragments make the grid work hardest.
+    let time = 3.5;
+    let frame = Renderer::new(gpu(), options(size))
+        .unwrap()
+        .render(&scene, time)
+        .unwrap();
+    // The CPU side deforms on the CPU, so corners can differ in the last bit from the GPU's;
+    // hits on either side of a shared edge may then go either way.
+    let triangles = scene.world_triangles(time);
+    let geometry = scene.geometry_at(time);
+    let double_sided: Vec<bool> = geometry
+        .triangles
+        .iter()
+        .map(|t| {
+            scene
+                .materials
+                .get(t.material as usize)
+                .is_none_or(|m| m.double_sided)
+        })
+        .collect();
+    let set = TriangleSet::new(&triangles, &double_sided).unwrap();
+    let bvh = Bvh::build(&set);
+    let camera = scene.frame_inputs(time).camera.with_resolution(size, size);
+    let projection = camera.projection().unwrap();
+    let near_clip = options(size).grid.near_clip;
+    let mut mismatched = 0;
+    for y in 0..size {
+        for x in 0..size {
+            let i = (y * size + x) as usize;
+            let d = projection.pixel_ray(x, y);
+            let t_min = near_clip / projection.depth_per_unit_t(d);
+            let want = bvh.closest_hit(
+                camera.eye,
+                d,
+                t_min,
+                f32::INFINITY,
+                CullMode::SingleSidedBackFaces,
+            );
+            let (prim, depth) = (frame.aovs.prim[i], frame.aovs.depth[i]);
+            if prim != want.triangle {
+                mismatched += 1;
+                continue;
+            }
+            if want.is_hit() {
+                assert!(
+                    (depth - want.t).abs() <= 1e-4 * want.t,
+                    "pixel {x},{y}: t {depth} vs CPU {}",
+                    want.t
+                );
+            }
+        }
+    }
+    assert!(
+        mismatched <= (size * size / 100) as usize,
+        "{mismatched} of {} pixels hit another triangle than the CPU reference",
+        size * size
+    );
+}
+
 fn gridrt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gridrt"))
 }
