@@ -258,3 +258,35 @@ impl Kernel {
         pass.dispatch_workgroups_indirect(args, offset);
     }
 }
+
+/// The bind groups of a kernel user's last call, reused while it is called with the same
+/// caller buffers, so that a frame repeating the same calls creates no GPU objects.
+pub(crate) struct BindGroupCache {
+    cached: std::sync::Mutex<Option<(Vec<wgpu::Buffer>, Vec<wgpu::BindGroup>)>>,
+}
+
+impl BindGroupCache {
+    pub(crate) fn new() -> Self {
+        BindGroupCache {
+            cached: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Runs `record` with the bind groups for the caller buffers `key`, made by `make` when
+    /// they differ from the last call's.
+    pub(crate) fn with_groups<R>(
+        &self,
+        key: &[&wgpu::Buffer],
+        make: impl FnOnce() -> GpuResult<Vec<wgpu::BindGroup>>,
+        record: impl FnOnce(&[wgpu::BindGroup]) -> GpuResult<R>,
+    ) -> GpuResult<R> {
+        let mut cached = self.cached.lock().expect("bind group cache poisoned");
+        let same = matches!(&*cached, Some((k, _))
+            if k.len() == key.len() && k.iter().zip(key).all(|(a, b)| a == *b));
+        if !same {
+            let groups = make()?;
+            *cached = Some((key.iter().map(|b| (*b).clone()).collect(), groups));
+        }
+        record(&cached.as_ref().expect("filled above").1)
+    }
+}

@@ -45,38 +45,6 @@ fn check_items(items: u32, max: u32) -> GpuResult<()> {
     Ok(())
 }
 
-/// The bind groups of a primitive's last call, reused while it is called with the same
-/// caller buffers, so that a frame repeating the same calls creates no GPU objects.
-struct BindGroupCache {
-    cached: std::sync::Mutex<Option<(Vec<wgpu::Buffer>, Vec<wgpu::BindGroup>)>>,
-}
-
-impl BindGroupCache {
-    fn new() -> Self {
-        BindGroupCache {
-            cached: std::sync::Mutex::new(None),
-        }
-    }
-
-    /// Runs `record` with the bind groups for the caller buffers `key`, made by `make` when
-    /// they differ from the last call's.
-    fn with_groups<R>(
-        &self,
-        key: &[&wgpu::Buffer],
-        make: impl FnOnce() -> GpuResult<Vec<wgpu::BindGroup>>,
-        record: impl FnOnce(&[wgpu::BindGroup]) -> GpuResult<R>,
-    ) -> GpuResult<R> {
-        let mut cached = self.cached.lock().expect("bind group cache poisoned");
-        let same = matches!(&*cached, Some((k, _))
-            if k.len() == key.len() && k.iter().zip(key).all(|(a, b)| a == *b));
-        if !same {
-            let groups = make()?;
-            *cached = Some((key.iter().map(|b| (*b).clone()).collect(), groups));
-        }
-        record(&cached.as_ref().expect("filled above").1)
-    }
-}
-
 /// Buffer usages of the small buffers a primitive writes its counts and dispatch sizes to.
 const COUNT_USAGES: wgpu::BufferUsages = wgpu::BufferUsages::INDIRECT;
 

@@ -1,8 +1,9 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, BindGroupCache, Scan, WORKGROUP_SIZE};
+use super::{check_capacity, check_items, count_buffer, Scan, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
+use crate::kernel::BindGroupCache;
 use crate::kernel::Kernel;
 
 /// Key bits sorted per pass (16 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.

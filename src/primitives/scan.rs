@@ -1,12 +1,9 @@
 //! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
 
-use super::{
-    check_capacity, check_items, count_buffer, BindGroupCache, DEFAULT_ITEMS_PER_THREAD,
-    WORKGROUP_SIZE,
-};
+use super::{check_capacity, check_items, count_buffer, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
-use crate::kernel::Kernel;
+use crate::kernel::{BindGroupCache, Kernel};
 
 crate::gpu_struct! {
     /// Per-dispatch parameters of `shaders/scan.wgsl`.

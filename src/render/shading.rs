@@ -7,7 +7,7 @@ use crate::camera_grid::gpu::GpuCamera;
 use crate::error::GpuResult;
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
-use crate::kernel::Kernel;
+use crate::kernel::{BindGroupCache, Kernel};
 use crate::scene::{gpu_materials, GpuLight, GpuMaterial, Light, Material, Texture};
 
 crate::gpu_struct! {
@@ -72,6 +72,7 @@ pub struct Shading {
     rgba8: wgpu::Buffer,
     normals: wgpu::Buffer,
     counts: ShadeParams,
+    bind_groups: BindGroupCache,
     width: u32,
     height: u32,
 }
@@ -94,6 +95,7 @@ impl Shading {
             rgba8: gpu.storage_buffer("rgba8", 4 * pixels, none)?,
             normals: gpu.storage_buffer("normal aov", 16 * pixels, none)?,
             counts: ShadeParams::default(),
+            bind_groups: BindGroupCache::new(),
             width,
             height,
         })
@@ -169,31 +171,36 @@ impl Shading {
         hits: &wgpu::Buffer,
         geometry: &FrameSetup,
     ) -> GpuResult<()> {
-        let group = self.kernel.bind(
-            gpu,
-            &[
-                ("params", &self.params),
-                ("camera", &self.camera),
-                ("hits", hits),
-                ("triangles", geometry.triangles()),
-                ("rest_vertices", geometry.rest_vertices()),
-                ("normals", geometry.normals()),
-                ("triangle_vertices", geometry.triangle_vertices()),
-                ("materials", &self.materials),
-                ("lights", &self.lights),
-                ("textures", &self.textures),
-                ("texels", &self.texels),
-                ("radiance_out", &self.radiance),
-                ("rgba8_out", &self.rgba8),
-                ("normal_out", &self.normals),
-            ],
-        )?;
-        self.kernel.dispatch_grid(
-            pass,
-            &group,
-            [self.width.div_ceil(8), self.height.div_ceil(8), 1],
-        );
-        Ok(())
+        let buffers = [
+            ("params", &self.params),
+            ("camera", &self.camera),
+            ("hits", hits),
+            ("triangles", geometry.triangles()),
+            ("rest_vertices", geometry.rest_vertices()),
+            ("normals", geometry.normals()),
+            ("triangle_vertices", geometry.triangle_vertices()),
+            ("materials", &self.materials),
+            ("lights", &self.lights),
+            ("textures", &self.textures),
+            ("texels", &self.texels),
+            ("radiance_out", &self.radiance),
+            ("rgba8_out", &self.rgba8),
+            ("normal_out", &self.normals),
+        ];
+        // Rebound only when a buffer was reallocated (scene change, growth).
+        let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();
+        self.bind_groups.with_groups(
+            &key,
+            || Ok(vec![self.kernel.bind(gpu, &buffers)?]),
+            |groups| {
+                self.kernel.dispatch_grid(
+                    pass,
+                    &groups[0],
+                    [self.width.div_ceil(8), self.height.div_ceil(8), 1],
+                );
+                Ok(())
+            },
+        )
     }
 
     /// `vec4<f32>` linear radiance per pixel.
