@@ -102,7 +102,7 @@ fn check_frame(setup: &mut FrameSetup, scene: &Scene, time: f32) {
 fn builtin_scene_frames_match_cpu() {
     let scene = Scene::builtin();
     let mut setup = FrameSetup::new(gpu()).unwrap();
-    // Before, during and after the fracture; reusing one setup leaves stale data behind.
+    // Before, during and after the fracture, all through one setup whose buffers are reused.
     for time in [0.0, 2.9, 3.4, 5.0, 7.9] {
         check_frame(&mut setup, &scene, time);
     }

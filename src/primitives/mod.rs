@@ -54,13 +54,16 @@ fn count_buffer(gpu: &Gpu, label: &str, words: u64) -> GpuResult<wgpu::Buffer> {
 }
 
 /// Checks that `elements` u32 fit one storage binding.
+/// Also keeps element indices, and the spare ones of a 2D-folded dispatch, below 2^32: at
+/// most 2^31 elements, whatever the adapter allows per binding.
 fn check_capacity(gpu: &Gpu, what: &'static str, elements: u64) -> GpuResult<()> {
     let bytes = elements * 4;
-    if bytes > gpu.max_storage_binding() {
+    let limit = gpu.max_storage_binding().min(4 << 31);
+    if bytes > limit {
         return Err(crate::error::GpuError::CapacityTooLarge {
             what,
             requested: bytes,
-            limit: gpu.max_storage_binding(),
+            limit,
         });
     }
     Ok(())
