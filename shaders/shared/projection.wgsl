@@ -91,7 +91,12 @@ fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32
         return empty_footprint();
     }
     let n = cross3(q[1] - q[0], q[2] - q[0]);
-    let depth_min = max(abs(dot3(n, q[0])) / sqrt(dot3(n, n)), 0.0);
+    // The plane distance can round an ulp above the nearest vertex distance for a small
+    // triangle facing the light: never let it exceed depth_max. A NaN (degenerate triangle)
+    // falls back to 0 through the explicit comparison, as `f32::max` does on the CPU.
+    let plane_distance = abs(dot3(n, q[0])) / sqrt(dot3(n, n));
+    let nearest_vertex = min(min(distance.x, distance.y), distance.z);
+    let depth_min = min(select(0.0, plane_distance, plane_distance > 0.0), nearest_vertex);
     var f = GpuFootprint(0.0, f32(camera.width), 0.0, f32(camera.height), depth_min, depth_max, 1u, 0u);
     if !(distance.x > 0.0 && distance.y > 0.0 && distance.z > 0.0) {
         return f;

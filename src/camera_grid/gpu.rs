@@ -751,11 +751,24 @@ impl GpuCameraGrid {
     /// Fails if the needed size exceeds what the device can bind.
     pub fn grow_if_overflowed(&mut self, gpu: &Gpu) -> GpuResult<bool> {
         let overflow = self.read_overflow(gpu)?;
+        self.grow_for(gpu, overflow)
+    }
+
+    /// The `[pairs, triangles]` overflow words (u32 each) of the last frame, for callers that
+    /// read them back together with other outputs and then call [`GpuCameraGrid::grow_for`].
+    pub fn overflow_buffer(&self) -> &wgpu::Buffer {
+        &self.overflow
+    }
+
+    /// Like [`GpuCameraGrid::grow_if_overflowed`], with overflow words the caller read back.
+    pub fn grow_for(&mut self, gpu: &Gpu, overflow: GridOverflow) -> GpuResult<bool> {
         if overflow == GridOverflow::default() {
             return Ok(false);
         }
         if overflow.triangles > 0 {
-            let capacity = grown(self.triangle_stage.capacity, overflow.triangles);
+            // Footprints and spans: 32 bytes per triangle, the largest per-triangle buffer.
+            let limit = (gpu.max_storage_binding() / 32).min(u64::from(u32::MAX)) as u32;
+            let capacity = grown(self.triangle_stage.capacity, overflow.triangles, limit);
             self.triangle_stage = TriangleStage::new(gpu, capacity)?;
         }
         if overflow.pairs > 0 {
@@ -766,7 +779,8 @@ impl GpuCameraGrid {
                     limit: gpu.max_storage_binding(),
                 });
             }
-            let capacity = grown(self.pair_stage.capacity, overflow.pairs);
+            let limit = (gpu.max_storage_binding() / 4).min(u64::from(u32::MAX)) as u32;
+            let capacity = grown(self.pair_stage.capacity, overflow.pairs, limit);
             self.pair_stage = PairStage::new(gpu, capacity, self.key_bits)?;
         }
         self.bindings = None;
@@ -831,8 +845,10 @@ impl GpuCameraGrid {
 }
 
 /// The capacity after an overflow that needed `needed`: at least double, at least `needed`.
-fn grown(current: u32, needed: u32) -> u32 {
-    needed.max(current.saturating_mul(2))
+/// Doubles a capacity (so a growing scene reallocates rarely) but never past `limit` when
+/// `needed` itself fits; a `needed` beyond it is refused by the allocation.
+fn grown(current: u32, needed: u32, limit: u32) -> u32 {
+    needed.max(current.saturating_mul(2).min(limit))
 }
 
 /// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.

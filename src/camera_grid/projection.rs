@@ -431,7 +431,16 @@ impl Projection for SphericalProjection {
             return None;
         }
         let n = cross3(q[1] - q[0], q[2] - q[0]);
-        let depth_min = (dot3(n, q[0]).abs() / dot3(n, n).sqrt()).max(0.0);
+        // The plane distance can round an ulp above the nearest vertex distance for a small
+        // triangle facing the light: never let it exceed depth_max.
+        let plane_distance = dot3(n, q[0]).abs() / dot3(n, n).sqrt();
+        let nearest_vertex = distance[0].min(distance[1]).min(distance[2]);
+        let depth_min = if plane_distance > 0.0 {
+            plane_distance
+        } else {
+            0.0
+        }
+        .min(nearest_vertex);
         let (w, h) = (self.width as f32, self.height as f32);
         let whole_image = Footprint {
             x_min: 0.0,

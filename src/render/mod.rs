@@ -23,7 +23,7 @@ use std::time::Instant;
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
 
 use crate::camera_grid::gpu::{
-    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, DEFAULT_SLICE_COUNT,
+    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow, DEFAULT_SLICE_COUNT,
     DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
 };
 use crate::camera_grid::{GridParams, SliceSpacing};
@@ -149,6 +149,7 @@ struct ReadbackLayout {
     heat: u64,
     normals: u64,
     counters: u64,
+    overflow: u64,
     total: u64,
 }
 
@@ -160,6 +161,7 @@ impl ReadbackLayout {
         let heat = hits + 16 * pixels;
         let normals = heat + 4 * pixels;
         let counters = normals + 16 * pixels;
+        let overflow = counters + 16;
         ReadbackLayout {
             rgba8,
             radiance,
@@ -167,7 +169,8 @@ impl ReadbackLayout {
             heat,
             normals,
             counters,
-            total: counters + 16,
+            overflow,
+            total: overflow + 8,
         }
     }
 }
@@ -262,11 +265,13 @@ impl<'g> Renderer<'g> {
             &self.setup,
         )?;
         let mut redone = 0;
-        let pass_ms = loop {
+        loop {
             let pass_ms = self.record_and_submit()?;
-            // Growing needs the frame's overflow words: read once the frame is done.
-            if !self.grid.grow_if_overflowed(gpu)? {
-                break pass_ms;
+            // The overflow words come back with the frame; an overflowed frame is dropped,
+            // the capacities grow and the frame is redone.
+            let (frame, overflow) = self.read_frame(time, pass_ms, redone, start)?;
+            if !self.grid.grow_for(gpu, overflow)? {
+                return Ok(frame);
             }
             redone += 1;
             // Each growth at least covers what the frame asked for, so a frame needs one
@@ -276,8 +281,7 @@ impl<'g> Renderer<'g> {
                     "frame at t = {time}: buffers still overflow after {MAX_FRAME_REDOS} regrowths"
                 )));
             }
-        };
-        self.read_frame(time, pass_ms, redone, start)
+        }
     }
 
     fn record_and_submit(&mut self) -> GpuResult<Vec<(String, f64)>> {
@@ -300,6 +304,7 @@ impl<'g> Renderer<'g> {
             (self.grid.triangles_tested(), layout.heat, 4 * pixels),
             (self.shading.normals(), layout.normals, 16 * pixels),
             (self.grid.counters(), layout.counters, 16),
+            (self.grid.overflow_buffer(), layout.overflow, 8),
         ];
         for (source, offset, bytes) in copies {
             encoder.copy_buffer_to_buffer(source, 0, &self.readback, offset, bytes);
@@ -344,7 +349,7 @@ impl<'g> Renderer<'g> {
         pass_ms: Vec<(String, f64)>,
         redone: u32,
         start: Instant,
-    ) -> GpuResult<Frame> {
+    ) -> GpuResult<(Frame, GridOverflow)> {
         let layout = self.readback_layout();
         let (sender, receiver) = std::sync::mpsc::channel();
         self.readback
@@ -356,7 +361,7 @@ impl<'g> Renderer<'g> {
             timeout: None,
         })?;
         receiver.recv().expect("map callback runs during poll")?;
-        let (rgba8, linear, hits, heat, normals, counters) = {
+        let (rgba8, linear, hits, heat, normals, counters, overflow) = {
             let view = self
                 .readback
                 .get_mapped_range(..)
@@ -377,7 +382,8 @@ impl<'g> Renderer<'g> {
                     layout.normals,
                     layout.counters,
                 )),
-                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.counters, layout.total)),
+                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.counters, layout.overflow)),
+                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.overflow, layout.total)),
             )
         };
         self.readback.unmap();
@@ -393,7 +399,11 @@ impl<'g> Renderer<'g> {
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
         };
-        Ok(Frame {
+        let overflow = GridOverflow {
+            pairs: overflow[0],
+            triangles: overflow[1],
+        };
+        let frame = Frame {
             width: self.options.width,
             height: self.options.height,
             rgba8,
@@ -405,6 +415,7 @@ impl<'g> Renderer<'g> {
                 heat,
             },
             stats,
-        })
+        };
+        Ok((frame, overflow))
     }
 }

@@ -51,7 +51,9 @@ impl Camera {
             return Some("non-finite value");
         }
         let view = self.target - self.eye;
-        if view.length_squared() <= f32::EPSILON * self.eye.length_squared().max(1e-12) {
+        // Relative to the eye's distance from the origin, squared like the lengths.
+        let tolerance = 4.0 * f32::EPSILON;
+        if view.length_squared() <= tolerance * tolerance * self.eye.length_squared().max(1e-12) {
             return Some("eye and target coincide");
         }
         if view.normalize().cross(self.up).length_squared() < 1e-12 {

@@ -191,11 +191,26 @@ impl Scene {
         let is_pattern = path
             .to_str()
             .is_some_and(|p| obj::frame_pattern(p).is_some());
+        // The parsers underneath (tobj, gltf) panic on some malformed data that the loaders
+        // do not pre-validate; such a file is a parse error, never a crash.
+        let guarded = |load: fn(&Path) -> Result<Scene, SceneError>| {
+            std::panic::catch_unwind(|| load(path)).unwrap_or_else(|panic| {
+                let detail = panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("no detail");
+                Err(SceneError::Parse {
+                    at: SourceLocation::file(path),
+                    reason: format!("malformed data the parser could not handle ({detail})"),
+                })
+            })
+        };
         match extension.as_deref() {
-            Some("obj") if is_pattern => obj::load_sequence_scene(path),
-            Some("obj") => obj::load_scene(path),
-            Some("gltf") | Some("glb") => gltf_import::load_scene(path),
-            Some("toml") => toml_scene::load_scene(path),
+            Some("obj") if is_pattern => guarded(obj::load_sequence_scene),
+            Some("obj") => guarded(obj::load_scene),
+            Some("gltf") | Some("glb") => guarded(gltf_import::load_scene),
+            Some("toml") => guarded(toml_scene::load_scene),
             _ => Err(SceneError::UnknownFormat {
                 path: path.to_path_buf(),
             }),
@@ -245,7 +260,8 @@ impl Scene {
     /// Number of frames in the time range at the frame rate (at least 1).
     pub fn frame_count(&self) -> usize {
         let span = (self.time_range.1 - self.time_range.0).max(0.0);
-        (span * self.frame_rate + 1e-3).floor() as usize + 1
+        // `as` saturates, so an absurd range gives many frames rather than an overflow.
+        ((span * self.frame_rate + 1e-3).floor() as usize).saturating_add(1)
     }
 
     /// Time of frame `index`, seconds.

@@ -155,7 +155,10 @@ pub(crate) fn read_obj(
     let libraries: RefCell<Vec<(PathBuf, Result<(), tobj::LoadError>)>> = RefCell::new(Vec::new());
     let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
         let full = folder.join(library);
-        let loaded = tobj::load_mtl(&full);
+        let loaded = match std::fs::read_to_string(&full) {
+            Ok(text) => tobj::load_mtl_buf(&mut expand_single_value_colours(&text).as_bytes()),
+            Err(_) => Err(tobj::LoadError::OpenFileFailed),
+        };
         libraries
             .borrow_mut()
             .push((full, loaded.as_ref().map(|_| ()).map_err(|e| *e)));
@@ -443,6 +446,24 @@ fn check_face_corner(corner: &str, so_far: [usize; 3], totals: [usize; 3]) -> Op
         }
     }
     None
+}
+
+/// MTL allows `Kd r` for `Kd r r r` (likewise Ka, Ks, Ke, Tf); tobj needs all three.
+fn expand_single_value_colours(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let mut tokens = line.split_whitespace();
+        match (tokens.next(), tokens.next(), tokens.next()) {
+            (Some(key @ ("Ka" | "Kd" | "Ks" | "Ke" | "Tf")), Some(value), None)
+                if value.parse::<f32>().is_ok() =>
+            {
+                out.push_str(&format!("{key} {value} {value} {value}"));
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Finds the first MTL line tobj would reject, with a reason.

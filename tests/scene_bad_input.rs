@@ -1,0 +1,130 @@
+//! Malformed files that the parsers underneath would panic on are typed errors, and valid
+//! short forms load.
+
+use std::path::PathBuf;
+
+use gridrt::scene::{Scene, SceneError};
+
+fn temp_file(name: &str, contents: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gridrt-bad-input-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, contents).unwrap();
+    path
+}
+
+const TRIANGLE_OBJ: &str = "mtllib short.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n";
+
+#[test]
+fn mtl_colours_with_one_value_mean_grey() {
+    temp_file("short.mtl", b"newmtl paint\nKd 0.25\nKs 0.5\n");
+    let scene = Scene::load(temp_file("short.obj", TRIANGLE_OBJ.as_bytes())).unwrap();
+    let paint = scene.materials.iter().find(|m| m.name == "paint").unwrap();
+    assert_eq!(paint.base_color, [0.25; 3]);
+    assert_eq!(paint.specular, [0.5; 3]);
+}
+
+#[test]
+fn an_mtl_colour_with_two_values_is_an_error_not_a_crash() {
+    let dir = temp_file("two.mtl", b"newmtl paint\nKd 0.25 0.5\n");
+    let obj = TRIANGLE_OBJ.replace("short.mtl", "two.mtl");
+    let error = Scene::load(dir.with_file_name("two.obj").tap_write(obj.as_bytes())).unwrap_err();
+    assert!(matches!(error, SceneError::Parse { .. }), "{error}");
+    assert!(error.to_string().contains("two.obj"), "{error}");
+}
+
+/// Base64 of little-endian bytes, for a glTF data URI.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+
+/// One triangle whose index accessor has component type `index_type` (FLOAT is forbidden
+/// for indices by the spec) and `index_count` elements.
+fn gltf_with_index_type(index_type: u32, index_count: u32) -> String {
+    let mut bytes = Vec::new();
+    for v in [[0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in v {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for i in 0..3u32 {
+        if index_type == FLOAT {
+            bytes.extend_from_slice(&(i as f32).to_le_bytes());
+        } else {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+"buffers":[{{"byteLength":{len},"uri":"data:application/octet-stream;base64,{data}"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":12}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":{index_type},"count":{index_count},"type":"SCALAR"}}]}}"#,
+        len = bytes.len(),
+        data = base64(&bytes)
+    )
+}
+
+#[test]
+fn the_same_gltf_with_u32_indices_loads() {
+    let path = temp_file(
+        "control.gltf",
+        gltf_with_index_type(UNSIGNED_INT, 3).as_bytes(),
+    );
+    assert_eq!(Scene::load(path).unwrap().triangle_count(), 1);
+}
+
+#[test]
+fn gltf_float_indices_are_an_error_not_a_crash() {
+    let path = temp_file(
+        "float_indices.gltf",
+        gltf_with_index_type(FLOAT, 3).as_bytes(),
+    );
+    let error = Scene::load(&path).unwrap_err();
+    assert!(
+        matches!(error, SceneError::Parse { .. } | SceneError::Invalid { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("float_indices.gltf"), "{error}");
+}
+
+#[test]
+fn gltf_accessor_with_no_elements_is_an_error_not_a_crash() {
+    let path = temp_file(
+        "empty_accessor.gltf",
+        gltf_with_index_type(UNSIGNED_INT, 0).as_bytes(),
+    );
+    assert!(Scene::load(path).is_err());
+}
+
+trait TapWrite {
+    fn tap_write(self, contents: &[u8]) -> PathBuf;
+}
+
+impl TapWrite for PathBuf {
+    fn tap_write(self, contents: &[u8]) -> PathBuf {
+        std::fs::write(&self, contents).unwrap();
+        self
+    }
+}
