@@ -102,11 +102,9 @@ fn gltf_float_indices_are_an_error_not_a_crash() {
         gltf_with_index_type(FLOAT, 3).as_bytes(),
     );
     let error = Scene::load(&path).unwrap_err();
-    assert!(
-        matches!(error, SceneError::Parse { .. } | SceneError::Invalid { .. }),
-        "{error}"
-    );
+    assert!(matches!(error, SceneError::Invalid { .. }), "{error}");
     assert!(error.to_string().contains("float_indices.gltf"), "{error}");
+    assert!(error.to_string().contains("indices"), "{error}");
 }
 
 #[test]
@@ -115,7 +113,8 @@ fn gltf_accessor_with_no_elements_is_an_error_not_a_crash() {
         "empty_accessor.gltf",
         gltf_with_index_type(UNSIGNED_INT, 0).as_bytes(),
     );
-    assert!(Scene::load(path).is_err());
+    let error = Scene::load(path).unwrap_err();
+    assert!(matches!(error, SceneError::Invalid { .. }), "{error}");
 }
 
 trait TapWrite {

@@ -156,6 +156,55 @@ struct Importer<'a> {
 }
 
 impl Importer<'_> {
+    /// Rejects accessors the gltf crate would panic on or allocate without bound for: no
+    /// elements, more elements than any scene here needs, a sparse part larger than the
+    /// accessor, and POSITION or indices of the wrong shape.
+    fn check_accessors(
+        &self,
+        primitive: &gltf::Primitive<'_>,
+        field: &str,
+    ) -> Result<(), SceneError> {
+        use gltf::accessor::{DataType, Dimensions};
+        const MAX_ELEMENTS: usize = 1 << 27;
+        let attributes = primitive
+            .attributes()
+            .map(|(semantic, accessor)| (format!("{semantic:?}"), accessor));
+        let indices = primitive.indices().map(|a| ("indices".to_string(), a));
+        for (name, accessor) in attributes.chain(indices) {
+            let what = format!("{field} {name} (accessor {})", accessor.index());
+            let count = accessor.count();
+            if count == 0 || count > MAX_ELEMENTS {
+                return Err(self.invalid(
+                    what,
+                    format!("{count} elements (1 to {MAX_ELEMENTS} are supported)"),
+                ));
+            }
+            if accessor.sparse().is_some_and(|s| s.count() > count) {
+                return Err(self.invalid(what, "sparse part larger than the accessor"));
+            }
+            let shape = (accessor.dimensions(), accessor.data_type());
+            let expected = match name.as_str() {
+                "Positions" | "Normals" => {
+                    matches!(shape, (Dimensions::Vec3, DataType::F32))
+                }
+                "indices" => matches!(
+                    shape,
+                    (
+                        Dimensions::Scalar,
+                        DataType::U8 | DataType::U16 | DataType::U32
+                    )
+                ),
+                _ => true,
+            };
+            if !expected {
+                return Err(
+                    self.invalid(what, format!("unexpected {:?} of {:?}", shape.0, shape.1))
+                );
+            }
+        }
+        Ok(())
+    }
+
     fn invalid(&self, field: String, reason: impl Into<String>) -> SceneError {
         SceneError::Invalid {
             at: SourceLocation::file(self.path),
@@ -441,6 +490,7 @@ impl Importer<'_> {
                     ),
                 });
             }
+            self.check_accessors(&primitive, &field)?;
             let reader =
                 primitive.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
             let positions: Vec<[f32; 3]> = reader
