@@ -70,72 +70,13 @@ fn load_obj(path: &Path) -> Option<Vec<[Vec3; 3]>> {
     Some(triangles)
 }
 
-/// A closed sphere of 20 * 4^subdivisions triangles.
-fn icosphere(centre: Vec3, radius: f32, subdivisions: u32) -> Vec<[Vec3; 3]> {
-    let t = (1.0 + 5f32.sqrt()) / 2.0;
-    let v = [
-        (-1.0, t, 0.0),
-        (1.0, t, 0.0),
-        (-1.0, -t, 0.0),
-        (1.0, -t, 0.0),
-        (0.0, -1.0, t),
-        (0.0, 1.0, t),
-        (0.0, -1.0, -t),
-        (0.0, 1.0, -t),
-        (t, 0.0, -1.0),
-        (t, 0.0, 1.0),
-        (-t, 0.0, -1.0),
-        (-t, 0.0, 1.0),
-    ]
-    .map(|(x, y, z)| Vec3::new(x, y, z).normalize());
-    let faces: [[usize; 3]; 20] = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| v[i])).collect();
-    for _ in 0..subdivisions {
-        tris = tris
-            .iter()
-            .flat_map(|&[a, b, c]| {
-                let (ab, bc, ca) = (
-                    (a + b).normalize(),
-                    (b + c).normalize(),
-                    (c + a).normalize(),
-                );
-                [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
-            })
-            .collect();
-    }
-    tris.iter()
-        .map(|tri| tri.map(|p| centre + p * radius))
-        .collect()
-}
-
 /// 8 x 8 spheres of 1280 triangles on a plane (82k triangles).
 fn sphere_field() -> Vec<[Vec3; 3]> {
     let mut tris = Vec::new();
     for i in 0..8 {
         for j in 0..8 {
             let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
-            tris.extend(icosphere(centre, 0.5, 3));
+            tris.extend(gridrt::reference::shapes::icosphere(centre, 0.5, 3));
         }
     }
     tris

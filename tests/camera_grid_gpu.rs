@@ -48,64 +48,6 @@ fn random_soup(seed: u64, count: usize, size: f32) -> TriangleSet {
     TriangleSet::new(&triangles, &flags).unwrap()
 }
 
-/// A closed sphere of 20 * 4^subdivisions outward-facing (counter-clockwise) triangles.
-fn icosphere(centre: Vec3, radius: f32, subdivisions: u32) -> Vec<[Vec3; 3]> {
-    let t = (1.0 + 5f32.sqrt()) / 2.0;
-    let v = [
-        Vec3::new(-1.0, t, 0.0),
-        Vec3::new(1.0, t, 0.0),
-        Vec3::new(-1.0, -t, 0.0),
-        Vec3::new(1.0, -t, 0.0),
-        Vec3::new(0.0, -1.0, t),
-        Vec3::new(0.0, 1.0, t),
-        Vec3::new(0.0, -1.0, -t),
-        Vec3::new(0.0, 1.0, -t),
-        Vec3::new(t, 0.0, -1.0),
-        Vec3::new(t, 0.0, 1.0),
-        Vec3::new(-t, 0.0, -1.0),
-        Vec3::new(-t, 0.0, 1.0),
-    ];
-    let faces = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| v[i].normalize())).collect();
-    for _ in 0..subdivisions {
-        tris = tris
-            .iter()
-            .flat_map(|[a, b, c]| {
-                let (ab, bc, ca) = (
-                    ((*a + *b) * 0.5).normalize(),
-                    ((*b + *c) * 0.5).normalize(),
-                    ((*c + *a) * 0.5).normalize(),
-                );
-                [[*a, ab, ca], [ab, *b, bc], [ca, bc, *c], [ab, bc, ca]]
-            })
-            .collect();
-    }
-    tris.iter()
-        .map(|tri| tri.map(|p| centre + p * radius))
-        .collect()
-}
-
 fn set_of(triangles: &[[Vec3; 3]], double_sided: bool) -> TriangleSet {
     TriangleSet::new(triangles, &vec![double_sided; triangles.len()]).unwrap()
 }
@@ -275,7 +217,7 @@ fn uniform_params() -> GridParams {
 
 #[test]
 fn closed_mesh_from_outside_and_inside() {
-    let sphere = icosphere(Vec3::ZERO, 1.0, 3);
+    let sphere = gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 3);
     let outside = camera(Vec3::new(0.4, 0.8, 3.0), Vec3::ZERO, 64, 64);
     let set = set_of(&sphere, false);
     let got = check_scene("sphere outside", &outside, &set, uniform_params(), 2);
@@ -582,7 +524,7 @@ fn an_overflowed_frame_reports_what_it_needed() {
 
 #[test]
 fn invalid_triangles_are_not_binned() {
-    let mut triangles = icosphere(Vec3::ZERO, 1.0, 1);
+    let mut triangles = gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 1);
     triangles[3] = [Vec3::splat(f32::NAN); 3];
     triangles[7] = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
     let set = set_of(&triangles, false);
@@ -671,7 +613,10 @@ fn one_grid_serves_changing_scenes_and_cameras() {
     let gpu = gpu();
     let sets = [
         random_soup(61, 400, 0.2),
-        set_of(&icosphere(Vec3::ZERO, 1.0, 2), false),
+        set_of(
+            &gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
+            false,
+        ),
     ];
     let mut grid = grid_for(48, 48, uniform_params(), 2);
     for frame in 0..4u32 {
@@ -688,7 +633,10 @@ fn one_grid_serves_changing_scenes_and_cameras() {
 #[test]
 fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
     // 260 x 256 tiles of 4x4 pixels, one per workgroup: 66560 workgroups.
-    let set = set_of(&icosphere(Vec3::ZERO, 1.0, 2), false);
+    let set = set_of(
+        &gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
+        false,
+    );
     let cam = camera(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, 1040, 1024);
     let got = check_scene(
         "folded trace",

@@ -11,6 +11,7 @@
 pub mod brute_force;
 pub mod bvh;
 pub mod intersect;
+pub mod shapes;
 
 #[cfg(test)]
 pub(crate) mod test_support;
