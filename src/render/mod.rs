@@ -240,6 +240,23 @@ impl<'g> Renderer<'g> {
             self.setup
                 .upload_geometry(gpu, &geometry, &scene.materials)?;
             self.shading.upload_materials(gpu, &scene.materials)?;
+            // Size the grid for the new geometry up front (as an overflow would, four pairs a
+            // triangle to start), so a big scene's first frame is not redone.
+            let triangles = self.setup.triangle_count();
+            let config = self.grid.config();
+            let wanted = GridOverflow {
+                triangles: if triangles > config.triangle_capacity {
+                    triangles
+                } else {
+                    0
+                },
+                pairs: if triangles.saturating_mul(4) > config.pair_capacity {
+                    triangles.saturating_mul(4)
+                } else {
+                    0
+                },
+            };
+            self.grid.grow_for(gpu, wanted)?;
             self.uploaded = Some(key);
         }
         let inputs = scene.frame_inputs(time);
