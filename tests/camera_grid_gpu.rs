@@ -632,12 +632,13 @@ fn one_grid_serves_changing_scenes_and_cameras() {
 
 #[test]
 fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
-    // 260 x 256 tiles of 4x4 pixels, one per workgroup: 66560 workgroups.
+    // 261 x 257 tiles of 4x4 pixels, one per workgroup: 67077 workgroups, which fold into
+    // 33539 x 2 = 67078, so one workgroup of the fold is spare and must do nothing.
     let set = set_of(
         &gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
         false,
     );
-    let cam = camera(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, 1040, 1024);
+    let cam = camera(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, 1044, 1028);
     let got = check_scene(
         "folded trace",
         &cam,
@@ -646,10 +647,10 @@ fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
         1,
     );
     assert!(
-        got.hits[0..1040].iter().all(|h| !h.is_hit()),
+        got.hits[0..1044].iter().all(|h| !h.is_hit()),
         "top row misses"
     );
-    assert!(got.hits[512 * 1040 + 520].is_hit(), "centre hits");
+    assert!(got.hits[514 * 1044 + 522].is_hit(), "centre hits");
 }
 
 #[test]
