@@ -61,6 +61,17 @@ const UNSIGNED_INT: u32 = 5125;
 /// One triangle whose index accessor has component type `index_type` (FLOAT is forbidden
 /// for indices by the spec) and `index_count` elements.
 fn gltf_with_index_type(index_type: u32, index_count: u32) -> String {
+    let bytes = triangle_buffer(index_type);
+    gltf_json(
+        index_type,
+        index_count,
+        bytes.len(),
+        &format!("data:application/octet-stream;base64,{}", base64(&bytes)),
+    )
+}
+
+/// Three positions and three indices of `index_type`.
+fn triangle_buffer(index_type: u32) -> Vec<u8> {
     let mut bytes = Vec::new();
     for v in [[0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
         for c in v {
@@ -74,15 +85,18 @@ fn gltf_with_index_type(index_type: u32, index_count: u32) -> String {
             bytes.extend_from_slice(&i.to_le_bytes());
         }
     }
+    bytes
+}
+
+/// A glTF of one triangle whose buffer of `len` bytes is at `uri`.
+fn gltf_json(index_type: u32, index_count: u32, len: usize, uri: &str) -> String {
     format!(
         r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
 "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
-"buffers":[{{"byteLength":{len},"uri":"data:application/octet-stream;base64,{data}"}}],
+"buffers":[{{"byteLength":{len},"uri":"{uri}"}}],
 "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":12}}],
 "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
 {{"bufferView":1,"componentType":{index_type},"count":{index_count},"type":"SCALAR"}}]}}"#,
-        len = bytes.len(),
-        data = base64(&bytes)
     )
 }
 
@@ -126,4 +140,16 @@ impl TapWrite for PathBuf {
         std::fs::write(&self, contents).unwrap();
         self
     }
+}
+
+#[test]
+fn percent_encoded_buffer_uris_name_their_files() {
+    let bin = temp_file("tri mesh.bin", &triangle_buffer(UNSIGNED_INT));
+    let json = gltf_json(UNSIGNED_INT, 3, 48, "tri%20mesh.bin");
+    let scene = Scene::load(
+        bin.with_file_name("encoded.gltf")
+            .tap_write(json.as_bytes()),
+    )
+    .unwrap();
+    assert_eq!(scene.triangle_count(), 1);
 }

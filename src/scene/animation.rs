@@ -103,9 +103,17 @@ impl Keyframes {
     /// The value at `time` as a unit quaternion (`x, y, z, w`): LINEAR uses slerp along the
     /// shorter arc; CUBICSPLINE results are normalised, as glTF prescribes.
     pub fn sample_rotation(&self, time: f32) -> Quat {
+        // Quantised (normalised-integer) keys are only nearly unit length; slerp needs unit.
+        let unit = |q: Quat| {
+            if q.length_squared() > 0.0 {
+                q.normalize()
+            } else {
+                q
+            }
+        };
         let raw = self.sample_with(time, |a, b, s, out| {
-            let q0 = quat_from(a);
-            let mut q1 = quat_from(b);
+            let q0 = unit(quat_from(a));
+            let mut q1 = unit(quat_from(b));
             if q0.dot(q1) < 0.0 {
                 q1 = -q1;
             }

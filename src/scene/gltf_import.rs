@@ -36,6 +36,16 @@ use crate::scene::material::{Material, Texture};
 use crate::scene::Scene;
 
 /// Loads one glTF file as a scene.
+/// Whether a glTF URI names a file relative to the glTF (not a data URI or another scheme).
+fn is_relative_file_uri(uri: &str) -> bool {
+    !uri.contains(':')
+}
+
+/// The file path of a relative glTF URI: URIs are percent-encoded (`my%20mesh.bin`).
+fn relative_uri_path(uri: &str) -> String {
+    urlencoding::decode(uri).map_or_else(|_| uri.to_string(), |decoded| decoded.into_owned())
+}
+
 pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     let mut builder = SceneBuilder::default();
     import(&mut builder, path, None, None)?;
@@ -66,8 +76,8 @@ pub(crate) fn import(
     // gltf's own error for a missing external buffer does not say which file it wanted.
     for buffer in gltf.document.buffers() {
         if let gltf::buffer::Source::Uri(uri) = buffer.source() {
-            let file = base.unwrap_or(Path::new("")).join(uri);
-            if !uri.starts_with("data:") && !file.is_file() {
+            let file = base.unwrap_or(Path::new("")).join(relative_uri_path(uri));
+            if is_relative_file_uri(uri) && !file.is_file() {
                 return Err(SceneError::Io {
                     path: file,
                     source: std::io::Error::from(std::io::ErrorKind::NotFound),
@@ -391,8 +401,8 @@ impl Importer<'_> {
 
     fn texture(&mut self, image: gltf::Image) -> Option<std::sync::Arc<Texture>> {
         let uri = match image.source() {
-            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
-                Some(uri.to_string())
+            gltf::image::Source::Uri { uri, .. } if is_relative_file_uri(uri) => {
+                Some(relative_uri_path(uri))
             }
             _ => None,
         };
