@@ -153,3 +153,19 @@ fn percent_encoded_buffer_uris_name_their_files() {
     .unwrap();
     assert_eq!(scene.triangle_count(), 1);
 }
+
+#[test]
+fn mirrored_nodes_keep_their_front_faces() {
+    // The triangle is counter-clockwise seen from +z in mesh space; the node mirrors x.
+    // glTF then makes the clockwise world-space order the front, which the loader stores as
+    // counter-clockwise so that culling keeps the side facing +z.
+    let json = gltf_with_index_type(UNSIGNED_INT, 3).replace(
+        r#""nodes":[{"mesh":0}]"#,
+        r#""nodes":[{"mesh":0,"scale":[-1,1,1]}]"#,
+    );
+    assert!(json.contains("scale"));
+    let scene = Scene::load(temp_file("mirrored.gltf", json.as_bytes())).unwrap();
+    let [a, b, c] = scene.world_triangles(0.0)[0];
+    let normal = (b - a).cross(c - a);
+    assert!(normal.z > 0.0, "front face turned away: {normal}");
+}

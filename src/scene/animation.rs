@@ -358,6 +358,20 @@ impl Rig {
         self.nodes.len() - 1
     }
 
+    /// The world matrix of `node` in its rest pose (its own and its ancestors' TRS, before
+    /// any animation).
+    pub fn rest_world(&self, node: usize) -> Mat4 {
+        let mut world = Mat4::IDENTITY;
+        let mut current = Some(node);
+        while let Some(index) = current {
+            let n = &self.nodes[index];
+            world =
+                Mat4::from_scale_rotation_translation(n.scale, n.rotation, n.translation) * world;
+            current = n.parent;
+        }
+        world
+    }
+
     /// Adds a palette slot and returns its index.
     pub fn add_palette(&mut self, source: PaletteSource) -> u32 {
         self.palette.push(source);

@@ -586,9 +586,21 @@ impl Importer<'_> {
                 ));
             }
             let material = self.material(primitive.material());
+            // glTF: a node whose global transform mirrors (negative determinant) has clockwise
+            // front faces. The tracers take counter-clockwise as front, so such triangles are
+            // stored with two corners swapped (ids unchanged); skinned meshes follow their
+            // joints, not the node, and keep their order.
+            let mirrored = matches!(binding_base, SkinOrSlot::Slot(_))
+                && self.builder.rig.rest_world(rig).determinant() < 0.0;
             let triangles: Vec<[u32; 3]> = indices
                 .chunks_exact(3)
-                .map(|c| [c[0], c[1], c[2]])
+                .map(|c| {
+                    if mirrored {
+                        [c[0], c[2], c[1]]
+                    } else {
+                        [c[0], c[1], c[2]]
+                    }
+                })
                 .collect();
             let name = match &node_name {
                 Some(name) => format!("{name}/{}", primitive.index()),
