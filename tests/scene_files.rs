@@ -1,5 +1,6 @@
-//! Malformed files that the parsers underneath would panic on are typed errors, and valid
-//! short forms load.
+//! Scene files at the edges of the formats: malformed data the parsers underneath would panic
+//! on is a typed error, and valid but unusual forms (one-value MTL colours, percent-encoded
+//! URIs, mirrored nodes) load as the specs say.
 
 use std::path::PathBuf;
 
