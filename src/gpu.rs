@@ -241,6 +241,19 @@ impl Gpu {
         let mut encoder = self.encoder("readback");
         encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes.next_multiple_of(4));
         self.submit_and_wait(encoder)?;
+        self.read_mapped(&staging, "reading back a buffer", |view| {
+            bytemuck::cast_slice::<u8, T>(&view[..bytes as usize]).to_vec()
+        })
+    }
+
+    /// Maps a `MAP_READ` buffer whose copies were submitted, waits, lets `read` see its bytes
+    /// and unmaps it again.
+    pub fn read_mapped<R>(
+        &self,
+        staging: &wgpu::Buffer,
+        context: &str,
+        read: impl FnOnce(&[u8]) -> R,
+    ) -> GpuResult<R> {
         let (sender, receiver) = std::sync::mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, .., move |result| {
             let _ = sender.send(result);
@@ -250,15 +263,15 @@ impl Gpu {
             timeout: None,
         })?;
         receiver.recv().expect("map callback runs during poll")?;
-        let data = {
+        let result = {
             let view = staging.get_mapped_range(..).map_err(|e| GpuError::Device {
-                context: "reading back a buffer".into(),
+                context: context.to_string(),
                 message: e.to_string(),
             })?;
-            bytemuck::cast_slice::<u8, T>(&view[..bytes as usize]).to_vec()
+            read(&view)
         };
         staging.unmap();
-        Ok(data)
+        Ok(result)
     }
 }
 

@@ -7,9 +7,17 @@ use crate::gpu::Gpu;
 /// at its start and end. Without `TIMESTAMP_QUERY` the passes run untimed and
 /// [`PassTimer::read`] returns `None`: callers then time whole submissions on the CPU.
 pub struct PassTimer {
-    queries: Option<(wgpu::QuerySet, wgpu::Buffer)>,
+    queries: Option<TimestampQueries>,
     max_passes: u32,
     labels: Vec<String>,
+}
+
+/// The query set, where it resolves to, and a persistent buffer to read it back through, so
+/// timing a frame allocates nothing.
+struct TimestampQueries {
+    set: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    readback: wgpu::Buffer,
 }
 
 impl PassTimer {
@@ -22,13 +30,25 @@ impl PassTimer {
                 ty: wgpu::QueryType::Timestamp,
                 count: 2 * max_passes,
             });
-            let resolve = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("pass timestamps resolved"),
-                size: 16 * u64::from(max_passes),
-                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
-            (set, resolve)
+            let buffer = |label, usage| {
+                gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: 16 * u64::from(max_passes),
+                    usage,
+                    mapped_at_creation: false,
+                })
+            };
+            TimestampQueries {
+                set,
+                resolved: buffer(
+                    "pass timestamps resolved",
+                    wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                ),
+                readback: buffer(
+                    "pass timestamps readback",
+                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                ),
+            }
         });
         PassTimer {
             queries,
@@ -61,26 +81,28 @@ impl PassTimer {
             )));
         }
         self.labels.push(label.to_string());
-        let timestamp_writes =
-            self.queries
-                .as_ref()
-                .map(|(set, _)| wgpu::ComputePassTimestampWrites {
-                    query_set: set,
-                    beginning_of_pass_write_index: Some(2 * index),
-                    end_of_pass_write_index: Some(2 * index + 1),
-                });
+        let timestamp_writes = self
+            .queries
+            .as_ref()
+            .map(|q| wgpu::ComputePassTimestampWrites {
+                query_set: &q.set,
+                beginning_of_pass_write_index: Some(2 * index),
+                end_of_pass_write_index: Some(2 * index + 1),
+            });
         Ok(encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(label),
             timestamp_writes,
         }))
     }
 
-    /// Resolves the timestamps of the passes begun so far; record after the last pass.
+    /// Resolves the timestamps of the passes begun so far and copies them out for
+    /// [`PassTimer::read`]; record after the last pass.
     pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
-        if let Some((set, resolve)) = &self.queries {
+        if let Some(q) = &self.queries {
             let count = 2 * self.labels.len() as u32;
             if count > 0 {
-                encoder.resolve_query_set(set, 0..count, resolve, 0);
+                encoder.resolve_query_set(&q.set, 0..count, &q.resolved, 0);
+                encoder.copy_buffer_to_buffer(&q.resolved, 0, &q.readback, 0, 8 * u64::from(count));
             }
         }
     }
@@ -89,10 +111,15 @@ impl PassTimer {
     /// for the next submission. `None` without timestamp support.
     pub fn read(&mut self, gpu: &Gpu) -> GpuResult<Option<Vec<(String, f64)>>> {
         let labels = std::mem::take(&mut self.labels);
-        let Some((_, resolve)) = &self.queries else {
+        let Some(q) = &self.queries else {
             return Ok(None);
         };
-        let ticks: Vec<u64> = gpu.read_buffer(resolve, 2 * labels.len())?;
+        if labels.is_empty() {
+            return Ok(Some(Vec::new()));
+        }
+        let ticks: Vec<u64> = gpu.read_mapped(&q.readback, "reading pass timestamps", |view| {
+            bytemuck::pod_collect_to_vec(&view[..16 * labels.len()])
+        })?;
         let period_ns = f64::from(gpu.queue.get_timestamp_period());
         Ok(Some(
             labels

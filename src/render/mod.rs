@@ -368,42 +368,35 @@ impl<'g> Renderer<'g> {
         start: Instant,
     ) -> GpuResult<(Frame, GridOverflow)> {
         let layout = self.readback_layout();
-        let (sender, receiver) = std::sync::mpsc::channel();
-        self.readback
-            .map_async(wgpu::MapMode::Read, .., move |result| {
-                let _ = sender.send(result);
-            });
-        self.gpu.device.poll(wgpu::PollType::Wait {
-            submission_index: None,
-            timeout: None,
-        })?;
-        receiver.recv().expect("map callback runs during poll")?;
-        let (rgba8, linear, hits, heat, normals, counters, overflow) = {
-            let view = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| GpuError::Device {
-                    context: "reading the frame back".into(),
-                    message: e.to_string(),
+        let (rgba8, linear, hits, heat, normals, counters, overflow) =
+            self.gpu
+                .read_mapped(&self.readback, "reading the frame back", |view| {
+                    let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
+                    (
+                        bytes(layout.rgba8, layout.radiance).to_vec(),
+                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
+                            layout.radiance,
+                            layout.hits,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
+                            layout.hits,
+                            layout.heat,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
+                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
+                            layout.normals,
+                            layout.counters,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                            layout.counters,
+                            layout.overflow,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                            layout.overflow,
+                            layout.total,
+                        )),
+                    )
                 })?;
-            let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
-            (
-                bytes(layout.rgba8, layout.radiance).to_vec(),
-                bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(layout.radiance, layout.hits)),
-                bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
-                    layout.hits,
-                    layout.heat,
-                )),
-                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
-                bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                    layout.normals,
-                    layout.counters,
-                )),
-                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.counters, layout.overflow)),
-                bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.overflow, layout.total)),
-            )
-        };
-        self.readback.unmap();
         let stats = FrameStats {
             time,
             pass_ms,
