@@ -195,7 +195,7 @@ fn brute_force_ceiling(gpu: &Gpu, timer: &mut PassTimer, size: u32) -> (f64, f64
         .collect();
     let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
     let triangles = GpuTriangles::upload(gpu, &set).unwrap();
-    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP).unwrap();
+    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP, set.len() as u32).unwrap();
     tracer
         .set_projection(
             gpu,

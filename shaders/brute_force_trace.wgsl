@@ -1,7 +1,9 @@
 // Brute-force closest hit: every pixel ray of a pinhole camera against every triangle, the
 // triangles loaded into workgroup memory in batches as the grid tracer loads them. The same
 // intersection and hit rule as the grid tracer: its tests per second are the ceiling the
-// benchmark compares the grid tracer with.
+// benchmark compares the grid tracer with. One dispatch tests one range of at most
+// `GpuBruteForce::RANGE` triangles and keeps the best hit of the earlier ranges, so no
+// invocation loops more than ~RANGE * 65 / 64 times (lavapipe ends loops after 65535).
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
@@ -13,20 +15,21 @@ struct BruteForceParams {
     near_clip: f32,
     // Always 0; see `shared/exact_math.wgsl`.
     contraction_guard: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // This dispatch's triangles: [first_triangle, end_triangle), clamped to the count.
+    first_triangle: u32,
+    end_triangle: u32,
 }
 
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> params: BruteForceParams;
 @group(0) @binding(2) var<storage, read> triangle_count: array<u32>;
-@group(0) @binding(3) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(5) var<storage, read_write> hits: array<RayHit>;
 
-var<workgroup> batch_row0: array<vec4<f32>, BATCH>;
-var<workgroup> batch_row1: array<vec4<f32>, BATCH>;
-var<workgroup> batch_row2: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p2: array<vec4<f32>, BATCH>;
 // TRIANGLE_VALID and TRIANGLE_DOUBLE_SIDED bits.
 var<workgroup> batch_flags: array<u32, BATCH>;
 
@@ -42,17 +45,20 @@ fn trace_all(
     let x = pixel % camera.width;
     let y = pixel / camera.width;
     let dir = pixel_ray(camera, x, y);
+    let ray = watertight_ray(camera.eye, dir);
     let t_min = params.near_clip / depth_per_unit_t(camera, dir);
     var best = ray_miss();
-    let n = triangle_count[0];
-    for (var batch_start = 0u; batch_start < n; batch_start += BATCH) {
+    if in_image && params.first_triangle > 0u {
+        best = hits[pixel];
+    }
+    let n = min(triangle_count[0], params.end_triangle);
+    for (var batch_start = params.first_triangle; batch_start < n; batch_start += BATCH) {
         workgroupBarrier();
         let id = batch_start + lid;
         if id < n {
-            let transform = transforms[id];
-            batch_row0[lid] = transform.rows[0];
-            batch_row1[lid] = transform.rows[1];
-            batch_row2[lid] = transform.rows[2];
+            batch_p0[lid] = triangle_vertices[3u * id];
+            batch_p1[lid] = triangle_vertices[3u * id + 1u];
+            batch_p2[lid] = triangle_vertices[3u * id + 2u];
             batch_flags[lid] = triangle_flags[id];
         }
         workgroupBarrier();
@@ -60,16 +66,16 @@ fn trace_all(
         for (var j = 0u; j < count; j++) {
             let flags = batch_flags[j];
             let hit = intersect_triangle(
-                batch_row0[j],
-                batch_row1[j],
-                batch_row2[j],
-                camera.eye,
-                dir,
+                ray,
+                batch_p0[j].xyz,
+                batch_p1[j].xyz,
+                batch_p2[j].xyz,
                 t_min,
                 f32_infinity(),
                 (flags & TRIANGLE_DOUBLE_SIDED) == 0u,
             );
-            // Invalid triangles have the never-hit transform; the flag is checked anyway.
+            // Invalid triangles have all-zero corners and are never hit; the flag is checked
+            // anyway.
             if (flags & TRIANGLE_VALID) != 0u {
                 offer_hit(&best, batch_start + j, hit);
             }

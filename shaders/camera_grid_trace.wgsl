@@ -14,7 +14,7 @@
 
 // (tiles_per_group * tile_size)^2, at most 256.
 override GROUP_PIXELS: u32 = 64u;
-// Triangles per workgroup-memory batch (3 KiB of transforms).
+// Triangles per workgroup-memory batch (3 KiB of corners).
 const BATCH: u32 = 64u;
 // tiles_per_group is at most 4.
 const MAX_GROUP_TILES: u32 = 16u;
@@ -24,14 +24,14 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(2) var<storage, read> slice_bounds: SliceBounds;
 @group(0) @binding(3) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
-@group(0) @binding(5) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(5) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(7) var<storage, read_write> hits: array<RayHit>;
 @group(0) @binding(8) var<storage, read_write> triangles_tested: array<u32>;
 
-var<workgroup> batch_row0: array<vec4<f32>, BATCH>;
-var<workgroup> batch_row1: array<vec4<f32>, BATCH>;
-var<workgroup> batch_row2: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
+var<workgroup> batch_p2: array<vec4<f32>, BATCH>;
 var<workgroup> batch_triangle: array<u32, BATCH>;
 var<workgroup> batch_cull: array<u32, BATCH>;
 // Rays not yet final, per tile of the workgroup.
@@ -117,6 +117,7 @@ fn trace(
     }
     workgroupBarrier();
     let dir = pixel_ray(camera, x, y);
+    let ray = watertight_ray(camera.eye, dir);
     let depth_per_t = depth_per_unit_t(camera, dir);
     let t_min = config.near_clip / depth_per_t;
     var best = ray_miss();
@@ -165,10 +166,9 @@ fn trace(
                                 tile++;
                             }
                             let triangle = pair_triangles[cell_start[tile] + position - cell_first[tile]];
-                            let transform = transforms[triangle];
-                            batch_row0[j] = transform.rows[0];
-                            batch_row1[j] = transform.rows[1];
-                            batch_row2[j] = transform.rows[2];
+                            batch_p0[j] = triangle_vertices[3u * triangle];
+                            batch_p1[j] = triangle_vertices[3u * triangle + 1u];
+                            batch_p2[j] = triangle_vertices[3u * triangle + 2u];
                             batch_triangle[j] = triangle;
                             batch_cull[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
                         }
@@ -180,11 +180,10 @@ fn trace(
                         for (var q = first; q < end; q++) {
                             let j = q - batch_start;
                             let hit = intersect_triangle(
-                                batch_row0[j],
-                                batch_row1[j],
-                                batch_row2[j],
-                                camera.eye,
-                                dir,
+                                ray,
+                                batch_p0[j].xyz,
+                                batch_p1[j].xyz,
+                                batch_p2[j].xyz,
                                 t_min,
                                 f32_infinity(),
                                 batch_cull[j] != 0u,

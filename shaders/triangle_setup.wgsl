@@ -1,6 +1,6 @@
-// Per-frame triangle setup: each triangle's world-space corners, its Woop transform (the
-// paper's per-triangle intersection data, bit-identical to the CPU's thanks to the
-// contraction guard), its flags and its bounds, plus the scene bounds reduced on the GPU. CPU mirror: `frame_setup::cpu::setup_triangles`.
+// Per-frame triangle setup: each triangle's world-space corners (what every tracer tests;
+// all zero, never hit, for an invalid triangle), its flags and its bounds, plus the scene
+// bounds reduced on the GPU. CPU mirror: `frame_setup::cpu::setup_triangles`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
@@ -20,12 +20,11 @@ struct SetupParams {
 // Per material: 1 when double-sided.
 @group(0) @binding(3) var<storage, read> material_double_sided: array<u32>;
 @group(0) @binding(4) var<storage, read_write> triangle_vertices: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> transforms: array<TriangleTransform>;
-@group(0) @binding(6) var<storage, read_write> triangle_flags: array<u32>;
+@group(0) @binding(5) var<storage, read_write> triangle_flags: array<u32>;
 // Per triangle: min corner, max corner.
-@group(0) @binding(7) var<storage, read_write> triangle_bounds: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> triangle_bounds: array<vec4<f32>>;
 // Scene bounds as order-preserving u32 keys: min xyz, max xyz.
-@group(0) @binding(8) var<storage, read_write> scene_bounds: array<atomic<u32>, 6>;
+@group(0) @binding(7) var<storage, read_write> scene_bounds: array<atomic<u32>, 6>;
 
 // Maps f32 to u32 so that unsigned order is float order (negative floats flip all bits).
 fn ordered_key(x: f32) -> u32 {
@@ -70,11 +69,10 @@ fn setup(
         if indices_ok {
             corners = array<vec3<f32>, 3>(positions[ids.x].xyz, positions[ids.y].xyz, positions[ids.z].xyz);
         }
-        var transform = triangle_transform(corners[0], corners[1], corners[2]);
         let valid = indices_ok && triangle.material < params.material_count
-            && triangle_is_hittable(transform);
+            && triangle_is_valid(corners[0], corners[1], corners[2]);
         if !valid {
-            transform = never_hit();
+            corners = array<vec3<f32>, 3>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
         }
         var flags = 0u;
         if valid {
@@ -83,7 +81,6 @@ fn setup(
         for (var k = 0u; k < 3u; k++) {
             triangle_vertices[3u * i + k] = vec4<f32>(corners[k], 1.0);
         }
-        transforms[i] = transform;
         triangle_flags[i] = flags;
         let lo = min(min(corners[0], corners[1]), corners[2]);
         let hi = max(max(corners[0], corners[1]), corners[2]);

@@ -1,5 +1,5 @@
 //! Per-frame triangle setup on the GPU: animated world-space vertices (`deform_vertices.wgsl`),
-//! then per-triangle corners, Woop transforms, flags and bounds, and the scene bounds
+//! then per-triangle corners (what the tracers test), flags and bounds, and the scene bounds
 //! (`triangle_setup.wgsl`). Static arrays are uploaded when the geometry changes; each frame
 //! uploads only the palette and the morph weights, into buffers that are reused (grown only
 //! when a frame needs more). [`cpu`] holds the references.
@@ -91,7 +91,6 @@ pub struct FrameSetup {
     positions: GrowableBuffer,
     normals: GrowableBuffer,
     triangle_vertices: GrowableBuffer,
-    transforms: GrowableBuffer,
     triangle_flags: GrowableBuffer,
     triangle_bounds: GrowableBuffer,
     scene_bounds: wgpu::Buffer,
@@ -120,7 +119,6 @@ impl FrameSetup {
             positions: grow("world positions")?,
             normals: grow("world normals")?,
             triangle_vertices: GrowableBuffer::new(gpu, "triangle vertices", 48)?,
-            transforms: GrowableBuffer::new(gpu, "triangle transforms", 48)?,
             triangle_flags: grow("triangle flags")?,
             triangle_bounds: GrowableBuffer::new(gpu, "triangle bounds", 32)?,
             scene_bounds: gpu.storage_buffer("scene bounds", 24, wgpu::BufferUsages::empty())?,
@@ -163,7 +161,6 @@ impl FrameSetup {
         grown |= self.positions.reserve(gpu, 16 * vertex_count)?;
         grown |= self.normals.reserve(gpu, 16 * vertex_count)?;
         grown |= self.triangle_vertices.reserve(gpu, 48 * triangle_count)?;
-        grown |= self.transforms.reserve(gpu, 48 * triangle_count)?;
         grown |= self.triangle_flags.reserve(gpu, 4 * triangle_count)?;
         grown |= self.triangle_bounds.reserve(gpu, 32 * triangle_count)?;
         if grown {
@@ -232,7 +229,6 @@ impl FrameSetup {
                     ("positions", &self.positions.buffer),
                     ("material_double_sided", &self.material_double_sided.buffer),
                     ("triangle_vertices", &self.triangle_vertices.buffer),
-                    ("transforms", &self.transforms.buffer),
                     ("triangle_flags", &self.triangle_flags.buffer),
                     ("triangle_bounds", &self.triangle_bounds.buffer),
                     ("scene_bounds", &self.scene_bounds),
@@ -290,14 +286,10 @@ impl FrameSetup {
         &self.normals.buffer
     }
 
-    /// `vec4<f32>` world corners, three per triangle.
+    /// `vec4<f32>` world corners, three per triangle (`w` = 1), all zero for a triangle
+    /// that is not [`TRIANGLE_VALID`]: what every tracer tests.
     pub fn triangle_vertices(&self) -> &wgpu::Buffer {
         &self.triangle_vertices.buffer
-    }
-
-    /// `TriangleTransform` (48 bytes) per triangle.
-    pub fn transforms(&self) -> &wgpu::Buffer {
-        &self.transforms.buffer
     }
 
     /// u32 per triangle: [`TRIANGLE_VALID`], [`TRIANGLE_DOUBLE_SIDED`].
@@ -329,7 +321,7 @@ pub mod cpu {
     use glam::Vec3;
 
     use super::{TRIANGLE_DOUBLE_SIDED, TRIANGLE_VALID};
-    use crate::reference::TriangleTransform;
+    use crate::reference::triangle_is_valid;
     use crate::scene::Triangle;
 
     /// The order-preserving u32 key of an f32 (`ordered_key` in `triangle_setup.wgsl`).
@@ -354,10 +346,8 @@ pub mod cpu {
     /// What the setup pass computes for every triangle.
     #[derive(Debug, Clone, PartialEq)]
     pub struct SetupOutput {
-        /// World corners per triangle.
+        /// World corners per triangle, all zero for an invalid one.
         pub corners: Vec<[Vec3; 3]>,
-        /// Woop transforms.
-        pub transforms: Vec<TriangleTransform>,
         /// Flag bits per triangle.
         pub flags: Vec<u32>,
         /// Min and max corner of the hittable triangles (`+inf`/`-inf` when none).
@@ -372,7 +362,6 @@ pub mod cpu {
     ) -> SetupOutput {
         let mut out = SetupOutput {
             corners: Vec::with_capacity(triangles.len()),
-            transforms: Vec::with_capacity(triangles.len()),
             flags: Vec::with_capacity(triangles.len()),
             scene_bounds: (Vec3::INFINITY, Vec3::NEG_INFINITY),
         };
@@ -382,12 +371,13 @@ pub mod cpu {
                 (Some(a), Some(b), Some(c)) => Some([a, b, c]),
                 _ => None,
             };
-            let transform = corners
-                .map(|[a, b, c]| TriangleTransform::new(a, b, c))
-                .unwrap_or(TriangleTransform::NEVER_HIT);
             let double_sided = material_double_sided.get(triangle.material as usize);
-            let valid = corners.is_some() && double_sided.is_some() && transform.is_hittable();
-            let corners = corners.unwrap_or([Vec3::ZERO; 3]);
+            let valid = double_sided.is_some()
+                && corners.is_some_and(|[a, b, c]| triangle_is_valid(a, b, c));
+            let corners = match corners {
+                Some(corners) if valid => corners,
+                _ => [Vec3::ZERO; 3],
+            };
             if valid {
                 let (lo, hi) = &mut out.scene_bounds;
                 for c in corners {
@@ -399,11 +389,6 @@ pub mod cpu {
                 (true, Some(true)) => TRIANGLE_VALID | TRIANGLE_DOUBLE_SIDED,
                 (true, _) => TRIANGLE_VALID,
                 (false, _) => 0,
-            });
-            out.transforms.push(if valid {
-                transform
-            } else {
-                TriangleTransform::NEVER_HIT
             });
             out.corners.push(corners);
         }

@@ -80,11 +80,6 @@ crate::impl_gpu_struct!(
     [position, _padding0, normal, _padding1]
 );
 crate::impl_gpu_struct!(crate::scene::Triangle, "Triangle", [indices, material]);
-crate::impl_gpu_struct!(
-    crate::reference::TriangleTransform,
-    "TriangleTransform",
-    [rows]
-);
 crate::impl_gpu_struct!(crate::reference::RayHit, "RayHit", [t, triangle, u, v]);
 crate::impl_gpu_struct!(
     crate::scene::GpuLight,
@@ -119,7 +114,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::scene::DeformVertex>(),
         StructLayout::of::<crate::scene::MorphDelta>(),
         StructLayout::of::<crate::scene::Triangle>(),
-        StructLayout::of::<crate::reference::TriangleTransform>(),
         StructLayout::of::<crate::reference::RayHit>(),
         StructLayout::of::<crate::scene::GpuLight>(),
         StructLayout::of::<crate::scene::GpuMaterial>(),

@@ -1,14 +1,17 @@
-//! The GPU camera grid against the CPU model (`CameraGrid`) and the BVH, on lavapipe (or any
-//! adapter): hits bit for bit, per-pixel test counts, the pair and cell buffers, counters,
-//! overflow and regrowth. Output buffers are filled with garbage before every frame.
+//! The GPU camera grid against the CPU model (`CameraGrid`) and the BVH, on any adapter: hits
+//! agree by the rule of `common::hits` (same triangle within ulps, or a tie verified in f64);
+//! on a bit-exact adapter (lavapipe) also hits bit for bit, per-pixel test counts, the pair
+//! and cell buffers and the counters. Overflow and regrowth; output buffers are filled with
+//! garbage before every frame.
 
 mod common;
 
+use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, TestRay};
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
     CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
-    GridParams, PinholeProjection, SliceSpacing, TraceOutput,
+    GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
 };
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -103,50 +106,56 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
     }
 }
 
-fn hit_bits(h: &RayHit) -> [u32; 4] {
-    [h.t.to_bits(), h.triangle, h.u.to_bits(), h.v.to_bits()]
-}
-
-fn assert_same_trace(what: &str, got: &TraceOutput, want: &TraceOutput, width: u32) {
-    for (i, (g, w)) in got.hits.iter().zip(&want.hits).enumerate() {
-        assert_eq!(
-            hit_bits(g),
-            hit_bits(w),
-            "{what}: pixel ({}, {}): GPU {g:?}, CPU {w:?}",
-            i as u32 % width,
-            i as u32 / width
-        );
-    }
-    assert_eq!(got.hits.len(), want.hits.len());
-    if let Some((i, g, w)) = first_mismatch(&got.triangles_tested, &want.triangles_tested) {
-        panic!("{what}: triangles tested at pixel {i}: GPU {g}, CPU {w}");
+/// The primary ray of pixel `i` (row-major) as the grid tracers shoot it.
+fn pixel_test_ray(camera: &impl Projection, i: usize) -> TestRay {
+    let (x, y) = (i as u32 % camera.width(), i as u32 / camera.width());
+    let dir = camera.pixel_ray(x, y);
+    TestRay {
+        origin: camera.eye(),
+        dir,
+        t_min: NEAR_CLIP / camera.depth_per_unit_t(dir),
+        t_max: f32::INFINITY,
+        cull: CullMode::SingleSidedBackFaces,
     }
 }
 
-/// The BVH's closest hit per pixel (the CPU model is bit-identical to it).
+/// Hits agree (`common::hits`); on a bit-exact adapter also the per-pixel test counts.
+fn assert_same_trace(
+    what: &str,
+    camera: &impl Projection,
+    set: &TriangleSet,
+    got: &TraceOutput,
+    want: &TraceOutput,
+) {
+    assert_hits_agree(
+        what,
+        set,
+        |i| pixel_test_ray(camera, i),
+        &got.hits,
+        &want.hits,
+    );
+    if bit_exact_adapter() {
+        if let Some((i, g, w)) = first_mismatch(&got.triangles_tested, &want.triangles_tested) {
+            panic!("{what}: triangles tested at pixel {i}: GPU {g}, CPU {w}");
+        }
+    }
+}
+
+/// The BVH's closest hit per pixel agrees with `got` (the CPU model is bit-identical to it).
 fn assert_matches_bvh(
     what: &str,
     got: &TraceOutput,
     camera: &PinholeProjection,
     set: &TriangleSet,
 ) {
-    use gridrt::camera_grid::Projection;
     let bvh = Bvh::build(set);
-    let grid_t_min = |dir: Vec3| NEAR_CLIP / camera.depth_per_unit_t(dir);
-    for y in 0..camera.height() {
-        for x in 0..camera.width() {
-            let dir = camera.pixel_ray(x, y);
-            let want = bvh.closest_hit(
-                camera.eye(),
-                dir,
-                grid_t_min(dir),
-                f32::INFINITY,
-                CullMode::SingleSidedBackFaces,
-            );
-            let g = got.hits[(y * camera.width() + x) as usize];
-            assert_eq!(hit_bits(&g), hit_bits(&want), "{what}: pixel ({x}, {y})");
-        }
-    }
+    let want: Vec<RayHit> = (0..got.hits.len())
+        .map(|i| {
+            let ray = pixel_test_ray(camera, i);
+            bvh.closest_hit(ray.origin, ray.dir, ray.t_min, ray.t_max, ray.cull)
+        })
+        .collect();
+    assert_hits_agree(what, set, |i| pixel_test_ray(camera, i), &got.hits, &want);
 }
 
 /// Builds and traces on the GPU and the CPU model; compares hits, and for uniform spacing also
@@ -169,11 +178,21 @@ fn check_scene(
     if params.spacing == SliceSpacing::Geometric {
         // WGSL's `log` need not round like Rust's `ln`, so slices (and test counts) may
         // differ; the hits may not.
-        let bits = |t: &TraceOutput| t.hits.iter().map(hit_bits).collect::<Vec<_>>();
-        assert!(bits(&got) == bits(&want), "{what}: hits differ");
+        assert_hits_agree(
+            what,
+            set,
+            |i| pixel_test_ray(camera, i),
+            &got.hits,
+            &want.hits,
+        );
         return got;
     }
-    assert_same_trace(what, &got, &want, width);
+    assert_same_trace(what, camera, set, &got, &want);
+    if !bit_exact_adapter() {
+        // Footprints are projected with divisions that other adapters round differently,
+        // so the binning's integers are compared only where the floats are the CPU's.
+        return got;
+    }
     let stats = grid.read_stats(gpu).unwrap();
     assert_eq!(stats, cpu.stats(), "{what}: counters");
     {
@@ -446,6 +465,7 @@ fn tiles_per_group_tile_sizes_and_slice_counts_give_identical_hits() {
     for (tile, slices, spacing, k) in configs {
         let what = format!("{tile}x{tile}, {slices} {spacing:?} slices, k={k}");
         let got = check_scene(&what, &cam, &set, params(tile, slices, spacing), k);
+        // One adapter: the configuration may not change a single bit.
         let bits = |t: &TraceOutput| t.hits.iter().map(hit_bits).collect::<Vec<_>>();
         assert!(bits(&got) == bits(&reference), "{what}: hits differ");
         if (tile, slices, spacing) == (8, 16, SliceSpacing::Uniform) {
@@ -481,10 +501,18 @@ fn overflow_grows_and_the_redone_frame_is_the_same_image() {
     .unwrap();
     assert_eq!(gpu_frame(&mut ample, &cam, &set), 0);
     let want = ample.read_trace(gpu).unwrap();
-    assert_same_trace("grown grid", &after_growth, &want, 64);
+    // One adapter, the same inputs: bit-identical however the capacities came about.
+    let bits = |t: &TraceOutput| t.hits.iter().map(hit_bits).collect::<Vec<_>>();
+    assert!(
+        bits(&after_growth) == bits(&want),
+        "grown grid: hits differ"
+    );
+    assert_eq!(after_growth.triangles_tested, want.triangles_tested);
     // The same inputs again: bit-identical, with nothing to grow.
     assert_eq!(gpu_frame(&mut grid, &cam, &set), 0);
-    assert_same_trace("second frame", &grid.read_trace(gpu).unwrap(), &want, 64);
+    let again = grid.read_trace(gpu).unwrap();
+    assert!(bits(&again) == bits(&want), "second frame: hits differ");
+    assert_eq!(again.triangles_tested, want.triangles_tested);
 }
 
 #[test]
@@ -592,7 +620,7 @@ fn brute_force_kernel_matches_the_bvh() {
     let gpu = gpu();
     let set = random_soup(51, 120, 0.4);
     let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 40, 32);
-    let tracer = GpuBruteForce::new(gpu, 40, 32, NEAR_CLIP).unwrap();
+    let tracer = GpuBruteForce::new(gpu, 40, 32, NEAR_CLIP, set.len() as u32).unwrap();
     tracer.set_projection(gpu, &cam.into()).unwrap();
     let triangles = GpuTriangles::upload(gpu, &set).unwrap();
     fill_garbage(tracer.hits(), 5);
@@ -626,7 +654,13 @@ fn one_grid_serves_changing_scenes_and_cameras() {
         gpu_frame(&mut grid, &cam, set);
         let cpu = CameraGrid::build(cam, set, uniform_params()).unwrap();
         let what = format!("frame {frame}");
-        assert_same_trace(&what, &grid.read_trace(gpu).unwrap(), &cpu.trace(), 48);
+        assert_same_trace(
+            &what,
+            &cam,
+            set,
+            &grid.read_trace(gpu).unwrap(),
+            &cpu.trace(),
+        );
     }
 }
 
@@ -683,17 +717,14 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
                 .trace()
                 .hits;
             // WGSL's sin and cos may round differently from Rust's, so ray directions can
-            // differ in the last bits: same triangle and t within 1e-5 relative, except for
-            // rare rays that graze an edge.
-            let close = |g: &RayHit, w: &RayHit| {
-                g.triangle == w.triangle && (!w.is_hit() || (g.t - w.t).abs() <= 1e-5 * w.t)
-            };
-            let differing = got.iter().zip(&want).filter(|(g, w)| !close(g, w)).count();
+            // differ in the last bits, which the tolerances of `common::hits` cover.
+            let rays = |i| pixel_test_ray(&projection, i);
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                if let Err(e) = common::hits::check_hit(&set, &rays(i), g, w) {
+                    panic!("{light} {spacing:?}: ray {i}: {e}");
+                }
+            }
             let hits = got.iter().filter(|h| h.is_hit()).count();
-            assert!(
-                differing * 200 <= got.len(),
-                "{light} {spacing:?}: {differing} rays differ"
-            );
             assert!(hits > min_hits, "{light}: {hits} hits");
         }
     }

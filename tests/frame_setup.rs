@@ -5,7 +5,6 @@ mod common;
 use common::gpu;
 use glam::Vec3;
 use gridrt::frame_setup::{cpu, FrameSetup};
-use gridrt::reference::TriangleTransform;
 use gridrt::scene::{deform_vertices, Scene};
 
 fn close(a: f32, b: f32, tolerance: f32) -> bool {
@@ -60,12 +59,6 @@ fn check_frame(setup: &mut FrameSetup, scene: &Scene, time: f32) {
     let t = geometry.triangles.len();
     let flags: Vec<u32> = gpu.read_buffer(setup.triangle_flags(), t).unwrap();
     assert_eq!(flags, reference.flags, "triangle flags");
-    // The setup shader guards its products against fused multiply-adds, so its transforms
-    // are the CPU's to the bit.
-    let transforms: Vec<TriangleTransform> = gpu.read_buffer(setup.transforms(), t).unwrap();
-    for (i, (g, c)) in transforms.iter().zip(&reference.transforms).enumerate() {
-        assert_eq!(g, c, "triangle {i} transform");
-    }
     let corners: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_vertices(), 3 * t).unwrap();
     for (i, c) in reference.corners.iter().enumerate() {
         for k in 0..3 {
@@ -194,10 +187,11 @@ fn invalid_triangles_are_flagged_and_an_empty_scene_has_infinite_bounds() {
     assert_eq!(flags, vec![0; 4], "no triangle can be hit");
     let (lo, hi) = setup.read_scene_bounds(gpu).unwrap();
     assert_eq!((lo, hi), (Vec3::INFINITY, Vec3::NEG_INFINITY));
-    // Per-triangle bounds cover the corners even of triangles that cannot be hit.
+    // Invalid triangles are written as the all-zero triangle, which no ray hits.
+    let corners: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_vertices(), 12).unwrap();
+    assert!(corners.iter().all(|c| c[..3] == [0.0; 3]), "{corners:?}");
     let bounds: Vec<[f32; 4]> = gpu.read_buffer(setup.triangle_bounds(), 8).unwrap();
-    assert_eq!(&bounds[2][..3], &[0.0, 0.0, 0.0]);
-    assert_eq!(&bounds[3][..3], &[1.0, 1.0, 0.0]);
+    assert!(bounds.iter().all(|b| b[..3] == [0.0; 3]), "{bounds:?}");
 }
 
 #[test]

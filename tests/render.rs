@@ -78,8 +78,9 @@ fn builtin_scene_matches_its_snapshot() {
 
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
+    use common::hits::{check_hit, TestRay};
     use gridrt::camera_grid::Projection;
-    use gridrt::reference::{Bvh, CullMode, TriangleSet};
+    use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
@@ -89,7 +90,7 @@ fn primary_hits_match_the_cpu_reference_tracer() {
         .render(&scene, time)
         .unwrap();
     // The CPU side deforms on the CPU, so corners can differ in the last bit from the GPU's;
-    // hits on either side of a shared edge may then go either way.
+    // hits on either side of a shared edge may then go either way (a tie).
     let triangles = scene.world_triangles(time);
     let geometry = scene.geometry_at(time);
     let double_sided: Vec<bool> = geometry
@@ -107,25 +108,31 @@ fn primary_hits_match_the_cpu_reference_tracer() {
     let camera = scene.frame_inputs(time).camera.with_resolution(size, size);
     let projection = camera.projection().unwrap();
     let near_clip = options(size).grid.near_clip;
-    let mut mismatched = 0;
     for y in 0..size {
         for x in 0..size {
             let i = (y * size + x) as usize;
             let d = projection.pixel_ray(x, y);
-            let t_min = near_clip / projection.depth_per_unit_t(d);
-            let want = bvh.closest_hit(
-                camera.eye,
-                d,
-                t_min,
-                f32::INFINITY,
-                CullMode::SingleSidedBackFaces,
-            );
+            let ray = TestRay {
+                origin: camera.eye,
+                dir: d,
+                t_min: near_clip / projection.depth_per_unit_t(d),
+                t_max: f32::INFINITY,
+                cull: CullMode::SingleSidedBackFaces,
+            };
+            let want = bvh.closest_hit(ray.origin, d, ray.t_min, ray.t_max, ray.cull);
             let (prim, depth) = (frame.aovs.prim[i], frame.aovs.depth[i]);
             if prim != want.triangle {
-                mismatched += 1;
-                continue;
-            }
-            if want.is_hit() {
+                // Another triangle only as a tie verified in f64 (`common::hits`).
+                let got = RayHit {
+                    t: depth,
+                    triangle: prim,
+                    u: 0.0,
+                    v: 0.0,
+                };
+                if let Err(e) = check_hit(&set, &ray, &got, &want) {
+                    panic!("pixel {x},{y}: {e}");
+                }
+            } else if want.is_hit() {
                 assert!(
                     (depth - want.t).abs() <= 1e-4 * want.t,
                     "pixel {x},{y}: t {depth} vs CPU {}",
@@ -134,11 +141,6 @@ fn primary_hits_match_the_cpu_reference_tracer() {
             }
         }
     }
-    assert!(
-        mismatched <= (size * size / 100) as usize,
-        "{mismatched} of {} pixels hit another triangle than the CPU reference",
-        size * size
-    );
 }
 
 fn gridrt() -> Command {

@@ -30,3 +30,9 @@ fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
 fn plane3(row: vec4<f32>, p: vec3<f32>) -> f32 {
     return mul(row.x, p.x) + mul(row.y, p.y) + mul(row.z, p.z) + row.w;
 }
+
+// `x` itself, through the same guard: an intermediate no optimiser may fold into its
+// neighbours (Dekker's splitting relies on `c - (c - a)` being evaluated as written).
+fn exact(x: f32) -> f32 {
+    return bitcast<f32>(bitcast<u32>(x) | contraction_guard);
+}

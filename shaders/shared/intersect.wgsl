@@ -1,13 +1,9 @@
-// Woop's unit-triangle ray test, operation for operation as `reference::intersect` (see its
-// module docs): sums written out left to right, never the `dot` builtin, so CPU and GPU give
-// the same bits.
+// The watertight ray-triangle test of Woop, Benthin & Wald (JCGT 2013), operation for
+// operation as `reference::intersect` (see its module docs for the algorithm and why it is
+// watertight): products guarded against contraction, sums written out left to right, so CPU
+// and GPU give the same bits where division is correctly rounded.
 
 #import "shared/exact_math.wgsl"
-
-// Rows of the inverse affine map of a triangle (`reference::TriangleTransform`).
-struct TriangleTransform {
-    rows: array<vec4<f32>, 3>,
-}
 
 // One traced ray (`reference::RayHit`): miss = (+inf, 0xffffffff, 0, 0).
 struct RayHit {
@@ -27,37 +23,113 @@ const NO_TRIANGLE: u32 = 0xffffffffu;
 const TRIANGLE_DOUBLE_SIDED: u32 = 1u;
 const TRIANGLE_VALID: u32 = 2u;
 
+const F32_MAX: f32 = 3.40282347e38;
+
 fn ray_miss() -> RayHit {
     return RayHit(f32_infinity(), NO_TRIANGLE, 0.0, 0.0);
 }
 
-// (t, u, v) in xyz and 1.0 in w for a hit, w = 0.0 for a miss.
+// The per-ray part of the test (`reference::WatertightRay`).
+struct WatertightRay {
+    origin: vec3<f32>,
+    // kx, ky, kz.
+    axes: vec3<u32>,
+    // sx, sy, sz.
+    shear: vec3<f32>,
+}
+
+fn watertight_ray(o: vec3<f32>, d: vec3<f32>) -> WatertightRay {
+    let a = abs(d);
+    var kz = 2u;
+    if a.x > a.y && a.x > a.z {
+        kz = 0u;
+    } else if a.y > a.z {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kx + 1u) % 3u;
+    if d[kz] < 0.0 {
+        let swap = kx;
+        kx = ky;
+        ky = swap;
+    }
+    return WatertightRay(o, vec3<u32>(kx, ky, kz), vec3<f32>(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]));
+}
+
+// Veltkamp's split of `a` into halves whose products are exact; the inner difference is
+// guarded so no optimiser can fold `c - (c - a)` into `a`.
+fn split_high(a: f32) -> f32 {
+    let c = mul(4097.0, a);
+    return c - exact(c - a);
+}
+
+// `a * b - p` exactly for the f32 product `p = a * b` (Dekker, no fused multiply-add).
+fn product_error(a: f32, b: f32, p: f32) -> f32 {
+    let ah = split_high(a);
+    let al = a - ah;
+    let bh = split_high(b);
+    let bl = b - bh;
+    return ((mul(ah, bh) - p) + mul(ah, bl) + mul(al, bh)) + mul(al, bl);
+}
+
+// `a * b - c * d`, or when that rounds to exactly 0, the difference of the products'
+// rounding errors (the exact sign).
+fn edge_function(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let p = mul(a, b);
+    let q = mul(c, d);
+    let e = p - q;
+    if e != 0.0 {
+        return e;
+    }
+    return product_error(a, b, p) - product_error(c, d, q);
+}
+
+// (t, u, v) in xyz and 1.0 in w for a hit with t_min < t < t_max, w = 0.0 for a miss.
+// Corners are world space; a triangle whose corners are all zero (how triangle setup writes
+// invalid ones) is never hit.
 fn intersect_triangle(
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-    o: vec3<f32>,
-    d: vec3<f32>,
+    ray: WatertightRay,
+    p0: vec3<f32>,
+    p1: vec3<f32>,
+    p2: vec3<f32>,
     t_min: f32,
     t_max: f32,
     cull_back_face: bool,
 ) -> vec4<f32> {
-    let dz = dot3(r2.xyz, d);
-    if dz == 0.0 || (cull_back_face && dz > 0.0) {
+    let kx = ray.axes.x;
+    let ky = ray.axes.y;
+    let kz = ray.axes.z;
+    let s = ray.shear;
+    let a = p0 - ray.origin;
+    let b = p1 - ray.origin;
+    let c = p2 - ray.origin;
+    let ax = a[kx] - mul(s.x, a[kz]);
+    let ay = a[ky] - mul(s.y, a[kz]);
+    let bx = b[kx] - mul(s.x, b[kz]);
+    let by = b[ky] - mul(s.y, b[kz]);
+    let cx = c[kx] - mul(s.x, c[kz]);
+    let cy = c[ky] - mul(s.y, c[kz]);
+    let u = edge_function(cx, by, cy, bx);
+    let v = edge_function(ax, cy, ay, cx);
+    let w = edge_function(bx, ay, by, ax);
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
         return vec4<f32>(0.0);
     }
-    let oz = plane3(r2, o);
-    let t = -oz / dz;
+    let det = u + v + w;
+    if det == 0.0 || (cull_back_face && det < 0.0) {
+        return vec4<f32>(0.0);
+    }
+    let az = mul(s.z, a[kz]);
+    let bz = mul(s.z, b[kz]);
+    let cz = mul(s.z, c[kz]);
+    let tz = mul(u, az) + mul(v, bz) + mul(w, cz);
+    let inv_det = 1.0 / det;
+    let t = mul(tz, inv_det);
     // Conjunctions fail for NaN, as the CPU's negated forms do.
     if !(t > t_min && t < t_max) {
         return vec4<f32>(0.0);
     }
-    let u = plane3(r0, o) + mul(t, dot3(r0.xyz, d));
-    let v = plane3(r1, o) + mul(t, dot3(r1.xyz, d));
-    if !(u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
-        return vec4<f32>(0.0);
-    }
-    return vec4<f32>(t, u, v, 1.0);
+    return vec4<f32>(t, mul(v, inv_det), mul(w, inv_det), 1.0);
 }
 
 // The shared hit rule: smaller t wins, equal t goes to the smaller triangle id.
@@ -67,44 +139,9 @@ fn offer_hit(best: ptr<function, RayHit>, triangle: u32, hit: vec4<f32>) {
     }
 }
 
-const F32_MAX: f32 = 3.40282347e38;
-
-fn never_hit() -> TriangleTransform {
-    return TriangleTransform(array<vec4<f32>, 3>(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0)));
-}
-
-fn finite_row(row: vec4<f32>) -> bool {
-    return all(abs(row) <= vec4<f32>(F32_MAX));
-}
-
-// `TriangleTransform::new`: the inverse of [e1 e2 n | v0], rows (e2 x n)/det, (n x e1)/det
-// and n/det with det = n.n, each with w = -row.v0; all zero (never hit) for zero-area,
-// non-finite or overflowing triangles.
-fn triangle_transform(v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>) -> TriangleTransform {
-    let e1 = v1 - v0;
-    let e2 = v2 - v0;
-    let n = cross3(e1, e2);
+// `reference::triangle_is_valid`: finite, non-degenerate corners.
+fn triangle_is_valid(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> bool {
+    let n = cross3(p1 - p0, p2 - p0);
     let det = dot3(n, n);
-    if !(det > 0.0 && det <= F32_MAX) {
-        return never_hit();
-    }
-    let inv_det = 1.0 / det;
-    let r0 = mul3(cross3(e2, n), inv_det);
-    let r1 = mul3(cross3(n, e1), inv_det);
-    let r2 = mul3(n, inv_det);
-    let rows = array<vec4<f32>, 3>(
-        vec4<f32>(r0, -dot3(r0, v0)),
-        vec4<f32>(r1, -dot3(r1, v0)),
-        vec4<f32>(r2, -dot3(r2, v0)),
-    );
-    if !(finite_row(rows[0]) && finite_row(rows[1]) && finite_row(rows[2])) {
-        return never_hit();
-    }
-    return TriangleTransform(rows);
-}
-
-// Not the all-zero transform (`TriangleTransform::is_hittable`).
-fn triangle_is_hittable(t: TriangleTransform) -> bool {
-    let zero = vec4<f32>(0.0);
-    return any(t.rows[0] != zero) || any(t.rows[1] != zero) || any(t.rows[2] != zero);
+    return det > 0.0 && det <= F32_MAX;
 }

@@ -34,7 +34,7 @@ use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 use crate::primitives::{RadixSort, Scan};
-use crate::reference::{RayHit, TriangleSet, TriangleTransform};
+use crate::reference::{RayHit, TriangleSet};
 
 /// `triangle_flags` bit: the triangle may be hit from behind.
 pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
@@ -189,10 +189,9 @@ impl From<PinholeProjection> for GpuProjection {
 /// The triangle buffers a frame is built from (the triangle-setup pass produces them).
 #[derive(Clone, Copy, Debug)]
 pub struct GridInputs<'a> {
-    /// `array<vec4<f32>>`: 3 world-space vertices per triangle, `w` ignored.
+    /// `array<vec4<f32>>`: 3 world-space corners per triangle, `w` ignored, all zero for
+    /// a triangle that is not valid (as [`TriangleSet::tested_corners`]).
     pub vertices: &'a wgpu::Buffer,
-    /// `array<TriangleTransform>` (48 bytes each), as [`TriangleSet::transforms`].
-    pub transforms: &'a wgpu::Buffer,
     /// `array<u32>`: [`TRIANGLE_DOUBLE_SIDED`] | [`TRIANGLE_VALID`] bits per triangle.
     pub triangle_flags: &'a wgpu::Buffer,
     /// Word 0: the number of triangles.
@@ -203,8 +202,6 @@ pub struct GridInputs<'a> {
 pub struct GpuTriangles {
     /// See [`GridInputs::vertices`].
     pub vertices: wgpu::Buffer,
-    /// See [`GridInputs::transforms`].
-    pub transforms: wgpu::Buffer,
     /// See [`GridInputs::triangle_flags`].
     pub triangle_flags: wgpu::Buffer,
     /// See [`GridInputs::triangle_count`].
@@ -212,19 +209,16 @@ pub struct GpuTriangles {
 }
 
 impl GpuTriangles {
-    /// Uploads the vertices, transforms and flags of `set`.
+    /// Uploads the tested corners and the flags of `set`.
     pub fn upload(gpu: &Gpu, set: &TriangleSet) -> GpuResult<Self> {
         let none = wgpu::BufferUsages::empty();
         // A binding must hold at least one element, even for an empty set.
         let mut vertices: Vec<[f32; 4]> = set
-            .vertices()
-            .iter()
+            .tested_corners()
             .flat_map(|tri| tri.map(|v| v.extend(0.0).to_array()))
             .collect();
-        let mut transforms = set.transforms().to_vec();
         if set.is_empty() {
             vertices.resize(3, [0.0; 4]);
-            transforms.push(TriangleTransform::NEVER_HIT);
         }
         let flags: Vec<u32> = (0..set.len())
             .map(|i| {
@@ -243,7 +237,6 @@ impl GpuTriangles {
             .collect();
         Ok(GpuTriangles {
             vertices: gpu.upload("triangle vertices", &vertices, none)?,
-            transforms: gpu.upload("triangle transforms", &transforms, none)?,
             triangle_flags: gpu.upload("triangle flags", &flags, none)?,
             triangle_count: gpu.upload("triangle count", &[set.len() as u32], none)?,
         })
@@ -253,7 +246,6 @@ impl GpuTriangles {
     pub fn inputs(&self) -> GridInputs<'_> {
         GridInputs {
             vertices: &self.vertices,
-            transforms: &self.transforms,
             triangle_flags: &self.triangle_flags,
             triangle_count: &self.triangle_count,
         }
@@ -373,7 +365,7 @@ struct Kernels {
 
 /// Bind groups of one set of input buffers.
 struct FrameBindings {
-    inputs: [wgpu::Buffer; 4],
+    inputs: [wgpu::Buffer; 3],
     begin_frame: wgpu::BindGroup,
     bin_triangles: wgpu::BindGroup,
     finish_depth_extent: wgpu::BindGroup,
@@ -549,7 +541,6 @@ impl GpuCameraGrid {
     fn bindings(&mut self, gpu: &Gpu, inputs: GridInputs<'_>) -> GpuResult<&FrameBindings> {
         let key = [
             inputs.vertices.clone(),
-            inputs.transforms.clone(),
             inputs.triangle_flags.clone(),
             inputs.triangle_count.clone(),
         ];
@@ -563,7 +554,7 @@ impl GpuCameraGrid {
         &self,
         gpu: &Gpu,
         inputs: GridInputs<'_>,
-        key: [wgpu::Buffer; 4],
+        key: [wgpu::Buffer; 3],
     ) -> GpuResult<FrameBindings> {
         let k = &self.kernels;
         let t = &self.triangle_stage;
@@ -669,7 +660,7 @@ impl GpuCameraGrid {
                     ("slice_bounds", &self.slice_bounds),
                     ("cell_ranges", &self.cell_ranges),
                     ("pair_triangles", &p.triangles),
-                    ("transforms", inputs.transforms),
+                    ("triangle_vertices", inputs.vertices),
                     ("triangle_flags", inputs.triangle_flags),
                     ("hits", &self.hits),
                     ("triangles_tested", &self.triangles_tested),
@@ -893,12 +884,12 @@ fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
 }
 
 crate::gpu_struct! {
-    /// Parameters of `shaders/brute_force_trace.wgsl`.
+    /// Parameters of `shaders/brute_force_trace.wgsl`: one per dispatched triangle range.
     pub struct BruteForceParams {
         pub near_clip: f32,
         pub contraction_guard: u32,
-        pub _pad0: u32,
-        pub _pad1: u32,
+        pub first_triangle: u32,
+        pub end_triangle: u32,
     }
 }
 
@@ -910,7 +901,8 @@ pub struct GpuBruteForce {
     height: u32,
     kernel: Kernel,
     camera: wgpu::Buffer,
-    params: wgpu::Buffer,
+    /// One uniform per range of [`GpuBruteForce::RANGE`] triangles.
+    ranges: Vec<wgpu::Buffer>,
     hits: wgpu::Buffer,
 }
 
@@ -918,21 +910,39 @@ pub struct GpuBruteForce {
 const BRUTE_FORCE_GROUP: u32 = 64;
 
 impl GpuBruteForce {
-    /// A tracer for `width x height` pixel rays starting at `near_clip` depth.
-    pub fn new(gpu: &Gpu, width: u32, height: u32, near_clip: f32) -> GpuResult<Self> {
+    /// Triangles one dispatch tests: each invocation loops about `RANGE * 65 / 64` times,
+    /// well inside lavapipe's 65535 iterations per invocation.
+    pub const RANGE: u32 = 16384;
+
+    /// A tracer for `width x height` pixel rays starting at `near_clip` depth, over sets of
+    /// at most `max_triangles` triangles (more are not tested).
+    pub fn new(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        near_clip: f32,
+        max_triangles: u32,
+    ) -> GpuResult<Self> {
         let pixels = u64::from(width) * u64::from(height);
+        let ranges = (0..max_triangles.div_ceil(Self::RANGE).max(1))
+            .map(|i| {
+                gpu.uniform(
+                    "brute force range",
+                    &BruteForceParams {
+                        near_clip,
+                        contraction_guard: 0,
+                        first_triangle: i * Self::RANGE,
+                        end_triangle: (i * Self::RANGE).saturating_add(Self::RANGE),
+                    },
+                )
+            })
+            .collect();
         Ok(GpuBruteForce {
             width,
             height,
             kernel: Kernel::new(gpu, "brute_force_trace.wgsl", "trace_all", &[])?,
             camera: gpu.uniform("brute force camera", &GpuCamera::default()),
-            params: gpu.uniform(
-                "brute force params",
-                &BruteForceParams {
-                    near_clip,
-                    ..Default::default()
-                },
-            ),
+            ranges,
             hits: gpu.storage_buffer(
                 "brute force hits",
                 16 * pixels,
@@ -956,27 +966,30 @@ impl GpuBruteForce {
         Ok(())
     }
 
-    /// Records the trace of every pixel against every triangle of `inputs`.
+    /// Records the trace of every pixel against every triangle of `inputs`, one dispatch
+    /// per range of triangles (each keeps the best hit of the ones before).
     pub fn record(
         &self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
-        let group = self.kernel.bind(
-            gpu,
-            &[
-                ("camera", &self.camera),
-                ("params", &self.params),
-                ("triangle_count", inputs.triangle_count),
-                ("transforms", inputs.transforms),
-                ("triangle_flags", inputs.triangle_flags),
-                ("hits", &self.hits),
-            ],
-        )?;
         let pixels = self.width * self.height;
-        self.kernel
-            .dispatch(pass, &group, pixels.div_ceil(BRUTE_FORCE_GROUP));
+        for range in &self.ranges {
+            let group = self.kernel.bind(
+                gpu,
+                &[
+                    ("camera", &self.camera),
+                    ("params", range),
+                    ("triangle_count", inputs.triangle_count),
+                    ("triangle_vertices", inputs.vertices),
+                    ("triangle_flags", inputs.triangle_flags),
+                    ("hits", &self.hits),
+                ],
+            )?;
+            self.kernel
+                .dispatch(pass, &group, pixels.div_ceil(BRUTE_FORCE_GROUP));
+        }
         Ok(())
     }
 

@@ -45,7 +45,7 @@ pub use projection::{
 pub use stages::{CellPair, CellRange, CellSpan, GridDims};
 
 use crate::reference::intersect::{cross3, dot3};
-use crate::reference::{CullMode, RayHit, TriangleSet};
+use crate::reference::{CullMode, RayHit, TriangleSet, WatertightRay};
 
 /// Extra screen padding in pixels, absolute part.
 const PIXEL_PAD: f32 = 0.01;
@@ -351,6 +351,7 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
                 for y in tile_y * tile..(tile_y + 1).saturating_mul(tile).min(height) {
                     for x in tile_x * tile..(tile_x + 1).saturating_mul(tile).min(width) {
                         let dir = self.projection.pixel_ray(x, y);
+                        let ray = WatertightRay::new(eye, dir);
                         let depth_per_t = self.projection.depth_per_unit_t(dir);
                         let t_min = self.ray_t_min(dir);
                         let mut best = RayHit::MISS;
@@ -360,10 +361,9 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
                                 self.ranges[self.dims.cell_key(tile_x, tile_y, slice) as usize];
                             for pair in &self.pairs[range.start as usize..range.end as usize] {
                                 tested += 1;
-                                let hit = self.triangles.intersect(
+                                let hit = self.triangles.intersect_ray(
                                     pair.triangle,
-                                    eye,
-                                    dir,
+                                    &ray,
                                     t_min,
                                     f32::INFINITY,
                                     CullMode::SingleSidedBackFaces,

@@ -1,6 +1,6 @@
 //! Closest-hit and any-hit queries that test every triangle: slow, but obviously right.
 
-use super::{CullMode, RayHit, TriangleSet};
+use super::{CullMode, RayHit, TriangleSet, WatertightRay};
 use glam::Vec3;
 
 /// Closest hit of `o + t·d`, `t_min < t < t_max`, over every triangle, under the hit rule.
@@ -13,8 +13,9 @@ pub fn closest_hit(
     cull: CullMode,
 ) -> RayHit {
     let mut best = RayHit::MISS;
+    let ray = WatertightRay::new(o, d);
     for id in 0..triangles.len() as u32 {
-        if let Some(hit) = triangles.intersect(id, o, d, t_min, t_max, cull) {
+        if let Some(hit) = triangles.intersect_ray(id, &ray, t_min, t_max, cull) {
             best.offer(id, hit);
         }
     }
@@ -23,9 +24,10 @@ pub fn closest_hit(
 
 /// Whether any triangle is hit with `t_min < t < t_max`, from either side (shadow rays).
 pub fn any_hit(triangles: &TriangleSet, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
+    let ray = WatertightRay::new(o, d);
     (0..triangles.len() as u32).any(|id| {
         triangles
-            .intersect(id, o, d, t_min, t_max, CullMode::None)
+            .intersect_ray(id, &ray, t_min, t_max, CullMode::None)
             .is_some()
     })
 }

@@ -5,7 +5,7 @@
 //! reach. The box test is widened slightly so that rounding in the slab test
 //! does not skip a triangle the triangle test accepts.
 
-use super::{CullMode, RayHit, TriangleSet};
+use super::{CullMode, RayHit, TriangleSet, WatertightRay};
 use glam::Vec3;
 
 /// SAH bins per axis.
@@ -171,8 +171,9 @@ impl<'a> Bvh<'a> {
     /// Closest hit of `o + t·d` with `t_min < t < t_max` under `cull` and the hit rule.
     pub fn closest_hit(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32, cull: CullMode) -> RayHit {
         let mut best = RayHit::MISS;
+        let ray = WatertightRay::new(o, d);
         self.traverse(o, d, t_min, t_max, |id| {
-            if let Some(hit) = self.triangles.intersect(id, o, d, t_min, t_max, cull) {
+            if let Some(hit) = self.triangles.intersect_ray(id, &ray, t_min, t_max, cull) {
                 best.offer(id, hit);
             }
             // Boxes entered at exactly best.t are still visited (the box test
@@ -185,10 +186,11 @@ impl<'a> Bvh<'a> {
     /// Whether anything is hit with `t_min < t < t_max`, from either side (shadow rays).
     pub fn any_hit(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
         let mut found = false;
+        let ray = WatertightRay::new(o, d);
         self.traverse(o, d, t_min, t_max, |id| {
             found = self
                 .triangles
-                .intersect(id, o, d, t_min, t_max, CullMode::None)
+                .intersect_ray(id, &ray, t_min, t_max, CullMode::None)
                 .is_some();
             (found, t_max)
         });

@@ -1,39 +1,40 @@
-//! The ray-triangle test the GPU tracer mirrors operation for operation.
+//! The ray-triangle test every tracer uses, CPU and GPU alike, operation for operation.
 //!
-//! Woop's unit-triangle test, as used by Guntury & Narayanan: every triangle
-//! stores the inverse of the affine map `M = [e1 e2 n | v0]` that takes the unit
-//! triangle `(u, v, w)` to world space. Transforming a ray by `M^-1` turns the
-//! test into "where does the ray cross the plane w = 0, and is that point inside
-//! u >= 0, v >= 0, u + v <= 1".
+//! The watertight test of Woop, Benthin & Wald (*Watertight Ray/Triangle Intersection*,
+//! JCGT 2013). Per ray: the axis `kz` where the direction is largest, the other two `kx`,
+//! `ky` (swapped when `d[kz] < 0`, which keeps the winding), and a shear that maps the ray to
+//! the +z axis. Per triangle: the corners relative to the origin, sheared, projected to the
+//! xy plane, and three 2D edge functions `U, V, W` (the signed areas that the origin makes
+//! with each edge). The origin lies inside exactly when they share a sign; the hit distance
+//! is their weighted depth over their sum.
 //!
-//! All arithmetic is f32 and written out component by component
-//! (`dot3`, `cross3`, `plane3`) in a fixed evaluation order, so the WGSL port
-//! can be written line by line and produce the same bits (as long as the shader
-//! compiler does not contract `a * b + c` into a fused multiply-add).
+//! Why watertight: a vertex is transformed the same way in every triangle that shares it, and
+//! an edge function of a shared edge is computed from the same two projected vertices with
+//! the operands swapped, so neighbours get exactly negated values: a ray can leave one
+//! triangle through an edge only into its neighbour, and a ray exactly on the edge (both
+//! values zero) hits both. When a float edge function is exactly 0 its sign is decided from
+//! the rounding errors of its two products (Dekker's two-product, no fused multiply-add
+//! needed), which gives the exact sign as the paper's double-precision fallback does.
 //!
-//! The WGSL port, line for line (`dot3` is written out as
-//! `a.x*b.x + a.y*b.y + a.z*b.z`, never the `dot` builtin, whose summation
-//! order is unspecified):
+//! All arithmetic is f32 in a fixed evaluation order, so `shaders/shared/intersect.wgsl`
+//! (written line by line after this file, with products guarded against contraction)
+//! produces the same bits on adapters with correctly rounded division (lavapipe).
 //!
 //! ```text
-//! // setup, per triangle
-//! e1 = v1 - v0;  e2 = v2 - v0;  n = cross3(e1, e2);  det = dot3(n, n);
-//! if !(det > 0 && det <= F32_MAX) { rows = 0 }  else {
-//!   inv = 1.0 / det;
-//!   r0 = cross3(e2, n) * inv;  r1 = cross3(n, e1) * inv;  r2 = n * inv;
-//!   rows[i] = vec4(ri, -dot3(ri, v0));
-//!   if any(!(abs(rows[i]) <= F32_MAX)) { rows = 0 }
-//! }
-//! // test, per ray
-//! dz = r2.x*d.x + r2.y*d.y + r2.z*d.z;
-//! if dz == 0 || (cull_back_face && dz > 0) { miss }
-//! oz = r2.x*o.x + r2.y*o.y + r2.z*o.z + r2.w;
-//! t = -oz / dz;
-//! if !(t > t_min && t < t_max) { miss }
-//! u = (r0.x*o.x + r0.y*o.y + r0.z*o.z + r0.w) + t * (r0.x*d.x + r0.y*d.y + r0.z*d.z);
-//! v = (r1.x*o.x + r1.y*o.y + r1.z*o.z + r1.w) + t * (r1.x*d.x + r1.y*d.y + r1.z*d.z);
-//! if !(u >= 0 && v >= 0 && u + v <= 1) { miss }
-//! hit (t, u, v)
+//! // per ray
+//! kz = argmax |d| (x over y over z on ties: x if |dx| > |dy| and |dx| > |dz|, else y if |dy| > |dz|, else z)
+//! kx = (kz + 1) % 3;  ky = (kx + 1) % 3;  if d[kz] < 0 { swap(kx, ky) }
+//! sx = d[kx] / d[kz];  sy = d[ky] / d[kz];  sz = 1 / d[kz]
+//! // per triangle (p0, p1, p2)
+//! a = p0 - o;  b = p1 - o;  c = p2 - o
+//! ax = a[kx] - sx * a[kz];  ay = a[ky] - sy * a[kz]   (same for b, c)
+//! u = cx * by - cy * bx;  v = ax * cy - ay * cx;  w = bx * ay - by * ax
+//! (an edge function that is exactly 0: recomputed as err(first product) - err(second))
+//! if (u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0) { miss }
+//! det = (u + v) + w;  if det == 0 || (cull_back_face && det < 0) { miss }
+//! tz = (u * (sz * a[kz]) + v * (sz * b[kz])) + w * (sz * c[kz])
+//! inv = 1 / det;  t = tz * inv;  if !(t > t_min && t < t_max) { miss }
+//! hit (t, v * inv, w * inv)
 //! ```
 
 use bytemuck::{Pod, Zeroable};
@@ -55,132 +56,147 @@ pub(crate) fn cross3(a: Vec3, b: Vec3) -> Vec3 {
     )
 }
 
-/// Evaluates the affine row `row.xyz·p + row.w`, summing left to right.
-#[inline]
-fn plane3(row: [f32; 4], p: Vec3) -> f32 {
-    row[0] * p.x + row[1] * p.y + row[2] * p.z + row[3]
-}
-
-/// Linear part `row.xyz·d` of an affine row (used for directions).
-#[inline]
-fn linear3(row: [f32; 4], d: Vec3) -> f32 {
-    row[0] * d.x + row[1] * d.y + row[2] * d.z
-}
-
-/// Per-triangle precomputed inverse affine transform (Woop's unit-triangle test).
-///
-/// `rows[i].xyz` is row `i` of `[e1 e2 n]^-1` and `rows[i].w = -rows[i].xyz·v0`,
-/// so `rows * (p, 1)` gives the unit-triangle coordinates `(u, v, w)` of a world
-/// point `p`. Degenerate (zero-area) or non-finite triangles get the all-zero
-/// transform, which no ray can hit (its `dz` is always 0).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct TriangleTransform {
-    /// The three rows of `M^-1`, each `[x, y, z, -row·v0]`.
-    pub rows: [[f32; 4]; 3],
+/// Whether the triangle can be hit: finite corners and a cross product whose squared length
+/// is a positive finite f32 (`triangle_is_valid` in WGSL). Others are never hit and are left
+/// out of every acceleration structure.
+pub fn triangle_is_valid(p0: Vec3, p1: Vec3, p2: Vec3) -> bool {
+    let n = cross3(p1 - p0, p2 - p0);
+    let det = dot3(n, n);
+    // Written as comparisons (WGSL has no isFinite): NaN fails both.
+    det > 0.0 && det <= f32::MAX
 }
 
 /// A ray-triangle intersection: ray parameter and barycentric coordinates.
 ///
-/// The hit point is `o + t·d = v0 + u·e1 + v·e2`.
+/// The hit point is `o + t·d = (1 - u - v)·p0 + u·p1 + v·p2`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     /// Ray parameter of the hit, in units of the ray direction's length.
     pub t: f32,
-    /// Barycentric weight of `v1`.
+    /// Barycentric weight of `p1`.
     pub u: f32,
-    /// Barycentric weight of `v2`.
+    /// Barycentric weight of `p2`.
     pub v: f32,
 }
 
-impl TriangleTransform {
-    /// The transform no ray ever hits, used for degenerate or invalid triangles.
-    pub const NEVER_HIT: TriangleTransform = TriangleTransform {
-        rows: [[0.0; 4]; 3],
-    };
+/// A ray prepared for the watertight test (the per-ray part, computed once).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WatertightRay {
+    /// The ray origin.
+    pub origin: Vec3,
+    /// `kx, ky, kz`: the permuted axes, `kz` the dominant one of the direction.
+    pub axes: [usize; 3],
+    /// `sx, sy, sz`: the shear that maps the direction to +z.
+    pub shear: Vec3,
+}
 
-    /// Precomputes the inverse transform of triangle `(v0, v1, v2)`.
-    ///
-    /// The inverse is formed from cross products: for `M = [e1 e2 n]`,
-    /// `det M = n·n` and the rows of `M^-1` are `(e2×n)/det`, `(n×e1)/det` and
-    /// `n/det`. Returns [`TriangleTransform::NEVER_HIT`] for zero-area or
-    /// non-finite triangles (and when the inverse overflows).
-    pub fn new(v0: Vec3, v1: Vec3, v2: Vec3) -> TriangleTransform {
-        let e1 = v1 - v0;
-        let e2 = v2 - v0;
-        let n = cross3(e1, e2);
-        let det = dot3(n, n);
-        // Written as comparisons (WGSL has no isFinite): NaN fails both, and an
-        // infinite det would make the rows 0 or NaN.
-        if !(det > 0.0 && det <= f32::MAX) {
-            return TriangleTransform::NEVER_HIT;
-        }
-        let inv_det = 1.0 / det;
-        let row0 = cross3(e2, n) * inv_det;
-        let row1 = cross3(n, e1) * inv_det;
-        let row2 = n * inv_det;
-        let transform = TriangleTransform {
-            rows: [
-                [row0.x, row0.y, row0.z, -dot3(row0, v0)],
-                [row1.x, row1.y, row1.z, -dot3(row1, v0)],
-                [row2.x, row2.y, row2.z, -dot3(row2, v0)],
-            ],
-        };
-        if transform.rows.iter().flatten().all(|c| c.abs() <= f32::MAX) {
-            transform
+impl WatertightRay {
+    /// Prepares the ray `o + t·d`. A zero or NaN direction gives a ray that hits nothing.
+    pub fn new(o: Vec3, d: Vec3) -> WatertightRay {
+        let a = d.abs();
+        let kz = if a.x > a.y && a.x > a.z {
+            0
+        } else if a.y > a.z {
+            1
         } else {
-            TriangleTransform::NEVER_HIT
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
         }
-    }
-
-    /// Whether some ray can hit this triangle (it is not [`TriangleTransform::NEVER_HIT`]).
-    pub fn is_hittable(&self) -> bool {
-        *self != TriangleTransform::NEVER_HIT
-    }
-
-    /// Intersects the ray `o + t·d` with the triangle, accepting `t_min < t < t_max`.
-    ///
-    /// Points on edges and vertices count as inside (`u >= 0, v >= 0, u + v <= 1`).
-    pub fn intersect(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
-        self.intersect_facing(o, d, t_min, t_max, false)
-    }
-
-    /// Like [`TriangleTransform::intersect`], optionally rejecting back faces.
-    ///
-    /// `dz = n·d / |n|²` has the sign of `n·d`, so the ray sees the front face
-    /// (`dot(n, d) < 0`, vertices counter-clockwise as seen by the ray) exactly
-    /// when `dz < 0`. With `cull_back_face` a hit also needs `dz < 0`.
-    pub fn intersect_facing(
-        &self,
-        o: Vec3,
-        d: Vec3,
-        t_min: f32,
-        t_max: f32,
-        cull_back_face: bool,
-    ) -> Option<Hit> {
-        let [r0, r1, r2] = self.rows;
-        let dz = linear3(r2, d);
-        // dz == 0: ray parallel to the plane, or the never-hit transform. A NaN
-        // dz (NaN ray) passes here but makes t NaN, which the range test rejects.
-        if dz == 0.0 || (cull_back_face && dz > 0.0) {
-            return None;
+        WatertightRay {
+            origin: o,
+            axes: [kx, ky, kz],
+            shear: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
         }
-        let oz = plane3(r2, o);
-        let t = -oz / dz;
-        // Written negated so NaN t is rejected too.
-        if !(t > t_min && t < t_max) {
-            return None;
-        }
-        let u = plane3(r0, o) + t * linear3(r0, d);
-        let v = plane3(r1, o) + t * linear3(r1, d);
-        // Negated conjunction so NaN barycentrics (overflow) are rejected too.
-        if !(u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
-            return None;
-        }
-        Some(Hit { t, u, v })
     }
 }
 
+/// The high and low halves of `a` (Veltkamp's split: `a = hi + lo`, each with at most 12
+/// significant bits, so products of halves are exact in f32).
+#[inline]
+fn split(a: f32) -> (f32, f32) {
+    let c = 4097.0 * a;
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
+/// The rounding error of the f32 product `p = a * b`: `a * b - p` exactly (Dekker), barring
+/// overflow and underflow.
+#[inline]
+fn product_error(a: f32, b: f32, p: f32) -> f32 {
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    ((ah * bh - p) + ah * bl + al * bh) + al * bl
+}
+
+/// `a * b - c * d` with the products rounded; when that is exactly 0 (the products are equal
+/// as floats), the difference of their rounding errors, which has the sign of the exact value.
+#[inline]
+fn edge_function(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let p = a * b;
+    let q = c * d;
+    let e = p - q;
+    if e != 0.0 {
+        return e;
+    }
+    product_error(a, b, p) - product_error(c, d, q)
+}
+
+/// Intersects `ray` with the triangle `(p0, p1, p2)`, accepting `t_min < t < t_max`.
+///
+/// Points on edges and vertices count as inside. The front face is the one whose corners
+/// the ray sees counter-clockwise (`dot(cross(p1 - p0, p2 - p0), d) < 0`); with
+/// `cull_back_face` only front faces are hit. Degenerate triangles (all edge functions
+/// zero) are never hit.
+pub fn intersect_triangle(
+    ray: &WatertightRay,
+    [p0, p1, p2]: [Vec3; 3],
+    t_min: f32,
+    t_max: f32,
+    cull_back_face: bool,
+) -> Option<Hit> {
+    let [kx, ky, kz] = ray.axes;
+    let s = ray.shear;
+    let a = p0 - ray.origin;
+    let b = p1 - ray.origin;
+    let c = p2 - ray.origin;
+    let ax = a[kx] - s.x * a[kz];
+    let ay = a[ky] - s.y * a[kz];
+    let bx = b[kx] - s.x * b[kz];
+    let by = b[ky] - s.y * b[kz];
+    let cx = c[kx] - s.x * c[kz];
+    let cy = c[ky] - s.y * c[kz];
+    let u = edge_function(cx, by, cy, bx);
+    let v = edge_function(ax, cy, ay, cx);
+    let w = edge_function(bx, ay, by, ax);
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    // det == 0: the ray is parallel to the plane or the triangle is degenerate. A NaN det
+    // passes here but makes t NaN, which the range test rejects.
+    if det == 0.0 || (cull_back_face && det < 0.0) {
+        return None;
+    }
+    let az = s.z * a[kz];
+    let bz = s.z * b[kz];
+    let cz = s.z * c[kz];
+    let tz = u * az + v * bz + w * cz;
+    let inv_det = 1.0 / det;
+    let t = tz * inv_det;
+    // Written negated so NaN t is rejected too.
+    if !(t > t_min && t < t_max) {
+        return None;
+    }
+    Some(Hit {
+        t,
+        u: v * inv_det,
+        v: w * inv_det,
+    })
+}
 /// Which triangles a ray may hit from behind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CullMode {
@@ -250,114 +266,95 @@ impl RayHit {
 mod tests {
     use super::*;
 
-    fn unit_triangle() -> TriangleTransform {
-        TriangleTransform::new(Vec3::ZERO, Vec3::X, Vec3::Y)
+    const UNIT: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
+
+    fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3], t_min: f32, t_max: f32) -> Option<Hit> {
+        intersect_triangle(&WatertightRay::new(o, d), tri, t_min, t_max, false)
     }
 
     #[test]
-    fn transform_is_48_bytes_and_hit_is_16() {
-        assert_eq!(std::mem::size_of::<TriangleTransform>(), 48);
+    fn hit_is_16_bytes() {
         assert_eq!(std::mem::size_of::<RayHit>(), 16);
     }
 
     #[test]
-    fn unit_triangle_transform_is_identity() {
-        // e1 = x, e2 = y, n = z: M is the identity, so M^-1 is too.
-        assert_eq!(
-            unit_triangle().rows,
-            [
-                [1.0, 0.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0, 0.0],
-                [0.0, 0.0, 1.0, 0.0]
-            ]
-        );
-    }
-
-    #[test]
-    fn transform_maps_vertices_to_unit_triangle_corners() {
-        let (v0, v1, v2) = (
-            Vec3::new(1.0, 2.0, 3.0),
-            Vec3::new(4.0, -1.0, 2.0),
-            Vec3::new(0.5, 5.0, -2.0),
-        );
-        let m = TriangleTransform::new(v0, v1, v2);
-        let map = |p: Vec3| m.rows.map(|r| plane3(r, p));
-        let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
-        assert!(close(map(v0), [0.0, 0.0, 0.0]));
-        assert!(close(map(v1), [1.0, 0.0, 0.0]));
-        assert!(close(map(v2), [0.0, 1.0, 0.0]));
+    fn dominant_axis_and_winding_swap() {
+        let ray = WatertightRay::new(Vec3::ZERO, Vec3::new(0.5, -3.0, 1.0));
+        assert_eq!(ray.axes, [0, 2, 1], "kz = y, swapped because d.y < 0");
+        assert_eq!(ray.shear, Vec3::new(0.5 / -3.0, 1.0 / -3.0, 1.0 / -3.0));
+        let ties = WatertightRay::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 1.0));
+        assert_eq!(ties.axes, [0, 1, 2], "ties go to z");
     }
 
     #[test]
     fn hand_computed_hit_on_unit_triangle() {
-        // Ray straight down -z from (0.25, 0.5, 2): hits z = 0 at t = 2 with u = 0.25, v = 0.5.
-        let hit = unit_triangle()
-            .intersect(
-                Vec3::new(0.25, 0.5, 2.0),
-                Vec3::new(0.0, 0.0, -1.0),
-                0.0,
-                f32::INFINITY,
-            )
-            .expect("ray must hit");
+        // Straight down -z from (0.25, 0.5, 2): z = 0 at t = 2 with u = 0.25, v = 0.5.
+        let h = hit(
+            Vec3::new(0.25, 0.5, 2.0),
+            -Vec3::Z,
+            UNIT,
+            0.0,
+            f32::INFINITY,
+        );
         assert_eq!(
-            hit,
-            Hit {
+            h,
+            Some(Hit {
                 t: 2.0,
                 u: 0.25,
                 v: 0.5
-            }
+            })
         );
     }
 
     #[test]
     fn hand_computed_hit_with_scaled_direction_and_scaled_triangle() {
-        // Triangle (0,0,-4), (2,0,-4), (0,2,-4); ray from origin with d = (0.5, 0.5, -2):
-        // point at t = 2 is (1, 1, -4), i.e. u = 0.5, v = 0.5 (on the hypotenuse).
-        let m = TriangleTransform::new(
+        // (0,0,-4), (2,0,-4), (0,2,-4) from the origin with d = (0.5, 0.5, -2): the point at
+        // t = 2 is (1, 1, -4), u = v = 0.5 (on the hypotenuse).
+        let tri = [
             Vec3::new(0.0, 0.0, -4.0),
             Vec3::new(2.0, 0.0, -4.0),
             Vec3::new(0.0, 2.0, -4.0),
+        ];
+        let h = hit(
+            Vec3::ZERO,
+            Vec3::new(0.5, 0.5, -2.0),
+            tri,
+            0.0,
+            f32::INFINITY,
         );
-        let hit = m
-            .intersect(Vec3::ZERO, Vec3::new(0.5, 0.5, -2.0), 0.0, f32::INFINITY)
-            .expect("edge point counts as inside");
         assert_eq!(
-            hit,
-            Hit {
+            h,
+            Some(Hit {
                 t: 2.0,
                 u: 0.5,
                 v: 0.5
-            }
+            })
         );
     }
 
     #[test]
     fn edges_and_vertices_are_inside_and_just_outside_is_not() {
-        let m = unit_triangle();
-        let down = Vec3::new(0.0, 0.0, -1.0);
-        let inside = [
+        for (x, y) in [
             (0.0, 0.0),
             (1.0, 0.0),
             (0.0, 1.0),
             (0.5, 0.0),
             (0.0, 0.5),
             (0.5, 0.5),
-        ];
-        for (x, y) in inside {
+        ] {
             assert!(
-                m.intersect(Vec3::new(x, y, 1.0), down, 0.0, 10.0).is_some(),
+                hit(Vec3::new(x, y, 1.0), -Vec3::Z, UNIT, 0.0, 10.0).is_some(),
                 "({x}, {y}) is on the boundary and must hit"
             );
         }
-        let outside = [
+        for (x, y) in [
             (-1e-6, 0.5),
             (0.5, -1e-6),
             (0.5, 0.500_001),
             (1.000_001, 0.0),
-        ];
-        for (x, y) in outside {
+        ] {
             assert!(
-                m.intersect(Vec3::new(x, y, 1.0), down, 0.0, 10.0).is_none(),
+                hit(Vec3::new(x, y, 1.0), -Vec3::Z, UNIT, 0.0, 10.0).is_none(),
                 "({x}, {y}) is outside and must miss"
             );
         }
@@ -365,118 +362,146 @@ mod tests {
 
     #[test]
     fn t_range_is_exclusive() {
-        let m = unit_triangle();
         let o = Vec3::new(0.2, 0.2, 1.0);
-        let d = Vec3::new(0.0, 0.0, -1.0);
-        assert!(m.intersect(o, d, 0.0, 1.0).is_none(), "t == t_max rejected");
-        assert!(m.intersect(o, d, 1.0, 2.0).is_none(), "t == t_min rejected");
-        assert!(m.intersect(o, d, 0.999, 1.001).is_some());
+        let d = -Vec3::Z;
+        assert!(hit(o, d, UNIT, 0.0, 1.0).is_none(), "t == t_max rejected");
+        assert!(hit(o, d, UNIT, 1.0, 2.0).is_none(), "t == t_min rejected");
+        assert!(hit(o, d, UNIT, 0.999, 1.001).is_some());
         assert!(
-            m.intersect(o, -d, 0.0, 10.0).is_none(),
+            hit(o, -d, UNIT, 0.0, 10.0).is_none(),
             "hit behind the origin"
         );
     }
 
     #[test]
-    fn back_face_culling_uses_sign_of_dz() {
-        let m = unit_triangle(); // n = +z
-        let from_front = (Vec3::new(0.2, 0.2, 1.0), Vec3::new(0.0, 0.0, -1.0));
-        let from_back = (Vec3::new(0.2, 0.2, -1.0), Vec3::new(0.0, 0.0, 1.0));
-        assert!(m
-            .intersect_facing(from_front.0, from_front.1, 0.0, 10.0, true)
-            .is_some());
-        assert!(m
-            .intersect_facing(from_back.0, from_back.1, 0.0, 10.0, true)
-            .is_none());
-        assert!(m
-            .intersect_facing(from_back.0, from_back.1, 0.0, 10.0, false)
-            .is_some());
+    fn back_face_culling_keeps_counter_clockwise_front_faces() {
+        // n = +z: seen from +z the corners run counter-clockwise.
+        for d in [
+            -Vec3::Z,
+            Vec3::new(0.3, -0.2, -1.0),
+            Vec3::new(-4.0, 1.0, -1.0),
+        ] {
+            let o = Vec3::new(0.2, 0.2, 0.0) - d;
+            let front = WatertightRay::new(o, d);
+            assert!(intersect_triangle(&front, UNIT, 0.0, 10.0, true).is_some());
+            let back = WatertightRay::new(Vec3::new(0.2, 0.2, 0.0) + d, -d);
+            assert!(intersect_triangle(&back, UNIT, 0.0, 10.0, true).is_none());
+            assert!(intersect_triangle(&back, UNIT, 0.0, 10.0, false).is_some());
+        }
     }
 
     #[test]
-    fn degenerate_and_invalid_triangles_are_never_hit() {
+    fn degenerate_and_invalid_triangles_are_not_valid_and_never_hit() {
         let p = Vec3::new(1.0, 1.0, 0.0);
         let cases = [
-            TriangleTransform::new(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO),
-            TriangleTransform::new(Vec3::ZERO, Vec3::X, Vec3::X * 2.0),
-            TriangleTransform::new(Vec3::ZERO, p, p),
-            TriangleTransform::new(Vec3::splat(f32::NAN), Vec3::X, Vec3::Y),
-            TriangleTransform::new(Vec3::ZERO, Vec3::X * f32::INFINITY, Vec3::Y),
-            TriangleTransform::new(Vec3::ZERO, Vec3::X * 1e30, Vec3::Y * 1e30),
+            [Vec3::ZERO; 3],
+            [Vec3::ZERO, Vec3::X, Vec3::X * 2.0],
+            [Vec3::ZERO, p, p],
+            [Vec3::splat(f32::NAN), Vec3::X, Vec3::Y],
+            [Vec3::ZERO, Vec3::X * f32::INFINITY, Vec3::Y],
+            [Vec3::ZERO, Vec3::X * 1e30, Vec3::Y * 1e30],
         ];
-        for m in cases {
-            assert_eq!(m, TriangleTransform::NEVER_HIT);
-            assert!(!m.is_hittable());
+        for tri in cases {
+            assert!(!triangle_is_valid(tri[0], tri[1], tri[2]), "{tri:?}");
+        }
+        // Zero corners (what invalid triangles are replaced by) and collinear corners are
+        // never hit, from any direction.
+        for tri in &cases[..3] {
             for d in [Vec3::X, Vec3::Y, Vec3::Z, Vec3::new(1.0, 1.0, 1.0)] {
-                assert!(m
-                    .intersect(Vec3::new(0.1, 0.1, -1.0), d, -100.0, 100.0)
-                    .is_none());
-                assert!(m
-                    .intersect(Vec3::new(0.1, 0.1, -1.0), -d, -100.0, 100.0)
-                    .is_none());
+                for o in [Vec3::new(0.1, 0.1, -1.0), Vec3::new(-1.0, -1.0, 0.0)] {
+                    assert!(hit(o, d, *tri, -100.0, 100.0).is_none(), "{tri:?} {o} {d}");
+                    assert!(hit(o, -d, *tri, -100.0, 100.0).is_none(), "{tri:?} {o} {d}");
+                }
             }
+        }
+        assert!(triangle_is_valid(UNIT[0], UNIT[1], UNIT[2]));
+    }
+
+    #[test]
+    fn nan_and_zero_directions_hit_nothing() {
+        let o = Vec3::new(0.2, 0.2, 1.0);
+        for d in [
+            Vec3::ZERO,
+            Vec3::splat(f32::NAN),
+            Vec3::new(0.0, f32::NAN, -1.0),
+        ] {
+            assert!(hit(o, d, UNIT, -10.0, 10.0).is_none(), "{d}");
         }
     }
 
     #[test]
     fn parallel_ray_misses() {
-        let m = unit_triangle();
-        assert!(m
-            .intersect(Vec3::new(-1.0, 0.2, 0.0), Vec3::X, 0.0, 10.0)
-            .is_none());
+        assert!(hit(Vec3::new(-1.0, 0.2, 0.0), Vec3::X, UNIT, 0.0, 10.0).is_none());
+    }
+
+    #[test]
+    fn product_error_is_exact() {
+        // 1 + 2^-12 squared needs 25 bits: the f32 product drops 2^-24.
+        let a = 1.0 + f32::powi(2.0, -12);
+        let p = a * a;
+        assert_eq!(p, 1.0 + f32::powi(2.0, -11));
+        assert_eq!(product_error(a, a, p), f32::powi(2.0, -24));
+        assert_eq!(product_error(3.0, 7.0, 21.0), 0.0);
+    }
+
+    #[test]
+    fn zero_edge_function_takes_the_exact_sign() {
+        // a*b and c*d round to the same f32 but differ exactly.
+        let a = 1.0 + f32::powi(2.0, -12);
+        let c = 1.0 + f32::powi(2.0, -11);
+        assert_eq!(a * a, c * 1.0);
+        let e = edge_function(a, a, c, 1.0);
+        assert!(e > 0.0, "a² - c = 2^-24 exactly, got {e}");
+        assert!(edge_function(c, 1.0, a, a) < 0.0);
+        assert_eq!(
+            edge_function(2.0, 3.0, 3.0, 2.0),
+            0.0,
+            "exactly zero stays zero"
+        );
+    }
+
+    #[test]
+    fn shared_edge_is_hit_by_exactly_one_side_or_both() {
+        // Two triangles sharing the diagonal of the unit square: rays just either side of it
+        // and exactly on it, from oblique directions.
+        let q0 = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0)];
+        let q1 = [Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        for i in 0..200 {
+            let s = i as f32 / 199.0;
+            let target = Vec3::new(s, s, 0.0);
+            for d in [
+                Vec3::new(0.1, 0.2, -1.0),
+                Vec3::new(-0.7, 0.3, -0.2),
+                Vec3::new(0.0, 0.0, -1.0),
+            ] {
+                let o = target - d * 3.7;
+                let a = hit(o, d, q0, 0.0, f32::INFINITY);
+                let b = hit(o, d, q1, 0.0, f32::INFINITY);
+                assert!(
+                    a.is_some() || b.is_some(),
+                    "ray at {target} with {d} slips through"
+                );
+            }
+        }
     }
 
     #[test]
     fn hit_rule_prefers_smaller_t_then_smaller_id() {
+        let h = |t: f32, u: f32| Hit { t, u, v: u };
         let mut best = RayHit::MISS;
         assert!(!best.is_hit());
-        best.offer(
-            7,
-            Hit {
-                t: 2.0,
-                u: 0.1,
-                v: 0.1,
-            },
-        );
-        best.offer(
-            9,
-            Hit {
-                t: 1.0,
-                u: 0.2,
-                v: 0.2,
-            },
-        );
+        best.offer(7, h(2.0, 0.1));
+        best.offer(9, h(1.0, 0.2));
         assert_eq!(best.triangle, 9);
-        best.offer(
-            12,
-            Hit {
-                t: 1.0,
-                u: 0.3,
-                v: 0.3,
-            },
-        );
+        best.offer(12, h(1.0, 0.3));
         assert_eq!(best.triangle, 9, "equal t, larger id loses");
-        best.offer(
-            3,
-            Hit {
-                t: 1.0,
-                u: 0.4,
-                v: 0.4,
-            },
-        );
+        best.offer(3, h(1.0, 0.4));
         assert_eq!(
             (best.triangle, best.u),
             (3, 0.4),
             "equal t, smaller id wins"
         );
-        best.offer(
-            1,
-            Hit {
-                t: 1.5,
-                u: 0.0,
-                v: 0.0,
-            },
-        );
+        best.offer(1, h(1.5, 0.0));
         assert_eq!(best.triangle, 3);
         assert!(best.is_hit());
     }

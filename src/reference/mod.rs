@@ -1,12 +1,12 @@
 //! CPU reference tracer: the oracle every GPU tracing test is compared against.
 //!
-//! * [`intersect`]: the ray-triangle test (Woop's unit-triangle transform) that
-//!   the WGSL tracer mirrors operation for operation, and the shared hit rule.
+//! * [`intersect`]: the watertight ray-triangle test (Woop, Benthin & Wald) that
+//!   the WGSL tracers mirror operation for operation, and the shared hit rule.
 //! * [`bvh`]: a binned-SAH BVH for fast closest-hit and any-hit queries.
 //! * [`brute_force`]: the same queries by testing every triangle.
 //!
-//! Triangles enter through [`TriangleSet`], which precomputes the transforms
-//! once and records which triangles are single- or double-sided.
+//! Triangles enter through [`TriangleSet`], which records which triangles can be
+//! hit and which are single- or double-sided.
 
 pub mod brute_force;
 pub mod bvh;
@@ -17,7 +17,7 @@ pub mod shapes;
 pub(crate) mod test_support;
 
 pub use bvh::Bvh;
-pub use intersect::{CullMode, Hit, RayHit, TriangleTransform};
+pub use intersect::{intersect_triangle, triangle_is_valid, CullMode, Hit, RayHit, WatertightRay};
 
 use glam::Vec3;
 
@@ -40,15 +40,16 @@ pub enum ReferenceError {
     },
 }
 
-/// Triangles prepared for tracing: vertices, precomputed transforms, sidedness.
+/// Triangles prepared for tracing: vertices, validity, sidedness.
 ///
 /// Triangle `i` keeps id `i`. Triangles with a non-finite coordinate (e.g. NaN
-/// used to mark a deleted slot) or zero area get [`TriangleTransform::NEVER_HIT`]
-/// and are skipped by every acceleration structure.
+/// used to mark a deleted slot) or zero area are not
+/// [valid](intersect::triangle_is_valid): they are never hit and are skipped by
+/// every acceleration structure.
 #[derive(Debug, Clone)]
 pub struct TriangleSet {
     vertices: Vec<[Vec3; 3]>,
-    transforms: Vec<TriangleTransform>,
+    valid: Vec<bool>,
     double_sided: Vec<bool>,
 }
 
@@ -69,9 +70,9 @@ impl TriangleSet {
         }
         Ok(TriangleSet {
             vertices: triangles.to_vec(),
-            transforms: triangles
+            valid: triangles
                 .iter()
-                .map(|[a, b, c]| TriangleTransform::new(*a, *b, *c))
+                .map(|[a, b, c]| triangle_is_valid(*a, *b, *c))
                 .collect(),
             double_sided: double_sided.to_vec(),
         })
@@ -92,9 +93,13 @@ impl TriangleSet {
         &self.vertices
     }
 
-    /// Precomputed transform of every triangle, by id (the GPU upload).
-    pub fn transforms(&self) -> &[TriangleTransform] {
-        &self.transforms
+    /// The corners the tracers test, by id: the vertices, or all zeros (never hit) for
+    /// a triangle that is not valid, as the GPU triangle setup writes them.
+    pub fn tested_corners(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+        self.vertices
+            .iter()
+            .zip(&self.valid)
+            .map(|(v, &valid)| if valid { *v } else { [Vec3::ZERO; 3] })
     }
 
     /// Double-sided flag of every triangle, by id.
@@ -104,13 +109,11 @@ impl TriangleSet {
 
     /// Whether triangle `id` exists and can be hit (finite and non-degenerate).
     pub fn is_hittable(&self, id: u32) -> bool {
-        self.transforms
-            .get(id as usize)
-            .is_some_and(|t| t.is_hittable())
+        self.valid.get(id as usize).copied().unwrap_or(false)
     }
 
-    /// Intersects triangle `id` under `cull`, the one test every tracer calls;
-    /// `None` also for an id outside the set.
+    /// Intersects triangle `id` with `o + t·d` under `cull`; `None` also for an id
+    /// outside the set or a triangle that is not valid.
     pub fn intersect(
         &self,
         id: u32,
@@ -120,11 +123,25 @@ impl TriangleSet {
         t_max: f32,
         cull: CullMode,
     ) -> Option<Hit> {
+        self.intersect_ray(id, &WatertightRay::new(o, d), t_min, t_max, cull)
+    }
+
+    /// [`TriangleSet::intersect`] for a ray prepared once, the test every tracer calls.
+    pub fn intersect_ray(
+        &self,
+        id: u32,
+        ray: &WatertightRay,
+        t_min: f32,
+        t_max: f32,
+        cull: CullMode,
+    ) -> Option<Hit> {
         let i = id as usize;
-        let transform = self.transforms.get(i)?;
-        transform.intersect_facing(
-            o,
-            d,
+        if !self.is_hittable(id) {
+            return None;
+        }
+        intersect_triangle(
+            ray,
+            self.vertices[i],
             t_min,
             t_max,
             cull.culls_back_face(self.double_sided[i]),

@@ -46,7 +46,6 @@ pub const FRAME_PASSES: &[PassInfo] = &[
             "world vertices",
             "world normals",
             "triangle vertices",
-            "triangle transforms",
             "triangle flags",
             "triangle bounds",
             "triangle count",
@@ -68,7 +67,7 @@ pub const FRAME_PASSES: &[PassInfo] = &[
         reads: &[
             "camera",
             "camera grid",
-            "triangle transforms",
+            "triangle vertices",
             "triangle flags",
         ],
         writes: &["primary hits", "triangles tested"],

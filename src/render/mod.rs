@@ -339,7 +339,6 @@ impl<'g> Renderer<'g> {
         let gpu = self.gpu;
         let inputs = GridInputs {
             vertices: self.setup.triangle_vertices(),
-            transforms: self.setup.transforms(),
             triangle_flags: self.setup.triangle_flags(),
             triangle_count: self.setup.triangle_count_buffer(),
         };

@@ -1,6 +1,8 @@
 //! Shared test helpers: one GPU per test binary, seeded data, garbage-filled buffers.
 #![allow(dead_code)]
 
+pub mod hits;
+
 use std::sync::OnceLock;
 
 use gridrt::Gpu;
