@@ -71,7 +71,20 @@ pub(crate) fn import(
         path: path.to_path_buf(),
         source,
     })?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|error| convert_error(path, error))?;
+    let unchecked = gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|error| convert_error(path, error))?;
+    if let Some((field, reason)) = unsafe_for_validation(unchecked.document.as_json()) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(path),
+            field,
+            reason: reason.into(),
+        });
+    }
+    let gltf = gltf::Gltf {
+        document: gltf::Document::from_json(unchecked.document.into_json())
+            .map_err(|error| convert_error(path, error))?,
+        blob: unchecked.blob,
+    };
     let base = path.parent();
     // gltf's own error for a missing external buffer does not say which file it wanted.
     for buffer in gltf.document.buffers() {
@@ -104,6 +117,38 @@ pub(crate) fn import(
         importer.add_node_contents(node)?;
     }
     importer.add_first_animation()
+}
+
+/// The first value that the gltf crate's own validation (or its accessors such as
+/// `Image::source`) indexes or unwraps without checking, and so would panic on.
+fn unsafe_for_validation(root: &gltf::json::Root) -> Option<(String, &'static str)> {
+    use gltf::json::mesh::Semantic;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive
+                .attributes
+                .get(&Checked::Valid(Semantic::Positions));
+            if position.is_some_and(|index| index.value() >= root.accessors.len()) {
+                return Some((
+                    format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
+                    "accessor index out of range",
+                ));
+            }
+        }
+    }
+    for (i, image) in root.images.iter().enumerate() {
+        let has_source = match (&image.buffer_view, &image.uri) {
+            (Some(_), _) => image.mime_type.is_some(),
+            (None, uri) => uri.is_some(),
+        };
+        if !has_source {
+            return Some((
+                format!("images[{i}]"),
+                "needs a uri, or a bufferView with a mimeType",
+            ));
+        }
+    }
+    None
 }
 
 fn convert_error(path: &Path, error: gltf::Error) -> SceneError {

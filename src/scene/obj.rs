@@ -155,8 +155,15 @@ pub(crate) fn read_obj(
     let libraries: RefCell<Vec<(PathBuf, Result<(), tobj::LoadError>)>> = RefCell::new(Vec::new());
     let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
         let full = folder.join(library);
+        // Checked before tobj sees it: tobj panics on some malformed colours.
         let loaded = match std::fs::read_to_string(&full) {
-            Ok(text) => tobj::load_mtl_buf(&mut expand_single_value_colours(&text).as_bytes()),
+            Ok(text) => {
+                let text = expand_single_value_colours(&text);
+                match locate_mtl_error(&text) {
+                    Some(_) => Err(tobj::LoadError::MaterialParseError),
+                    None => tobj::load_mtl_buf(&mut text.as_bytes()),
+                }
+            }
             Err(_) => Err(tobj::LoadError::OpenFileFailed),
         };
         libraries
@@ -188,7 +195,7 @@ pub(crate) fn read_obj(
                 })
             }
             Err(error) => {
-                let library_text = read_text(&library)?;
+                let library_text = expand_single_value_colours(&read_text(&library)?);
                 let (line, reason) =
                     locate_mtl_error(&library_text).unwrap_or((0, error.to_string()));
                 return Err(SceneError::Parse {

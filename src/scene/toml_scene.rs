@@ -203,6 +203,9 @@ struct ObjectSpec {
 
 /// Upper bound on procedural subdivision so a typo cannot ask for billions of triangles.
 const MAX_SUBDIVISIONS: u32 = 1024;
+/// Upper bound on the triangles of all procedural shapes of one file (one shape of the largest
+/// subdivision fits), so that a short file cannot ask for unbounded memory with many shapes.
+pub(crate) const MAX_PROCEDURAL_TRIANGLES: usize = 1 << 21;
 
 /// Loads a TOML scene file.
 pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
@@ -222,6 +225,7 @@ pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         text: &text,
         folder: path.parent().unwrap_or(Path::new("")).to_path_buf(),
         builder: SceneBuilder::default(),
+        procedural_triangles: 0,
     }
     .compose(file)
 }
@@ -231,6 +235,8 @@ struct Composer<'a> {
     text: &'a str,
     folder: PathBuf,
     builder: SceneBuilder,
+    /// Triangles of the procedural shapes made so far.
+    procedural_triangles: usize,
 }
 
 impl Composer<'_> {
@@ -401,6 +407,16 @@ impl Composer<'_> {
             return Ok(());
         }
         let shape = self.shape(at, &field, object)?;
+        self.procedural_triangles += shape.triangles.len();
+        if self.procedural_triangles > MAX_PROCEDURAL_TRIANGLES {
+            return Err(self.invalid(
+                at,
+                field,
+                format!(
+                    "the file's procedural shapes make more than {MAX_PROCEDURAL_TRIANGLES} triangles"
+                ),
+            ));
+        }
         let material = match material {
             Some(id) => id,
             None => self.builder.add_material(Material::fallback()),
