@@ -52,35 +52,96 @@ struct RenderArgs {
     #[arg(long)]
     stats: Option<PathBuf>,
     /// Camera position x,y,z (overrides the scene's camera).
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_position)]
     eye: Option<Vec3>,
     /// Camera target x,y,z.
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_position)]
     target: Option<Vec3>,
-    /// Camera up x,y,z.
-    #[arg(long, value_parser = parse_vec3)]
+    /// Camera up x,y,z (not zero).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_direction)]
     up: Option<Vec3>,
-    /// Vertical field of view in degrees.
-    #[arg(long)]
+    /// Vertical field of view in degrees, in (0, 180).
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_fov)]
     fov: Option<f32>,
-    /// Scale of every light's intensity.
-    #[arg(long, default_value_t = 1.0)]
+    /// Scale of every light's intensity (finite, >= 0).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = parse_scale)]
     light_scale: f32,
-    /// Exposure applied before tonemapping.
-    #[arg(long, default_value_t = 1.0)]
+    /// Exposure applied before tonemapping (finite, >= 0).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = parse_scale)]
     exposure: f32,
-    /// Camera-grid tile size in pixels.
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE)]
+    /// Camera-grid tile size in pixels (1 to 16).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_TILE_SIZE as i64))]
     tile_size: u32,
-    /// Camera-grid depth slices.
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT)]
+    /// Camera-grid depth slices (1 to 1024).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
-    /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP)]
+    /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
+    /// tile size x k at most 16).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP,
+          value_parser = clap::value_parser!(u32)
+              .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+/// A tracing workgroup holds at most 256 invocations, one per pixel of its tiles: tile size
+/// times tiles per group is at most 16.
+const MAX_TILE_SIZE: u32 = 16;
+/// More depth slices than this only cost memory (cells are tiles x slices).
+const MAX_SLICES: u32 = 1024;
+/// Camera coordinates beyond this magnitude overflow f32 in the camera's basis.
+const MAX_COORDINATE: f32 = 1e15;
+/// Frames one run may render: beyond this a typo (`--frames 0..10000000000`) would run for
+/// days.
+const MAX_FRAMES_PER_RUN: usize = 1_000_000;
+
+fn parse_number(s: &str) -> Result<f32, String> {
+    s.trim()
+        .parse::<f32>()
+        .map_err(|_| format!("expected a number, got {s:?}"))
+}
+
+/// Exposure and light scale: finite and not negative.
+fn parse_scale(s: &str) -> Result<f32, String> {
+    let value = parse_number(s)?;
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("must be a finite number >= 0, got {s}"))
+    }
+}
+
+fn parse_fov(s: &str) -> Result<f32, String> {
+    let value = parse_number(s)?;
+    if value > 0.0 && value < 180.0 {
+        Ok(value)
+    } else {
+        Err(format!("must be a number of degrees in (0, 180), got {s}"))
+    }
+}
+
+fn parse_position(s: &str) -> Result<Vec3, String> {
+    let v = parse_vec3(s)?;
+    if v.abs().max_element() <= MAX_COORDINATE {
+        Ok(v)
+    } else {
+        Err(format!(
+            "coordinates must be at most {MAX_COORDINATE:e} in magnitude, got {s:?}"
+        ))
+    }
+}
+
+fn parse_direction(s: &str) -> Result<Vec3, String> {
+    let v = parse_position(s)?;
+    if v.length_squared() > 0.0 && v.length_squared().is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("must be a non-zero direction, got {s:?}"))
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -131,6 +192,12 @@ fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, S
     };
     if a >= b {
         return Err(format!("--frames {s:?} selects no frame"));
+    }
+    if b - a > MAX_FRAMES_PER_RUN {
+        return Err(format!(
+            "--frames {s:?} selects {} frames; at most {MAX_FRAMES_PER_RUN} per run",
+            b - a
+        ));
     }
     if b > frame_count {
         eprintln!(
@@ -187,6 +254,13 @@ fn render(args: RenderArgs) -> Result<(), String> {
             "--out {:?} has no #### for the frame number, so {} frames would overwrite one file",
             args.out,
             frames.len()
+        ));
+    }
+    if args.tile_size * args.tiles_per_group > MAX_TILE_SIZE {
+        return Err(format!(
+            "--tile-size {} x --tiles-per-group {} must be at most {MAX_TILE_SIZE} \
+             (a tracing workgroup holds at most 256 pixels)",
+            args.tile_size, args.tiles_per_group
         ));
     }
     let (width, height) = args.size;

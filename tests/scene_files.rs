@@ -30,8 +30,9 @@ fn an_mtl_colour_with_two_values_is_an_error_not_a_crash() {
     let dir = temp_file("two.mtl", b"newmtl paint\nKd 0.25 0.5\n");
     let obj = TRIANGLE_OBJ.replace("short.mtl", "two.mtl");
     let error = Scene::load(dir.with_file_name("two.obj").tap_write(obj.as_bytes())).unwrap_err();
-    assert!(matches!(error, SceneError::Parse { .. }), "{error}");
-    assert!(error.to_string().contains("two.obj"), "{error}");
+    assert!(matches!(error, SceneError::InReference { .. }), "{error}");
+    assert!(error.to_string().contains("two.obj:1: mtllib"), "{error}");
+    assert!(error.to_string().contains("two.mtl:2"), "{error}");
 }
 
 /// Base64 of little-endian bytes, for a glTF data URI.

@@ -8,7 +8,7 @@ use glam::Vec3;
 
 use crate::scene::animation::{CameraSource, Keyframes, LightSource, Rig};
 use crate::scene::camera::Camera;
-use crate::scene::error::{SceneError, SceneWarning, SourceLocation};
+use crate::scene::error::{readable_file, SceneError, SceneWarning, SourceLocation};
 use crate::scene::geometry::{Geometry, MeshData};
 use crate::scene::light::LightKind;
 use crate::scene::material::{Material, Texture};
@@ -58,17 +58,27 @@ impl SceneBuilder {
         index as u32
     }
 
-    /// Loads a texture once per path; a failure becomes a warning against `referrer`.
-    pub fn texture(&mut self, path: PathBuf, referrer: &Path) -> Option<Arc<Texture>> {
+    /// Loads a texture once per path; a failure becomes a warning against `referrer` (the
+    /// file the user passed), naming the texture as `described` (what refers to it, the
+    /// reference as written and the file it resolves to).
+    pub fn texture(
+        &mut self,
+        path: PathBuf,
+        referrer: &Path,
+        described: String,
+    ) -> Option<Arc<Texture>> {
         if let Some(cached) = self.textures.get(&path) {
             return cached.clone();
         }
-        let loaded = match Texture::from_file(path.clone()) {
+        let loaded = readable_file(&path)
+            .map_err(|error| format!("cannot read file: {error}"))
+            .and_then(|()| Texture::from_file(path.clone()));
+        let loaded = match loaded {
             Ok(texture) => Some(Arc::new(texture)),
             Err(reason) => {
                 self.warnings.push(SceneWarning::Texture {
                     path: referrer.to_path_buf(),
-                    texture: path.display().to_string(),
+                    texture: described,
                     reason,
                 });
                 None

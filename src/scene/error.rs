@@ -1,7 +1,7 @@
 //! Typed errors and non-fatal warnings produced while loading a scene.
 
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Where in an input file a problem was found: the file, and the line and column when known.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -74,6 +74,33 @@ pub enum SceneError {
         path: PathBuf,
         /// The operating system's reason.
         source: std::io::Error,
+    },
+    /// A file that the scene file refers to (a glTF buffer, a mesh included by a TOML scene,
+    /// ...) could not be read.
+    #[error("{at}: {what} references {reference:?} ({}): cannot read file: {source}", resolved.display())]
+    MissingReference {
+        /// The referring file, and line/column when known.
+        at: SourceLocation,
+        /// What refers to it, e.g. `buffer 0` or `object 'floor' mesh`.
+        what: String,
+        /// The reference as written in the file.
+        reference: String,
+        /// The file it resolves to (absolute where the working folder is known).
+        resolved: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A file that the scene file refers to (an MTL library, an included mesh) has an error.
+    #[error("{at}: {what} {reference:?}: {source}")]
+    InReference {
+        /// The referring file, and line/column when known.
+        at: SourceLocation,
+        /// What refers to it, e.g. `mtllib` or `object 'floor' mesh`.
+        what: String,
+        /// The reference as written in the file.
+        reference: String,
+        /// The referenced file's error (which names that file and its line).
+        source: Box<SceneError>,
     },
     /// The path's extension or pattern names no format this crate reads.
     #[error("{path}: unknown scene format (expected .obj, .gltf, .glb, .toml or an OBJ frame pattern such as frame_%03d.obj)")]
@@ -154,4 +181,40 @@ pub enum SceneWarning {
         /// What was ignored and why.
         what: String,
     },
+}
+
+/// `path` made absolute for messages (unchanged if the working folder is unknown).
+pub(crate) fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// Checks that a referenced file can be read as a regular file (devices and FIFOs would hang
+/// or never end), with the operating system's reason when not.
+pub(crate) fn readable_file(path: &Path) -> Result<(), std::io::Error> {
+    let metadata = std::fs::metadata(path)?;
+    if metadata.is_file() {
+        Ok(())
+    } else {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ))
+    }
+}
+
+/// A readable-file check's failure as a [`SceneError::MissingReference`].
+pub(crate) fn missing_reference(
+    at: SourceLocation,
+    what: impl Into<String>,
+    reference: impl Into<String>,
+    resolved: &Path,
+    source: std::io::Error,
+) -> SceneError {
+    SceneError::MissingReference {
+        at,
+        what: what.into(),
+        reference: reference.into(),
+        resolved: absolute(resolved),
+        source,
+    }
 }

@@ -29,7 +29,9 @@ use crate::scene::animation::{
     RigNode,
 };
 use crate::scene::builder::{SceneBuilder, Timing, DEFAULT_RESOLUTION};
-use crate::scene::error::{SceneError, SceneWarning, SourceLocation};
+use crate::scene::error::{
+    absolute, missing_reference, readable_file, SceneError, SceneWarning, SourceLocation,
+};
 use crate::scene::geometry::{Binding, MeshData, MorphTarget};
 use crate::scene::light::{Light, LightKind};
 use crate::scene::material::{Material, Texture};
@@ -90,11 +92,16 @@ pub(crate) fn import(
     for buffer in gltf.document.buffers() {
         if let gltf::buffer::Source::Uri(uri) = buffer.source() {
             let file = base.unwrap_or(Path::new("")).join(relative_uri_path(uri));
-            if is_relative_file_uri(uri) && !file.is_file() {
-                return Err(SceneError::Io {
-                    path: file,
-                    source: std::io::Error::from(std::io::ErrorKind::NotFound),
-                });
+            if is_relative_file_uri(uri) {
+                readable_file(&file).map_err(|source| {
+                    missing_reference(
+                        SourceLocation::file(path),
+                        format!("buffer {}", buffer.index()),
+                        uri,
+                        &file,
+                        source,
+                    )
+                })?;
             }
         }
     }
@@ -451,9 +458,18 @@ impl Importer<'_> {
             }
             _ => None,
         };
-        if let Some(uri) = &uri {
-            let file = self.path.parent().unwrap_or(Path::new("")).join(uri);
-            return self.builder.texture(file, self.path);
+        if let Some(file_name) = &uri {
+            let file = self.path.parent().unwrap_or(Path::new("")).join(file_name);
+            let reference = match image.source() {
+                gltf::image::Source::Uri { uri, .. } => uri,
+                gltf::image::Source::View { .. } => file_name,
+            };
+            let described = format!(
+                "image {} {reference:?} ({})",
+                image.index(),
+                absolute(&file).display()
+            );
+            return self.builder.texture(file, self.path, described);
         }
         let described = format!("image {}", image.index());
         let decoded =

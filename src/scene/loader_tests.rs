@@ -128,8 +128,20 @@ fn obj_parse_errors_name_file_and_line() {
 #[test]
 fn mtl_parse_errors_name_the_library_and_line() {
     let error = Scene::load(asset("bad/bad_material.obj")).unwrap_err();
-    let SceneError::Parse { at, .. } = &error else {
-        panic!("expected a parse error, got {error}");
+    let SceneError::InReference {
+        at,
+        reference,
+        source,
+        ..
+    } = &error
+    else {
+        panic!("expected an error in the referenced library, got {error}");
+    };
+    assert!(at.path.ends_with("bad_material.obj"), "{error}");
+    assert_eq!(at.line, Some(2), "the mtllib line: {error}");
+    assert_eq!(reference, "bad_material.mtl");
+    let SceneError::Parse { at, .. } = source.as_ref() else {
+        panic!("expected a parse error in the library, got {source}");
     };
     assert!(at.path.ends_with("bad_material.mtl"));
     assert_eq!(at.line, Some(3));
@@ -527,12 +539,31 @@ fn gltf_sparse_accessors_are_read_and_non_finite_vertices_keep_their_slot() {
 }
 
 #[test]
-fn gltf_missing_external_buffer_names_the_buffer_file() {
+fn gltf_missing_external_buffer_names_the_gltf_and_the_buffer_file() {
     let error = Scene::load(asset("bad/missing_buffer.gltf")).unwrap_err();
-    let SceneError::Io { path, .. } = &error else {
-        panic!("expected an I/O error, got {error}");
+    let SceneError::MissingReference {
+        at,
+        what,
+        reference,
+        resolved,
+        source,
+    } = &error
+    else {
+        panic!("expected a missing-reference error, got {error}");
     };
-    assert!(path.ends_with("missing.bin"), "{error}");
+    assert!(at.path.ends_with("missing_buffer.gltf"), "{error}");
+    assert_eq!(what, "buffer 0");
+    assert_eq!(reference, "missing.bin");
+    assert!(
+        resolved.is_absolute() && resolved.ends_with("bad/missing.bin"),
+        "{error}"
+    );
+    assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+    let message = error.to_string();
+    assert!(
+        message.contains("missing_buffer.gltf: buffer 0 references \"missing.bin\" ("),
+        "{message}"
+    );
 }
 
 /// Wraps glTF JSON in a GLB container (header + JSON chunk, no BIN chunk).

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::scene::animation::{PaletteSource, RigNode};
 use crate::scene::builder::{append_checked, SceneBuilder, Timing, DEFAULT_FRAME_RATE};
-use crate::scene::error::{SceneError, SceneWarning, SourceLocation};
+use crate::scene::error::{absolute, readable_file, SceneError, SceneWarning, SourceLocation};
 use crate::scene::geometry::{Geometry, MeshData};
 use crate::scene::material::Material;
 use crate::scene::{Scene, Sequence};
@@ -151,25 +151,30 @@ pub(crate) fn read_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    // tobj reports neither which MTL failed nor where: remember it here to say so.
-    let libraries: RefCell<Vec<(PathBuf, Result<(), tobj::LoadError>)>> = RefCell::new(Vec::new());
+    // tobj reports neither which MTL failed nor where: remember each library here to say so.
+    let libraries: RefCell<Vec<Library>> = RefCell::new(Vec::new());
     let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
         let full = folder.join(library);
-        // Checked before tobj sees it: tobj panics on some malformed colours.
-        let loaded = match std::fs::read_to_string(&full) {
-            Ok(text) => {
-                let text = expand_single_value_colours(&text);
-                match locate_mtl_error(&text) {
-                    Some(_) => Err(tobj::LoadError::MaterialParseError),
-                    None => tobj::load_mtl_buf(&mut text.as_bytes()),
-                }
+        let loaded = read_library(&full).and_then(|text| {
+            tobj::load_mtl_buf(&mut text.as_bytes())
+                .map_err(|error| LibraryProblem::Malformed((0, error.to_string())))
+        });
+        let (outcome, returned) = match loaded {
+            Ok(loaded) => (Ok(loaded.0.len()), Ok(loaded)),
+            Err(problem) => {
+                let error = match problem {
+                    LibraryProblem::Unreadable(_) => tobj::LoadError::OpenFileFailed,
+                    LibraryProblem::Malformed(_) => tobj::LoadError::MaterialParseError,
+                };
+                (Err(problem), Err(error))
             }
-            Err(_) => Err(tobj::LoadError::OpenFileFailed),
         };
-        libraries
-            .borrow_mut()
-            .push((full, loaded.as_ref().map(|_| ()).map_err(|e| *e)));
-        loaded
+        libraries.borrow_mut().push(Library {
+            reference: library.to_string_lossy().into_owned(),
+            path: full,
+            outcome,
+        });
+        returned
     });
     let (models, materials) = match result {
         Ok(loaded) => loaded,
@@ -185,26 +190,41 @@ pub(crate) fn read_obj(
             });
         }
     };
-    for (library, outcome) in libraries.into_inner() {
-        match outcome {
-            Ok(()) => {}
-            Err(tobj::LoadError::OpenFileFailed) => {
+    // Each library's materials, in order: tobj appends them as it reads the libraries.
+    let mut material_sources = Vec::new();
+    for library in libraries.into_inner() {
+        let line = mtllib_line(&text, &library.reference);
+        let at = SourceLocation {
+            path: path.to_path_buf(),
+            line,
+            column: None,
+        };
+        match library.outcome {
+            Ok(count) => material_sources.extend(std::iter::repeat_n(library.path, count)),
+            Err(LibraryProblem::Unreadable(error)) => {
                 builder.warnings.push(SceneWarning::MaterialLibrary {
                     path: path.to_path_buf(),
-                    reason: format!("cannot open {}", library.display()),
+                    reason: format!(
+                        "{}mtllib {:?} ({}): cannot read file: {error}",
+                        line.map_or(String::new(), |l| format!("line {l}: ")),
+                        library.reference,
+                        absolute(&library.path).display()
+                    ),
                 })
             }
-            Err(error) => {
-                let library_text = expand_single_value_colours(&read_text(&library)?);
-                let (line, reason) =
-                    locate_mtl_error(&library_text).unwrap_or((0, error.to_string()));
-                return Err(SceneError::Parse {
-                    at: SourceLocation {
-                        path: library,
-                        line: (line > 0).then_some(line),
-                        column: None,
-                    },
-                    reason,
+            Err(LibraryProblem::Malformed((line, reason))) => {
+                return Err(SceneError::InReference {
+                    at,
+                    what: "mtllib".into(),
+                    reference: library.reference,
+                    source: Box::new(SceneError::Parse {
+                        at: SourceLocation {
+                            path: library.path,
+                            line: (line > 0).then_some(line),
+                            column: None,
+                        },
+                        reason,
+                    }),
                 });
             }
         }
@@ -212,8 +232,10 @@ pub(crate) fn read_obj(
     let file_materials = materials.unwrap_or_default();
     let material_indices: Vec<u32> = file_materials
         .iter()
-        .map(|m| {
-            let material = material_from_mtl(builder, m, &folder, path);
+        .enumerate()
+        .map(|(index, m)| {
+            let library = material_sources.get(index).map(PathBuf::as_path);
+            let material = material_from_mtl(builder, m, &folder, path, library);
             builder.add_material(material)
         })
         .collect();
@@ -275,6 +297,46 @@ pub(crate) fn read_obj(
     Ok(meshes)
 }
 
+/// An MTL library named by an OBJ file, and what became of it.
+struct Library {
+    /// As written after `mtllib`.
+    reference: String,
+    path: PathBuf,
+    /// The number of materials it holds.
+    outcome: Result<usize, LibraryProblem>,
+}
+
+enum LibraryProblem {
+    Unreadable(std::io::Error),
+    /// The 1-based line (0 if unknown) and the reason.
+    Malformed((usize, String)),
+}
+
+/// Reads an MTL library as text for tobj, checked first: tobj panics on some malformed
+/// colours.
+fn read_library(path: &Path) -> Result<String, LibraryProblem> {
+    let text = readable_file(path)
+        .and_then(|()| std::fs::read(path))
+        .map_err(LibraryProblem::Unreadable)?;
+    let text = String::from_utf8(text)
+        .map_err(|_| LibraryProblem::Malformed((0, "text is not valid UTF-8".into())))?;
+    let text = expand_single_value_colours(&text);
+    match locate_mtl_error(&text) {
+        Some(located) => Err(LibraryProblem::Malformed(located)),
+        None => Ok(text),
+    }
+}
+
+/// The 1-based line of the `mtllib` statement naming `library`.
+fn mtllib_line(text: &str, library: &str) -> Option<usize> {
+    text.lines()
+        .position(|line| {
+            line.split_once(' ')
+                .is_some_and(|(keyword, rest)| keyword == "mtllib" && rest.trim() == library)
+        })
+        .map(|index| index + 1)
+}
+
 fn read_text(path: &Path) -> Result<String, SceneError> {
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
         path: path.to_path_buf(),
@@ -294,11 +356,13 @@ fn read_text(path: &Path) -> Result<String, SceneError> {
     })
 }
 
+/// `library` is the MTL file the material came from, for messages.
 fn material_from_mtl(
     builder: &mut SceneBuilder,
     mtl: &tobj::Material,
     folder: &Path,
     obj: &Path,
+    library: Option<&Path>,
 ) -> Material {
     let specular = mtl.specular.unwrap_or([0.0; 3]);
     let transparency = mtl
@@ -331,7 +395,14 @@ fn material_from_mtl(
         } else {
             name.as_str()
         };
-        builder.texture(folder.join(file), obj)
+        let resolved = folder.join(file);
+        let described = format!(
+            "map_Kd {file:?} ({}) of material '{}'{}",
+            absolute(&resolved).display(),
+            mtl.name,
+            library.map_or(String::new(), |l| format!(" in {}", l.display()))
+        );
+        builder.texture(resolved, obj, described)
     });
     Material {
         name: mtl.name.clone(),

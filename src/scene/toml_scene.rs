@@ -16,7 +16,7 @@ use crate::scene::animation::{
     LightSource, PaletteSource, RigNode,
 };
 use crate::scene::builder::{SceneBuilder, Timing, DEFAULT_FRAME_RATE, DEFAULT_RESOLUTION};
-use crate::scene::error::{SceneError, SourceLocation};
+use crate::scene::error::{absolute, missing_reference, readable_file, SceneError, SourceLocation};
 use crate::scene::geometry::{Binding, MeshData};
 use crate::scene::light::LightKind;
 use crate::scene::material::Material;
@@ -253,6 +253,26 @@ impl Composer<'_> {
         }
     }
 
+    fn location(&self, span_start: usize) -> SourceLocation {
+        SourceLocation::at_offset(self.path, self.text, span_start)
+    }
+
+    /// An error of a file that this one includes, wrapped to name this file and the line.
+    fn in_reference(
+        &self,
+        span_start: usize,
+        what: String,
+        reference: String,
+        error: SceneError,
+    ) -> SceneError {
+        SceneError::InReference {
+            at: self.location(span_start),
+            what,
+            reference,
+            source: Box::new(error),
+        }
+    }
+
     fn compose(mut self, file: SceneFile) -> Result<Scene, SceneError> {
         let mut named_materials = Vec::new();
         for spec in &file.materials {
@@ -308,10 +328,16 @@ impl Composer<'_> {
 
     fn material(&mut self, spec: &MaterialSpec) -> Material {
         let defaults = Material::diffuse(spec.name.clone(), spec.base_color.unwrap_or([0.8; 3]));
-        let texture = spec
-            .texture
-            .as_ref()
-            .and_then(|t| self.builder.texture(self.folder.join(t), self.path));
+        let texture = spec.texture.as_ref().and_then(|t| {
+            let resolved = self.folder.join(t);
+            let described = format!(
+                "{:?} ({}) of material '{}'",
+                t.display(),
+                absolute(&resolved).display(),
+                spec.name
+            );
+            self.builder.texture(resolved, self.path, described)
+        });
         Material {
             texture,
             specular: spec.specular.unwrap_or(defaults.specular),
@@ -375,35 +401,40 @@ impl Composer<'_> {
                 .extension()
                 .and_then(|e| e.to_str())
                 .map(str::to_ascii_lowercase);
-            return match extension.as_deref() {
-                Some("obj") => {
-                    let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
-                    for mesh in obj::read_obj(&mut self.builder, &mesh_path, slot, material)? {
-                        self.builder.add_mesh(mesh, &mesh_path)?;
-                    }
-                    Ok(())
-                }
-                Some("gltf") | Some("glb") => {
-                    gltf_import::import(&mut self.builder, &mesh_path, Some(node), material)
-                }
-                _ => Err(self.invalid(
-                    at,
-                    format!("{field} mesh"),
-                    "expected an .obj, .gltf or .glb file",
-                )),
+            let what = format!("{field} mesh");
+            let reference = mesh.display().to_string();
+            if !matches!(extension.as_deref(), Some("obj" | "gltf" | "glb")) {
+                return Err(self.invalid(at, what, "expected an .obj, .gltf or .glb file"));
+            }
+            readable_file(&mesh_path).map_err(|source| {
+                missing_reference(self.location(at), &what, &reference, &mesh_path, source)
+            })?;
+            let loaded = if extension.as_deref() == Some("obj") {
+                let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
+                obj::read_obj(&mut self.builder, &mesh_path, slot, material).and_then(|meshes| {
+                    meshes
+                        .into_iter()
+                        .try_for_each(|mesh| self.builder.add_mesh(mesh, &mesh_path))
+                })
+            } else {
+                gltf_import::import(&mut self.builder, &mesh_path, Some(node), material)
             };
+            return loaded.map_err(|error| self.in_reference(at, what, reference, error));
         }
         let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
         if let Some(sequence) = &object.sequence {
-            let sequence = obj::read_sequence(
+            let loaded = obj::read_sequence(
                 &mut self.builder,
                 &self.folder.join(&sequence.pattern),
                 slot,
                 material,
                 sequence.frame_rate.unwrap_or(DEFAULT_FRAME_RATE),
                 sequence.start_time.unwrap_or(0.0),
-            )?;
-            self.builder.sequences.push(sequence);
+            );
+            let reference = sequence.pattern.display().to_string();
+            let loaded = loaded
+                .map_err(|e| self.in_reference(at, format!("{field} sequence"), reference, e))?;
+            self.builder.sequences.push(loaded);
             return Ok(());
         }
         let shape = self.shape(at, &field, object)?;
