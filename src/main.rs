@@ -36,10 +36,10 @@ struct RenderArgs {
     /// An OBJ, OBJ sequence pattern (frames/f_%03d.obj), glTF/GLB or TOML scene file.
     scene: Option<PathBuf>,
     /// Frames to render: A..B (half-open) or A..=B (inclusive); default: the whole animation.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     frames: Option<String>,
     /// Image size WxH.
-    #[arg(long, default_value = "256x256", value_parser = parse_size)]
+    #[arg(long, default_value = "256x256", allow_hyphen_values = true, value_parser = parse_size)]
     size: (u32, u32),
     /// Output path; `####` becomes the zero-padded frame number; `.png` writes 8-bit sRGB,
     /// `.exr` linear float.
@@ -61,25 +61,25 @@ struct RenderArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = parse_direction)]
     up: Option<Vec3>,
     /// Vertical field of view in degrees, in (0, 180).
-    #[arg(long, allow_negative_numbers = true, value_parser = parse_fov)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_fov)]
     fov: Option<f32>,
     /// Scale of every light's intensity (finite, >= 0).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = parse_scale)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     light_scale: f32,
     /// Exposure applied before tonemapping (finite, >= 0).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = parse_scale)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     exposure: f32,
     /// Camera-grid tile size in pixels (1 to 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE,
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_TILE_SIZE as i64))]
     tile_size: u32,
     /// Camera-grid depth slices (1 to 1024).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT,
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
     /// tile size x k at most 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP,
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32)
               .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,

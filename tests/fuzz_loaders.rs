@@ -1049,8 +1049,19 @@ fn run_case(case: &Case, scratch: &mut Scratch, watchdog: &Watchdog) -> Outcome 
     }
 }
 
+/// Where cases are written: a RAM-backed folder where there is one (disk-backed temp folders
+/// made the loop twenty times slower on a busy disk).
+fn scratch_root() -> PathBuf {
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() {
+        shm.to_path_buf()
+    } else {
+        std::env::temp_dir()
+    }
+}
+
 fn scratch_folder(loader: Loader, seed: u64) -> PathBuf {
-    std::env::temp_dir().join(format!(
+    scratch_root().join(format!(
         "gridrt-fuzz-{}-{}-{seed}",
         loader.name(),
         std::process::id()
@@ -1098,6 +1109,15 @@ fn fuzz(loader: Loader, seed: u64, execs: u64) -> Report {
         };
         let outcome = run_case(&case, &mut scratch, &watchdog);
         report.execs += 1;
+        if report.execs % 100_000 == 0 {
+            eprintln!(
+                "fuzz {}: {} execs, {} findings, corpus {}",
+                loader.name(),
+                report.execs,
+                report.findings.len(),
+                corpus.len()
+            );
+        }
         report.slowest = report.slowest.max(outcome.elapsed);
         report.max_peak = report.max_peak.max(outcome.peak);
         if case.bytes() >= 16 << 10 {
@@ -1207,9 +1227,8 @@ fn fuzz_toml_long() {
 fn fuzz_regressions_replay() {
     install_panic_hook();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions");
-    let mut scratch = Scratch::new(
-        std::env::temp_dir().join(format!("gridrt-fuzz-replay-{}", std::process::id())),
-    );
+    let mut scratch =
+        Scratch::new(scratch_root().join(format!("gridrt-fuzz-replay-{}", std::process::id())));
     let watchdog = Watchdog::new(scratch.folder.clone());
     let mut replayed = 0;
     for loader in ["obj", "gltf", "toml"] {
