@@ -745,7 +745,10 @@ fn mutate_text(rng: &mut StdRng, bytes: &mut Vec<u8>, words: &[&str], donor: &[u
 }
 
 fn random_json_number(rng: &mut StdRng) -> serde_json::Value {
-    let choices: [serde_json::Value; 16] = [
+    let choices: [serde_json::Value; 19] = [
+        100_000_000.into(),
+        16_777_216.into(),
+        1_000_001.into(),
         0.into(),
         1.into(),
         (-1).into(),

@@ -107,6 +107,13 @@ pub(crate) fn import(
     }
     let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
         .map_err(|error| convert_error(path, error))?;
+    if let Some((field, reason)) = unbacked_accessor_too_large(&gltf.document, &buffers) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(path),
+            field,
+            reason,
+        });
+    }
     let mut importer = Importer {
         builder,
         path,
@@ -156,6 +163,34 @@ fn unsafe_for_validation(root: &gltf::json::Root) -> Option<(String, &'static st
         }
     }
     None
+}
+
+/// An accessor without a bufferView (zeros, plus any sparse values) that describes more data
+/// than all of the file's buffers hold. The readers would allocate it in full, so a few bytes
+/// of JSON could ask for gigabytes; bounding it by the buffers keeps memory proportional to
+/// the input. (Sparse morph targets, the usual use, describe as much data as the positions
+/// they displace, which the buffers hold.)
+fn unbacked_accessor_too_large(
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+) -> Option<(String, String)> {
+    let buffer_bytes: u64 = buffers.iter().map(|b| b.0.len() as u64).sum();
+    document
+        .accessors()
+        .filter(|accessor| accessor.view().is_none())
+        .find_map(|accessor| {
+            let bytes = (accessor.count() as u64).saturating_mul(accessor.size() as u64);
+            (bytes > buffer_bytes).then(|| {
+                (
+                    format!("accessors[{}]", accessor.index()),
+                    format!(
+                        "{} elements without a bufferView ({bytes} bytes) exceed the file's \
+                         {buffer_bytes} bytes of buffers",
+                        accessor.count()
+                    ),
+                )
+            })
+        })
 }
 
 fn convert_error(path: &Path, error: gltf::Error) -> SceneError {
