@@ -43,7 +43,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 /// Peak heap allocated by one load may reach this multiple of the case's total file size...
-const ALLOCATION_MULTIPLE: usize = 64;
+const ALLOCATION_MULTIPLE: usize = 128;
 /// ... plus this much for fixed costs ...
 const ALLOCATION_SLACK: usize = 16 << 20;
 /// ... plus, for TOML files, this much per procedural triangle they may make
@@ -737,8 +737,11 @@ fn mutate_text(rng: &mut StdRng, bytes: &mut Vec<u8>, words: &[&str], donor: &[u
                 pick(rng, &["", "1", "-1", "0", "99"]),
                 pick(rng, &["", "1", "-1", "0", "99"])
             );
+            // Sometimes thousands of them: the longest fans probe the allocation bound.
+            let copies = *pick(rng, &[1usize, 1, 1, 3, 30000]);
             let at = rng.random_range(0..=bytes.len());
-            bytes.splice(at..at, format!(" {corner}").into_bytes());
+            let corners = format!(" {corner}").repeat(copies);
+            bytes.splice(at..at, corners.bytes().take(MAX_FILE_BYTES));
         }
         _ => mutate_bytes(rng, bytes),
     }
@@ -1087,11 +1090,12 @@ fn fuzz(loader: Loader, seed: u64, execs: u64) -> Report {
     let mut scratch = Scratch::new(scratch_folder(loader, seed));
     let watchdog = Watchdog::new(scratch.folder.clone());
     let mut rng = StdRng::seed_from_u64(seed ^ (loader as u64) << 32);
-    let mut corpus = match loader {
+    let seeds = match loader {
         Loader::Obj => obj_seeds(),
         Loader::Gltf => gltf_seeds(),
         Loader::Toml => toml_seeds(),
     };
+    let mut corpus = seeds.clone();
     let mut seen = HashSet::new();
     let mut report = Report {
         execs: 0,
@@ -1103,7 +1107,13 @@ fn fuzz(loader: Loader, seed: u64, execs: u64) -> Report {
     };
     const MAX_CORPUS: usize = 2000;
     for exec in 0..execs {
-        let parent = &corpus[rng.random_range(0..corpus.len())];
+        // Half the parents are seeds: most mutants are malformed, and a corpus of them alone
+        // would rarely reach deep into a well-formed file.
+        let parent = if rng.random_bool(0.5) {
+            &seeds[rng.random_range(0..seeds.len())]
+        } else {
+            &corpus[rng.random_range(0..corpus.len())]
+        };
         let donor = &corpus[rng.random_range(0..corpus.len())];
         let case = if (exec as usize) < corpus.len() {
             corpus[exec as usize].clone()

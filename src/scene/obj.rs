@@ -46,10 +46,13 @@ pub(crate) fn frame_pattern(path: &str) -> Option<FramePattern> {
     if rest.as_bytes().get(digits) != Some(&b'd') {
         return None;
     }
+    // Wider than any frame number (u64 has 20 digits) is no pattern; `format!` panics on
+    // widths past u16::MAX.
+    const MAX_WIDTH: usize = 20;
     let width = if digits == 0 {
         0
     } else {
-        rest[..digits].parse().ok()?
+        rest[..digits].parse().ok().filter(|&w| w <= MAX_WIDTH)?
     };
     Some(FramePattern {
         prefix: path[..start].to_string(),
@@ -585,6 +588,11 @@ mod tests {
         );
         assert_eq!(frame_pattern("plain.obj"), None);
         assert_eq!(frame_pattern("100%.obj"), None);
+        assert_eq!(frame_pattern("f%99999999d.obj"), None);
+        assert_eq!(
+            frame_pattern("f%020d.obj").unwrap().path(1),
+            PathBuf::from("f00000000000000000001.obj")
+        );
     }
 
     #[test]
