@@ -138,6 +138,25 @@ fn a_missing_gltf_buffer_names_the_gltf_the_uri_and_the_resolved_file() {
 }
 
 #[test]
+fn a_missing_gltf_image_is_a_warning_naming_the_gltf_the_uri_and_the_resolved_file() {
+    let dir = folder("gltf-image");
+    let scene = write(
+        &dir,
+        "scene.gltf",
+        r#"{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 36, "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}], "bufferViews": [{"buffer": 0, "byteLength": 36}], "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}], "images": [{"uri": "nope%20tex.png"}], "textures": [{"source": 0}], "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}], "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}]}"#,
+    );
+    let output = gridrt(&["info", scene.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let expected = format!(
+        "warning: {}: texture image 0 \"nope%20tex.png\" ({}) not loaded: cannot read file: ",
+        scene.display(),
+        dir.join("nope tex.png").display()
+    );
+    assert!(stdout.contains(&expected), "{stdout}\nexpected {expected}");
+}
+
+#[test]
 fn obj_references_name_the_obj_the_library_and_the_line() {
     let dir = folder("obj");
     let triangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\n";
