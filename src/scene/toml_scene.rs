@@ -16,7 +16,7 @@ use crate::scene::animation::{
     LightSource, PaletteSource, RigNode,
 };
 use crate::scene::builder::{SceneBuilder, Timing, DEFAULT_FRAME_RATE, DEFAULT_RESOLUTION};
-use crate::scene::error::{SceneError, SourceLocation};
+use crate::scene::error::{absolute, missing_reference, readable_file, SceneError, SourceLocation};
 use crate::scene::geometry::{Binding, MeshData};
 use crate::scene::light::LightKind;
 use crate::scene::material::Material;
@@ -203,6 +203,9 @@ struct ObjectSpec {
 
 /// Upper bound on procedural subdivision so a typo cannot ask for billions of triangles.
 const MAX_SUBDIVISIONS: u32 = 1024;
+/// Upper bound on the triangles of all procedural shapes of one file (one shape of the largest
+/// subdivision fits), so that a short file cannot ask for unbounded memory with many shapes.
+pub(crate) const MAX_PROCEDURAL_TRIANGLES: usize = 1 << 21;
 
 /// Loads a TOML scene file.
 pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
@@ -222,6 +225,7 @@ pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         text: &text,
         folder: path.parent().unwrap_or(Path::new("")).to_path_buf(),
         builder: SceneBuilder::default(),
+        procedural_triangles: 0,
     }
     .compose(file)
 }
@@ -231,6 +235,8 @@ struct Composer<'a> {
     text: &'a str,
     folder: PathBuf,
     builder: SceneBuilder,
+    /// Triangles of the procedural shapes made so far.
+    procedural_triangles: usize,
 }
 
 impl Composer<'_> {
@@ -244,6 +250,26 @@ impl Composer<'_> {
             at: SourceLocation::at_offset(self.path, self.text, span_start),
             field: field.into(),
             reason: reason.into(),
+        }
+    }
+
+    fn location(&self, span_start: usize) -> SourceLocation {
+        SourceLocation::at_offset(self.path, self.text, span_start)
+    }
+
+    /// An error of a file that this one includes, wrapped to name this file and the line.
+    fn in_reference(
+        &self,
+        span_start: usize,
+        what: String,
+        reference: String,
+        error: SceneError,
+    ) -> SceneError {
+        SceneError::InReference {
+            at: self.location(span_start),
+            what,
+            reference,
+            source: Box::new(error),
         }
     }
 
@@ -302,10 +328,16 @@ impl Composer<'_> {
 
     fn material(&mut self, spec: &MaterialSpec) -> Material {
         let defaults = Material::diffuse(spec.name.clone(), spec.base_color.unwrap_or([0.8; 3]));
-        let texture = spec
-            .texture
-            .as_ref()
-            .and_then(|t| self.builder.texture(self.folder.join(t), self.path));
+        let texture = spec.texture.as_ref().and_then(|t| {
+            let resolved = self.folder.join(t);
+            let described = format!(
+                "{:?} ({}) of material '{}'",
+                t.display(),
+                absolute(&resolved).display(),
+                spec.name
+            );
+            self.builder.texture(resolved, self.path, described)
+        });
         Material {
             texture,
             specular: spec.specular.unwrap_or(defaults.specular),
@@ -369,38 +401,53 @@ impl Composer<'_> {
                 .extension()
                 .and_then(|e| e.to_str())
                 .map(str::to_ascii_lowercase);
-            return match extension.as_deref() {
-                Some("obj") => {
-                    let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
-                    for mesh in obj::read_obj(&mut self.builder, &mesh_path, slot, material)? {
-                        self.builder.add_mesh(mesh, &mesh_path)?;
-                    }
-                    Ok(())
-                }
-                Some("gltf") | Some("glb") => {
-                    gltf_import::import(&mut self.builder, &mesh_path, Some(node), material)
-                }
-                _ => Err(self.invalid(
-                    at,
-                    format!("{field} mesh"),
-                    "expected an .obj, .gltf or .glb file",
-                )),
+            let what = format!("{field} mesh");
+            let reference = mesh.display().to_string();
+            if !matches!(extension.as_deref(), Some("obj" | "gltf" | "glb")) {
+                return Err(self.invalid(at, what, "expected an .obj, .gltf or .glb file"));
+            }
+            readable_file(&mesh_path).map_err(|source| {
+                missing_reference(self.location(at), &what, &reference, &mesh_path, source)
+            })?;
+            let loaded = if extension.as_deref() == Some("obj") {
+                let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
+                obj::read_obj(&mut self.builder, &mesh_path, slot, material).and_then(|meshes| {
+                    meshes
+                        .into_iter()
+                        .try_for_each(|mesh| self.builder.add_mesh(mesh, &mesh_path))
+                })
+            } else {
+                gltf_import::import(&mut self.builder, &mesh_path, Some(node), material)
             };
+            return loaded.map_err(|error| self.in_reference(at, what, reference, error));
         }
         let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
         if let Some(sequence) = &object.sequence {
-            let sequence = obj::read_sequence(
+            let loaded = obj::read_sequence(
                 &mut self.builder,
                 &self.folder.join(&sequence.pattern),
                 slot,
                 material,
                 sequence.frame_rate.unwrap_or(DEFAULT_FRAME_RATE),
                 sequence.start_time.unwrap_or(0.0),
-            )?;
-            self.builder.sequences.push(sequence);
+            );
+            let reference = sequence.pattern.display().to_string();
+            let loaded = loaded
+                .map_err(|e| self.in_reference(at, format!("{field} sequence"), reference, e))?;
+            self.builder.sequences.push(loaded);
             return Ok(());
         }
         let shape = self.shape(at, &field, object)?;
+        self.procedural_triangles += shape.triangles.len();
+        if self.procedural_triangles > MAX_PROCEDURAL_TRIANGLES {
+            return Err(self.invalid(
+                at,
+                field,
+                format!(
+                    "the file's procedural shapes make more than {MAX_PROCEDURAL_TRIANGLES} triangles"
+                ),
+            ));
+        }
         let material = match material {
             Some(id) => id,
             None => self.builder.add_material(Material::fallback()),
