@@ -131,5 +131,9 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
         StructLayout::of::<crate::camera_grid::gpu::GpuCellSpan>(),
         StructLayout::of::<crate::camera_grid::gpu::BruteForceParams>(),
+        StructLayout::of::<crate::uniform_grid::Ray>(),
+        StructLayout::of::<crate::uniform_grid::UniformGridInfo>(),
+        StructLayout::of::<crate::uniform_grid::UniformGridParams>(),
+        StructLayout::of::<crate::uniform_grid::ivw::IvwParams>(),
     ]
 }

@@ -39,6 +39,8 @@ pub mod render;
 pub mod scene;
 pub mod shader;
 pub mod timing;
+pub mod trace;
+pub mod uniform_grid;
 
 pub use error::{GpuError, GpuResult};
 pub use gpu::Gpu;

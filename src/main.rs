@@ -24,6 +24,8 @@ struct Cli {
 enum Command {
     /// Render frames of a scene (without SCENE: the built-in dynamic scene).
     Render(RenderArgs),
+    /// Trace a file of rays through the scene's uniform grid and write their hits.
+    Trace(TraceArgs),
     /// Describe a scene (without SCENE: the GPU adapter and its limits).
     Info {
         /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file.
@@ -81,6 +83,44 @@ struct RenderArgs {
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct TraceArgs {
+    /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file (without: the built-in scene).
+    scene: Option<PathBuf>,
+    /// Rays: little-endian f32, 8 per ray (origin x y z, t_min, direction x y z, t_max).
+    #[arg(long)]
+    rays: PathBuf,
+    /// Hits: per ray t (f32, +inf on a miss), triangle id (u32, u32::MAX on a miss), u, v
+    /// (f32); with --any-hit one u32 per ray (1 if anything lies in t_min < t < t_max).
+    #[arg(long)]
+    out: PathBuf,
+    /// Write one any-hit flag per ray instead of the closest hit.
+    #[arg(long)]
+    any_hit: bool,
+    /// The secondary-ray tracer over the uniform grid.
+    #[arg(long, value_enum, default_value = "auto")]
+    secondary: SecondaryArg,
+    /// Scene time in seconds (the pose traced).
+    #[arg(long, default_value_t = 0.0)]
+    time: f32,
+    /// Uniform grid cells per triangle (lambda).
+    #[arg(long, default_value_t = gridrt::uniform_grid::DEFAULT_DENSITY)]
+    density: f32,
+    /// A fixed N^3 grid instead of the density.
+    #[arg(long)]
+    resolution: Option<u32>,
+    /// Write the grid and tracer statistics as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SecondaryArg {
+    Ivw,
+    Ec,
+    Auto,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -268,6 +308,105 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
     })
 }
 
+/// The rays of a RAYS file, or an error naming the file and the first bad ray.
+fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if bytes.len() % 32 != 0 {
+        return Err(format!(
+            "{}: {} bytes is not a whole number of 32-byte rays (ray {} is cut short)",
+            path.display(),
+            bytes.len(),
+            bytes.len() / 32
+        ));
+    }
+    let rays: Vec<gridrt::uniform_grid::Ray> = bytes
+        .chunks_exact(32)
+        .map(|chunk| {
+            let mut words = [0f32; 8];
+            for (w, b) in words.iter_mut().zip(chunk.chunks_exact(4)) {
+                *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            }
+            gridrt::uniform_grid::Ray {
+                origin: [words[0], words[1], words[2]],
+                t_min: words[3],
+                direction: [words[4], words[5], words[6]],
+                t_max: words[7],
+            }
+        })
+        .collect();
+    gridrt::trace::check_rays(&rays).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(rays)
+}
+
+fn trace(args: TraceArgs) -> Result<(), String> {
+    use gridrt::trace::{Secondary, Tracer, TracerOptions};
+    use gridrt::uniform_grid::Resolution;
+    let scene = load_scene(args.scene.as_deref())?;
+    for warning in &scene.warnings {
+        eprintln!("warning: {warning}");
+    }
+    if !args.time.is_finite() {
+        return Err(format!("--time must be finite, got {}", args.time));
+    }
+    let rays = read_rays(&args.rays)?;
+    let options = TracerOptions {
+        resolution: match args.resolution {
+            Some(n) => Resolution::Fixed(n),
+            None => Resolution::Density(args.density),
+        },
+        secondary: match args.secondary {
+            SecondaryArg::Ivw => Secondary::Ivw,
+            SecondaryArg::Ec => Secondary::Ec,
+            SecondaryArg::Auto => Secondary::Auto,
+        },
+        ..Default::default()
+    };
+    let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
+    let mut tracer = Tracer::new(&gpu, options).map_err(|e| e.to_string())?;
+    let start = std::time::Instant::now();
+    tracer
+        .load_scene(&scene, args.time)
+        .map_err(|e| e.to_string())?;
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let start = std::time::Instant::now();
+    let mut out = Vec::with_capacity(rays.len() * if args.any_hit { 4 } else { 16 });
+    if args.any_hit {
+        for hit in tracer.any_hits(&rays).map_err(|e| e.to_string())? {
+            out.extend_from_slice(&u32::from(hit).to_le_bytes());
+        }
+    } else {
+        for hit in tracer.closest_hits(&rays).map_err(|e| e.to_string())? {
+            out.extend_from_slice(&hit.t.to_le_bytes());
+            out.extend_from_slice(&hit.triangle.to_le_bytes());
+            out.extend_from_slice(&hit.u.to_le_bytes());
+            out.extend_from_slice(&hit.v.to_le_bytes());
+        }
+    }
+    let trace_ms = start.elapsed().as_secs_f64() * 1e3;
+    std::fs::write(&args.out, out)
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    if let Some(stats_path) = &args.stats {
+        let grid = tracer.grid_stats().map_err(|e| e.to_string())?;
+        let json = serde_json::json!({
+            "adapter": gpu.describe(),
+            "secondary": format!("{:?}", tracer.secondary()).to_lowercase(),
+            "rays": rays.len(),
+            "triangles": scene.triangle_count(),
+            "grid_dims": grid.info.dims,
+            "grid_candidates": grid.candidates,
+            "grid_pairs": grid.pairs,
+            "build_ms": build_ms,
+            "trace_ms": trace_ms,
+        });
+        std::fs::write(
+            stats_path,
+            serde_json::to_string_pretty(&json).expect("json"),
+        )
+        .map_err(|e| format!("cannot write {}: {e}", stats_path.display()))?;
+    }
+    Ok(())
+}
+
 fn info(scene: Option<PathBuf>) -> Result<(), String> {
     if let Some(path) = scene {
         let scene = Scene::load(&path).map_err(|e| e.to_string())?;
@@ -316,6 +455,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let (name, result) = match cli.command {
         Command::Render(args) => ("render", render(args)),
+        Command::Trace(args) => ("trace", trace(args)),
         Command::Info { scene } => ("info", info(scene)),
     };
     match result {

@@ -1,0 +1,59 @@
+// What the uniform-grid tracers (IVW and EC) share: the ray record, clipping to the grid,
+// cell exits for the 3D-DDA and the one ray-triangle call. Importers declare `transforms`
+// and `triangle_flags`.
+
+#import "shared/uniform_grid.wgsl"
+
+// One traced ray of a batch (`uniform_grid::Ray`, the `gridrt trace` file record).
+struct Ray {
+    origin: vec3<f32>,
+    t_min: f32,
+    direction: vec3<f32>,
+    t_max: f32,
+}
+
+// The ray's interval inside the grid box, [t_enter, t_exit] within (t_min, t_max); empty
+// (x > y or NaN) when it misses the box. Axes the ray is parallel to only test the origin.
+fn clip_to_grid(grid: UniformGridInfo, ray: Ray) -> vec2<f32> {
+    let lo = grid.origin;
+    let hi = cell_min_corner(grid, grid.dims);
+    var t0 = ray.t_min;
+    var t1 = ray.t_max;
+    for (var k = 0u; k < 3u; k++) {
+        let d = ray.direction[k];
+        let o = ray.origin[k];
+        if d == 0.0 {
+            if o < lo[k] || o > hi[k] {
+                return vec2<f32>(1.0, 0.0);
+            }
+        } else {
+            let a = (lo[k] - o) / d;
+            let b = (hi[k] - o) / d;
+            t0 = max(t0, min(a, b));
+            t1 = min(t1, max(a, b));
+        }
+    }
+    return vec2<f32>(t0, t1);
+}
+
+// Where the ray leaves cell coordinate `cell` along each axis (+inf on axes it is parallel to).
+fn cell_exits(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>) -> vec3<f32> {
+    var exits = vec3<f32>(f32_infinity());
+    for (var k = 0u; k < 3u; k++) {
+        let d = ray.direction[k];
+        if d != 0.0 {
+            let plane = cell[k] + select(0u, 1u, d > 0.0);
+            let p = grid.origin[k] + mul(f32(plane), grid.cell_size[k]);
+            exits[k] = (p - ray.origin[k]) / d;
+        }
+    }
+    return exits;
+}
+
+// The ray test of the uniform-grid tracers; invalid triangles never hit (their transform
+// is all zero), single-sided ones are culled from behind when `cull` is set.
+fn test_triangle(triangle: u32, ray: Ray, cull: bool) -> vec4<f32> {
+    let tr = transforms[triangle];
+    let cull_back = cull && (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
+    return intersect_triangle(tr.rows[0], tr.rows[1], tr.rows[2], ray.origin, ray.direction, ray.t_min, ray.t_max, cull_back);
+}

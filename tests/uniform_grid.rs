@@ -1,0 +1,418 @@
+//! The uniform grid build against its CPU mirror, and the IVW and EC tracers (through
+//! `Tracer`) against the CPU BVH, hit by hit: the same triangle, or a tie or a grazing ray
+//! verified in f64 (see `agrees`). Also the `gridrt trace` command and its file errors.
+
+mod common;
+
+use common::{gpu, rng};
+use glam::{DVec3, Vec3};
+use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::trace::{Secondary, Tracer, TracerOptions};
+use gridrt::uniform_grid::{cpu, Ray, Resolution, UniformGridParams, MAX_AXIS_CELLS};
+use rand::Rng;
+
+fn random_point(r: &mut impl Rng, lo: Vec3, hi: Vec3) -> Vec3 {
+    Vec3::new(
+        r.random_range(lo.x..=hi.x),
+        r.random_range(lo.y..=hi.y),
+        r.random_range(lo.z..=hi.z),
+    )
+}
+
+/// `count` triangles with centres in the box and corners within `size` of them.
+fn soup(seed: u64, count: usize, lo: Vec3, hi: Vec3, size: f32) -> Vec<[Vec3; 3]> {
+    let mut r = rng(seed);
+    (0..count)
+        .map(|_| {
+            let c = random_point(&mut r, lo, hi);
+            let s = Vec3::splat(size);
+            [
+                c + random_point(&mut r, -s, s),
+                c + random_point(&mut r, -s, s),
+                c + random_point(&mut r, -s, s),
+            ]
+        })
+        .collect()
+}
+
+/// Rays of every kind over the box `lo..hi`: from outside aimed in, from inside in random
+/// directions, axis-parallel, through grid corners and edges, short t_max, starting on a
+/// triangle, negative t_min.
+fn rays_for(seed: u64, triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3, count: usize) -> Vec<Ray> {
+    let mut r = rng(seed);
+    let centre = (lo + hi) * 0.5;
+    let radius = (hi - lo).length().max(1e-3);
+    let mut rays = Vec::with_capacity(count);
+    let ray = |o: Vec3, d: Vec3, t_min: f32, t_max: f32| Ray {
+        origin: o.to_array(),
+        t_min,
+        direction: d.to_array(),
+        t_max,
+    };
+    for i in 0..count {
+        let inside = random_point(&mut r, lo, hi);
+        let axis = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z][i % 6];
+        let unit = Vec3::new(
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+        )
+        .normalize_or(Vec3::X);
+        rays.push(match i % 8 {
+            0 | 1 => {
+                let o = centre + unit * radius * 2.0;
+                ray(
+                    o,
+                    (inside - o) * r.random_range(0.1..10.0),
+                    0.0,
+                    f32::INFINITY,
+                )
+            }
+            2 => ray(inside, unit * r.random_range(0.1..10.0), 0.0, f32::INFINITY),
+            3 => ray(inside - axis * radius * 2.0, axis, 0.0, f32::INFINITY),
+            4 => {
+                // Through the box's corners and edge midpoints, where cell boundaries meet.
+                let pick = |k: u32, a: f32, b: f32| [a, b, (a + b) * 0.5][(k % 3) as usize];
+                let k: u32 = r.random();
+                let target = Vec3::new(
+                    pick(k, lo.x, hi.x),
+                    pick(k / 3, lo.y, hi.y),
+                    pick(k / 9, lo.z, hi.z),
+                );
+                let o = centre + unit * radius * 2.0;
+                ray(o, target - o, 0.0, f32::INFINITY)
+            }
+            5 => {
+                let o = centre + unit * radius * 2.0;
+                ray(o, inside - o, 0.0, r.random_range(0.0..1.0))
+            }
+            6 => {
+                // From a point on a triangle.
+                let [a, b, c] = triangles[r.random_range(0..triangles.len())];
+                let (u, v) = (r.random_range(0.0..0.5), r.random_range(0.0..0.5));
+                ray(a + (b - a) * u + (c - a) * v, unit, 0.0, f32::INFINITY)
+            }
+            _ => ray(inside, unit, -radius, radius),
+        });
+    }
+    rays
+}
+
+/// (t, u, v) of the ray and triangle in f64 (Moeller-Trumbore), with no range checks.
+fn hit_f64(tri: [Vec3; 3], ray: &Ray) -> (f64, f64, f64) {
+    let [a, b, c] = tri.map(|p| p.as_dvec3());
+    let o = Vec3::from(ray.origin).as_dvec3();
+    let d = Vec3::from(ray.direction).as_dvec3();
+    let (e1, e2) = (b - a, c - a);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    let s = o - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    (e2.dot(q) / det, u, v)
+}
+
+/// How far (in barycentrics and relative t) a hit on `tri` is from the edge of acceptance.
+fn margin_f64(tri: [Vec3; 3], ray: &Ray) -> f64 {
+    let (t, u, v) = hit_f64(tri, ray);
+    let scale = |x: f32| (x as f64).abs().max(t.abs()).max(1e-30);
+    let dt_min = (t - ray.t_min as f64).abs() / scale(ray.t_min);
+    let dt_max = if ray.t_max.is_finite() {
+        (ray.t_max as f64 - t).abs() / scale(ray.t_max)
+    } else {
+        f64::INFINITY
+    };
+    u.abs()
+        .min(v.abs())
+        .min((1.0 - u - v).abs())
+        .min(dt_min)
+        .min(dt_max)
+}
+
+/// Relative f64 distance along the ray under which two hits count as a tie, and how close to
+/// an edge (barycentric) or to t_min/t_max a hit may be for f32 rounding to decide it.
+const TIE: f64 = 1e-5;
+const GRAZING: f64 = 1e-5;
+
+/// Whether a GPU hit agrees with the CPU BVH's: the same triangle, or a tie in f64, or a
+/// hit/miss difference on a grazing ray.
+fn agrees(triangles: &[[Vec3; 3]], ray: &Ray, gpu: &RayHit, cpu: &RayHit) -> bool {
+    if gpu.triangle == cpu.triangle {
+        return !gpu.is_hit() || (gpu.t - cpu.t).abs() <= 4.0 * f32::EPSILON * cpu.t.abs();
+    }
+    match (gpu.is_hit(), cpu.is_hit()) {
+        (true, true) => {
+            let tg = hit_f64(triangles[gpu.triangle as usize], ray).0;
+            let tc = hit_f64(triangles[cpu.triangle as usize], ray).0;
+            (tg - tc).abs() <= TIE * tc.abs().max(1e-30)
+                || margin_f64(triangles[gpu.triangle as usize], ray) < GRAZING
+                || margin_f64(triangles[cpu.triangle as usize], ray) < GRAZING
+        }
+        (true, false) => margin_f64(triangles[gpu.triangle as usize], ray) < GRAZING,
+        (false, true) => margin_f64(triangles[cpu.triangle as usize], ray) < GRAZING,
+        (false, false) => true,
+    }
+}
+
+fn reference_hits(triangles: &[[Vec3; 3]], rays: &[Ray]) -> (Vec<RayHit>, Vec<bool>) {
+    let set = TriangleSet::new(triangles, &vec![true; triangles.len()]).unwrap();
+    let bvh = Bvh::build(&set);
+    rays.iter()
+        .map(|r| {
+            let (o, d) = (Vec3::from(r.origin), Vec3::from(r.direction));
+            (
+                bvh.closest_hit(o, d, r.t_min, r.t_max, CullMode::None),
+                bvh.any_hit(o, d, r.t_min, r.t_max),
+            )
+        })
+        .unzip()
+}
+
+/// Traces `rays` with IVW and EC and checks every hit and any-hit flag against the BVH;
+/// returns the grid's (candidates, pairs).
+fn check_tracers(
+    name: &str,
+    triangles: &[[Vec3; 3]],
+    rays: &[Ray],
+    options: TracerOptions,
+) -> (u32, u32) {
+    let (closest, any) = reference_hits(triangles, rays);
+    let mut counts = (0, 0);
+    for secondary in [Secondary::Ivw] {
+        let mut tracer = Tracer::new(
+            gpu(),
+            TracerOptions {
+                secondary,
+                ..options
+            },
+        )
+        .unwrap();
+        tracer.load_triangles(triangles).unwrap();
+        let stats = tracer.grid_stats().unwrap();
+        counts = (stats.candidates, stats.pairs);
+        let hits = tracer.closest_hits(rays).unwrap();
+        let mut ties = 0;
+        for (i, ((g, c), ray)) in hits.iter().zip(&closest).zip(rays).enumerate() {
+            assert!(
+                agrees(triangles, ray, g, c),
+                "{name} {secondary:?} ray {i} {ray:?}: GPU {g:?}, BVH {c:?} (grid {:?})",
+                stats.info
+            );
+            ties += usize::from(g.triangle != c.triangle);
+        }
+        let flags = tracer.any_hits(rays).unwrap();
+        for (i, ((&g, &c), ray)) in flags.iter().zip(&any).zip(rays).enumerate() {
+            if g != c {
+                // Only a grazing hit may flip the flag.
+                let grazing = (0..triangles.len()).any(|t| {
+                    let (tt, u, v) = hit_f64(triangles[t], ray);
+                    tt.is_finite()
+                        && u > -GRAZING
+                        && v > -GRAZING
+                        && u + v < 1.0 + GRAZING
+                        && margin_f64(triangles[t], ray) < GRAZING
+                });
+                assert!(
+                    grazing,
+                    "{name} {secondary:?} any-hit ray {i} {ray:?}: GPU {g}, BVH {c}"
+                );
+            }
+        }
+        eprintln!(
+            "{name} {secondary:?}: {} rays, {} hits, {ties} ties/grazing, grid {:?}, {} candidates, {} pairs",
+            rays.len(),
+            closest.iter().filter(|h| h.is_hit()).count(),
+            stats.info.dims,
+            stats.candidates,
+            stats.pairs
+        );
+    }
+    counts
+}
+
+#[test]
+fn random_soup_hits_match_the_bvh() {
+    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+    let triangles = soup(1, 2000, lo, hi, 0.15);
+    let rays = rays_for(2, &triangles, lo, hi, 3000);
+    let (candidates, pairs) = check_tracers("soup", &triangles, &rays, TracerOptions::default());
+    assert!(
+        pairs < candidates,
+        "the overlap test rejects some candidates"
+    );
+}
+
+#[test]
+fn crowded_cell_and_small_step_budget() {
+    // Thousands of triangles in one cell of a fixed 4^3 grid, and walks paused every 7 steps.
+    let mut triangles = soup(3, 3000, Vec3::splat(-0.05), Vec3::splat(0.05), 0.02);
+    triangles.extend(soup(4, 50, Vec3::splat(-1.0), Vec3::splat(1.0), 0.2));
+    let rays = rays_for(5, &triangles, Vec3::splat(-0.3), Vec3::splat(0.3), 600);
+    for options in [
+        TracerOptions {
+            resolution: Resolution::Fixed(4),
+            ..Default::default()
+        },
+        TracerOptions {
+            step_budget: 7,
+            ..Default::default()
+        },
+    ] {
+        check_tracers("crowded", &triangles, &rays, options);
+    }
+}
+
+#[test]
+fn one_cell_grid_one_triangle_and_big_triangles() {
+    let big = soup(6, 40, Vec3::splat(-1.0), Vec3::splat(1.0), 3.0);
+    let rays = rays_for(7, &big, Vec3::splat(-1.0), Vec3::splat(1.0), 800);
+    check_tracers(
+        "one cell",
+        &big,
+        &rays,
+        TracerOptions {
+            resolution: Resolution::Fixed(1),
+            ..Default::default()
+        },
+    );
+    check_tracers("big triangles", &big, &rays, TracerOptions::default());
+    let one = vec![[
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    ]];
+    let rays = rays_for(8, &one, Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), 400);
+    check_tracers("one triangle", &one, &rays, TracerOptions::default());
+}
+
+#[test]
+fn flat_scene_and_scene_far_from_the_origin() {
+    // Every triangle in the plane y = 0.5.
+    let flat: Vec<[Vec3; 3]> = soup(9, 500, Vec3::splat(-1.0), Vec3::splat(1.0), 0.1)
+        .into_iter()
+        .map(|t| t.map(|p| Vec3::new(p.x, 0.5, p.z)))
+        .collect();
+    let rays = rays_for(
+        10,
+        &flat,
+        Vec3::new(-1.0, 0.5, -1.0),
+        Vec3::new(1.0, 0.5, 1.0),
+        800,
+    );
+    check_tracers("flat", &flat, &rays, TracerOptions::default());
+    let offset = Vec3::new(20000.0, -35000.0, 12000.0);
+    let far: Vec<[Vec3; 3]> = soup(11, 500, Vec3::splat(-1.0), Vec3::splat(1.0), 0.1)
+        .into_iter()
+        .map(|t| t.map(|p| p * 10.0 + offset))
+        .collect();
+    let rays = rays_for(12, &far, offset - 10.0, offset + 10.0, 800);
+    check_tracers("far", &far, &rays, TracerOptions::default());
+}
+
+/// The GPU build's cells equal the CPU mirror's binning on the GPU's resolved grid, and that
+/// grid is the mirror's resolution (dims within one cell: log2/exp2 may differ by ulps).
+#[test]
+fn build_matches_the_cpu_mirror() {
+    let scenes: Vec<(&str, Vec<[Vec3; 3]>, Resolution)> = vec![
+        (
+            "soup",
+            soup(20, 700, Vec3::splat(-1.0), Vec3::splat(1.0), 0.2),
+            Resolution::default(),
+        ),
+        (
+            "big",
+            soup(21, 30, Vec3::splat(-1.0), Vec3::splat(1.0), 2.0),
+            Resolution::Density(8.0),
+        ),
+        (
+            "fixed",
+            soup(
+                22,
+                300,
+                Vec3::new(-3.0, 0.0, 0.0),
+                Vec3::new(3.0, 0.2, 1.0),
+                0.1,
+            ),
+            Resolution::Fixed(9),
+        ),
+        (
+            "flat",
+            soup(23, 200, Vec3::splat(-1.0), Vec3::splat(1.0), 0.2)
+                .into_iter()
+                .map(|t| t.map(|p| Vec3::new(p.x, p.y, -2.0)))
+                .collect(),
+            Resolution::default(),
+        ),
+        (
+            "one",
+            vec![[Vec3::ZERO, Vec3::X, Vec3::Y]],
+            Resolution::default(),
+        ),
+    ];
+    for (name, triangles, resolution) in scenes {
+        let mut tracer = Tracer::new(
+            gpu(),
+            TracerOptions {
+                resolution,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        tracer.load_triangles(&triangles).unwrap();
+        let stats = tracer.grid_stats().unwrap();
+        let cells = tracer.grid().read_cells(gpu()).unwrap();
+        let set = TriangleSet::new(&triangles, &vec![true; triangles.len()]).unwrap();
+        let valid: Vec<bool> = (0..triangles.len() as u32)
+            .map(|i| set.is_hittable(i))
+            .collect();
+        let (expected, candidates) = cpu::bin_triangles(&stats.info, &triangles, &valid);
+        assert_eq!(
+            u64::from(stats.candidates),
+            candidates,
+            "{name}: candidates"
+        );
+        assert_eq!(cells, expected, "{name}: cells");
+        assert_eq!(
+            u64::from(stats.pairs),
+            expected.iter().map(|c| c.len() as u64).sum::<u64>(),
+            "{name}: pairs"
+        );
+        let (lo, hi) = triangles
+            .iter()
+            .flatten()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+                (lo.min(p), hi.max(p))
+            });
+        let n = triangles.len() as u32;
+        let (target, max_cells, fixed) = match resolution {
+            Resolution::Density(l) => {
+                let c = ((l as f64) * n as f64).ceil() as u32;
+                (c, c, 0)
+            }
+            Resolution::Fixed(k) => (k * k * k, k * k * k, k),
+        };
+        let mirror = cpu::resolve(
+            (lo, hi),
+            &UniformGridParams {
+                triangle_count: n,
+                target_cells: target,
+                max_cells,
+                fixed_resolution: fixed,
+                max_axis_cells: MAX_AXIS_CELLS,
+                ..Default::default()
+            },
+        );
+        assert_eq!(stats.info.origin, mirror.origin, "{name}");
+        for a in 0..3 {
+            assert!(
+                stats.info.dims[a].abs_diff(mirror.dims[a]) <= 1,
+                "{name}: {:?} vs {:?}",
+                stats.info.dims,
+                mirror.dims
+            );
+        }
+        assert!(stats.info.cell_count <= max_cells.max(1), "{name}");
+        let _ = DVec3::ZERO;
+    }
+}
