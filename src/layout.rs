@@ -135,5 +135,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::uniform_grid::UniformGridInfo>(),
         StructLayout::of::<crate::uniform_grid::UniformGridParams>(),
         StructLayout::of::<crate::uniform_grid::ivw::IvwParams>(),
+        StructLayout::of::<crate::uniform_grid::ec::EcParams>(),
     ]
 }

@@ -28,7 +28,7 @@ use crate::gpu::Gpu;
 use crate::reference::RayHit;
 use crate::scene::{Camera, DeformVertex, FrameInputs, Geometry, Material, Scene, Triangle};
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use crate::uniform_grid::{IvwTracer, Ray, Resolution, UniformGrid, UniformGridStats};
+use crate::uniform_grid::{EcTracer, IvwTracer, Ray, Resolution, UniformGrid, UniformGridStats};
 
 /// Rays traced per GPU batch; longer slices are split.
 pub const BATCH_RAYS: u32 = 1 << 20;
@@ -153,6 +153,7 @@ pub struct Tracer<'g> {
     setup: FrameSetup,
     grid: UniformGrid,
     ivw: IvwTracer,
+    ec: Option<EcTracer>,
     rays: wgpu::Buffer,
     hits: wgpu::Buffer,
     loaded: bool,
@@ -173,6 +174,7 @@ impl<'g> Tracer<'g> {
             setup: FrameSetup::new(gpu)?,
             grid: UniformGrid::new(gpu, options.resolution, 1, 1 << 10)?,
             ivw: IvwTracer::new(gpu, 1, options.step_budget)?,
+            ec: None,
             rays: gpu.storage_buffer("tracer rays", 32, none)?,
             hits: gpu.storage_buffer("tracer hits", 16, none)?,
             loaded: false,
@@ -355,6 +357,7 @@ impl<'g> Tracer<'g> {
             cull_back_faces: self.options.cull_back_faces,
         };
         match self.secondary {
+            Secondary::Ec => self.trace_ec(rays, count, hits, query),
             _ => self.trace_ivw(rays, count, hits, query),
         }
     }
@@ -417,5 +420,56 @@ impl<'g> Tracer<'g> {
             gpu.submit_and_wait(encoder)?;
             done += ROUNDS_PER_SUBMIT;
         }
+    }
+
+    fn trace_ec(
+        &mut self,
+        rays: &wgpu::Buffer,
+        count: u32,
+        hits: &wgpu::Buffer,
+        query: TraceQuery,
+    ) -> GpuResult<()> {
+        let gpu = self.gpu;
+        let capacity = self.ivw.ray_capacity();
+        if !self
+            .ec
+            .as_ref()
+            .is_some_and(|ec| ec.fits(&self.grid, count))
+        {
+            self.ec = Some(EcTracer::new(
+                gpu,
+                &self.grid,
+                capacity,
+                capacity.saturating_mul(16),
+            )?);
+        }
+        // Each growth covers what the batch asked for: one redo at most.
+        for _ in 0..3 {
+            let ec = self.ec.as_ref().expect("made above");
+            let mut encoder = gpu.encoder("ec");
+            encoder.clear_buffer(ec.overflow_buffer(), 0, None);
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                ec.record(
+                    gpu,
+                    &mut pass,
+                    &self.grid,
+                    &self.setup,
+                    rays,
+                    hits,
+                    count,
+                    query,
+                )?;
+            }
+            gpu.submit_and_wait(encoder)?;
+            let needed = gpu.read_buffer::<u32>(ec.overflow_buffer(), 1)?[0];
+            if needed == 0 {
+                return Ok(());
+            }
+            self.ec = Some(ec.grow_for(gpu, &self.grid, needed)?);
+        }
+        Err(GpuError::InvalidArgument(
+            "EC (cell, ray) pairs still overflow after regrowing".into(),
+        ))
     }
 }

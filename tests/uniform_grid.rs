@@ -179,7 +179,7 @@ fn check_tracers(
 ) -> (u32, u32) {
     let (closest, any) = reference_hits(triangles, rays);
     let mut counts = (0, 0);
-    for secondary in [Secondary::Ivw] {
+    for secondary in [Secondary::Ivw, Secondary::Ec] {
         let mut tracer = Tracer::new(
             gpu(),
             TracerOptions {

@@ -301,6 +301,16 @@ impl UniformGrid {
         &self.info
     }
 
+    /// The most cells a build may resolve (buffers per cell hold this many).
+    pub fn max_cells(&self) -> u32 {
+        self.max_cells
+    }
+
+    /// Workgroup counts written by each build: per candidate at 0, per cell at 12 bytes.
+    pub fn dispatch_args(&self) -> &wgpu::Buffer {
+        &self.dispatch_args
+    }
+
     /// `vec2<u32>` per cell: `[start, end)` into [`UniformGrid::pair_triangles`].
     pub fn cell_ranges(&self) -> &wgpu::Buffer {
         &self.cell_ranges

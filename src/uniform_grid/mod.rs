@@ -15,9 +15,11 @@
 
 pub mod build;
 pub mod cpu;
+pub mod ec;
 pub mod ivw;
 
 pub use build::{UniformGrid, UniformGridStats};
+pub use ec::EcTracer;
 pub use ivw::IvwTracer;
 
 /// Cells per triangle by default (the paper's lambda): measured in BENCHMARKS.md.
