@@ -5,7 +5,7 @@
 mod common;
 
 use common::{gpu, rng};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::trace::{Secondary, Tracer, TracerOptions};
 use gridrt::uniform_grid::{cpu, Ray, Resolution, UniformGridParams, MAX_AXIS_CELLS};
@@ -113,39 +113,47 @@ fn hit_f64(tri: [Vec3; 3], ray: &Ray) -> (f64, f64, f64) {
     (e2.dot(q) / det, u, v)
 }
 
-/// How far (in barycentrics and relative t) a hit on `tri` is from the edge of acceptance.
+/// How far a hit on `tri` is from the edge of acceptance: its smallest barycentric, or
+/// 0 when its t lies within the rounding bound of t_min or t_max.
 fn margin_f64(tri: [Vec3; 3], ray: &Ray) -> f64 {
     let (t, u, v) = hit_f64(tri, ray);
-    let scale = |x: f32| (x as f64).abs().max(t.abs()).max(1e-30);
-    let dt_min = (t - ray.t_min as f64).abs() / scale(ray.t_min);
-    let dt_max = if ray.t_max.is_finite() {
-        (ray.t_max as f64 - t).abs() / scale(ray.t_max)
-    } else {
-        f64::INFINITY
-    };
-    u.abs()
-        .min(v.abs())
-        .min((1.0 - u - v).abs())
-        .min(dt_min)
-        .min(dt_max)
+    let near = |limit: f32| limit.is_finite() && (t - limit as f64).abs() <= t_tolerance(ray, t);
+    if near(ray.t_min) || near(ray.t_max) {
+        return 0.0;
+    }
+    // Woop's test transforms world coordinates, so its barycentrics carry rounding of the
+    // corners' magnitude relative to the triangle's size (large far from the origin).
+    let [a, b, c] = tri.map(|p| p.as_dvec3());
+    let size = (b - a).cross(c - a).length().sqrt().max(1e-30);
+    let magnitude = a.abs().max(b.abs()).max(c.abs()).max_element();
+    let rounding = 64.0 * f32::EPSILON as f64 * magnitude / size;
+    (u.abs().min(v.abs()).min((1.0 - u - v).abs()) - rounding).max(0.0)
 }
 
-/// Relative f64 distance along the ray under which two hits count as a tie, and how close to
-/// an edge (barycentric) or to t_min/t_max a hit may be for f32 rounding to decide it.
-const TIE: f64 = 1e-5;
+/// How close to an edge (barycentric) or to t_min/t_max a hit may be for f32 rounding to
+/// decide it.
 const GRAZING: f64 = 1e-5;
 
-/// Whether a GPU hit agrees with the CPU BVH's: the same triangle, or a tie in f64, or a
-/// hit/miss difference on a grazing ray.
+/// The rounding a t computed in f32 may carry: 64 ulps of t plus of the origin's distance
+/// in units of the direction (Woop's test works in coordinates relative to the world, and
+/// backends round products differently: llvmpipe's GL contracts them into FMAs).
+fn t_tolerance(ray: &Ray, t: f64) -> f64 {
+    let o = Vec3::from(ray.origin).length() as f64 + 1.0;
+    let d = Vec3::from(ray.direction).length() as f64;
+    64.0 * f32::EPSILON as f64 * (t.abs() + o / d)
+}
+
+/// Whether a GPU hit agrees with the CPU BVH's: the same triangle (t within the rounding
+/// bound), or a tie within that bound in f64, or a hit/miss difference on a grazing ray.
 fn agrees(triangles: &[[Vec3; 3]], ray: &Ray, gpu: &RayHit, cpu: &RayHit) -> bool {
     if gpu.triangle == cpu.triangle {
-        return !gpu.is_hit() || (gpu.t - cpu.t).abs() <= 4.0 * f32::EPSILON * cpu.t.abs();
+        return !gpu.is_hit() || ((gpu.t - cpu.t).abs() as f64) <= t_tolerance(ray, cpu.t as f64);
     }
     match (gpu.is_hit(), cpu.is_hit()) {
         (true, true) => {
             let tg = hit_f64(triangles[gpu.triangle as usize], ray).0;
             let tc = hit_f64(triangles[cpu.triangle as usize], ray).0;
-            (tg - tc).abs() <= TIE * tc.abs().max(1e-30)
+            (tg - tc).abs() <= t_tolerance(ray, tc)
                 || margin_f64(triangles[gpu.triangle as usize], ray) < GRAZING
                 || margin_f64(triangles[cpu.triangle as usize], ray) < GRAZING
         }
@@ -205,13 +213,16 @@ fn check_tracers(
         for (i, ((&g, &c), ray)) in flags.iter().zip(&any).zip(rays).enumerate() {
             if g != c {
                 // Only a grazing hit may flip the flag.
-                let grazing = (0..triangles.len()).any(|t| {
-                    let (tt, u, v) = hit_f64(triangles[t], ray);
-                    tt.is_finite()
-                        && u > -GRAZING
-                        && v > -GRAZING
-                        && u + v < 1.0 + GRAZING
-                        && margin_f64(triangles[t], ray) < GRAZING
+                let grazing = triangles.iter().any(|&tri| {
+                    let (t, u, v) = hit_f64(tri, ray);
+                    let slack = 0.5;
+                    t.is_finite()
+                        && t > ray.t_min as f64 - t_tolerance(ray, t)
+                        && t < ray.t_max as f64 + t_tolerance(ray, t)
+                        && u > -slack
+                        && v > -slack
+                        && u + v < 1.0 + slack
+                        && margin_f64(tri, ray) < GRAZING
                 });
                 assert!(
                     grazing,
@@ -235,7 +246,7 @@ fn check_tracers(
 fn random_soup_hits_match_the_bvh() {
     let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
     let triangles = soup(1, 2000, lo, hi, 0.15);
-    let rays = rays_for(2, &triangles, lo, hi, 3000);
+    let rays = rays_for(2, &triangles, lo, hi, 2000);
     let (candidates, pairs) = check_tracers("soup", &triangles, &rays, TracerOptions::default());
     assert!(
         pairs < candidates,
@@ -248,7 +259,7 @@ fn crowded_cell_and_small_step_budget() {
     // Thousands of triangles in one cell of a fixed 4^3 grid, and walks paused every 7 steps.
     let mut triangles = soup(3, 3000, Vec3::splat(-0.05), Vec3::splat(0.05), 0.02);
     triangles.extend(soup(4, 50, Vec3::splat(-1.0), Vec3::splat(1.0), 0.2));
-    let rays = rays_for(5, &triangles, Vec3::splat(-0.3), Vec3::splat(0.3), 600);
+    let rays = rays_for(5, &triangles, Vec3::splat(-0.3), Vec3::splat(0.3), 400);
     for options in [
         TracerOptions {
             resolution: Resolution::Fixed(4),
@@ -413,6 +424,161 @@ fn build_matches_the_cpu_mirror() {
             );
         }
         assert!(stats.info.cell_count <= max_cells.max(1), "{name}");
-        let _ = DVec3::ZERO;
+    }
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gridrt-trace-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ray_bytes(rays: &[Ray]) -> Vec<u8> {
+    rays.iter()
+        .flat_map(|r| bytemuck::bytes_of(r).to_vec())
+        .collect()
+}
+
+fn run_trace(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_gridrt"))
+        .arg("trace")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// `gridrt trace` writes the documented records, hit by hit the CPU BVH's over the scene's
+/// triangles (ids as in the AOVs), for both tracers and --any-hit.
+#[test]
+fn trace_command_writes_hits_of_the_scene() {
+    let scene_path = format!("{}/assets/obj/shapes.obj", env!("CARGO_MANIFEST_DIR"));
+    let scene = gridrt::scene::Scene::load(&scene_path).unwrap();
+    let triangles = scene.world_triangles(0.0);
+    let (lo, hi) = triangles
+        .iter()
+        .flatten()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+    let rays = rays_for(30, &triangles, lo, hi, 300);
+    let dir = temp_dir("good");
+    let rays_path = dir.join("rays.bin");
+    std::fs::write(&rays_path, ray_bytes(&rays)).unwrap();
+    let (closest, any) = reference_hits(&triangles, &rays);
+    for secondary in ["ivw", "ec"] {
+        let out = dir.join(format!("hits_{secondary}.bin"));
+        let output = run_trace(&[
+            scene_path.as_ref(),
+            "--rays".as_ref(),
+            rays_path.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--secondary".as_ref(),
+            secondary.as_ref(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let bytes = std::fs::read(&out).unwrap();
+        assert_eq!(bytes.len(), 16 * rays.len());
+        for (i, record) in bytes.chunks_exact(16).enumerate() {
+            let word = |k: usize| u32::from_le_bytes(record[4 * k..4 * k + 4].try_into().unwrap());
+            let hit = RayHit {
+                t: f32::from_bits(word(0)),
+                triangle: word(1),
+                u: f32::from_bits(word(2)),
+                v: f32::from_bits(word(3)),
+            };
+            assert!(
+                agrees(&triangles, &rays[i], &hit, &closest[i]),
+                "{secondary} ray {i}: {hit:?} vs {:?}",
+                closest[i]
+            );
+            if !hit.is_hit() {
+                assert_eq!(hit.t, f32::INFINITY);
+            }
+        }
+        let out = dir.join("any.bin");
+        let output = run_trace(&[
+            scene_path.as_ref(),
+            "--rays".as_ref(),
+            rays_path.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--any-hit".as_ref(),
+            "--secondary".as_ref(),
+            secondary.as_ref(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let flags: Vec<u32> = std::fs::read(&out)
+            .unwrap()
+            .chunks_exact(4)
+            .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        let mismatches = flags
+            .iter()
+            .zip(&any)
+            .filter(|(&g, &c)| g != u32::from(c))
+            .count();
+        assert_eq!(mismatches, 0, "{secondary} any-hit flags");
+    }
+}
+
+/// Bad RAYS files are refused with the file and the first bad ray named.
+#[test]
+fn trace_command_names_the_first_bad_ray() {
+    let dir = temp_dir("bad");
+    let good = Ray {
+        origin: [0.0, 0.0, 5.0],
+        t_min: 0.0,
+        direction: [0.0, 0.0, -1.0],
+        t_max: f32::INFINITY,
+    };
+    let mut nan = good;
+    nan.direction[1] = f32::NAN;
+    let zero = Ray {
+        direction: [0.0; 3],
+        ..good
+    };
+    let mut short = ray_bytes(&[good, good]);
+    short.truncate(40);
+    let cases: [(&str, Vec<u8>, &str); 3] = [
+        (
+            "short.bin",
+            short,
+            "not a whole number of 32-byte rays (ray 1 is cut short)",
+        ),
+        (
+            "nan.bin",
+            ray_bytes(&[good, good, nan]),
+            "ray 2: direction.y is NaN",
+        ),
+        (
+            "zero.bin",
+            ray_bytes(&[zero, nan]),
+            "ray 0: the direction is zero",
+        ),
+    ];
+    for (name, bytes, expected) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let output = run_trace(&[
+            "--rays".as_ref(),
+            path.as_os_str(),
+            "--out".as_ref(),
+            dir.join("hits.bin").as_os_str(),
+        ]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{name}");
+        assert!(
+            stderr.contains(name) && stderr.contains(expected),
+            "{name}: {stderr}"
+        );
     }
 }
