@@ -277,6 +277,14 @@ impl<'g> Tracer<'g> {
         ))
     }
 
+    /// The (cell, ray) pairs of the last EC batch (a readback; `None` before EC ran).
+    pub fn ec_pair_count(&self) -> GpuResult<Option<u32>> {
+        self.ec
+            .as_ref()
+            .map(|ec| ec.read_pair_count(self.gpu))
+            .transpose()
+    }
+
     /// The loaded grid's resolution and pair counts (a readback).
     pub fn grid_stats(&self) -> GpuResult<UniformGridStats> {
         self.grid.read_stats(self.gpu)

@@ -160,6 +160,11 @@ impl EcTracer {
         EcTracer::new(gpu, grid, self.ray_capacity, capacity)
     }
 
+    /// The (cell, ray) pairs of the last batch (a readback, for statistics).
+    pub fn read_pair_count(&self, gpu: &Gpu) -> GpuResult<u32> {
+        Ok(gpu.read_buffer::<u32>(self.buffer("pair_len"), 1)?[0])
+    }
+
     /// Records the trace of `ray_count` `Ray` records of `rays` into `hits` (`RayHit`).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
