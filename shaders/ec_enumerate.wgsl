@@ -34,7 +34,7 @@ struct EcParams {
 @group(0) @binding(10) var<storage, read_write> pair_cells: array<u32>;
 @group(0) @binding(11) var<storage, read_write> pair_rays: array<u32>;
 // Declared for `shared/uniform_grid_trace.wgsl`; no kernel here tests triangles.
-@group(0) @binding(12) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(12) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(13) var<storage, read> triangle_flags: array<u32>;
 
 // The cells a walk may cross: each step leaves one cell along one axis.

@@ -31,14 +31,14 @@ const CHUNK_TRIANGLES: u32 = 4096u;
 @group(0) @binding(5) var<storage, read> pair_rays: array<u32>;
 @group(0) @binding(6) var<storage, read> item_offsets: array<u32>;
 @group(0) @binding(7) var<storage, read> item_args: array<u32, 4>;
-@group(0) @binding(8) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(8) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read_write> best_keys: array<atomic<u32>>;
 @group(0) @binding(12) var<storage, read_write> best_ids: array<atomic<u32>>;
 @group(0) @binding(13) var<storage, read_write> hits: array<RayHit>;
 
-var<workgroup> staged_rows: array<array<vec4<f32>, 3>, CHUNK_RAYS>;
+var<workgroup> staged_corners: array<array<vec3<f32>, 3>, CHUNK_RAYS>;
 var<workgroup> staged_flags: array<u32, CHUNK_RAYS>;
 var<workgroup> staged_ids: array<u32, CHUNK_RAYS>;
 
@@ -85,6 +85,7 @@ fn trace_items(
         r = pair_rays[first_pair + lid];
         ray = rays[r];
     }
+    let wray = watertight_ray(ray.origin, ray.direction);
     let cull = params.cull_back_faces != 0u;
     var best = ray_miss();
     var target_key = 0u;
@@ -96,16 +97,20 @@ fn trace_items(
         workgroupBarrier();
         if lid < n {
             let triangle = pair_triangles[batch + lid];
-            staged_rows[lid] = transforms[triangle].rows;
+            staged_corners[lid] = array<vec3<f32>, 3>(
+                triangle_vertices[3u * triangle].xyz,
+                triangle_vertices[3u * triangle + 1u].xyz,
+                triangle_vertices[3u * triangle + 2u].xyz,
+            );
             staged_flags[lid] = triangle_flags[triangle];
             staged_ids[lid] = triangle;
         }
         workgroupBarrier();
         if has_ray {
             for (var j = 0u; j < n; j++) {
-                let rows = staged_rows[j];
+                let corners = staged_corners[j];
                 let cull_back = cull && (staged_flags[j] & TRIANGLE_DOUBLE_SIDED) == 0u;
-                let hit = intersect_triangle(rows[0], rows[1], rows[2], ray.origin, ray.direction, ray.t_min, ray.t_max, cull_back);
+                let hit = intersect_triangle(wray, corners[0], corners[1], corners[2], ray.t_min, ray.t_max, cull_back);
                 if params.mode == 1u && (hit.w == 0.0 || ordered_key(hit.x) != target_key) {
                     continue;
                 }
@@ -136,7 +141,8 @@ fn resolve_hits(
     let triangle = atomicLoad(&best_ids[r]);
     var best = ray_miss();
     if triangle != NO_TRIANGLE {
-        let hit = test_triangle(triangle, rays[r], params.cull_back_faces != 0u);
+        let ray = rays[r];
+        let hit = test_triangle(triangle, watertight_ray(ray.origin, ray.direction), ray, params.cull_back_faces != 0u);
         offer_hit(&best, triangle, hit);
     }
     hits[r] = best;

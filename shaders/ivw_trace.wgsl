@@ -32,7 +32,7 @@ struct WalkState {
 @group(0) @binding(1) var<storage, read> grid_info: UniformGridInfo;
 @group(0) @binding(2) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(3) var<storage, read> pair_triangles: array<u32>;
-@group(0) @binding(4) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(4) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(6) var<storage, read> rays: array<Ray>;
 @group(0) @binding(7) var<storage, read_write> states: array<WalkState>;
@@ -100,6 +100,7 @@ fn walk(
     let ray = rays[r];
     var s = states[r];
     let cull = params.cull_back_faces != 0u;
+    let wray = watertight_ray(ray.origin, ray.direction);
     let t_end = clip_to_grid(grid, ray).y;
     var end = cell_ranges[linear_cell(grid, s.cell)].y;
     var exits = cell_exits(grid, ray, s.cell);
@@ -109,7 +110,7 @@ fn walk(
         if s.cursor < end {
             let triangle = pair_triangles[s.cursor];
             s.cursor += 1u;
-            let hit = test_triangle(triangle, ray, cull);
+            let hit = test_triangle(triangle, wray, ray, cull);
             offer_hit(&best, triangle, hit);
             if params.any_hit != 0u && hit.w != 0.0 {
                 done = true;

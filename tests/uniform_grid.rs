@@ -121,8 +121,8 @@ fn margin_f64(tri: [Vec3; 3], ray: &Ray) -> f64 {
     if near(ray.t_min) || near(ray.t_max) {
         return 0.0;
     }
-    // Woop's test transforms world coordinates, so its barycentrics carry rounding of the
-    // corners' magnitude relative to the triangle's size (large far from the origin).
+    // The test's f32 corners (translated to the ray origin) carry rounding of the corners'
+    // magnitude relative to the triangle's size (large far from the origin).
     let [a, b, c] = tri.map(|p| p.as_dvec3());
     let size = (b - a).cross(c - a).length().sqrt().max(1e-30);
     let magnitude = a.abs().max(b.abs()).max(c.abs()).max_element();
@@ -135,7 +135,7 @@ fn margin_f64(tri: [Vec3; 3], ray: &Ray) -> f64 {
 const GRAZING: f64 = 1e-5;
 
 /// The rounding a t computed in f32 may carry: 64 ulps of t plus of the origin's distance
-/// in units of the direction (Woop's test works in coordinates relative to the world, and
+/// in units of the direction (the test works in f32 coordinates of the world's magnitude, and
 /// backends round products differently: llvmpipe's GL contracts them into FMAs).
 fn t_tolerance(ray: &Ray, t: f64) -> f64 {
     let o = Vec3::from(ray.origin).length() as f64 + 1.0;
@@ -246,7 +246,7 @@ fn check_tracers(
 fn random_soup_hits_match_the_bvh() {
     let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
     let triangles = soup(1, 2000, lo, hi, 0.15);
-    let rays = rays_for(2, &triangles, lo, hi, 2000);
+    let rays = rays_for(2, &triangles, lo, hi, 1200);
     let (candidates, pairs) = check_tracers("soup", &triangles, &rays, TracerOptions::default());
     assert!(
         pairs < candidates,

@@ -1,6 +1,6 @@
 // What the uniform-grid tracers (IVW and EC) share: the ray record, clipping to the grid,
-// cell exits for the 3D-DDA and the one ray-triangle call. Importers declare `transforms`
-// and `triangle_flags`.
+// cell exits for the 3D-DDA and the one ray-triangle call. Importers declare
+// `triangle_vertices` and `triangle_flags`.
 
 #import "shared/uniform_grid.wgsl"
 
@@ -50,10 +50,10 @@ fn cell_exits(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>) -> vec3<f32> {
     return exits;
 }
 
-// The ray test of the uniform-grid tracers; invalid triangles never hit (their transform
-// is all zero), single-sided ones are culled from behind when `cull` is set.
-fn test_triangle(triangle: u32, ray: Ray, cull: bool) -> vec4<f32> {
-    let tr = transforms[triangle];
+// The ray test of the uniform-grid tracers (watertight; `wray` is
+// `watertight_ray(ray.origin, ray.direction)`); invalid triangles never hit (their corners
+// are zero), single-sided ones are culled from behind when `cull` is set.
+fn test_triangle(triangle: u32, wray: WatertightRay, ray: Ray, cull: bool) -> vec4<f32> {
     let cull_back = cull && (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
-    return intersect_triangle(tr.rows[0], tr.rows[1], tr.rows[2], ray.origin, ray.direction, ray.t_min, ray.t_max, cull_back);
+    return intersect_triangle(wray, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, cull_back);
 }

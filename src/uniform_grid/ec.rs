@@ -210,7 +210,7 @@ impl EcTracer {
             ("grid_info", grid.info()),
             ("cell_ranges", grid.cell_ranges()),
             ("pair_triangles", grid.pair_triangles()),
-            ("transforms", setup.transforms()),
+            ("triangle_vertices", setup.triangle_vertices()),
             ("triangle_flags", setup.triangle_flags()),
             ("rays", rays),
             ("hits", hits),

@@ -201,7 +201,7 @@ impl IvwTracer {
             grid.info(),
             grid.cell_ranges(),
             grid.pair_triangles(),
-            setup.transforms(),
+            setup.triangle_vertices(),
             setup.triangle_flags(),
         ];
         self.bind_groups.with_groups(
@@ -214,7 +214,7 @@ impl IvwTracer {
                         ("grid_info", grid.info()),
                         ("cell_ranges", grid.cell_ranges()),
                         ("pair_triangles", grid.pair_triangles()),
-                        ("transforms", setup.transforms()),
+                        ("triangle_vertices", setup.triangle_vertices()),
                         ("triangle_flags", setup.triangle_flags()),
                         ("rays", rays),
                         ("states", &self.states),
