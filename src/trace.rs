@@ -32,6 +32,9 @@ use crate::uniform_grid::{EcTracer, IvwTracer, Ray, Resolution, UniformGrid, Uni
 
 /// Rays traced per GPU batch; longer slices are split.
 pub const BATCH_RAYS: u32 = 1 << 20;
+/// Rays per EC batch: EC stores every (cell, ray) pair, tens per ray, and one storage
+/// binding may hold as little as 128 MiB.
+pub const EC_BATCH_RAYS: u32 = 1 << 16;
 /// IVW rounds recorded before the remaining ray count is read back.
 const ROUNDS_PER_SUBMIT: u32 = 4;
 
@@ -307,7 +310,11 @@ impl<'g> Tracer<'g> {
     fn trace_slice(&mut self, rays: &[Ray], any_hit: bool) -> GpuResult<Vec<RayHit>> {
         check_rays(rays).map_err(|e| GpuError::InvalidArgument(e.to_string()))?;
         let mut out = Vec::with_capacity(rays.len());
-        for batch in rays.chunks(BATCH_RAYS as usize) {
+        let batch_rays = match self.secondary {
+            Secondary::Ec => EC_BATCH_RAYS,
+            _ => BATCH_RAYS,
+        };
+        for batch in rays.chunks(batch_rays as usize) {
             let count = batch.len() as u32;
             self.reserve_rays(count)?;
             self.gpu

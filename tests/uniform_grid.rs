@@ -582,3 +582,32 @@ fn trace_command_names_the_first_bad_ray() {
         );
     }
 }
+
+/// Extended: IVW and EC against the BVH on the shared scenes (long thin triangles in
+/// Sibenik, closed spheres in the Cornell box). Run with
+/// `cargo test --release --test uniform_grid -- --ignored`; skipped when
+/// `../shared/scenes` is absent.
+#[test]
+#[ignore]
+fn shared_scene_hits_match_the_bvh() {
+    let root = ["/../shared/scenes", "/../../shared/scenes"]
+        .map(|rel| format!("{}{rel}", env!("CARGO_MANIFEST_DIR")))
+        .into_iter()
+        .find(|p| std::path::Path::new(p).is_dir());
+    let Some(root) = root else {
+        eprintln!("skipping: ../shared/scenes is absent");
+        return;
+    };
+    for name in ["cornell/CornellBox-Sphere.obj", "sibenik/sibenik.obj"] {
+        let scene = gridrt::scene::Scene::load(format!("{root}/{name}")).unwrap();
+        let triangles = scene.world_triangles(0.0);
+        let (lo, hi) = triangles
+            .iter()
+            .flatten()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+                (lo.min(p), hi.max(p))
+            });
+        let rays = rays_for(40, &triangles, lo, hi, 3000);
+        check_tracers(name, &triangles, &rays, TracerOptions::default());
+    }
+}
