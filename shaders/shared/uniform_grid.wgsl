@@ -27,9 +27,9 @@ fn linear_cell(grid: UniformGridInfo, cell: vec3<u32>) -> u32 {
     return cell.x + grid.dims.x * (cell.y + grid.dims.y * cell.z);
 }
 
-// How much a cell box is widened on each axis: 1/256 of a cell plus the absolute margin.
+// How much a cell box is widened on each axis: 1/64 of a cell plus the absolute margin.
 fn cell_margin(grid: UniformGridInfo) -> vec3<f32> {
-    return mul3(grid.cell_size, 1.0 / 256.0) + vec3<f32>(grid.margin_abs);
+    return mul3(grid.cell_size, 1.0 / 64.0) + vec3<f32>(grid.margin_abs);
 }
 
 // Cell coordinate of `p` along each axis, clamped to the grid.

@@ -101,7 +101,7 @@ pub fn resolve(bounds: (Vec3, Vec3), params: &UniformGridParams) -> UniformGridI
 }
 
 fn margin(grid: &UniformGridInfo) -> Vec3 {
-    Vec3::from(grid.cell_size) * (1.0 / 256.0) + Vec3::splat(grid.margin_abs)
+    Vec3::from(grid.cell_size) * (1.0 / 64.0) + Vec3::splat(grid.margin_abs)
 }
 
 fn cell_of(grid: &UniformGridInfo, p: Vec3) -> UVec3 {

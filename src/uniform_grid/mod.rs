@@ -8,10 +8,12 @@
 //! ([`ivw`], Algorithm 2) and Enforced Coherence ([`ec`], Algorithm 3). [`cpu`] mirrors the
 //! build.
 //!
-//! Triangles are binned into cell boxes widened by 1/256 of a cell plus a few ulps of the
+//! Triangles are binned into cell boxes widened by 1/64 of a cell plus a few ulps of the
 //! scene's coordinates, so that rounding in the binning and in a ray's walk never loses a
 //! triangle at a cell boundary: a walk may stop once its best hit lies before the exit of the
-//! current cell.
+//! current cell. A walk's f32 cell exits carry rounding of about 2 ulps of the distance from
+//! the ray's origin, so that holds for origins within about 30000 cells of the grid (a
+//! thousand scene sizes at the default density); beyond, hits at cell boundaries may be lost.
 
 pub mod build;
 pub mod cpu;
