@@ -611,3 +611,34 @@ fn shared_scene_hits_match_the_bvh() {
         check_tracers(name, &triangles, &rays, TracerOptions::default());
     }
 }
+
+/// No triangles (or none hittable): every ray misses, through both tracers.
+#[test]
+fn empty_and_degenerate_scenes_miss_everything() {
+    let degenerate = vec![[Vec3::ZERO, Vec3::X, Vec3::X * 2.0]];
+    for triangles in [Vec::new(), degenerate] {
+        let rays = rays_for(
+            50,
+            &[[Vec3::ZERO, Vec3::X, Vec3::Y]],
+            Vec3::ZERO,
+            Vec3::ONE,
+            64,
+        );
+        for secondary in [Secondary::Ivw, Secondary::Ec] {
+            let mut tracer = Tracer::new(
+                gpu(),
+                TracerOptions {
+                    secondary,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            tracer.load_triangles(&triangles).unwrap();
+            let hits = tracer.closest_hits(&rays).unwrap();
+            assert!(
+                hits.iter().all(|h| *h == RayHit::MISS),
+                "{secondary:?} {triangles:?}"
+            );
+        }
+    }
+}
