@@ -54,8 +54,7 @@ impl Secondary {
     /// The tracer `Auto` picks on `adapter`. The paper found IVW faster on GPUs with caches
     /// and EC where memory is uncached; every adapter wgpu reaches today caches global
     /// memory, and on lavapipe IVW measured faster (BENCHMARKS.md), so IVW.
-    pub fn for_adapter(adapter: &wgpu::AdapterInfo) -> Secondary {
-        let _ = adapter;
+    pub fn for_adapter(_adapter: &wgpu::AdapterInfo) -> Secondary {
         Secondary::Ivw
     }
 }
