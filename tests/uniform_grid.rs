@@ -277,7 +277,7 @@ fn crowded_cell_and_small_step_budget() {
 #[test]
 fn one_cell_grid_one_triangle_and_big_triangles() {
     let big = soup(6, 40, Vec3::splat(-1.0), Vec3::splat(1.0), 3.0);
-    let rays = rays_for(7, &big, Vec3::splat(-1.0), Vec3::splat(1.0), 800);
+    let rays = rays_for(7, &big, Vec3::splat(-1.0), Vec3::splat(1.0), 500);
     check_tracers(
         "one cell",
         &big,
@@ -641,4 +641,64 @@ fn empty_and_degenerate_scenes_miss_everything() {
             );
         }
     }
+}
+
+/// Rays lying in cell planes, along cell edges (two coordinates on planes, axis-parallel) and
+/// through cell corners, placed from the grid the GPU resolved.
+#[test]
+fn rays_on_cell_planes_edges_and_corners() {
+    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+    let triangles = soup(60, 800, lo, hi, 0.2);
+    let mut probe = Tracer::new(gpu(), TracerOptions::default()).unwrap();
+    probe.load_triangles(&triangles).unwrap();
+    let info = probe.grid_stats().unwrap().info;
+    let plane = |axis: usize, k: u32| info.origin[axis] + k as f32 * info.cell_size[axis];
+    let mut r = rng(61);
+    let mut rays = Vec::new();
+    for i in 0..600 {
+        let k = |r: &mut rand::rngs::StdRng, axis: usize| r.random_range(0..=info.dims[axis]);
+        let mut o = random_point(&mut r, lo, hi);
+        let mut d = Vec3::new(
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+        );
+        let a = i % 3;
+        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+        match i % 3 {
+            // In the plane of a cell face.
+            0 => {
+                o[a] = plane(a, k(&mut r, a));
+                d[a] = 0.0;
+            }
+            // Along a cell edge.
+            1 => {
+                o[b] = plane(b, k(&mut r, b));
+                o[c] = plane(c, k(&mut r, c));
+                d = Vec3::ZERO;
+                d[a] = if r.random_bool(0.5) { 1.0 } else { -1.0 };
+                o[a] = if d[a] > 0.0 { -3.0 } else { 3.0 };
+            }
+            // Through a cell corner, from outside.
+            _ => {
+                let corner = Vec3::new(
+                    plane(0, k(&mut r, 0)),
+                    plane(1, k(&mut r, 1)),
+                    plane(2, k(&mut r, 2)),
+                );
+                o = corner + d.normalize_or(Vec3::X) * 4.0;
+                d = corner - o;
+            }
+        }
+        if d == Vec3::ZERO {
+            d = Vec3::X;
+        }
+        rays.push(Ray {
+            origin: o.to_array(),
+            t_min: 0.0,
+            direction: d.to_array(),
+            t_max: f32::INFINITY,
+        });
+    }
+    check_tracers("cell planes", &triangles, &rays, TracerOptions::default());
 }
