@@ -1,7 +1,8 @@
 //! `cargo bench --bench primitives`: scan, segmented scan, compaction and 32- and 18-bit
-//! key-value radix sort at 1M, 4M and 16M elements, each beside the device's buffer copy of the
-//! same input bytes (the ceiling) and Rust's `sort_unstable_by_key` (the CPU baseline), measured
-//! in the same run. GPU times come from timestamp queries where the adapter has them, else from
+//! key-value radix sort at 1M, 4M and 16M elements, each beside two copies of the same input
+//! bytes, the device's buffer copy (`copy_buffer_to_buffer`, a CPU memcpy on lavapipe) and the
+//! fastest WGSL copy kernel found (`shaders/copy.wgsl`, the ceiling for a kernel), and Rust's
+//! `sort_unstable_by_key` (the CPU baseline), all measured in the same run. GPU times come from timestamp queries where the adapter has them, else from
 //! the wall clock around submit-and-wait. Prints a table after criterion's own output.
 //! `GRIDRT_BENCH_SIZES=1048576,4194304` overrides the sizes.
 
@@ -10,6 +11,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
+use gridrt::kernel::Kernel;
 use gridrt::primitives::{Compaction, RadixSort, Scan};
 use gridrt::timing::PassTimer;
 use gridrt::Gpu;
@@ -57,6 +59,17 @@ fn time_copy(gpu: &Gpu, from: &wgpu::Buffer, to: &wgpu::Buffer, bytes: u64) -> f
     start.elapsed().as_secs_f64()
 }
 
+/// The copy kernel's workgroups for `words` words: 4 vec4 per invocation, 1024 invocations.
+fn copy_workgroups(words: usize) -> u32 {
+    assert!(words % 4 == 0, "the copy kernel copies whole vec4");
+    let workgroups = words.div_ceil(4 * 4 * 1024);
+    assert!(
+        workgroups <= 65535,
+        "the copy kernel does not fold its dispatch"
+    );
+    workgroups as u32
+}
+
 fn data(n: usize, seed: u32) -> Vec<u32> {
     // xorshift: deterministic and fast enough for 16M elements.
     let mut x = seed | 1;
@@ -81,6 +94,7 @@ fn bench(c: &mut Criterion) {
         .unwrap_or_else(|_| vec![1 << 20, 1 << 22, 1 << 24]);
     eprintln!("adapter: {}", gpu.describe());
     let mut timer = PassTimer::new(&gpu, 1);
+    let copy_kernel = Kernel::new(&gpu, "copy.wgsl", "copy_quads", &[]).unwrap();
     let none = wgpu::BufferUsages::empty();
     let mut group = c.benchmark_group("primitives");
     group
@@ -110,6 +124,17 @@ fn bench(c: &mut Criterion) {
             .storage_buffer("sort values", 4 * n as u64, none)
             .unwrap();
         let pair_bytes = gpu.storage_buffer("pairs", 8 * n as u64, none).unwrap();
+        let pair_words = gpu.upload("2n", &[2 * n as u32], none).unwrap();
+        let copy_groups = |words_len: &wgpu::Buffer, from: &wgpu::Buffer, to: &wgpu::Buffer| {
+            copy_kernel
+                .bind(
+                    &gpu,
+                    &[("len", words_len), ("quads_in", from), ("quads_out", to)],
+                )
+                .unwrap()
+        };
+        let copy_4n = copy_groups(&len, &a, &out);
+        let copy_8n = copy_groups(&pair_words, &pair_bytes, &spare);
 
         let mut measure = |name: &str, f: &mut dyn FnMut() -> f64| {
             group.bench_function(format!("{name}/{n}"), |bencher| {
@@ -130,6 +155,16 @@ fn bench(c: &mut Criterion) {
         measure("copy 8n bytes", &mut || {
             time_copy(&gpu, &pair_bytes, &spare, 8 * n as u64)
         });
+        for (name, group, words) in [
+            ("kernel copy 4n bytes", &copy_4n, n),
+            ("kernel copy 8n bytes", &copy_8n, 2 * n),
+        ] {
+            measure(name, &mut || {
+                time_pass(&gpu, &mut timer, &|p| {
+                    copy_kernel.dispatch_grid(p, group, [copy_workgroups(words), 1, 1])
+                })
+            });
+        }
         measure("scan", &mut || {
             time_pass(&gpu, &mut timer, &|p| {
                 scan.record(&gpu, p, &a, None, &out, &len).unwrap()
@@ -185,19 +220,23 @@ fn print_table(gpu: &Gpu, sizes: &[usize]) {
             "wall-clock"
         }
     );
-    println!("| operation | elements | ms | Melem/s | % of copy of the input bytes | x CPU sort |");
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!(
+        "| operation | elements | ms | Melem/s | % of memcpy | % of kernel copy | x CPU sort |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
     for &n in sizes {
         let cpu = get("cpu sort_unstable_by_key", n);
-        for (op, copy) in [
-            ("scan", "copy 4n bytes"),
-            ("segmented scan", "copy 8n bytes"),
-            ("compaction", "copy 4n bytes"),
-            ("sort 32-bit", "copy 8n bytes"),
-            ("sort 18-bit", "copy 8n bytes"),
-            ("cpu sort_unstable_by_key", "copy 8n bytes"),
+        for (op, bytes) in [
+            ("scan", "4n"),
+            ("segmented scan", "8n"),
+            ("compaction", "4n"),
+            ("sort 32-bit", "8n"),
+            ("sort 18-bit", "8n"),
+            ("cpu sort_unstable_by_key", "8n"),
         ] {
-            let (Some(t), Some(c)) = (get(op, n), get(copy, n)) else {
+            let copy = get(&format!("copy {bytes} bytes"), n);
+            let kernel = get(&format!("kernel copy {bytes} bytes"), n);
+            let (Some(t), Some(c), Some(k)) = (get(op, n), copy, kernel) else {
                 continue;
             };
             let vs_cpu = match (op.starts_with("sort"), cpu) {
@@ -205,17 +244,25 @@ fn print_table(gpu: &Gpu, sizes: &[usize]) {
                 _ => "-".into(),
             };
             println!(
-                "| {op} | {n} | {:.2} | {:.1} | {:.1}% | {vs_cpu} |",
+                "| {op} | {n} | {:.2} | {:.1} | {:.1}% | {:.1}% | {vs_cpu} |",
                 t * 1e3,
                 n as f64 / t * 1e-6,
-                100.0 * c / t
+                100.0 * c / t,
+                100.0 * k / t
             );
         }
-        if let Some(c) = get("copy 4n bytes", n) {
+        if let (Some(c), Some(k)) = (get("copy 4n bytes", n), get("kernel copy 4n bytes", n)) {
             println!(
-                "| copy (baseline) | {n} | {:.2} | {:.1} GB/s | 100% | - |",
+                "| memcpy 4n bytes (baseline) | {n} | {:.2} | {:.1} GB/s | 100% | {:.1}% | - |",
                 c * 1e3,
-                4.0 * n as f64 / c * 1e-9
+                4.0 * n as f64 / c * 1e-9,
+                100.0 * k / c
+            );
+            println!(
+                "| kernel copy 4n bytes (baseline) | {n} | {:.2} | {:.1} GB/s | {:.1}% | 100% | - |",
+                k * 1e3,
+                4.0 * n as f64 / k * 1e-9,
+                100.0 * c / k
             );
         }
     }

@@ -1,13 +1,15 @@
 // Stream compaction: the indices i < len with predicate[i] != 0, in order, and their count,
-// left in GPU buffers. `count_blocks` counts each block of WORKGROUP_SIZE * ITEMS elements,
-// the exclusive scan primitive turns the counts into block offsets, and `scatter` writes the
-// indices. Each invocation handles ITEMS consecutive elements.
+// left in GPU buffers. Each invocation handles one chunk of ITEMS consecutive predicates:
+// `count_chunks` counts each chunk's selected elements, the exclusive scan primitive turns
+// the counts into chunk offsets, and `scatter` writes each chunk's indices from its offset.
+// No workgroup barrier; whole chunks are read as vec4 (`shared/chunks.wgsl`).
 // CPU mirror: `primitives::cpu::compact`.
 
 #import "shared/dispatch.wgsl"
-#import "shared/workgroup_scan.wgsl"
+#import "shared/chunks.wgsl"
 
-override ITEMS: u32 = 8u;
+override ITEMS: u32 = 32u;
+override WORKGROUP_SIZE: u32 = 256u;
 
 struct CompactParams {
     // Elements the predicate buffer holds.
@@ -19,16 +21,18 @@ struct CompactParams {
 
 @group(0) @binding(0) var<uniform> params: CompactParams;
 @group(0) @binding(1) var<storage, read> len: array<u32>;
-// [0] = blocks (word 0, so the block-count scan reads it as its length), [1] = elements.
+// [0] = chunks (word 0, so the chunk-count scan reads it as its length), [1] = elements.
 @group(0) @binding(2) var<storage, read_write> sizes_out: array<u32>;
 @group(0) @binding(3) var<storage, read_write> dispatch_args: array<u32>;
 @group(0) @binding(4) var<storage, read_write> overflow: array<u32>;
 @group(0) @binding(5) var<storage, read> sizes: array<u32>;
+// The predicates, and the same buffer read four at a time.
 @group(0) @binding(6) var<storage, read> predicate: array<u32>;
-@group(0) @binding(7) var<storage, read_write> block_counts: array<u32>;
-@group(0) @binding(8) var<storage, read> block_offsets: array<u32>;
-@group(0) @binding(9) var<storage, read_write> indices_out: array<u32>;
-@group(0) @binding(10) var<storage, read_write> count_out: array<u32>;
+@group(0) @binding(7) var<storage, read> predicate_quads: array<vec4<u32>>;
+@group(0) @binding(8) var<storage, read_write> chunk_counts: array<u32>;
+@group(0) @binding(9) var<storage, read> chunk_offsets: array<u32>;
+@group(0) @binding(10) var<storage, read_write> indices_out: array<u32>;
+@group(0) @binding(11) var<storage, read_write> count_out: array<u32>;
 
 @compute @workgroup_size(1)
 fn prepare() {
@@ -37,10 +41,10 @@ fn prepare() {
         overflow[0] = n;
         n = 0u;
     }
-    let blocks = div_ceil(n, WORKGROUP_SIZE * ITEMS);
-    sizes_out[0] = blocks;
+    let chunks = div_ceil(n, ITEMS);
+    sizes_out[0] = chunks;
     sizes_out[1] = n;
-    let args = fold_dispatch(blocks);
+    let args = fold_dispatch(div_ceil(chunks, WORKGROUP_SIZE));
     dispatch_args[0] = args.x;
     dispatch_args[1] = args.y;
     dispatch_args[2] = args.z;
@@ -48,33 +52,43 @@ fn prepare() {
     count_out[0] = 0u;
 }
 
-fn selected(i: u32) -> u32 {
-    if i < sizes[1] {
-        return select(0u, 1u, predicate[i] != 0u);
-    }
-    return 0u;
-}
-
-fn selected_among(first: u32) -> u32 {
-    var count = 0u;
-    for (var k = 0u; k < ITEMS; k++) {
-        count += selected(first + k);
-    }
-    return count;
+// This invocation's chunk; spare invocations get indices at or past the chunk count.
+fn chunk_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn count_blocks(
+fn count_chunks(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let block = linear_workgroup_id(wid, nwg);
-    let count = selected_among((block * WORKGROUP_SIZE + lid) * ITEMS);
-    let total = workgroup_inclusive_sum(lid, count);
-    if lid == WORKGROUP_SIZE - 1u && block < sizes[0] {
-        block_counts[block] = total;
+    let chunk = chunk_index(lid, wid, nwg);
+    if chunk >= sizes[0] {
+        return;
     }
+    let n = sizes[1];
+    let first = chunk * ITEMS;
+    var count = vec4<u32>(0u);
+    if whole_quad_chunk(first, n, ITEMS) {
+        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+            count += select(vec4<u32>(0u), vec4<u32>(1u), predicate_quads[q] != vec4<u32>(0u));
+        }
+    } else {
+        for (var i = first; i < min(first + ITEMS, n); i++) {
+            count.x += select(0u, 1u, predicate[i] != 0u);
+        }
+    }
+    chunk_counts[chunk] = count.x + count.y + count.z + count.w;
+}
+
+// Writes index i at `slot` when its predicate holds; returns the next free slot.
+fn emit_if(p: u32, i: u32, slot: u32) -> u32 {
+    if p != 0u {
+        indices_out[slot] = i;
+        return slot + 1u;
+    }
+    return slot;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -83,21 +97,28 @@ fn scatter(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let block = linear_workgroup_id(wid, nwg);
-    let first = (block * WORKGROUP_SIZE + lid) * ITEMS;
-    let count = selected_among(first);
-    let inclusive = workgroup_inclusive_sum(lid, count);
-    if block >= sizes[0] {
+    let chunk = chunk_index(lid, wid, nwg);
+    let chunks = sizes[0];
+    if chunk >= chunks {
         return;
     }
-    var slot = block_offsets[block] + inclusive - count;
-    for (var k = 0u; k < ITEMS; k++) {
-        if selected(first + k) != 0u {
-            indices_out[slot] = first + k;
-            slot += 1u;
+    let n = sizes[1];
+    let first = chunk * ITEMS;
+    var slot = chunk_offsets[chunk];
+    if whole_quad_chunk(first, n, ITEMS) {
+        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+            let p = predicate_quads[q];
+            slot = emit_if(p.x, 4u * q, slot);
+            slot = emit_if(p.y, 4u * q + 1u, slot);
+            slot = emit_if(p.z, 4u * q + 2u, slot);
+            slot = emit_if(p.w, 4u * q + 3u, slot);
+        }
+    } else {
+        for (var i = first; i < min(first + ITEMS, n); i++) {
+            slot = emit_if(predicate[i], i, slot);
         }
     }
-    if lid == WORKGROUP_SIZE - 1u && block + 1u == sizes[0] {
+    if chunk + 1u == chunks {
         count_out[0] = slot;
     }
 }

@@ -1,21 +1,25 @@
-// Exclusive scan of u32 (plain, or segmented by head flags when SEGMENTED), reduce-then-scan:
-// `reduce` writes one aggregate per block to the next level, the top level fits one block,
-// and `scan_blocks` walks back down adding each block's carry. No workgroup waits on another.
-// A block is WORKGROUP_SIZE * ITEMS elements; each invocation scans ITEMS consecutive ones
-// serially, so the workgroup's barriers are paid once per ITEMS elements.
+// Exclusive scan of u32 (plain, or segmented by head flags when SEGMENTED), reduce-then-scan
+// with no workgroup barrier: the data is cut into chunks of ITEMS consecutive elements, one
+// chunk per invocation. `reduce` writes every chunk's aggregate to the next level; levels
+// shrink by ITEMS until one chunk holds a whole level; `rescan` walks back down, each
+// invocation scanning its chunk serially from the carry the level above left for it. Kernels
+// without barriers run on llvmpipe without its coroutine machinery (a barrier costs about
+// 1.3 us per workgroup there), and no workgroup waits on another. Whole chunks are read as
+// vec4 when ITEMS is a multiple of 4; every loop runs at most ITEMS times.
 // Segmented: out[i] = sum of in[s..i) where s is the last head at or before i.
 // CPU mirror: `primitives::cpu::exclusive_scan` / `segmented_exclusive_scan`.
 
 #import "shared/dispatch.wgsl"
-#import "shared/workgroup_scan.wgsl"
+#import "shared/chunks.wgsl"
 
 override SEGMENTED: bool = false;
-override ITEMS: u32 = 8u;
+override ITEMS: u32 = 32u;
+override WORKGROUP_SIZE: u32 = 256u;
 
 struct ScanLevel {
     // This dispatch's level (0 = the caller's data).
     level: u32,
-    // Number of levels; the last one is a single block.
+    // Number of levels; the last one is a single chunk.
     level_count: u32,
     // Elements the level-0 buffers hold.
     capacity: u32,
@@ -25,19 +29,22 @@ struct ScanLevel {
 @group(0) @binding(0) var<uniform> params: ScanLevel;
 // Element count of each level, written by `prepare`.
 @group(0) @binding(1) var<storage, read> level_counts: array<u32>;
+// The level's values, and the same buffer read four words at a time.
 @group(0) @binding(2) var<storage, read> values_in: array<u32>;
-@group(0) @binding(3) var<storage, read> flags_in: array<u32>;
-// `reduce`: per-block aggregates, the next level's input.
-@group(0) @binding(4) var<storage, read_write> sums_out: array<u32>;
-@group(0) @binding(5) var<storage, read_write> flags_out: array<u32>;
-// `scan_blocks`: exclusive prefix of each block, from the level above.
-@group(0) @binding(6) var<storage, read> carries_in: array<u32>;
-@group(0) @binding(7) var<storage, read_write> values_out: array<u32>;
+@group(0) @binding(3) var<storage, read> value_quads_in: array<vec4<u32>>;
+@group(0) @binding(4) var<storage, read> flags_in: array<u32>;
+@group(0) @binding(5) var<storage, read> flag_quads_in: array<vec4<u32>>;
+// `reduce`: per-chunk aggregates, the next level's input.
+@group(0) @binding(6) var<storage, read_write> sums_out: array<u32>;
+@group(0) @binding(7) var<storage, read_write> flags_out: array<u32>;
+// `rescan`: exclusive prefix of each chunk, from the level above.
+@group(0) @binding(8) var<storage, read> carries_in: array<u32>;
+@group(0) @binding(9) var<storage, read_write> values_out: array<u32>;
 // `prepare`.
-@group(0) @binding(8) var<storage, read> len: array<u32>;
-@group(0) @binding(9) var<storage, read_write> level_counts_out: array<u32>;
-@group(0) @binding(10) var<storage, read_write> dispatch_args: array<u32>;
-@group(0) @binding(11) var<storage, read_write> overflow: array<u32>;
+@group(0) @binding(10) var<storage, read> len: array<u32>;
+@group(0) @binding(11) var<storage, read_write> level_counts_out: array<u32>;
+@group(0) @binding(12) var<storage, read_write> dispatch_args: array<u32>;
+@group(0) @binding(13) var<storage, read_write> overflow: array<u32>;
 
 // Reads the caller's length and sizes every level; a length over capacity is recorded in
 // `overflow` (the length asked for) and nothing is scanned.
@@ -50,34 +57,33 @@ fn prepare() {
     }
     for (var level = 0u; level < params.level_count; level++) {
         level_counts_out[level] = n;
-        let blocks = div_ceil(n, WORKGROUP_SIZE * ITEMS);
-        let args = fold_dispatch(blocks);
+        let chunks = div_ceil(n, ITEMS);
+        let args = fold_dispatch(div_ceil(chunks, WORKGROUP_SIZE));
         dispatch_args[3u * level] = args.x;
         dispatch_args[3u * level + 1u] = args.y;
         dispatch_args[3u * level + 2u] = args.z;
-        n = blocks;
+        n = chunks;
     }
 }
 
-// Element i as a (head flag, value) pair; past the end it is the identity.
-fn element(i: u32, n: u32) -> vec2<u32> {
-    if i >= n {
-        return vec2<u32>(0u, 0u);
+// The segmented operator: (f1, v1) + (f2, v2) = (f1 | f2, f2 ? v2 : v1 + v2).
+fn combine(earlier: vec2<u32>, flag: bool, value: u32) -> vec2<u32> {
+    if flag {
+        return vec2<u32>(1u, value);
     }
-    var flag = 0u;
+    return vec2<u32>(earlier.x, earlier.y + value);
+}
+
+fn head(i: u32) -> bool {
+    return SEGMENTED && flags_in[i] != 0u;
+}
+
+// Head flags of four elements read as one vec4.
+fn quad_heads(q: u32) -> vec4<bool> {
     if SEGMENTED {
-        flag = select(0u, 1u, flags_in[i] != 0u);
+        return flag_quads_in[q] != vec4<u32>(0u);
     }
-    return vec2<u32>(flag, values_in[i]);
-}
-
-// This invocation's ITEMS elements combined in order.
-fn invocation_total(first: u32, n: u32) -> vec2<u32> {
-    var total = vec2<u32>(0u, 0u);
-    for (var k = 0u; k < ITEMS; k++) {
-        total = combine_segmented(total, element(first + k, n));
-    }
-    return total;
+    return vec4<bool>(false);
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -87,51 +93,75 @@ fn reduce(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let n = level_counts[params.level];
-    let block = linear_workgroup_id(wid, nwg);
-    let total = invocation_total((block * WORKGROUP_SIZE + lid) * ITEMS, n);
-    let scanned = workgroup_inclusive_segmented_scan(lid, total.x, total.y);
-    if lid == WORKGROUP_SIZE - 1u && block < div_ceil(n, WORKGROUP_SIZE * ITEMS) {
-        sums_out[block] = scanned.y;
-        if SEGMENTED {
-            flags_out[block] = scanned.x;
+    let chunk = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
+    if chunk >= div_ceil(n, ITEMS) {
+        return;
+    }
+    let first = chunk * ITEMS;
+    var total = vec2<u32>(0u, 0u);
+    if whole_quad_chunk(first, n, ITEMS) {
+        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+            let v = value_quads_in[q];
+            if SEGMENTED {
+                let f = quad_heads(q);
+                total = combine(total, f.x, v.x);
+                total = combine(total, f.y, v.y);
+                total = combine(total, f.z, v.z);
+                total = combine(total, f.w, v.w);
+            } else {
+                total.y += v.x + v.y + v.z + v.w;
+            }
         }
+    } else {
+        for (var i = first; i < min(first + ITEMS, n); i++) {
+            total = combine(total, head(i), values_in[i]);
+        }
+    }
+    sums_out[chunk] = total.y;
+    if SEGMENTED {
+        flags_out[chunk] = total.x;
     }
 }
 
+// The output for one element and the running value after it. Upper levels keep the
+// operator's exclusive prefix; only the caller's output restarts at each head.
+fn emit(i: u32, flag: bool, value: u32, running: u32) -> u32 {
+    if flag && params.level == 0u {
+        values_out[i] = 0u;
+    } else {
+        values_out[i] = running;
+    }
+    return select(running + value, value, flag);
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scan_blocks(
+fn rescan(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let n = level_counts[params.level];
-    let block = linear_workgroup_id(wid, nwg);
-    let first = (block * WORKGROUP_SIZE + lid) * ITEMS;
-    var carry = 0u;
-    if params.level + 1u < params.level_count && block < div_ceil(n, WORKGROUP_SIZE * ITEMS) {
-        carry = carries_in[block];
+    let chunk = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
+    if chunk >= div_ceil(n, ITEMS) {
+        return;
     }
-    let total = invocation_total(first, n);
-    workgroup_inclusive_segmented_scan(lid, total.x, total.y);
-    // The running value before this invocation's first element: the carry combined with the
-    // inclusive result of the previous invocation.
-    var running = carry;
-    if lid > 0u {
-        let earlier = vec2<u32>(scan_flags[lid - 1u], scan_values[lid - 1u]);
-        running = combine_segmented(vec2<u32>(0u, carry), earlier).y;
+    let first = chunk * ITEMS;
+    var running = 0u;
+    if params.level + 1u < params.level_count {
+        running = carries_in[chunk];
     }
-    for (var k = 0u; k < ITEMS; k++) {
-        let i = first + k;
-        if i < n {
-            let e = element(i, n);
-            // Upper levels keep the operator's exclusive prefix; only the caller's output
-            // restarts at each head.
-            if params.level == 0u && e.x != 0u {
-                values_out[i] = 0u;
-            } else {
-                values_out[i] = running;
-            }
-            running = select(running + e.y, e.y, e.x != 0u);
+    if whole_quad_chunk(first, n, ITEMS) {
+        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+            let v = value_quads_in[q];
+            let f = quad_heads(q);
+            running = emit(4u * q, f.x, v.x, running);
+            running = emit(4u * q + 1u, f.y, v.y, running);
+            running = emit(4u * q + 2u, f.z, v.z, running);
+            running = emit(4u * q + 3u, f.w, v.w, running);
+        }
+    } else {
+        for (var i = first; i < min(first + ITEMS, n); i++) {
+            running = emit(i, head(i), values_in[i], running);
         }
     }
 }

@@ -7,9 +7,13 @@ use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
 
 /// Lengths from the brief: empty, tiny, around one workgroup of 256, 65,537 and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
-/// More than 65535 workgroups of 256 elements (one per invocation): the dispatch must fold
-/// into 2D.
+/// More than 65535 workgroups of 64 invocations with 4 elements each (the smallest shape the
+/// tests build): the dispatch must fold into 2D. Also 2^24 + 1, a length whose last chunk
+/// holds one element at every default shape.
 const BEYOND_ONE_DIMENSION: usize = 65_536 * 256 + 1;
+/// Elements per invocation and invocations per workgroup of the folding tests.
+const FOLD_ITEMS: u32 = 4;
+const FOLD_WORKGROUP: u32 = 64;
 
 fn assert_same(what: &str, got: &[u32], want: &[u32]) {
     assert_eq!(got.len(), want.len(), "{what}: length");
@@ -57,7 +61,7 @@ fn exclusive_scan_matches_cpu() {
 #[test]
 fn exclusive_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::with_items_per_thread(gpu(), n as u32, false, 1).unwrap();
+    let scan = Scan::with_shape(gpu(), n as u32, false, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
     check_scan(&scan, &random_u32(77, n, 1000), 77);
 }
 
@@ -89,7 +93,7 @@ fn segmented_scan_matches_cpu() {
 #[test]
 fn segmented_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::with_items_per_thread(gpu(), n as u32, true, 1).unwrap();
+    let scan = Scan::with_shape(gpu(), n as u32, true, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
     let values = random_u32(5, n, 100);
     let flags: Vec<u32> = random_u32(6, n, 100_000)
         .iter()
@@ -144,7 +148,7 @@ fn compaction_matches_cpu() {
 #[test]
 fn compaction_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let compaction = Compaction::with_items_per_thread(gpu(), n as u32, 1).unwrap();
+    let compaction = Compaction::with_shape(gpu(), n as u32, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
     check_compaction(&compaction, &random_u32(9, n, 2), 9);
 }
 
@@ -180,7 +184,9 @@ fn check_sort(sort: &RadixSort, keys: &[u32], seed: u64) {
 
 #[test]
 fn radix_sort_matches_cpu_and_is_stable() {
-    for key_bits in [1, 8, 18, 32] {
+    // 0 bits: no pass, the pairs stay as they are; 18: a last pass of 2 bits and an odd pass
+    // count (the copy back to the caller's buffers).
+    for key_bits in [0, 1, 8, 18, 32] {
         let sort = RadixSort::new(gpu(), 1 << 20, key_bits).unwrap();
         for (seed, &n) in LENGTHS.iter().enumerate() {
             let seed = seed as u64 + 1000 * key_bits as u64;
@@ -200,10 +206,13 @@ fn radix_sort_matches_cpu_and_is_stable() {
     }
 }
 
+/// The sort's dispatches fold like the scan's (same `shared/dispatch.wgsl`), but at its
+/// smallest chunk a sort beyond 65535 workgroups needs a digit table of 2^30 entries; this
+/// is the longest sort the tests run: one pair in the last chunk, four passes.
 #[test]
-fn radix_sort_beyond_65535_workgroups() {
+fn radix_sort_of_16777217_pairs() {
     let n = BEYOND_ONE_DIMENSION;
-    let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 8, 1).unwrap();
+    let sort = RadixSort::new(gpu(), n as u32, 32).unwrap();
     check_sort(&sort, &random_u32(3, n, 0), 3);
 }
 
@@ -215,7 +224,8 @@ fn every_items_per_thread_matches_cpu() {
         .iter()
         .map(|&r| u32::from(r == 0))
         .collect();
-    for items in [1, 3, 8, 16] {
+    // Multiples of 4 read whole chunks as vec4, the others a word at a time.
+    for items in [2, 3, 8, 32, 100, 1024] {
         let scan = Scan::with_items_per_thread(gpu(), n as u32, false, items).unwrap();
         check_scan(&scan, &values, items as u64);
         let segmented = Scan::with_items_per_thread(gpu(), n as u32, true, items).unwrap();
@@ -223,12 +233,18 @@ fn every_items_per_thread_matches_cpu() {
         let compaction = Compaction::with_items_per_thread(gpu(), n as u32, items).unwrap();
         check_compaction(&compaction, &flags, items as u64);
     }
-    for items in [1, 3, 8, 16] {
+    let compaction = Compaction::with_items_per_thread(gpu(), n as u32, 1).unwrap();
+    check_compaction(&compaction, &flags, 1);
+    for items in [1, 3, 16, 1000, 16384] {
         let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 18, items).unwrap();
         check_sort(&sort, &values, items as u64);
     }
-    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 17).is_err());
-    assert!(Scan::with_items_per_thread(gpu(), 10, false, 0).is_err());
+    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 16385).is_err());
+    assert!(RadixSort::with_items_per_thread(gpu(), 10, 8, 0).is_err());
+    // One element per invocation would never shrink a level.
+    assert!(Scan::with_items_per_thread(gpu(), 10, false, 1).is_err());
+    assert!(Scan::with_shape(gpu(), 10, false, 4, 257).is_err());
+    assert!(Compaction::with_shape(gpu(), 10, 4, 0).is_err());
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Stream compaction (`shaders/compact.wgsl`).
 
 use super::{
-    check_capacity, check_items, count_buffer, Scan, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE,
+    check_capacity, check_items, count_buffer, quad_view, words_buffer, Scan,
+    DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE,
 };
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
@@ -22,15 +23,16 @@ crate::gpu_struct! {
 pub struct Compaction {
     capacity: u32,
     prepare: Kernel,
-    count_blocks: Kernel,
+    count_chunks: Kernel,
     scatter: Kernel,
-    block_scan: Scan,
+    chunk_scan: Scan,
     params: wgpu::Buffer,
     sizes: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
     overflow: wgpu::Buffer,
-    block_counts: wgpu::Buffer,
-    block_offsets: wgpu::Buffer,
+    chunk_counts: wgpu::Buffer,
+    chunk_offsets: wgpu::Buffer,
+    small_input: wgpu::Buffer,
 }
 
 impl Compaction {
@@ -39,19 +41,34 @@ impl Compaction {
         Self::with_items_per_thread(gpu, capacity, DEFAULT_ITEMS_PER_THREAD)
     }
 
-    /// A compaction whose invocations each handle `items` (1..=16) consecutive predicates.
+    /// A compaction whose invocations each handle `items` (1..=1024) consecutive predicates.
     pub fn with_items_per_thread(gpu: &Gpu, capacity: u32, items: u32) -> GpuResult<Self> {
+        Self::with_shape(gpu, capacity, items, WORKGROUP_SIZE)
+    }
+
+    /// A compaction with `items` (1..=1024) predicates per invocation and `workgroup_size`
+    /// (1..=256) invocations per workgroup.
+    pub fn with_shape(
+        gpu: &Gpu,
+        capacity: u32,
+        items: u32,
+        workgroup_size: u32,
+    ) -> GpuResult<Self> {
         check_capacity(gpu, "compaction input", u64::from(capacity))?;
-        check_items(items, 16)?;
-        let blocks = capacity.div_ceil(WORKGROUP_SIZE * items).max(1);
+        check_items(items, 1, 1024)?;
+        check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
+        let chunks = capacity.div_ceil(items).max(1);
         let shader = "compact.wgsl";
-        let constants = [("ITEMS", f64::from(items))];
+        let constants = [
+            ("ITEMS", f64::from(items)),
+            ("WORKGROUP_SIZE", f64::from(workgroup_size)),
+        ];
         Ok(Compaction {
             capacity,
             prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
-            count_blocks: Kernel::new(gpu, shader, "count_blocks", &constants)?,
+            count_chunks: Kernel::new(gpu, shader, "count_chunks", &constants)?,
             scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
-            block_scan: Scan::with_items_per_thread(gpu, blocks, false, items)?,
+            chunk_scan: Scan::exclusive(gpu, chunks)?,
             params: gpu.uniform(
                 "compaction params",
                 &CompactParams {
@@ -62,16 +79,9 @@ impl Compaction {
             sizes: count_buffer(gpu, "compaction sizes", 2)?,
             dispatch_args: count_buffer(gpu, "compaction dispatch", 3)?,
             overflow: count_buffer(gpu, "compaction overflow", 1)?,
-            block_counts: gpu.storage_buffer(
-                "compaction block counts",
-                4 * u64::from(blocks),
-                wgpu::BufferUsages::empty(),
-            )?,
-            block_offsets: gpu.storage_buffer(
-                "compaction block offsets",
-                4 * u64::from(blocks),
-                wgpu::BufferUsages::empty(),
-            )?,
+            chunk_counts: words_buffer(gpu, "compaction chunk counts", chunks)?,
+            chunk_offsets: words_buffer(gpu, "compaction chunk offsets", chunks)?,
+            small_input: words_buffer(gpu, "compaction vec4 view of a small input", 4)?,
         })
     }
 
@@ -108,23 +118,25 @@ impl Compaction {
             ],
         )?;
         self.prepare.dispatch(pass, &prepare, 1);
-        let count = self.count_blocks.bind(
+        let predicate_quads = quad_view(predicate, &self.small_input);
+        let count = self.count_chunks.bind(
             gpu,
             &[
                 ("sizes", &self.sizes),
                 ("predicate", predicate),
-                ("block_counts", &self.block_counts),
+                ("predicate_quads", predicate_quads),
+                ("chunk_counts", &self.chunk_counts),
             ],
         )?;
-        self.count_blocks
+        self.count_chunks
             .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
-        // Word 0 of `sizes` is the block count: the scan's length.
-        self.block_scan.record(
+        // Word 0 of `sizes` is the chunk count: the scan's length.
+        self.chunk_scan.record(
             gpu,
             pass,
-            &self.block_counts,
+            &self.chunk_counts,
             None,
-            &self.block_offsets,
+            &self.chunk_offsets,
             &self.sizes,
         )?;
         let scatter = self.scatter.bind(
@@ -132,7 +144,8 @@ impl Compaction {
             &[
                 ("sizes", &self.sizes),
                 ("predicate", predicate),
-                ("block_offsets", &self.block_offsets),
+                ("predicate_quads", predicate_quads),
+                ("chunk_offsets", &self.chunk_offsets),
                 ("indices_out", indices_out),
                 ("count_out", count_out),
             ],

@@ -26,23 +26,42 @@ pub use scan::{Scan, ScanLevel};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 
-/// Invocations per workgroup; `WORKGROUP_SIZE` in `shaders/shared/workgroup_scan.wgsl`.
+/// Invocations per workgroup of the scan and compaction kernels (their `WORKGROUP_SIZE`
+/// override). The kernels have no barriers, so the size only sets how many chunks one
+/// workgroup launch covers.
 pub const WORKGROUP_SIZE: u32 = 256;
 
-/// Each invocation handles this many consecutive elements (the shaders' `ITEMS` override), so
-/// a workgroup's barriers are paid once per `WORKGROUP_SIZE * items` elements: on lavapipe a
-/// barrier costs about as much as loading five elements. `with_items_per_thread` constructors
-/// take other values; 1 gives the most workgroups (used to test 2D dispatch folding).
-pub const DEFAULT_ITEMS_PER_THREAD: u32 = 8;
+/// Consecutive elements each scan and compaction invocation handles (the shaders' `ITEMS`
+/// override): each level of the scan is this many times shorter than the one below, and
+/// whole chunks are read as vec4. `with_items_per_thread` constructors take other values.
+pub const DEFAULT_ITEMS_PER_THREAD: u32 = 32;
 
-/// Checks an items-per-invocation value against the shader's limit.
-fn check_items(items: u32, max: u32) -> GpuResult<()> {
-    if items == 0 || items > max {
+/// Checks a per-invocation count or workgroup size against the shader's limits.
+fn check_items(items: u32, min: u32, max: u32) -> GpuResult<()> {
+    if items < min || items > max {
         return Err(crate::error::GpuError::InvalidArgument(format!(
-            "items per thread must be in 1..={max}, got {items}"
+            "items per thread and workgroup sizes must be in {min}..={max}, got {items}"
         )));
     }
     Ok(())
+}
+
+/// A primitive's own u32 buffer of `words`, padded to whole vec4 so that the shaders may read
+/// it four words at a time.
+fn words_buffer(gpu: &Gpu, label: &str, words: u32) -> GpuResult<wgpu::Buffer> {
+    let bytes = (4 * u64::from(words.max(1))).next_multiple_of(16);
+    gpu.storage_buffer(label, bytes, wgpu::BufferUsages::empty())
+}
+
+/// The buffer to bind as the vec4 view of `words`: itself, or `small` (16 bytes) when it is
+/// too short for one vec4. The shaders read a vec4 only where four elements lie below the
+/// element count, which such a buffer cannot hold.
+fn quad_view<'a>(words: &'a wgpu::Buffer, small: &'a wgpu::Buffer) -> &'a wgpu::Buffer {
+    if words.size() < 16 {
+        small
+    } else {
+        words
+    }
 }
 
 /// Buffer usages of the small buffers a primitive writes its counts and dispatch sizes to.

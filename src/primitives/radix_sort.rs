@@ -1,17 +1,22 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, Scan, WORKGROUP_SIZE};
+use super::{check_capacity, check_items, count_buffer, quad_view, words_buffer, Scan};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::BindGroupCache;
 use crate::kernel::Kernel;
 
-/// Key bits sorted per pass (16 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
-pub const BITS_PER_PASS: u32 = 4;
+/// Most key bits sorted per pass (256 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
+pub const BITS_PER_PASS: u32 = 8;
 
-/// Pairs per invocation by default. At most 16: the shader's packed 16-bit digit counters
-/// count at most 4096 pairs a tile.
-pub const SORT_ITEMS_PER_THREAD: u32 = 8;
+/// Consecutive pairs per invocation by default (the shader's `ITEMS`): each invocation keeps
+/// its own 256 digit counters, so the digit table a pass scans has `256 * len / items`
+/// entries, a sixteenth of the pairs at 4096.
+pub const SORT_ITEMS_PER_THREAD: u32 = 4096;
+
+/// Invocations per workgroup of the sort kernels (`WORKGROUP_SIZE` in the shader): small,
+/// because an invocation handles a whole chunk and the cores need several workgroups.
+pub const SORT_WORKGROUP_SIZE: u32 = 64;
 
 crate::gpu_struct! {
     /// Per-pass parameters of `shaders/radix_sort.wgsl`.
@@ -39,7 +44,9 @@ pub struct RadixSort {
     dispatch_args: wgpu::Buffer,
     overflow: wgpu::Buffer,
     histogram: wgpu::Buffer,
+    table_len: wgpu::Buffer,
     offsets: wgpu::Buffer,
+    small_input: wgpu::Buffer,
     spare_keys: wgpu::Buffer,
     spare_values: wgpu::Buffer,
     bind_groups: BindGroupCache,
@@ -52,24 +59,29 @@ impl RadixSort {
         Self::with_items_per_thread(gpu, capacity, key_bits, SORT_ITEMS_PER_THREAD)
     }
 
-    /// A sort whose invocations each handle `items` (1..=16) consecutive pairs.
+    /// A sort whose invocations each handle `items` (1..=16384) consecutive pairs.
     pub fn with_items_per_thread(
         gpu: &Gpu,
         capacity: u32,
         key_bits: u32,
         items: u32,
     ) -> GpuResult<Self> {
-        check_items(items, 16)?;
+        check_items(items, 1, 16384)?;
         if key_bits > 32 {
             return Err(GpuError::InvalidArgument(format!(
                 "key_bits must be at most 32, got {key_bits}"
             )));
         }
         check_capacity(gpu, "sort keys", u64::from(capacity))?;
-        let tiles = capacity.div_ceil(WORKGROUP_SIZE * items).max(1);
-        let histogram_len = tiles * (1 << BITS_PER_PASS);
+        let chunks = u64::from(capacity.div_ceil(items).max(1));
+        let histogram_len = chunks << BITS_PER_PASS;
+        check_capacity(gpu, "sort digit table", histogram_len)?;
+        let histogram_len = histogram_len as u32;
         let shader = "radix_sort.wgsl";
-        let constants = [("ITEMS", f64::from(items))];
+        let constants = [
+            ("ITEMS", f64::from(items)),
+            ("WORKGROUP_SIZE", f64::from(SORT_WORKGROUP_SIZE)),
+        ];
         let passes = (0..key_bits.div_ceil(BITS_PER_PASS))
             .map(|pass| {
                 let shift = pass * BITS_PER_PASS;
@@ -84,9 +96,7 @@ impl RadixSort {
                 )
             })
             .collect();
-        let pairs_bytes = 4 * u64::from(capacity);
-        let histogram_bytes = 4 * u64::from(histogram_len);
-        let none = wgpu::BufferUsages::empty();
+
         Ok(RadixSort {
             capacity,
             key_bits,
@@ -105,13 +115,15 @@ impl RadixSort {
                     _pad: 0,
                 },
             ),
-            sizes: count_buffer(gpu, "sort sizes", 3)?,
+            sizes: count_buffer(gpu, "sort sizes", 2)?,
             dispatch_args: count_buffer(gpu, "sort dispatch", 3)?,
             overflow: count_buffer(gpu, "sort overflow", 1)?,
-            histogram: gpu.storage_buffer("sort histogram", histogram_bytes, none)?,
-            offsets: gpu.storage_buffer("sort offsets", histogram_bytes, none)?,
-            spare_keys: gpu.storage_buffer("sort spare keys", pairs_bytes, none)?,
-            spare_values: gpu.storage_buffer("sort spare values", pairs_bytes, none)?,
+            histogram: words_buffer(gpu, "sort histogram", histogram_len)?,
+            table_len: count_buffer(gpu, "sort table length", 1)?,
+            offsets: words_buffer(gpu, "sort offsets", histogram_len)?,
+            small_input: words_buffer(gpu, "sort vec4 view of a small input", 4)?,
+            spare_keys: words_buffer(gpu, "sort spare keys", capacity)?,
+            spare_values: words_buffer(gpu, "sort spare values", capacity)?,
             bind_groups: BindGroupCache::new(),
         })
     }
@@ -161,7 +173,7 @@ impl RadixSort {
                         &self.histogram,
                         None,
                         &self.offsets,
-                        &self.sizes,
+                        &self.table_len,
                     )?;
                     self.scatter
                         .dispatch_indirect(pass, next(), &self.dispatch_args, 0);
@@ -189,8 +201,10 @@ impl RadixSort {
                 ("sizes_out", &self.sizes),
                 ("dispatch_args", &self.dispatch_args),
                 ("overflow", &self.overflow),
+                ("table_len", &self.table_len),
             ],
         )?];
+        let small = &self.small_input;
         let caller = (keys, values);
         let spare = (&self.spare_keys, &self.spare_values);
         // Passes alternate between the two buffer pairs; an odd count starts from a copy in the
@@ -203,7 +217,9 @@ impl RadixSort {
                 &[
                     ("sizes", &self.sizes),
                     ("keys_in", keys),
+                    ("key_quads_in", quad_view(keys, small)),
                     ("values_in", values),
+                    ("value_quads_in", quad_view(values, small)),
                     ("keys_out", &self.spare_keys),
                     ("values_out", &self.spare_values),
                 ],
@@ -217,7 +233,9 @@ impl RadixSort {
                     ("params", params),
                     ("sizes", &self.sizes),
                     ("keys_in", from.0),
+                    ("key_quads_in", quad_view(from.0, small)),
                     ("histogram", &self.histogram),
+                    ("table_len", &self.table_len),
                 ],
             )?);
             groups.push(self.scatter.bind(
@@ -226,7 +244,9 @@ impl RadixSort {
                     ("params", params),
                     ("sizes", &self.sizes),
                     ("keys_in", from.0),
+                    ("key_quads_in", quad_view(from.0, small)),
                     ("values_in", from.1),
+                    ("value_quads_in", quad_view(from.1, small)),
                     ("offsets", &self.offsets),
                     ("keys_out", to.0),
                     ("values_out", to.1),

@@ -1,6 +1,9 @@
 //! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE};
+use super::{
+    check_capacity, check_items, count_buffer, quad_view, words_buffer, DEFAULT_ITEMS_PER_THREAD,
+    WORKGROUP_SIZE,
+};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -32,7 +35,7 @@ pub struct Scan {
     capacity: u32,
     prepare: Kernel,
     reduce: Kernel,
-    scan_blocks: Kernel,
+    rescan: Kernel,
     params: Vec<wgpu::Buffer>,
     upper: Vec<UpperLevel>,
     level_counts: wgpu::Buffer,
@@ -40,6 +43,7 @@ pub struct Scan {
     overflow: wgpu::Buffer,
     unused_read: wgpu::Buffer,
     unused_write: wgpu::Buffer,
+    small_input: wgpu::Buffer,
     bind_groups: BindGroupCache,
 }
 
@@ -54,44 +58,52 @@ impl Scan {
         Self::with_items_per_thread(gpu, capacity, true, DEFAULT_ITEMS_PER_THREAD)
     }
 
-    /// A scan whose invocations each handle `items` (1..=16) consecutive elements.
+    /// A scan whose invocations each handle `items` (2..=1024) consecutive elements, in
+    /// workgroups of `WORKGROUP_SIZE`.
     pub fn with_items_per_thread(
         gpu: &Gpu,
         capacity: u32,
         segmented: bool,
         items: u32,
     ) -> GpuResult<Self> {
+        Self::with_shape(gpu, capacity, segmented, items, WORKGROUP_SIZE)
+    }
+
+    /// A scan with `items` (2..=1024) elements per invocation and `workgroup_size` (1..=256)
+    /// invocations per workgroup; small shapes give the most workgroups (to test 2D
+    /// dispatch folding).
+    pub fn with_shape(
+        gpu: &Gpu,
+        capacity: u32,
+        segmented: bool,
+        items: u32,
+        workgroup_size: u32,
+    ) -> GpuResult<Self> {
         check_capacity(gpu, "scan input", u64::from(capacity))?;
-        check_items(items, 16)?;
-        let block = WORKGROUP_SIZE * items;
+        // Each level is `items` times shorter than the one below, so one element per
+        // invocation would never reach a single chunk.
+        check_items(items, 2, 1024)?;
+        check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
         let constants = [
             ("SEGMENTED", if segmented { 1.0 } else { 0.0 }),
             ("ITEMS", f64::from(items)),
+            ("WORKGROUP_SIZE", f64::from(workgroup_size)),
         ];
         let shader = "scan.wgsl";
-        // Level sizes at capacity; the top level fits one block.
+        // Level sizes at capacity; the top level fits one chunk.
         let mut sizes = vec![capacity.max(1)];
-        while *sizes.last().expect("non-empty") > block {
-            let next = sizes.last().expect("non-empty").div_ceil(block);
+        while *sizes.last().expect("non-empty") > items {
+            let next = sizes.last().expect("non-empty").div_ceil(items);
             sizes.push(next);
         }
         let level_count = sizes.len() as u32;
         let mut upper = Vec::new();
         for (level, &size) in sizes.iter().enumerate().skip(1) {
-            let bytes = 4 * u64::from(size);
             let label = |what: &str| format!("scan level {level} {what}");
             upper.push(UpperLevel {
-                sums: gpu.storage_buffer(&label("sums"), bytes, wgpu::BufferUsages::empty())?,
-                flags: gpu.storage_buffer(
-                    &label("flags"),
-                    if segmented { bytes } else { 4 },
-                    wgpu::BufferUsages::empty(),
-                )?,
-                carries: gpu.storage_buffer(
-                    &label("carries"),
-                    bytes,
-                    wgpu::BufferUsages::empty(),
-                )?,
+                sums: words_buffer(gpu, &label("sums"), size)?,
+                flags: words_buffer(gpu, &label("flags"), if segmented { size } else { 1 })?,
+                carries: words_buffer(gpu, &label("carries"), size)?,
             });
         }
         let params = (0..level_count)
@@ -112,7 +124,7 @@ impl Scan {
             capacity,
             prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
             reduce: Kernel::new(gpu, shader, "reduce", &constants)?,
-            scan_blocks: Kernel::new(gpu, shader, "scan_blocks", &constants)?,
+            rescan: Kernel::new(gpu, shader, "rescan", &constants)?,
             params,
             upper,
             level_counts: count_buffer(gpu, "scan level counts", u64::from(level_count))?,
@@ -120,6 +132,7 @@ impl Scan {
             overflow: count_buffer(gpu, "scan overflow", 1)?,
             unused_read: count_buffer(gpu, "scan unused (read)", 1)?,
             unused_write: count_buffer(gpu, "scan unused (write)", 1)?,
+            small_input: words_buffer(gpu, "scan vec4 view of a small input", 4)?,
             bind_groups: BindGroupCache::new(),
         })
     }
@@ -167,7 +180,7 @@ impl Scan {
             &[input, flags, output, len],
             || self.make_bind_groups(gpu, input, head_flags, output, len),
             |groups| {
-                // prepare, then reduce per level upwards, then scan_blocks per level downwards.
+                // prepare, then reduce per level upwards, then rescan per level downwards.
                 let top = self.upper.len();
                 self.prepare.dispatch(pass, &groups[0], 1);
                 for level in 0..top {
@@ -179,7 +192,7 @@ impl Scan {
                     );
                 }
                 for (i, level) in (0..=top).rev().enumerate() {
-                    self.scan_blocks.dispatch_indirect(
+                    self.rescan.dispatch_indirect(
                         pass,
                         &groups[1 + top + i],
                         &self.dispatch_args,
@@ -222,6 +235,7 @@ impl Scan {
                 )
             }
         };
+        let small = &self.small_input;
         for level in 0..top {
             let (values_in, flags_in) = input_of(level);
             let next = &self.upper[level];
@@ -231,7 +245,9 @@ impl Scan {
                     ("params", &self.params[level]),
                     ("level_counts", &self.level_counts),
                     ("values_in", values_in),
+                    ("value_quads_in", quad_view(values_in, small)),
                     ("flags_in", flags_in),
+                    ("flag_quads_in", quad_view(flags_in, small)),
                     ("sums_out", &next.sums),
                     ("flags_out", self.level_flags(level + 1, &self.unused_write)),
                 ],
@@ -249,13 +265,15 @@ impl Scan {
             } else {
                 &self.unused_read
             };
-            groups.push(self.scan_blocks.bind(
+            groups.push(self.rescan.bind(
                 gpu,
                 &[
                     ("params", &self.params[level]),
                     ("level_counts", &self.level_counts),
                     ("values_in", values_in),
+                    ("value_quads_in", quad_view(values_in, small)),
                     ("flags_in", flags_in),
+                    ("flag_quads_in", quad_view(flags_in, small)),
                     ("carries_in", carries_in),
                     ("values_out", values_out),
                 ],
