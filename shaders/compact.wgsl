@@ -82,15 +82,12 @@ fn count_chunks(
     chunk_counts[chunk] = count.x + count.y + count.z + count.w;
 }
 
-// Writes index i at `slot` when its predicate holds; returns the next free slot.
-fn emit_if(p: u32, i: u32, slot: u32) -> u32 {
-    if p != 0u {
-        indices_out[slot] = i;
-        return slot + 1u;
-    }
-    return slot;
-}
-
+// Writes each chunk's selected indices from its offset without a data-dependent branch (on
+// llvmpipe a store under a random per-lane condition costs a mispredicted branch per lane):
+// every element stores its index at the next free slot, and a selected one keeps it, since
+// the slot then advances; an unselected one is overwritten by the next selected one. Past the
+// chunk's last selected element the stores rewrite that element's slot with the same index,
+// so nothing lands in the next chunk's range.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn scatter(
     @builtin(local_invocation_index) lid: u32,
@@ -104,21 +101,35 @@ fn scatter(
     }
     let n = sizes[1];
     let first = chunk * ITEMS;
-    var slot = chunk_offsets[chunk];
+    let start = chunk_offsets[chunk];
+    let end = start + chunk_counts[chunk];
+    if chunk + 1u == chunks {
+        count_out[0] = end;
+    }
+    if end == start {
+        return;
+    }
+    var state = vec2<u32>(start, 0u);
     if whole_quad_chunk(first, n, ITEMS) {
         for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
             let p = predicate_quads[q];
-            slot = emit_if(p.x, 4u * q, slot);
-            slot = emit_if(p.y, 4u * q + 1u, slot);
-            slot = emit_if(p.z, 4u * q + 2u, slot);
-            slot = emit_if(p.w, 4u * q + 3u, slot);
+            state = place(state, end, p.x, 4u * q);
+            state = place(state, end, p.y, 4u * q + 1u);
+            state = place(state, end, p.z, 4u * q + 2u);
+            state = place(state, end, p.w, 4u * q + 3u);
         }
     } else {
         for (var i = first; i < min(first + ITEMS, n); i++) {
-            slot = emit_if(predicate[i], i, slot);
+            state = place(state, end, predicate[i], i);
         }
     }
-    if chunk + 1u == chunks {
-        count_out[0] = slot;
-    }
+}
+
+// One element of `scatter`; `state` is (next free slot, last selected index).
+fn place(state: vec2<u32>, end: u32, p: u32, i: u32) -> vec2<u32> {
+    let selected = p != 0u;
+    let last = select(state.y, i, selected);
+    let past = state.x >= end;
+    indices_out[select(state.x, end - 1u, past)] = select(i, last, past);
+    return vec2<u32>(state.x + select(0u, 1u, selected), last);
 }

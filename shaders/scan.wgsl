@@ -39,7 +39,10 @@ struct ScanLevel {
 @group(0) @binding(7) var<storage, read_write> flags_out: array<u32>;
 // `rescan`: exclusive prefix of each chunk, from the level above.
 @group(0) @binding(8) var<storage, read> carries_in: array<u32>;
+// The output, and the same buffer written four words at a time (whole chunks only; each
+// word has one writer).
 @group(0) @binding(9) var<storage, read_write> values_out: array<u32>;
+@group(0) @binding(14) var<storage, read_write> value_quads_out: array<vec4<u32>>;
 // `prepare`.
 @group(0) @binding(10) var<storage, read> len: array<u32>;
 @group(0) @binding(11) var<storage, read_write> level_counts_out: array<u32>;
@@ -123,14 +126,14 @@ fn reduce(
     }
 }
 
-// The output for one element and the running value after it. Upper levels keep the
-// operator's exclusive prefix; only the caller's output restarts at each head.
-fn emit(i: u32, flag: bool, value: u32, running: u32) -> u32 {
-    if flag && params.level == 0u {
-        values_out[i] = 0u;
-    } else {
-        values_out[i] = running;
-    }
+// The output for one element: upper levels keep the operator's exclusive prefix; only the
+// caller's output restarts at each head.
+fn output(flag: bool, running: u32) -> u32 {
+    return select(running, 0u, flag && params.level == 0u);
+}
+
+// The running value after one element.
+fn advance(flag: bool, value: u32, running: u32) -> u32 {
     return select(running + value, value, flag);
 }
 
@@ -154,14 +157,24 @@ fn rescan(
         for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
             let v = value_quads_in[q];
             let f = quad_heads(q);
-            running = emit(4u * q, f.x, v.x, running);
-            running = emit(4u * q + 1u, f.y, v.y, running);
-            running = emit(4u * q + 2u, f.z, v.z, running);
-            running = emit(4u * q + 3u, f.w, v.w, running);
+            var out: vec4<u32>;
+            out.x = output(f.x, running);
+            running = advance(f.x, v.x, running);
+            out.y = output(f.y, running);
+            running = advance(f.y, v.y, running);
+            out.z = output(f.z, running);
+            running = advance(f.z, v.z, running);
+            out.w = output(f.w, running);
+            running = advance(f.w, v.w, running);
+            // One vec4 store: llvmpipe stores per lane, so four u32 stores cost four times as
+            // much.
+            value_quads_out[q] = out;
         }
     } else {
         for (var i = first; i < min(first + ITEMS, n); i++) {
-            running = emit(i, head(i), values_in[i], running);
+            let flag = head(i);
+            values_out[i] = output(flag, running);
+            running = advance(flag, values_in[i], running);
         }
     }
 }

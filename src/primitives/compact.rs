@@ -145,6 +145,7 @@ impl Compaction {
                 ("sizes", &self.sizes),
                 ("predicate", predicate),
                 ("predicate_quads", predicate_quads),
+                ("chunk_counts", &self.chunk_counts),
                 ("chunk_offsets", &self.chunk_offsets),
                 ("indices_out", indices_out),
                 ("count_out", count_out),

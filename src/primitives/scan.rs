@@ -44,6 +44,7 @@ pub struct Scan {
     unused_read: wgpu::Buffer,
     unused_write: wgpu::Buffer,
     small_input: wgpu::Buffer,
+    small_output: wgpu::Buffer,
     bind_groups: BindGroupCache,
 }
 
@@ -133,6 +134,7 @@ impl Scan {
             unused_read: count_buffer(gpu, "scan unused (read)", 1)?,
             unused_write: count_buffer(gpu, "scan unused (write)", 1)?,
             small_input: words_buffer(gpu, "scan vec4 view of a small input", 4)?,
+            small_output: words_buffer(gpu, "scan vec4 view of a small output", 4)?,
             bind_groups: BindGroupCache::new(),
         })
     }
@@ -276,6 +278,7 @@ impl Scan {
                     ("flag_quads_in", quad_view(flags_in, small)),
                     ("carries_in", carries_in),
                     ("values_out", values_out),
+                    ("value_quads_out", quad_view(values_out, &self.small_output)),
                 ],
             )?);
         }
