@@ -59,10 +59,10 @@ fn time_copy(gpu: &Gpu, from: &wgpu::Buffer, to: &wgpu::Buffer, bytes: u64) -> f
     start.elapsed().as_secs_f64()
 }
 
-/// The copy kernel's workgroups for `words` words: 4 vec4 per invocation, 1024 invocations.
-fn copy_workgroups(words: usize) -> u32 {
+/// The copy kernel's workgroups for `words` words: 4 vec4 per invocation.
+fn copy_workgroups(words: usize, workgroup_size: u32) -> u32 {
     assert!(words % 4 == 0, "the copy kernel copies whole vec4");
-    let workgroups = words.div_ceil(4 * 4 * 1024);
+    let workgroups = words.div_ceil(4 * 4 * workgroup_size as usize);
     assert!(
         workgroups <= 65535,
         "the copy kernel does not fold its dispatch"
@@ -94,7 +94,19 @@ fn bench(c: &mut Criterion) {
         .unwrap_or_else(|_| vec![1 << 20, 1 << 22, 1 << 24]);
     eprintln!("adapter: {}", gpu.describe());
     let mut timer = PassTimer::new(&gpu, 1);
-    let copy_kernel = Kernel::new(&gpu, "copy.wgsl", "copy_quads", &[]).unwrap();
+    // 1024 invocations were fastest on lavapipe; WebGPU guarantees only 256.
+    let copy_workgroup = gpu
+        .limits
+        .max_compute_invocations_per_workgroup
+        .min(gpu.limits.max_compute_workgroup_size_x)
+        .min(1024);
+    let copy_kernel = Kernel::new(
+        &gpu,
+        "copy.wgsl",
+        "copy_quads",
+        &[("WORKGROUP_SIZE", f64::from(copy_workgroup))],
+    )
+    .unwrap();
     let none = wgpu::BufferUsages::empty();
     let mut group = c.benchmark_group("primitives");
     group
@@ -161,7 +173,11 @@ fn bench(c: &mut Criterion) {
         ] {
             measure(name, &mut || {
                 time_pass(&gpu, &mut timer, &|p| {
-                    copy_kernel.dispatch_grid(p, group, [copy_workgroups(words), 1, 1])
+                    copy_kernel.dispatch_grid(
+                        p,
+                        group,
+                        [copy_workgroups(words, copy_workgroup), 1, 1],
+                    )
                 })
             });
         }

@@ -1,13 +1,14 @@
 // The fastest word copy found on lavapipe, the bandwidth ceiling the primitives bench divides
-// by ("% of kernel copy"): 1024-invocation workgroups, each invocation copying QUADS vec4,
-// striped so that neighbouring invocations touch neighbouring vec4 (llvmpipe's 8-lane loads
-// and stores are then contiguous). Copies the first len[0] / 4 vec4; no barrier.
+// by ("% of kernel copy"): 1024-invocation workgroups (the bench sets WORKGROUP_SIZE to 1024
+// where the adapter allows it; WebGPU guarantees 256), each invocation copying QUADS vec4,
+// striped so that neighbouring invocations touch neighbouring vec4. Copies the first
+// len[0] / 4 vec4; no barrier.
 // Tried (4M words, same run): vec4 per invocation in consecutive runs instead of striped,
 // 64/256-invocation workgroups, 1/2/8/16 vec4 per invocation and u32 stores after vec4 loads
 // were 5-60% slower; u32 loads and stores 3-6x slower.
 
 override QUADS: u32 = 4u;
-const WORKGROUP_SIZE: u32 = 1024u;
+override WORKGROUP_SIZE: u32 = 256u;
 
 @group(0) @binding(0) var<storage, read> len: array<u32>;
 @group(0) @binding(1) var<storage, read> quads_in: array<vec4<u32>>;

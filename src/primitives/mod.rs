@@ -10,9 +10,16 @@
 //! least `len[0]` elements: the length lives on the GPU, so the CPU cannot check it, and
 //! WGSL's bounds rules would clamp accesses past the end instead of failing. Bind groups are
 //! cached per set of caller buffers, so repeating a call with the same buffers creates no GPU
-//! objects. No workgroup ever waits on another
-//! (reduce-then-scan), so the primitives run where forward progress is not guaranteed.
-//! [`cpu`] holds the plain-Rust references.
+//! objects (the compaction makes its few bind groups per call). No workgroup ever waits on
+//! another (reduce-then-scan), so the primitives run where forward progress is not
+//! guaranteed.
+//!
+//! The kernels have no workgroup barrier: each invocation handles one chunk of consecutive
+//! elements serially (read as vec4 where the chunk is whole), and the hierarchy runs across
+//! dispatches instead of within workgroups. On lavapipe a barrier costs about 1.3 us per
+//! workgroup and a barrier-free kernel skips llvmpipe's coroutines; the measurements are in
+//! BENCHMARKS.md. There is no subgroup path yet: wgpu does not expose subgroups on lavapipe,
+//! where these kernels are measured. [`cpu`] holds the plain-Rust references.
 
 mod compact;
 pub mod cpu;
