@@ -4,6 +4,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
+#import "shared/ordered_float.wgsl"
 #import "shared/scene_types.wgsl"
 
 struct SetupParams {
@@ -25,16 +26,6 @@ struct SetupParams {
 @group(0) @binding(6) var<storage, read_write> triangle_bounds: array<vec4<f32>>;
 // Scene bounds as order-preserving u32 keys: min xyz, max xyz.
 @group(0) @binding(7) var<storage, read_write> scene_bounds: array<atomic<u32>, 6>;
-
-// Maps f32 to u32 so that unsigned order is float order (negative floats flip all bits).
-fn ordered_key(x: f32) -> u32 {
-    let bits = bitcast<u32>(x);
-    return select(bits | 0x80000000u, ~bits, (bits & 0x80000000u) != 0u);
-}
-
-// The keys of +inf and -inf: an empty scene's bounds decode to (+inf, -inf), as on the CPU.
-const KEY_POSITIVE_INFINITY: u32 = 0xff800000u;
-const KEY_NEGATIVE_INFINITY: u32 = 0x007fffffu;
 
 @compute @workgroup_size(1)
 fn reset_bounds() {

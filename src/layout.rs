@@ -125,5 +125,9 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
         StructLayout::of::<crate::camera_grid::gpu::GpuCellSpan>(),
         StructLayout::of::<crate::camera_grid::gpu::BruteForceParams>(),
+        StructLayout::of::<crate::lbvh::LbvhNode>(),
+        StructLayout::of::<crate::lbvh::LbvhParams>(),
+        StructLayout::of::<crate::lbvh::GpuRay>(),
+        StructLayout::of::<crate::lbvh::TraceParams>(),
     ]
 }

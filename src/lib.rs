@@ -33,6 +33,7 @@ pub mod frame_setup;
 pub mod gpu;
 pub mod kernel;
 pub mod layout;
+pub mod lbvh;
 pub mod primitives;
 pub mod reference;
 pub mod render;

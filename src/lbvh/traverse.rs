@@ -1,0 +1,377 @@
+//! Closest-hit and any-hit traversal of an [`LbvhBuild`] over a ray buffer
+//! (`lbvh_traverse.wgsl`).
+//!
+//! Rounds: an invocation visits at most `steps_per_round` nodes (lavapipe runs at most 65535
+//! loop iterations per invocation); a ray that needs more saves its state and continues in
+//! the next round, whose dispatch is sized on the GPU from the rays left pending. A
+//! depth-first walk visits each of the `2n - 1` nodes at most once, so
+//! `ceil((2 * capacity - 1) / steps_per_round)` rounds, all recorded, finish every ray of a
+//! tree within the build's capacity; rounds with nothing pending dispatch no workgroups.
+
+use super::LbvhBuild;
+use crate::camera_grid::gpu::GridInputs;
+use crate::error::{GpuError, GpuResult};
+use crate::gpu::Gpu;
+use crate::kernel::{BindGroupCache, Kernel};
+use crate::reference::{CullMode, RayHit};
+
+/// Nodes one invocation visits per round by default (`STEPS_PER_ROUND`): with the climb that
+/// rebuilds a resumed stack (at most 64 steps) well inside lavapipe's 65535 iterations.
+pub const STEPS_PER_ROUND: u32 = 32768;
+
+crate::gpu_struct! {
+    /// One ray, as `gridrt trace` reads them: `origin + t * direction` for
+    /// `t_min < t < t_max` (32 bytes).
+    pub struct GpuRay {
+        pub origin: [f32; 3],
+        pub t_min: f32,
+        pub direction: [f32; 3],
+        pub t_max: f32,
+    }
+}
+
+crate::gpu_struct! {
+    /// Per-round parameters of `shaders/lbvh_traverse.wgsl`.
+    pub struct TraceParams {
+        /// 0: every ray; `r > 0`: the rays round `r - 1` left pending.
+        pub round: u32,
+        pub ray_capacity: u32,
+        /// 1: single-sided triangles are not hit from behind (closest hit).
+        pub cull_back_faces: u32,
+        /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
+        pub contraction_guard: u32,
+    }
+}
+
+/// A ray buffer and its count, both on the GPU.
+#[derive(Clone, Copy, Debug)]
+pub struct RayBatch<'a> {
+    /// `array<GpuRay>`.
+    pub rays: &'a wgpu::Buffer,
+    /// Word 0: the number of rays.
+    pub ray_count: &'a wgpu::Buffer,
+}
+
+/// Which query a call records.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Query {
+    Closest(CullMode),
+    Any,
+}
+
+/// Buffers sized by the ray capacity.
+struct RayStorage {
+    capacity: u32,
+    pending: wgpu::Buffer,
+    trace_state: wgpu::Buffer,
+    hits: wgpu::Buffer,
+    occluded: wgpu::Buffer,
+}
+
+impl RayStorage {
+    fn new(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
+        let n = u64::from(capacity.max(1));
+        let none = wgpu::BufferUsages::empty();
+        Ok(RayStorage {
+            capacity,
+            pending: gpu.storage_buffer("lbvh pending rays", 8 * n, none)?,
+            trace_state: gpu.storage_buffer("lbvh trace state", 16 * n, none)?,
+            hits: gpu.storage_buffer("lbvh hits", 16 * n, none)?,
+            occluded: gpu.storage_buffer("lbvh occluded", 4 * n, none)?,
+        })
+    }
+}
+
+/// Traces ray buffers through an [`LbvhBuild`].
+pub struct LbvhTracer {
+    steps_per_round: u32,
+    prepare_trace: Kernel,
+    prepare_round: Kernel,
+    closest_hit: Kernel,
+    any_hit: Kernel,
+    /// Per round, the parameters without and with back-face culling.
+    round_params: Vec<[wgpu::Buffer; 2]>,
+    dispatch_args: wgpu::Buffer,
+    overflow: wgpu::Buffer,
+    trace_counts: wgpu::Buffer,
+    storage: RayStorage,
+    /// Bind groups of closest hit without culling, with culling, and any hit.
+    bind_groups: [BindGroupCache; 3],
+}
+
+impl LbvhTracer {
+    /// A tracer for up to `ray_capacity` rays a call.
+    pub fn new(gpu: &Gpu, ray_capacity: u32) -> GpuResult<Self> {
+        Self::with_steps_per_round(gpu, ray_capacity, STEPS_PER_ROUND)
+    }
+
+    /// A tracer whose invocations visit at most `steps` (1..=[`STEPS_PER_ROUND`]) nodes a
+    /// round; small values exercise the continuation rounds.
+    pub fn with_steps_per_round(gpu: &Gpu, ray_capacity: u32, steps: u32) -> GpuResult<Self> {
+        if steps == 0 || steps > STEPS_PER_ROUND {
+            return Err(GpuError::InvalidArgument(format!(
+                "steps per round must be in 1..={STEPS_PER_ROUND}, got {steps}"
+            )));
+        }
+        let shader = "lbvh_traverse.wgsl";
+        let constants = [("STEPS_PER_ROUND", f64::from(steps))];
+        let counts = wgpu::BufferUsages::INDIRECT;
+        Ok(LbvhTracer {
+            steps_per_round: steps,
+            prepare_trace: Kernel::new(gpu, shader, "prepare_trace", &constants)?,
+            prepare_round: Kernel::new(gpu, shader, "prepare_round", &constants)?,
+            closest_hit: Kernel::new(gpu, shader, "closest_hit", &constants)?,
+            any_hit: Kernel::new(gpu, shader, "any_hit", &constants)?,
+            round_params: Vec::new(),
+            dispatch_args: gpu.storage_buffer("lbvh trace dispatch", 12, counts)?,
+            overflow: gpu.storage_buffer("lbvh trace overflow", 4, counts)?,
+            trace_counts: gpu.storage_buffer("lbvh trace counts", 12, counts)?,
+            storage: RayStorage::new(gpu, ray_capacity)?,
+            bind_groups: [
+                BindGroupCache::new(),
+                BindGroupCache::new(),
+                BindGroupCache::new(),
+            ],
+        })
+    }
+
+    /// The most rays one call may trace before it overflows.
+    pub fn ray_capacity(&self) -> u32 {
+        self.storage.capacity
+    }
+
+    /// The rounds a call over `bvh` records (see the module docs).
+    pub fn rounds_for(&self, bvh: &LbvhBuild) -> u32 {
+        let nodes = (2 * u64::from(bvh.triangle_capacity().max(1)) - 1) as u32;
+        nodes.div_ceil(self.steps_per_round)
+    }
+
+    /// Records the closest hit of every ray into [`LbvhTracer::hits`], culling single-sided
+    /// back faces as `cull` says.
+    pub fn record_closest_hit(
+        &mut self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        bvh: &LbvhBuild,
+        triangles: GridInputs<'_>,
+        rays: RayBatch<'_>,
+        cull: CullMode,
+    ) -> GpuResult<()> {
+        self.record(gpu, pass, bvh, triangles, rays, Query::Closest(cull))
+    }
+
+    /// Records whether each ray hits anything (from either side) into
+    /// [`LbvhTracer::occluded`]: shadow rays.
+    pub fn record_any_hit(
+        &mut self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        bvh: &LbvhBuild,
+        triangles: GridInputs<'_>,
+        rays: RayBatch<'_>,
+    ) -> GpuResult<()> {
+        self.record(gpu, pass, bvh, triangles, rays, Query::Any)
+    }
+
+    fn record(
+        &mut self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        bvh: &LbvhBuild,
+        triangles: GridInputs<'_>,
+        rays: RayBatch<'_>,
+        query: Query,
+    ) -> GpuResult<()> {
+        let rounds = self.rounds_for(bvh);
+        self.reserve_rounds(gpu, rounds)?;
+        let (cache, cull) = match query {
+            Query::Closest(CullMode::None) => (0, 0),
+            Query::Closest(CullMode::SingleSidedBackFaces) => (1, 1),
+            Query::Any => (2, 0),
+        };
+        let key = [
+            rays.rays,
+            rays.ray_count,
+            triangles.vertices,
+            triangles.triangle_flags,
+            bvh.leaf_count(),
+            bvh.nodes(),
+            bvh.parents(),
+            &self.dispatch_args,
+            &self.storage.hits,
+        ];
+        let this = &*self;
+        this.bind_groups[cache].with_groups(
+            &key,
+            || this.make_bind_groups(gpu, bvh, triangles, rays, query, cull, rounds),
+            |groups| {
+                let trace = match query {
+                    Query::Closest(_) => &this.closest_hit,
+                    Query::Any => &this.any_hit,
+                };
+                this.prepare_trace.dispatch(pass, &groups[0], 1);
+                trace.dispatch_indirect(pass, &groups[1], &this.dispatch_args, 0);
+                for round in 1..rounds as usize {
+                    this.prepare_round.dispatch(pass, &groups[2 * round], 1);
+                    trace.dispatch_indirect(
+                        pass,
+                        &groups[2 * round + 1],
+                        &this.dispatch_args,
+                        12 * round as u64,
+                    );
+                }
+                Ok(())
+            },
+        )
+    }
+
+    /// Makes the per-round uniforms and the dispatch slots for `rounds` rounds.
+    fn reserve_rounds(&mut self, gpu: &Gpu, rounds: u32) -> GpuResult<()> {
+        if rounds as usize <= self.round_params.len() {
+            return Ok(());
+        }
+        let capacity = self.storage.capacity;
+        for round in self.round_params.len() as u32..rounds {
+            let uniform = |cull_back_faces| {
+                gpu.uniform(
+                    "lbvh trace round",
+                    &TraceParams {
+                        round,
+                        ray_capacity: capacity,
+                        cull_back_faces,
+                        contraction_guard: 0,
+                    },
+                )
+            };
+            self.round_params.push([uniform(0), uniform(1)]);
+        }
+        self.dispatch_args = gpu.storage_buffer(
+            "lbvh trace dispatch",
+            12 * u64::from(rounds),
+            wgpu::BufferUsages::INDIRECT,
+        )?;
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn make_bind_groups(
+        &self,
+        gpu: &Gpu,
+        bvh: &LbvhBuild,
+        triangles: GridInputs<'_>,
+        rays: RayBatch<'_>,
+        query: Query,
+        cull: usize,
+        rounds: u32,
+    ) -> GpuResult<Vec<wgpu::BindGroup>> {
+        let s = &self.storage;
+        let mut groups = Vec::with_capacity(2 * rounds as usize);
+        for round in 0..rounds as usize {
+            let params = &self.round_params[round][cull];
+            groups.push(if round == 0 {
+                self.prepare_trace.bind(
+                    gpu,
+                    &[
+                        ("params", params),
+                        ("ray_count", rays.ray_count),
+                        ("dispatch_args", &self.dispatch_args),
+                        ("overflow", &self.overflow),
+                        ("trace_counts", &self.trace_counts),
+                    ],
+                )?
+            } else {
+                self.prepare_round.bind(
+                    gpu,
+                    &[
+                        ("params", params),
+                        ("dispatch_args", &self.dispatch_args),
+                        ("trace_counts", &self.trace_counts),
+                    ],
+                )?
+            });
+            let mut buffers = vec![
+                ("params", params),
+                ("trace_counts", &self.trace_counts),
+                ("rays", rays.rays),
+                ("leaf_count", bvh.leaf_count()),
+                ("nodes", bvh.nodes()),
+                ("parents", bvh.parents()),
+                ("triangle_vertices", triangles.vertices),
+                ("triangle_flags", triangles.triangle_flags),
+                ("pending", &s.pending),
+                ("trace_state", &s.trace_state),
+            ];
+            groups.push(match query {
+                Query::Closest(_) => {
+                    buffers.push(("hits", &s.hits));
+                    self.closest_hit.bind(gpu, &buffers)?
+                }
+                Query::Any => {
+                    buffers.push(("occluded", &s.occluded));
+                    self.any_hit.bind(gpu, &buffers)?
+                }
+            });
+        }
+        Ok(groups)
+    }
+
+    /// Per ray, the closest hit of the last closest-hit call: `array<RayHit>`.
+    pub fn hits(&self) -> &wgpu::Buffer {
+        &self.storage.hits
+    }
+
+    /// Per ray, 1 when the last any-hit call found something: `array<u32>`.
+    pub fn occluded(&self) -> &wgpu::Buffer {
+        &self.storage.occluded
+    }
+
+    /// The ray count of the last call if it exceeded the capacity, else 0 (a readback).
+    pub fn read_overflow(&self, gpu: &Gpu) -> GpuResult<u32> {
+        Ok(gpu.read_buffer::<u32>(&self.overflow, 1)?[0])
+    }
+
+    /// After a call: if it overflowed, grows the ray capacity to what it needed (at least
+    /// doubling), clears the overflow word and returns `true`; the caller redoes the call.
+    pub fn grow_if_overflowed(&mut self, gpu: &Gpu) -> GpuResult<bool> {
+        let needed = self.read_overflow(gpu)?;
+        if needed == 0 {
+            return Ok(false);
+        }
+        // Trace state and hits: 16 bytes per ray, the largest per-ray buffers.
+        let limit = (gpu.max_storage_binding() / 16).min(u64::from(u32::MAX / 2)) as u32;
+        if needed > limit {
+            return Err(GpuError::CapacityTooLarge {
+                what: "lbvh rays",
+                requested: 16 * u64::from(needed),
+                limit: gpu.max_storage_binding(),
+            });
+        }
+        let capacity = needed.max(self.storage.capacity.saturating_mul(2).min(limit));
+        self.storage = RayStorage::new(gpu, capacity)?;
+        // The round uniforms hold the capacity: remake them.
+        let rounds = self.round_params.len() as u32;
+        self.round_params.clear();
+        self.reserve_rounds(gpu, rounds)?;
+        gpu.queue.write_buffer(&self.overflow, 0, &[0; 4]);
+        self.bind_groups = [
+            BindGroupCache::new(),
+            BindGroupCache::new(),
+            BindGroupCache::new(),
+        ];
+        Ok(true)
+    }
+
+    /// Reads the last closest-hit call's first `count` hits back (after the frame).
+    pub fn read_hits(&self, gpu: &Gpu, count: usize) -> GpuResult<Vec<RayHit>> {
+        gpu.read_buffer(&self.storage.hits, count)
+    }
+
+    /// Reads the last any-hit call's first `count` results back (after the frame).
+    pub fn read_occluded(&self, gpu: &Gpu, count: usize) -> GpuResult<Vec<bool>> {
+        Ok(gpu
+            .read_buffer::<u32>(&self.storage.occluded, count)?
+            .into_iter()
+            .map(|o| o != 0)
+            .collect())
+    }
+}
