@@ -1,0 +1,282 @@
+//! `cargo bench --bench lbvh`: the GPU LBVH build against the camera-grid build on the same
+//! triangles (the dragon at 11k, 48k and 203k from `../shared/scenes/dragon`, skipped with a
+//! note when absent, and a procedural field of spheres), with the log-log slope of build time
+//! against triangle count over the dragons; beside it, a closest-hit trace of the image's
+//! primary rays through each. GPU times come from timestamp queries where the adapter has
+//! them, else from the wall clock around each submission; medians of `GRIDRT_BENCH_SAMPLES`
+//! (default 5) after one warm-up. `GRIDRT_BENCH_SIZE` sets the square image (default 1024),
+//! `GRIDRT_SCENES` the scene folder (default `../shared/scenes`, for a git worktree elsewhere).
+
+use std::path::Path;
+use std::time::Instant;
+
+use glam::Vec3;
+use gridrt::camera_grid::{
+    GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
+};
+use gridrt::lbvh::{GpuRay, LbvhBuild, LbvhTracer, RayBatch};
+use gridrt::reference::{CullMode, TriangleSet};
+use gridrt::timing::PassTimer;
+use gridrt::Gpu;
+
+const NEAR_CLIP: f32 = 1e-3;
+
+/// Positions of an OBJ file's faces (fan-triangulated; negative indices are relative).
+fn load_obj(path: &Path) -> Option<Vec<[Vec3; 3]>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+                positions.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            Some("f") => {
+                let corners: Vec<usize> = words
+                    .filter_map(|w| w.split('/').next()?.parse::<i64>().ok())
+                    .map(|i| {
+                        if i < 0 {
+                            (positions.len() as i64 + i) as usize
+                        } else {
+                            i as usize - 1
+                        }
+                    })
+                    .collect();
+                for k in 1..corners.len().saturating_sub(1) {
+                    triangles.push([
+                        positions[corners[0]],
+                        positions[corners[k]],
+                        positions[corners[k + 1]],
+                    ]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Some(triangles)
+}
+
+/// 8 x 8 spheres of 1280 triangles on a plane (82k triangles).
+fn sphere_field() -> Vec<[Vec3; 3]> {
+    let mut tris = Vec::new();
+    for i in 0..8 {
+        for j in 0..8 {
+            let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
+            tris.extend(gridrt::reference::shapes::icosphere(centre, 0.5, 3));
+        }
+    }
+    tris
+}
+
+/// (name, triangles, whether it is a dragon).
+fn scenes() -> Vec<(String, Vec<[Vec3; 3]>, bool)> {
+    let root = std::env::var("GRIDRT_SCENES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"))
+        .join("dragon");
+    let mut scenes = Vec::new();
+    for size in ["11k", "48k", "203k"] {
+        let path = root.join(format!("dragon_{size}.obj"));
+        match load_obj(&path) {
+            Some(tris) => scenes.push((format!("dragon {size}"), tris, true)),
+            None => println!("skipping dragon {size}: {} not found", path.display()),
+        }
+    }
+    scenes.push(("sphere field 82k".into(), sphere_field(), false));
+    scenes
+}
+
+/// The median GPU seconds of `record`'s pass over `samples` submissions after a warm-up.
+fn time_pass(
+    gpu: &Gpu,
+    timer: &mut PassTimer,
+    samples: usize,
+    mut record: impl FnMut(&mut wgpu::ComputePass<'_>),
+) -> f64 {
+    let mut times = Vec::new();
+    for _ in 0..=samples {
+        let mut encoder = gpu.encoder("bench");
+        {
+            let mut pass = timer.begin_pass(&mut encoder, "pass").unwrap();
+            record(&mut pass);
+        }
+        timer.resolve(&mut encoder);
+        let start = Instant::now();
+        gpu.submit_and_wait(encoder).unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        times.push(match timer.read(gpu).unwrap() {
+            Some(p) => p[0].1 * 1e-3,
+            None => wall,
+        });
+    }
+    let mut times = times.split_off(1);
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// Least-squares slope of log(time) against log(triangles).
+fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let logs: Vec<(f64, f64)> = points.iter().map(|&(n, t)| (n.ln(), t.ln())).collect();
+    let k = logs.len() as f64;
+    let (mx, my) = logs
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x / k, b + y / k));
+    let (sxy, sxx) = logs.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
+        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
+    });
+    sxy / sxx
+}
+
+struct Row {
+    name: String,
+    triangles: usize,
+    dragon: bool,
+    grid_build: f64,
+    lbvh_build: f64,
+    grid_trace: f64,
+    lbvh_trace: f64,
+    hits: usize,
+}
+
+fn main() {
+    let gpu = Gpu::new().expect("a GPU adapter");
+    let env = |name: &str, default: usize| {
+        std::env::var(name)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(default)
+    };
+    let size = env("GRIDRT_BENCH_SIZE", 1024) as u32;
+    let samples = env("GRIDRT_BENCH_SAMPLES", 5).max(1);
+    let mut timer = PassTimer::new(&gpu, 1);
+    let mut rows = Vec::new();
+    for (name, tris, dragon) in scenes() {
+        let set = TriangleSet::new(&tris, &vec![false; tris.len()]).expect("one flag each");
+        let triangles = GpuTriangles::upload(&gpu, &set).unwrap();
+        let (lo, hi) = tris.iter().flatten().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        let (centre, extent) = ((lo + hi) * 0.5, hi - lo);
+        let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * 1.1;
+        let camera =
+            PinholeProjection::look_at(eye, centre, Vec3::Y, 50f32.to_radians(), size, size)
+                .expect("valid camera");
+
+        let config = GpuGridConfig::new(size, size, NEAR_CLIP, set.len() as u32);
+        let mut grid = GpuCameraGrid::new(&gpu, config).unwrap();
+        grid.set_projection(&gpu, &GpuProjection::from(camera))
+            .unwrap();
+        loop {
+            let mut encoder = gpu.encoder("grid");
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                grid.record_build(&gpu, &mut pass, triangles.inputs())
+                    .unwrap();
+            }
+            gpu.submit_and_wait(encoder).unwrap();
+            if !grid.grow_if_overflowed(&gpu).unwrap() {
+                break;
+            }
+        }
+        let grid_build = time_pass(&gpu, &mut timer, samples, |pass| {
+            grid.record_build(&gpu, pass, triangles.inputs()).unwrap()
+        });
+        let grid_trace = time_pass(&gpu, &mut timer, samples, |pass| {
+            grid.record_trace(&gpu, pass, triangles.inputs()).unwrap()
+        });
+
+        let bvh = LbvhBuild::new(&gpu, set.len() as u32).unwrap();
+        let lbvh_build = time_pass(&gpu, &mut timer, samples, |pass| {
+            bvh.record(&gpu, pass, triangles.inputs()).unwrap()
+        });
+        let rays: Vec<GpuRay> = (0..size * size)
+            .map(|i| GpuRay {
+                origin: eye.to_array(),
+                t_min: 0.0,
+                direction: camera.pixel_ray(i % size, i / size).to_array(),
+                t_max: f32::INFINITY,
+            })
+            .collect();
+        let none = wgpu::BufferUsages::empty();
+        let ray_buffer = gpu.upload("rays", &rays, none).unwrap();
+        let count = gpu.upload("ray count", &[rays.len() as u32], none).unwrap();
+        let batch = RayBatch {
+            rays: &ray_buffer,
+            ray_count: &count,
+        };
+        let mut tracer = LbvhTracer::new(&gpu, rays.len() as u32).unwrap();
+        let cull = CullMode::SingleSidedBackFaces;
+        let lbvh_trace = time_pass(&gpu, &mut timer, samples, |pass| {
+            tracer
+                .record_closest_hit(&gpu, pass, &bvh, triangles.inputs(), batch, cull)
+                .unwrap()
+        });
+        let hits = tracer
+            .read_hits(&gpu, rays.len())
+            .unwrap()
+            .iter()
+            .filter(|h| h.is_hit())
+            .count();
+        println!(
+            "{name}: grid build {:.2} ms, lbvh build {:.2} ms, grid trace {:.2} ms, lbvh trace {:.2} ms",
+            grid_build * 1e3,
+            lbvh_build * 1e3,
+            grid_trace * 1e3,
+            lbvh_trace * 1e3
+        );
+        rows.push(Row {
+            name,
+            triangles: set.len(),
+            dragon,
+            grid_build,
+            lbvh_build,
+            grid_trace,
+            lbvh_trace,
+            hits,
+        });
+    }
+    println!(
+        "\n{}, {} timing, {size}x{size} primary rays, median of {samples}:\n",
+        gpu.describe(),
+        if timer.is_gpu_timed() {
+            "timestamp"
+        } else {
+            "wall-clock"
+        }
+    );
+    println!("| scene | triangles | camera grid build ms | LBVH build ms | LBVH / grid build | camera grid trace ms | LBVH trace ms | LBVH / grid trace | hit pixels |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
+            r.name,
+            r.triangles,
+            r.grid_build * 1e3,
+            r.lbvh_build * 1e3,
+            r.lbvh_build / r.grid_build,
+            r.grid_trace * 1e3,
+            r.lbvh_trace * 1e3,
+            r.lbvh_trace / r.grid_trace,
+            r.hits
+        );
+    }
+    let dragons: Vec<&Row> = rows.iter().filter(|r| r.dragon).collect();
+    if dragons.len() >= 2 {
+        let slope = |f: fn(&Row) -> f64| {
+            log_log_slope(
+                &dragons
+                    .iter()
+                    .map(|r| (r.triangles as f64, f(r)))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        println!(
+            "\nlog-log slope of build time against triangles over the dragons: camera grid {:.2}, LBVH {:.2}",
+            slope(|r| r.grid_build),
+            slope(|r| r.lbvh_build)
+        );
+    }
+}
