@@ -91,7 +91,7 @@ fn check_tree(what: &str, set: &TriangleSet) -> (LbvhBuild, GpuTriangles) {
             "{what}: node {i}: GPU {g:?}, CPU {w:?}"
         );
     }
-    assert!(cpu::height(&want) <= MAX_TREE_HEIGHT + 1, "{what}: height");
+    assert!(cpu::height(&want) <= MAX_TREE_HEIGHT, "{what}: height");
     let mut leaves: Vec<u32> = want
         .nodes
         .iter()

@@ -245,3 +245,65 @@ pub fn height(tree: &CpuLbvh) -> u32 {
     }
     best
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tree_of(keys: &[u32]) -> CpuLbvh {
+        let triangles: Vec<u32> = (0..keys.len() as u32).collect();
+        let (nodes, parents) = build_tree(keys, &triangles);
+        CpuLbvh {
+            keys: keys.to_vec(),
+            triangles,
+            nodes,
+            parents,
+        }
+    }
+
+    /// Every node but the root has the parent whose child it is, and every leaf is reached
+    /// once from the root.
+    fn assert_well_formed(tree: &CpuLbvh) {
+        let n = tree.keys.len();
+        let mut reached = vec![0; 2 * n - 1];
+        let mut stack = vec![0u32];
+        while let Some(node) = stack.pop() {
+            reached[node as usize] += 1;
+            let node_data = tree.nodes[node as usize];
+            if !node_data.is_leaf() {
+                for child in [node_data.left, node_data.right] {
+                    assert_eq!(tree.parents[child as usize], node);
+                    stack.push(child);
+                }
+            }
+        }
+        assert!(reached.iter().all(|&r| r == 1), "every node once");
+        assert_eq!(tree.parents[0], NO_PARENT);
+    }
+
+    #[test]
+    fn equal_codes_split_by_index_into_a_balanced_tree() {
+        for n in [1usize, 2, 3, 1000, 4096] {
+            let tree = tree_of(&vec![7; n]);
+            assert_well_formed(&tree);
+            let balanced = usize::BITS - (n - 1).leading_zeros() + 1;
+            assert_eq!(height(&tree), balanced, "{n} equal codes");
+        }
+    }
+
+    #[test]
+    fn the_deepest_trees_stay_within_the_height_bound() {
+        // One run of equal codes under each of 30 nested prefixes: a chain of 30 code levels,
+        // each ending in an index-split subtree.
+        let mut keys: Vec<u32> = (0..30)
+            .flat_map(|bit| std::iter::repeat_n(1u32 << bit, 1 << (bit % 8)))
+            .chain(std::iter::once(0))
+            .collect();
+        keys.push(INVALID_CODE);
+        keys.sort_unstable();
+        let tree = tree_of(&keys);
+        assert_well_formed(&tree);
+        assert!(height(&tree) >= 30, "a deep tree: {}", height(&tree));
+        assert!(height(&tree) <= MAX_TREE_HEIGHT);
+    }
+}
