@@ -417,3 +417,33 @@ fn more_than_65535_workgroups_of_rays_fold_into_2d() {
         assert!(hits[i].is_hit() && occluded[i], "ray {i} hits the square");
     }
 }
+
+#[test]
+fn the_shared_dragon_matches_the_mirror_and_the_cpu_bvh() {
+    // A real mesh of 203k triangles (deep runs of near codes); skipped without the shared
+    // scenes (`../shared/scenes`, or the folder `GRIDRT_SCENES` names).
+    let root = std::env::var("GRIDRT_SCENES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes")
+        });
+    let path = root.join("dragon/dragon_203k.obj");
+    if !path.exists() {
+        println!("skipping: {} not found", path.display());
+        return;
+    }
+    let scene = gridrt::scene::Scene::load(&path).unwrap();
+    let tris = scene.world_triangles(0.0);
+    let set = set_of(&tris);
+    let built = check_tree("dragon", &set);
+    let (lo, hi) = tris.iter().flatten().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let rays = random_rays(15, 4000, (lo + hi) * 0.5, (hi - lo).max_element() * 0.5);
+    let hits = check_trace("dragon", &set, &built, &rays, 32768);
+    assert!(
+        hits.iter().filter(|h| h.is_hit()).count() > 400,
+        "dragon: hits"
+    );
+}
