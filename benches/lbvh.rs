@@ -14,7 +14,7 @@ use glam::Vec3;
 use gridrt::camera_grid::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
 };
-use gridrt::lbvh::{GpuRay, LbvhBuild, LbvhTracer, RayBatch};
+use gridrt::lbvh::{GpuRay, LbvhBuild, LbvhStage, LbvhTracer, RayBatch};
 use gridrt::reference::{CullMode, TriangleSet};
 use gridrt::timing::PassTimer;
 use gridrt::Gpu;
@@ -116,6 +116,49 @@ fn time_pass(
     times[times.len() / 2]
 }
 
+/// Median GPU seconds of each build stage: one submission per sample with the stages in
+/// consecutive timed passes (or, without timestamps, one submission per stage).
+fn time_stages(gpu: &Gpu, samples: usize, bvh: &LbvhBuild, triangles: &GpuTriangles) -> [f64; 4] {
+    let mut timer = PassTimer::new(gpu, LbvhStage::ALL.len() as u32);
+    let mut times: Vec<[f64; 4]> = Vec::new();
+    for _ in 0..=samples {
+        let mut sample = [0.0; 4];
+        if timer.is_gpu_timed() {
+            let mut encoder = gpu.encoder("stages");
+            for stage in LbvhStage::ALL {
+                let mut pass = timer.begin_pass(&mut encoder, stage.name()).unwrap();
+                bvh.record_stage(gpu, &mut pass, triangles.inputs(), stage)
+                    .unwrap();
+            }
+            timer.resolve(&mut encoder);
+            gpu.submit_and_wait(encoder).unwrap();
+            let passes = timer.read(gpu).unwrap().expect("GPU-timed");
+            for (k, (_, ms)) in passes.iter().enumerate() {
+                sample[k] = ms * 1e-3;
+            }
+        } else {
+            for (k, stage) in LbvhStage::ALL.into_iter().enumerate() {
+                let mut encoder = gpu.encoder("stage");
+                {
+                    let mut pass = encoder.begin_compute_pass(&Default::default());
+                    bvh.record_stage(gpu, &mut pass, triangles.inputs(), stage)
+                        .unwrap();
+                }
+                let start = Instant::now();
+                gpu.submit_and_wait(encoder).unwrap();
+                sample[k] = start.elapsed().as_secs_f64();
+            }
+        }
+        times.push(sample);
+    }
+    let times = &times[1..];
+    std::array::from_fn(|k| {
+        let mut column: Vec<f64> = times.iter().map(|t| t[k]).collect();
+        column.sort_by(f64::total_cmp);
+        column[column.len() / 2]
+    })
+}
+
 /// Least-squares slope of log(time) against log(triangles).
 fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     let logs: Vec<(f64, f64)> = points.iter().map(|&(n, t)| (n.ln(), t.ln())).collect();
@@ -135,6 +178,8 @@ struct Row {
     dragon: bool,
     grid_build: f64,
     lbvh_build: f64,
+    /// Per stage of [`LbvhStage::ALL`].
+    lbvh_stages: [f64; 4],
     grid_trace: f64,
     lbvh_trace: f64,
     hits: usize,
@@ -192,6 +237,7 @@ fn main() {
         let lbvh_build = time_pass(&gpu, &mut timer, samples, |pass| {
             bvh.record(&gpu, pass, triangles.inputs()).unwrap()
         });
+        let lbvh_stages = time_stages(&gpu, samples, &bvh, &triangles);
         let rays: Vec<GpuRay> = (0..size * size)
             .map(|i| GpuRay {
                 origin: eye.to_array(),
@@ -233,6 +279,7 @@ fn main() {
             dragon,
             grid_build,
             lbvh_build,
+            lbvh_stages,
             grid_trace,
             lbvh_trace,
             hits,
@@ -261,6 +308,25 @@ fn main() {
             r.lbvh_trace * 1e3,
             r.lbvh_trace / r.grid_trace,
             r.hits
+        );
+    }
+    println!(
+        "\nLBVH build by stage (ms, one submission per sample, stages in consecutive passes):\n"
+    );
+    let names: Vec<&str> = LbvhStage::ALL.iter().map(|s| s.name()).collect();
+    println!("| scene | {} | sum |", names.join(" | "));
+    println!("|---|{}---:|", "---:|".repeat(names.len()));
+    for r in &rows {
+        let cells: Vec<String> = r
+            .lbvh_stages
+            .iter()
+            .map(|t| format!("{:.2}", t * 1e3))
+            .collect();
+        println!(
+            "| {} | {} | {:.2} |",
+            r.name,
+            cells.join(" | "),
+            r.lbvh_stages.iter().sum::<f64>() * 1e3
         );
     }
     let dragons: Vec<&Row> = rows.iter().filter(|r| r.dragon).collect();

@@ -48,6 +48,39 @@ impl Storage {
     }
 }
 
+/// The stages of the build, in order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LbvhStage {
+    /// Count against the capacity, centroid bounds, Morton codes (`lbvh_morton.wgsl`).
+    MortonCodes,
+    /// The radix sort of (code, triangle id).
+    Sort,
+    /// Karras's tree (`lbvh_tree.wgsl`).
+    Tree,
+    /// Bounds bottom-up (`lbvh_bounds.wgsl`).
+    Bounds,
+}
+
+impl LbvhStage {
+    /// Every stage, in the order they run.
+    pub const ALL: [LbvhStage; 4] = [
+        LbvhStage::MortonCodes,
+        LbvhStage::Sort,
+        LbvhStage::Tree,
+        LbvhStage::Bounds,
+    ];
+
+    /// A short name, for tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            LbvhStage::MortonCodes => "codes",
+            LbvhStage::Sort => "sort",
+            LbvhStage::Tree => "tree",
+            LbvhStage::Bounds => "bounds",
+        }
+    }
+}
+
 /// An LBVH over up to a capacity of triangles, rebuilt on the GPU by every
 /// [`LbvhBuild::record`].
 pub struct LbvhBuild {
@@ -98,6 +131,21 @@ impl LbvhBuild {
         pass: &mut wgpu::ComputePass<'_>,
         inputs: GridInputs<'_>,
     ) -> GpuResult<()> {
+        for stage in LbvhStage::ALL {
+            self.record_stage(gpu, pass, inputs, stage)?;
+        }
+        Ok(())
+    }
+
+    /// Records one stage of the build; the stages, recorded in [`LbvhStage::ALL`]'s order
+    /// (in one pass or in consecutive ones), are [`LbvhBuild::record`]. For timing them.
+    pub fn record_stage(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: GridInputs<'_>,
+        stage: LbvhStage,
+    ) -> GpuResult<()> {
         let s = &self.storage;
         let key = [
             inputs.vertices,
@@ -109,20 +157,26 @@ impl LbvhBuild {
             || self.make_bind_groups(gpu, inputs),
             |groups| {
                 let args = &self.dispatch_args;
-                self.begin_build.dispatch(pass, &groups[0], 1);
-                self.reduce_centroid_bounds
-                    .dispatch_indirect(pass, &groups[1], args, 0);
-                self.morton_codes
-                    .dispatch_indirect(pass, &groups[2], args, 0);
-                s.sort.record(
-                    gpu,
-                    pass,
-                    &s.morton_keys,
-                    &s.sorted_triangles,
-                    &self.leaf_count,
-                )?;
-                self.build_tree.dispatch_indirect(pass, &groups[3], args, 0);
-                self.fit_bounds.dispatch_indirect(pass, &groups[4], args, 0);
+                match stage {
+                    LbvhStage::MortonCodes => {
+                        self.begin_build.dispatch(pass, &groups[0], 1);
+                        self.reduce_centroid_bounds
+                            .dispatch_indirect(pass, &groups[1], args, 0);
+                        self.morton_codes
+                            .dispatch_indirect(pass, &groups[2], args, 0);
+                    }
+                    LbvhStage::Sort => s.sort.record(
+                        gpu,
+                        pass,
+                        &s.morton_keys,
+                        &s.sorted_triangles,
+                        &self.leaf_count,
+                    )?,
+                    LbvhStage::Tree => self.build_tree.dispatch_indirect(pass, &groups[3], args, 0),
+                    LbvhStage::Bounds => {
+                        self.fit_bounds.dispatch_indirect(pass, &groups[4], args, 0)
+                    }
+                }
                 Ok(())
             },
         )

@@ -29,7 +29,7 @@ pub mod build;
 pub mod cpu;
 pub mod traverse;
 
-pub use build::{LbvhBuild, LbvhParams};
+pub use build::{LbvhBuild, LbvhParams, LbvhStage};
 pub use traverse::{GpuRay, LbvhTracer, RayBatch, TraceParams, STEPS_PER_ROUND};
 
 crate::gpu_struct! {
