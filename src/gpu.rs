@@ -204,15 +204,20 @@ impl Gpu {
 
     /// Submits an encoder and blocks until the GPU has finished it.
     pub fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> GpuResult<()> {
-        // Recording errors surface at finish and submit: catch them as typed errors.
-        let index = self.checked("submitting GPU work", || {
-            self.queue.submit([encoder.finish()])
-        })?;
+        let index = self.submit(encoder)?;
         self.device.poll(wgpu::PollType::Wait {
             submission_index: Some(index),
             timeout: None,
         })?;
         Ok(())
+    }
+
+    /// Submits an encoder without waiting; wait on the index it returns.
+    pub fn submit(&self, encoder: wgpu::CommandEncoder) -> GpuResult<wgpu::SubmissionIndex> {
+        // Recording errors surface at finish and submit: catch them as typed errors.
+        self.checked("submitting GPU work", || {
+            self.queue.submit([encoder.finish()])
+        })
     }
 
     /// A new command encoder.
@@ -254,12 +259,24 @@ impl Gpu {
         context: &str,
         read: impl FnOnce(&[u8]) -> R,
     ) -> GpuResult<R> {
+        self.read_mapped_after(staging, None, context, read)
+    }
+
+    /// [`Gpu::read_mapped`] waiting only for `submission` (the last one that wrote `staging`;
+    /// `None`: all), so later submissions keep the GPU busy meanwhile.
+    pub fn read_mapped_after<R>(
+        &self,
+        staging: &wgpu::Buffer,
+        submission: Option<wgpu::SubmissionIndex>,
+        context: &str,
+        read: impl FnOnce(&[u8]) -> R,
+    ) -> GpuResult<R> {
         let (sender, receiver) = std::sync::mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, .., move |result| {
             let _ = sender.send(result);
         });
         self.device.poll(wgpu::PollType::Wait {
-            submission_index: None,
+            submission_index: submission,
             timeout: None,
         })?;
         receiver.recv().expect("map callback runs during poll")?;

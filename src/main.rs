@@ -28,6 +28,9 @@ enum Command {
     Info {
         /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file.
         scene: Option<PathBuf>,
+        /// Print one JSON object (for scripts) instead of text.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -48,9 +51,23 @@ struct RenderArgs {
     /// Also write an EXR per frame with layers depth, prim, normal and heat.
     #[arg(long)]
     aov: bool,
-    /// Write per-frame statistics (pass timings and counters) as JSON.
+    /// Stream per-frame statistics as JSON Lines: one object per frame as it is written, with
+    /// the frame number, adapter, options, pass timings and counters.
     #[arg(long)]
     stats: Option<PathBuf>,
+    /// Render only shard I of N (0 <= I < N): the frames f with f mod N = I, so N machines
+    /// running shards 0..N-1 together write exactly the frames of one unsharded run.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<gridrt::export::Shard>,
+    /// Go on after a frame fails, list the failures at the end and exit non-zero.
+    #[arg(long)]
+    keep_going: bool,
+    /// Render one frame at a time (no overlap of rendering, readback and file writing).
+    #[arg(long)]
+    no_pipeline: bool,
+    /// Print the frames and files this run would write, and render nothing.
+    #[arg(long)]
+    dry_run: bool,
     /// Camera position x,y,z (overrides the scene's camera).
     #[arg(long, value_parser = parse_vec3)]
     eye: Option<Vec3>,
@@ -97,6 +114,11 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((parse(w)?, parse(h)?))
 }
 
+fn parse_shard(s: &str) -> Result<gridrt::export::Shard, String> {
+    s.parse()
+        .map_err(|e: gridrt::export::ShardError| e.to_string())
+}
+
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
     let parts: Vec<f32> = s
         .split(',')
@@ -141,22 +163,6 @@ fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, S
     Ok(a..b)
 }
 
-/// `pattern` with its run of `#` replaced by the zero-padded frame number.
-fn frame_path(pattern: &str, frame: usize) -> PathBuf {
-    match pattern.find('#') {
-        Some(start) => {
-            let width = pattern[start..].chars().take_while(|&c| c == '#').count();
-            let number = format!("{frame:0width$}");
-            PathBuf::from(format!(
-                "{}{number}{}",
-                &pattern[..start],
-                &pattern[start + width..]
-            ))
-        }
-        None => PathBuf::from(pattern),
-    }
-}
-
 fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
     match path {
         None => Ok(Scene::builtin()),
@@ -165,6 +171,7 @@ fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
 }
 
 fn render(args: RenderArgs) -> Result<(), String> {
+    use gridrt::export::{self, ExportOptions, FrameEvent, FrameRequest, Shard};
     let scene = load_scene(args.scene.as_deref())?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
@@ -173,21 +180,28 @@ fn render(args: RenderArgs) -> Result<(), String> {
         Some(spec) => parse_frames(spec, scene.frame_count())?,
         None => 0..scene.frame_count().max(1),
     };
-    let extension = Path::new(&args.out)
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let exr = match extension.as_deref() {
-        Some("png") => false,
-        Some("exr") => true,
-        _ => return Err(format!("--out {:?} must end in .png or .exr", args.out)),
-    };
+    if export::ImageFormat::from_path(&args.out).is_none() {
+        return Err(format!("--out {:?} must end in .png or .exr", args.out));
+    }
     if frames.len() > 1 && !args.out.contains('#') {
         return Err(format!(
             "--out {:?} has no #### for the frame number, so {} frames would overwrite one file",
             args.out,
             frames.len()
         ));
+    }
+    let shard = args.shard.unwrap_or(Shard::ALL);
+    let frames: Vec<usize> = shard.select(frames).collect();
+    let mut export_options = ExportOptions::new(args.out.clone());
+    export_options.aov = args.aov;
+    export_options.keep_going = args.keep_going;
+    export_options.pipelined = !args.no_pipeline;
+    if args.dry_run {
+        for &frame in &frames {
+            let path = export::frame_path(&args.out, frame);
+            println!("frame {frame}: {}", path.display());
+        }
+        return Ok(());
     }
     let (width, height) = args.size;
     let mut options = RenderOptions {
@@ -202,6 +216,16 @@ fn render(args: RenderArgs) -> Result<(), String> {
     options.shading.light_scale = args.light_scale;
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let mut renderer = Renderer::new(&gpu, options).map_err(|e| e.to_string())?;
+    let mut stats_file = match &args.stats {
+        Some(path) => Some(std::io::BufWriter::new(
+            path.parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .map_or(Ok(()), std::fs::create_dir_all)
+                .and_then(|()| std::fs::File::create(path))
+                .map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+        )),
+        None => None,
+    };
     let progress = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -213,43 +237,103 @@ fn render(args: RenderArgs) -> Result<(), String> {
         )
         .expect("valid template"),
     );
-    let mut all_stats = Vec::new();
-    for frame_number in frames {
-        let time = scene.frame_time(frame_number);
-        renderer.set_camera(camera_override(&scene, &args, time));
-        let mut frame = renderer
-            .render(&scene, time)
-            .map_err(|e| format!("frame {frame_number}: {e}"))?;
-        frame.stats.time = time;
-        let path = frame_path(&args.out, frame_number);
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let requests = frames.iter().map(|&number| {
+        let time = scene.frame_time(number);
+        FrameRequest {
+            number,
+            time,
+            camera: camera_override(&scene, &args, time),
         }
-        if exr {
-            gridrt::export::write_exr(&path, &frame)
-        } else {
-            gridrt::export::write_png(&path, &frame)
-        }
-        .map_err(|e| e.to_string())?;
-        if args.aov {
-            let aov_path = path.with_file_name(format!(
-                "{}_aov.exr",
-                path.file_stem().and_then(|s| s.to_str()).unwrap_or("frame")
-            ));
-            gridrt::export::write_aov_exr(&aov_path, &frame).map_err(|e| e.to_string())?;
-        }
-        progress.set_message(path.display().to_string());
-        progress.inc(1);
-        all_stats.push(frame.stats);
-    }
+    });
+    let adapter = gpu.describe();
+    let mut stats_error = None;
+    let summary = export::export_frames(
+        &mut renderer,
+        &scene,
+        requests,
+        &export_options,
+        |event| match event {
+            FrameEvent::Written {
+                frame,
+                paths,
+                stats,
+            } => {
+                progress.set_message(paths[0].display().to_string());
+                progress.inc(1);
+                if let (Some(file), None) = (&mut stats_file, &stats_error) {
+                    let line = stats_line(frame, &adapter, &args, shard, stats);
+                    if let Err(e) = write_line(file, &line) {
+                        stats_error = Some(e);
+                    }
+                }
+            }
+            FrameEvent::Failed(failure) => progress.println(format!("error: {failure}")),
+        },
+    );
     progress.finish();
-    if let Some(stats_path) = &args.stats {
-        let json = serde_json::to_string_pretty(&all_stats).expect("stats serialize");
-        std::fs::write(stats_path, json)
-            .map_err(|e| format!("cannot write {}: {e}", stats_path.display()))?;
+    if let (Some(e), Some(path)) = (stats_error, &args.stats) {
+        return Err(format!("cannot write {}: {e}", path.display()));
     }
-    Ok(())
+    match summary.failures.len() {
+        0 => Ok(()),
+        1 if !args.keep_going => {
+            let failure = &summary.failures[0];
+            Err(format!(
+                "{failure}; stopped there, {} frames written",
+                summary.written
+            ))
+        }
+        _ => {
+            let list: Vec<String> = summary.failures.iter().map(|f| f.to_string()).collect();
+            Err(format!(
+                "{} of {} frames failed ({} written):\n  {}",
+                summary.failures.len(),
+                frames.len(),
+                summary.written,
+                list.join("\n  ")
+            ))
+        }
+    }
+}
+
+fn write_line(file: &mut impl std::io::Write, line: &serde_json::Value) -> std::io::Result<()> {
+    serde_json::to_writer(&mut *file, line)?;
+    file.write_all(b"\n")?;
+    // Flushed per frame, so the lines of a run that stops are on disk.
+    file.flush()
+}
+
+/// The `--stats` line of one frame: what shaped it and what it cost.
+fn stats_line(
+    frame: usize,
+    adapter: &str,
+    args: &RenderArgs,
+    shard: gridrt::export::Shard,
+    stats: &gridrt::render::FrameStats,
+) -> serde_json::Value {
+    let vec3 = |v: Option<Vec3>| v.map(|v| [v.x, v.y, v.z]);
+    serde_json::json!({
+        "frame": frame,
+        "adapter": adapter,
+        "options": {
+            "scene": args.scene,
+            "size": [args.size.0, args.size.1],
+            "out": args.out,
+            "aov": args.aov,
+            "tile_size": args.tile_size,
+            "slices": args.slices,
+            "tiles_per_group": args.tiles_per_group,
+            "exposure": args.exposure,
+            "light_scale": args.light_scale,
+            "eye": vec3(args.eye),
+            "target": vec3(args.target),
+            "up": vec3(args.up),
+            "fov": args.fov,
+            "shard": [shard.index, shard.count],
+            "pipelined": !args.no_pipeline,
+        },
+        "stats": stats,
+    })
 }
 
 /// The scene's camera at `time` with the fields given on the command line replaced, or
@@ -268,9 +352,17 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
     })
 }
 
-fn info(scene: Option<PathBuf>) -> Result<(), String> {
+fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     if let Some(path) = scene {
         let scene = Scene::load(&path).map_err(|e| e.to_string())?;
+        if json {
+            let value = serde_json::json!({
+                "scene": scene.info(),
+                "warnings": scene.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+            });
+            println!("{value}");
+            return Ok(());
+        }
         println!("{}", scene.info());
         for warning in &scene.warnings {
             println!("warning: {warning}");
@@ -279,6 +371,31 @@ fn info(scene: Option<PathBuf>) -> Result<(), String> {
     }
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
+    if json {
+        let i = &gpu.adapter_info;
+        let value = serde_json::json!({
+            "adapter": {
+                "name": i.name,
+                "backend": format!("{:?}", i.backend),
+                "device_type": format!("{:?}", i.device_type),
+                "driver": i.driver,
+                "driver_info": i.driver_info,
+                "vendor": i.vendor,
+                "device": i.device,
+            },
+            "timestamp_queries": gpu.supports_timestamps(),
+            "limits": {
+                "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
+                "max_buffer_size": l.max_buffer_size,
+                "max_storage_buffers_per_shader_stage": l.max_storage_buffers_per_shader_stage,
+                "max_compute_workgroup_storage_size": l.max_compute_workgroup_storage_size,
+                "max_compute_invocations_per_workgroup": l.max_compute_invocations_per_workgroup,
+                "max_compute_workgroups_per_dimension": l.max_compute_workgroups_per_dimension,
+            },
+        });
+        println!("{value}");
+        return Ok(());
+    }
     println!("adapter: {}", gpu.describe());
     println!(
         "timestamp queries: {}",
@@ -316,7 +433,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let (name, result) = match cli.command {
         Command::Render(args) => ("render", render(args)),
-        Command::Info { scene } => ("info", info(scene)),
+        Command::Info { scene, json } => ("info", info(scene, json)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -107,6 +107,50 @@ impl PassTimer {
         }
     }
 
+    /// Bytes [`PassTimer::resolve_to`] copies for `passes` passes: two u64 ticks each.
+    pub fn resolved_bytes(passes: usize) -> u64 {
+        16 * passes as u64
+    }
+
+    /// Like [`PassTimer::resolve`], but copies the ticks to `destination` at `offset` (a
+    /// frame's own readback, so frames in flight together keep their own timings) and hands
+    /// back the labels of the passes begun, for [`PassTimer::milliseconds`]. Empty without
+    /// timestamp support.
+    pub fn resolve_to(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        destination: &wgpu::Buffer,
+        offset: u64,
+    ) -> Vec<String> {
+        let labels = std::mem::take(&mut self.labels);
+        match &self.queries {
+            Some(q) if !labels.is_empty() => {
+                let count = 2 * labels.len() as u32;
+                encoder.resolve_query_set(&q.set, 0..count, &q.resolved, 0);
+                encoder.copy_buffer_to_buffer(
+                    &q.resolved,
+                    0,
+                    destination,
+                    offset,
+                    8 * u64::from(count),
+                );
+                labels
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Milliseconds per pass from the ticks [`PassTimer::resolve_to`] copied (`ticks` holds
+    /// at least two per label).
+    pub fn milliseconds(gpu: &Gpu, labels: Vec<String>, ticks: &[u64]) -> Vec<(String, f64)> {
+        let period_ns = f64::from(gpu.queue.get_timestamp_period());
+        labels
+            .into_iter()
+            .zip(ticks.chunks_exact(2))
+            .map(|(label, t)| (label, t[1].saturating_sub(t[0]) as f64 * period_ns * 1e-6))
+            .collect()
+    }
+
     /// After the submission finished: milliseconds per pass, in the order begun, and a reset
     /// for the next submission. `None` without timestamp support.
     pub fn read(&mut self, gpu: &Gpu) -> GpuResult<Option<Vec<(String, f64)>>> {

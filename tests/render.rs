@@ -155,7 +155,7 @@ fn temp_dir(name: &str) -> PathBuf {
 fn render_command_exercises_every_flag() {
     let dir = temp_dir("flags");
     let out = dir.join("f_####.exr");
-    let stats = dir.join("stats.json");
+    let stats = dir.join("stats.jsonl");
     let status = gridrt()
         .args([
             "render", "--frames", "2..=3", "--size", "48x32", "--aov", "--quiet",
@@ -211,10 +211,14 @@ fn render_command_exercises_every_flag() {
         .layer_data
         .iter()
         .all(|l| l.size.0 == 48 && l.size.1 == 32));
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    assert_eq!(json.as_array().unwrap().len(), 2);
-    assert!(!json[0]["pass_ms"].as_array().unwrap().is_empty());
+    // JSON Lines: one object per frame.
+    let text = std::fs::read_to_string(&stats).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert!(!lines[0]["stats"]["pass_ms"].as_array().unwrap().is_empty());
 
     let png = dir.join("one.png");
     let status = gridrt()

@@ -127,6 +127,80 @@ pub struct Frame {
     pub stats: FrameStats,
 }
 
+/// Which outputs a frame copies back to the CPU; what is left out comes back as empty vectors
+/// in [`Frame`] (the GPU buffers still hold it: [`Renderer::outputs`]). Counters, overflow
+/// words and pass timings always come back (a few bytes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Readback {
+    /// `Frame::rgba8` (4 bytes a pixel).
+    pub image: bool,
+    /// `Frame::linear` (16 bytes a pixel).
+    pub radiance: bool,
+    /// `Aovs::depth`, `prim` and `normal` (32 bytes a pixel).
+    pub aovs: bool,
+    /// `Aovs::heat` (4 bytes a pixel); without it `FrameStats::triangles_tested` is 0.
+    pub heat: bool,
+}
+
+impl Readback {
+    /// Everything (the default).
+    pub const ALL: Readback = Readback {
+        image: true,
+        radiance: true,
+        aovs: true,
+        heat: true,
+    };
+    /// Nothing per pixel: the frame stays on the GPU.
+    pub const NONE: Readback = Readback {
+        image: false,
+        radiance: false,
+        aovs: false,
+        heat: false,
+    };
+}
+
+impl Default for Readback {
+    fn default() -> Self {
+        Readback::ALL
+    }
+}
+
+/// The GPU buffers holding the last frame's outputs, row-major, one element per pixel, for
+/// callers that use the frame on the GPU (all have `STORAGE | COPY_SRC` usage). Valid until
+/// the next frame is submitted.
+pub struct FrameOutputs<'a> {
+    /// 8-bit sRGB RGBA packed in one `u32` per pixel (red in the lowest byte).
+    pub rgba8: &'a wgpu::Buffer,
+    /// Linear radiance, `vec4<f32>` per pixel.
+    pub radiance: &'a wgpu::Buffer,
+    /// Closest hits, `RayHit` (t, triangle, u, v; 16 bytes) per pixel.
+    pub hits: &'a wgpu::Buffer,
+    /// Shading normals, `vec4<f32>` per pixel.
+    pub normals: &'a wgpu::Buffer,
+    /// Triangles tested, `u32` per pixel.
+    pub heat: &'a wgpu::Buffer,
+}
+
+/// A frame submitted to the GPU and not yet read back ([`Renderer::submit`]); hand it to
+/// [`Renderer::finish`]. Several may be in flight at once.
+pub struct PendingFrame {
+    time: f32,
+    camera: Option<Camera>,
+    readback: wgpu::Buffer,
+    layout: ReadbackLayout,
+    submission: wgpu::SubmissionIndex,
+    timed_passes: Vec<String>,
+    start: Instant,
+    redone: u32,
+}
+
+impl PendingFrame {
+    /// Scene time of the frame, seconds.
+    pub fn time(&self) -> f32 {
+        self.time
+    }
+}
+
 /// Renders frames of scenes on one GPU, reusing its buffers from frame to frame.
 pub struct Renderer<'g> {
     gpu: &'g Gpu,
@@ -135,14 +209,17 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shading: Shading,
     timer: PassTimer,
-    readback: wgpu::Buffer,
+    readback: Readback,
+    /// Readback buffers of finished frames, reused by later ones.
+    spare_readbacks: Vec<(ReadbackLayout, wgpu::Buffer)>,
     uploaded: Option<(u64, GeometryKey)>,
 }
 
-/// Where each output lies in the renderer's one readback buffer: every output is copied
-/// there at the end of the frame's commands and mapped once.
-#[derive(Clone, Copy)]
+/// Where each output lies in a frame's readback buffer: every output asked for is copied
+/// there at the end of the frame's commands and mapped once. Sections not asked for are empty.
+#[derive(Clone, Copy, PartialEq, Eq)]
 struct ReadbackLayout {
+    pixels: u64,
     rgba8: u64,
     radiance: u64,
     hits: u64,
@@ -150,19 +227,24 @@ struct ReadbackLayout {
     normals: u64,
     counters: u64,
     overflow: u64,
+    timestamps: u64,
     total: u64,
 }
 
 impl ReadbackLayout {
-    fn new(pixels: u64) -> Self {
+    fn new(pixels: u64, readback: Readback) -> Self {
+        let size =
+            |wanted: bool, bytes_per_pixel: u64| u64::from(wanted) * bytes_per_pixel * pixels;
         let rgba8 = 0;
-        let radiance = rgba8 + 4 * pixels;
-        let hits = radiance + 16 * pixels;
-        let heat = hits + 16 * pixels;
-        let normals = heat + 4 * pixels;
-        let counters = normals + 16 * pixels;
+        let radiance = rgba8 + size(readback.image, 4);
+        let hits = radiance + size(readback.radiance, 16);
+        let heat = hits + size(readback.aovs, 16);
+        let normals = heat + size(readback.heat, 4);
+        let counters = normals + size(readback.aovs, 16);
         let overflow = counters + 16;
+        let timestamps = overflow + 8;
         ReadbackLayout {
+            pixels,
             rgba8,
             radiance,
             hits,
@@ -170,7 +252,8 @@ impl ReadbackLayout {
             normals,
             counters,
             overflow,
-            total: overflow + 8,
+            timestamps,
+            total: timestamps + PassTimer::resolved_bytes(graph::FRAME_PASSES.len()),
         }
     }
 }
@@ -195,16 +278,10 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
-        let layout = ReadbackLayout::new(u64::from(options.width) * u64::from(options.height));
-        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame readback"),
-            size: layout.total,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         Ok(Renderer {
             gpu,
-            readback,
+            readback: Readback::ALL,
+            spare_readbacks: Vec::new(),
             setup: FrameSetup::new(gpu)?,
             shading: Shading::new(gpu, options.width, options.height)?,
             timer: PassTimer::new(gpu, graph::FRAME_PASSES.len() as u32),
@@ -230,9 +307,77 @@ impl<'g> Renderer<'g> {
         self.options.camera = camera;
     }
 
-    /// Renders `scene` at `time` seconds.
+    /// Chooses which outputs later frames copy back to the CPU (default: all).
+    pub fn set_readback(&mut self, readback: Readback) {
+        self.readback = readback;
+    }
+
+    /// The outputs later frames copy back.
+    pub fn readback(&self) -> Readback {
+        self.readback
+    }
+
+    /// The GPU buffers holding the outputs of the last frame that ran.
+    pub fn outputs(&self) -> FrameOutputs<'_> {
+        FrameOutputs {
+            rgba8: self.shading.rgba8(),
+            radiance: self.shading.radiance(),
+            hits: self.grid.hits(),
+            normals: self.shading.normals(),
+            heat: self.grid.triangles_tested(),
+        }
+    }
+
+    /// Renders `scene` at `time` seconds and waits for it.
     pub fn render(&mut self, scene: &Scene, time: f32) -> GpuResult<Frame> {
+        let pending = self.submit(scene, time)?;
+        self.finish(scene, pending)
+    }
+
+    /// Uploads and records the frame of `scene` at `time` and submits it without waiting, so
+    /// the caller can submit the next frame while this one runs and reads back. The camera
+    /// override in force now is the frame's.
+    pub fn submit(&mut self, scene: &Scene, time: f32) -> GpuResult<PendingFrame> {
         let start = Instant::now();
+        let camera = self.options.camera;
+        self.submit_with(scene, time, camera, start, 0)
+    }
+
+    /// Waits for a submitted frame and reads back what [`Renderer::set_readback`] asked for.
+    /// An overflowed frame grows the buffers and is redone here (uploading its inputs again,
+    /// so frames submitted after it are unaffected), hence `scene` must be the one it was
+    /// submitted with.
+    pub fn finish(&mut self, scene: &Scene, pending: PendingFrame) -> GpuResult<Frame> {
+        let gpu = self.gpu;
+        let mut pending = pending;
+        loop {
+            let (time, camera, start, redone) =
+                (pending.time, pending.camera, pending.start, pending.redone);
+            // The overflow words come back with the frame; an overflowed frame is dropped,
+            // the capacities grow and the frame is redone.
+            let (frame, overflow) = self.read_frame(pending)?;
+            if !self.grid.grow_for(gpu, overflow)? {
+                return Ok(frame);
+            }
+            // Each growth at least covers what the frame asked for, so a frame needs one
+            // redo per stage at most; more means a stage keeps misreporting.
+            if redone >= MAX_FRAME_REDOS {
+                return Err(GpuError::InvalidArgument(format!(
+                    "frame at t = {time}: buffers still overflow after {MAX_FRAME_REDOS} regrowths"
+                )));
+            }
+            pending = self.submit_with(scene, time, camera, start, redone + 1)?;
+        }
+    }
+
+    fn submit_with(
+        &mut self,
+        scene: &Scene,
+        time: f32,
+        camera: Option<Camera>,
+        start: Instant,
+        redone: u32,
+    ) -> GpuResult<PendingFrame> {
         let gpu = self.gpu;
         let key = (scene.identity(), scene.geometry_key(time));
         if self.uploaded.as_ref() != Some(&key) {
@@ -261,15 +406,13 @@ impl<'g> Renderer<'g> {
         }
         let inputs = scene.frame_inputs(time);
         self.setup.upload_frame(gpu, &inputs)?;
-        let camera = self
-            .options
-            .camera
+        let frame_camera = camera
             .unwrap_or(inputs.camera)
             .with_resolution(self.options.width, self.options.height);
-        if let Some(problem) = camera.problem() {
+        if let Some(problem) = frame_camera.problem() {
             return Err(GpuError::InvalidArgument(format!("camera: {problem}")));
         }
-        let projection = camera
+        let projection = frame_camera
             .projection()
             .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
         let projection = GpuProjection::Pinhole(projection);
@@ -281,57 +424,65 @@ impl<'g> Renderer<'g> {
             &self.options.shading,
             &self.setup,
         )?;
-        let mut redone = 0;
-        loop {
-            let pass_ms = self.record_and_submit()?;
-            // The overflow words come back with the frame; an overflowed frame is dropped,
-            // the capacities grow and the frame is redone.
-            let (frame, overflow) = self.read_frame(time, pass_ms, redone, start)?;
-            if !self.grid.grow_for(gpu, overflow)? {
-                return Ok(frame);
-            }
-            redone += 1;
-            // Each growth at least covers what the frame asked for, so a frame needs one
-            // redo per stage at most; more means a stage keeps misreporting.
-            if redone > MAX_FRAME_REDOS {
-                return Err(GpuError::InvalidArgument(format!(
-                    "frame at t = {time}: buffers still overflow after {MAX_FRAME_REDOS} regrowths"
-                )));
-            }
-        }
-    }
-
-    fn record_and_submit(&mut self) -> GpuResult<Vec<(String, f64)>> {
-        let gpu = self.gpu;
+        let layout = self.readback_layout();
+        let readback = self.take_readback(layout);
         let mut encoder = gpu.encoder("frame");
         // A frame that failed while recording may have left passes in the timer.
         self.timer.reset();
-        let start = Instant::now();
         for pass in graph::FRAME_PASSES {
             let mut compute = self.timer.begin_pass(&mut encoder, pass.name)?;
             self.record_pass(pass.name, &mut compute)?;
         }
-        self.timer.resolve(&mut encoder);
-        let layout = self.readback_layout();
-        let pixels = layout.radiance / 4;
-        let copies = [
-            (self.shading.rgba8(), layout.rgba8, 4 * pixels),
-            (self.shading.radiance(), layout.radiance, 16 * pixels),
-            (self.grid.hits(), layout.hits, 16 * pixels),
-            (self.grid.triangles_tested(), layout.heat, 4 * pixels),
-            (self.shading.normals(), layout.normals, 16 * pixels),
-            (self.grid.counters(), layout.counters, 16),
-            (self.grid.overflow_buffer(), layout.overflow, 8),
-        ];
-        for (source, offset, bytes) in copies {
-            encoder.copy_buffer_to_buffer(source, 0, &self.readback, offset, bytes);
-        }
-        gpu.submit_and_wait(encoder)?;
-        let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
-        Ok(self
+        let timed_passes = self
             .timer
-            .read(gpu)?
-            .unwrap_or_else(|| vec![("frame".to_string(), cpu_ms)]))
+            .resolve_to(&mut encoder, &readback, layout.timestamps);
+        let pixels = layout.pixels;
+        let copies = [
+            (self.shading.rgba8(), layout.rgba8, layout.radiance),
+            (self.shading.radiance(), layout.radiance, layout.hits),
+            (self.grid.hits(), layout.hits, layout.heat),
+            (self.grid.triangles_tested(), layout.heat, layout.normals),
+            (self.shading.normals(), layout.normals, layout.counters),
+            (self.grid.counters(), layout.counters, layout.overflow),
+            (
+                self.grid.overflow_buffer(),
+                layout.overflow,
+                layout.timestamps,
+            ),
+        ];
+        debug_assert!(copies[..5]
+            .iter()
+            .all(|&(_, from, to)| to - from <= 16 * pixels));
+        for (source, from, to) in copies {
+            if to > from {
+                encoder.copy_buffer_to_buffer(source, 0, &readback, from, to - from);
+            }
+        }
+        let submission = gpu.submit(encoder)?;
+        Ok(PendingFrame {
+            time,
+            camera,
+            readback,
+            layout,
+            submission,
+            timed_passes,
+            start,
+            redone,
+        })
+    }
+
+    /// A readback buffer for `layout`: a finished frame's, or a new one.
+    fn take_readback(&mut self, layout: ReadbackLayout) -> wgpu::Buffer {
+        self.spare_readbacks.retain(|(l, _)| *l == layout);
+        match self.spare_readbacks.pop() {
+            Some((_, buffer)) => buffer,
+            None => self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("frame readback"),
+                size: layout.total,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+        }
     }
 
     /// Records one pass of [`graph::FRAME_PASSES`].
@@ -357,20 +508,29 @@ impl<'g> Renderer<'g> {
     }
 
     fn readback_layout(&self) -> ReadbackLayout {
-        ReadbackLayout::new(u64::from(self.options.width) * u64::from(self.options.height))
+        ReadbackLayout::new(
+            u64::from(self.options.width) * u64::from(self.options.height),
+            self.readback,
+        )
     }
 
-    fn read_frame(
-        &self,
-        time: f32,
-        pass_ms: Vec<(String, f64)>,
-        redone: u32,
-        start: Instant,
-    ) -> GpuResult<(Frame, GridOverflow)> {
-        let layout = self.readback_layout();
-        let (rgba8, linear, hits, heat, normals, counters, overflow) =
-            self.gpu
-                .read_mapped(&self.readback, "reading the frame back", |view| {
+    fn read_frame(&mut self, pending: PendingFrame) -> GpuResult<(Frame, GridOverflow)> {
+        let PendingFrame {
+            time,
+            readback,
+            layout,
+            submission,
+            timed_passes,
+            start,
+            redone,
+            ..
+        } = pending;
+        let (rgba8, linear, hits, heat, normals, counters, overflow, ticks) =
+            self.gpu.read_mapped_after(
+                &readback,
+                Some(submission),
+                "reading the frame back",
+                |view| {
                     let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
                     (
                         bytes(layout.rgba8, layout.radiance).to_vec(),
@@ -393,14 +553,26 @@ impl<'g> Renderer<'g> {
                         )),
                         bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
                             layout.overflow,
+                            layout.timestamps,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u64>(bytes(
+                            layout.timestamps,
                             layout.total,
                         )),
                     )
-                })?;
+                },
+            )?;
+        self.spare_readbacks.push((layout, readback));
+        let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        let pass_ms = if self.timer.is_gpu_timed() {
+            PassTimer::milliseconds(self.gpu, timed_passes, &ticks)
+        } else {
+            vec![("frame".to_string(), wall_ms)]
+        };
         let stats = FrameStats {
             time,
             pass_ms,
-            wall_ms: start.elapsed().as_secs_f64() * 1e3,
+            wall_ms,
             triangles: self.setup.triangle_count(),
             binned_triangles: counters[0],
             pairs: counters[1],

@@ -119,7 +119,7 @@ impl Sequence {
 pub struct GeometryKey(Vec<usize>);
 
 /// Counts for `gridrt info`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SceneInfo {
     /// The scene file.
     pub source: PathBuf,
