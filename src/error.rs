@@ -64,6 +64,15 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// A device handed to [`crate::Gpu::from_device`] lacks a limit or feature gridrt needs.
+    #[error(
+        "the device cannot run gridrt: {missing} (request the adapter's limits, e.g. \
+         `required_limits: adapter.limits()`, or at least `Gpu::required_limits()`)"
+    )]
+    UnsuitableDevice {
+        /// Each missing limit with what it is and what is needed.
+        missing: String,
+    },
     /// Waiting for the device failed (lost device, timeout).
     #[error("waiting for the GPU failed: {0}")]
     Poll(#[from] wgpu::PollError),

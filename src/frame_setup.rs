@@ -186,6 +186,33 @@ impl FrameSetup {
         Ok(())
     }
 
+    /// Rewrites the rest vertices from `first` on (after the caller moved them), keeping the
+    /// topology and everything else uploaded; the range must lie within the uploaded ones.
+    pub fn update_vertices(
+        &self,
+        gpu: &Gpu,
+        first: u32,
+        vertices: &[crate::scene::DeformVertex],
+    ) -> GpuResult<()> {
+        let end = u64::from(first) + vertices.len() as u64;
+        if end > u64::from(self.counts.vertex_count) {
+            return Err(crate::error::GpuError::InvalidArgument(format!(
+                "vertices {first}..{end} lie beyond the {} uploaded",
+                self.counts.vertex_count
+            )));
+        }
+        if !vertices.is_empty() {
+            let offset =
+                u64::from(first) * std::mem::size_of::<crate::scene::DeformVertex>() as u64;
+            gpu.queue.write_buffer(
+                &self.vertices.buffer,
+                offset,
+                bytemuck::cast_slice(vertices),
+            );
+        }
+        Ok(())
+    }
+
     /// Uploads one frame's palette and morph weights.
     pub fn upload_frame(&mut self, gpu: &Gpu, inputs: &FrameInputs) -> GpuResult<()> {
         let mut grown = self

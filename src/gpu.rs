@@ -89,6 +89,101 @@ impl Gpu {
         })
     }
 
+    /// Adopts a device and queue the application already has (an engine's, a windowed
+    /// program's), after checking its limits against [`Gpu::required_limits`]. No feature is
+    /// required; `TIMESTAMP_QUERY`, when the device has it, times passes on the GPU. gridrt's
+    /// buffers live on that device, so its frames can be used there without copies
+    /// ([`crate::render::Renderer::outputs`]).
+    pub fn from_device(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        adapter_info: wgpu::AdapterInfo,
+    ) -> GpuResult<Gpu> {
+        let limits = device.limits();
+        let required = Self::required_limits()?;
+        let mut missing = Vec::new();
+        let mut check = |name: &str, have: u64, need: u64| {
+            if have < need {
+                missing.push(format!("{name} is {have}, needs {need}"));
+            }
+        };
+        check(
+            "max_storage_buffers_per_shader_stage",
+            limits.max_storage_buffers_per_shader_stage.into(),
+            required.max_storage_buffers_per_shader_stage.into(),
+        );
+        check(
+            "max_compute_invocations_per_workgroup",
+            limits.max_compute_invocations_per_workgroup.into(),
+            required.max_compute_invocations_per_workgroup.into(),
+        );
+        check(
+            "max_compute_workgroup_size_x",
+            limits.max_compute_workgroup_size_x.into(),
+            required.max_compute_workgroup_size_x.into(),
+        );
+        check(
+            "max_compute_workgroup_size_y",
+            limits.max_compute_workgroup_size_y.into(),
+            required.max_compute_workgroup_size_y.into(),
+        );
+        check(
+            "max_compute_workgroups_per_dimension",
+            limits.max_compute_workgroups_per_dimension.into(),
+            required.max_compute_workgroups_per_dimension.into(),
+        );
+        check(
+            "max_compute_workgroup_storage_size",
+            limits.max_compute_workgroup_storage_size.into(),
+            required.max_compute_workgroup_storage_size.into(),
+        );
+        if !missing.is_empty() {
+            return Err(GpuError::UnsuitableDevice {
+                missing: missing.join("; "),
+            });
+        }
+        let features = device.features() & wgpu::Features::TIMESTAMP_QUERY;
+        Ok(Gpu {
+            device,
+            queue,
+            adapter_info,
+            limits,
+            features,
+            modules: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The limits gridrt's kernels need, from naga's reflection of every stage shader (the
+    /// most storage buffers one entry point binds, its largest workgroup) on top of WebGPU's
+    /// defaults, which cover the rest (buffer sizes are checked as buffers are made).
+    pub fn required_limits() -> GpuResult<wgpu::Limits> {
+        let mut limits = wgpu::Limits::default();
+        limits.max_compute_invocations_per_workgroup = 256;
+        for name in shader::stage_shaders() {
+            let validated = shader::validate(name)?;
+            let module = &validated.module;
+            for (index, entry) in module.entry_points.iter().enumerate() {
+                let uses = validated.info.get_entry_point(index);
+                let storage = module
+                    .global_variables
+                    .iter()
+                    .filter(|(handle, var)| {
+                        !uses[*handle].is_empty()
+                            && matches!(var.space, naga::AddressSpace::Storage { .. })
+                    })
+                    .count() as u32;
+                limits.max_storage_buffers_per_shader_stage =
+                    limits.max_storage_buffers_per_shader_stage.max(storage);
+                let [x, y, z] = entry.workgroup_size;
+                limits.max_compute_invocations_per_workgroup =
+                    limits.max_compute_invocations_per_workgroup.max(x * y * z);
+                limits.max_compute_workgroup_size_x = limits.max_compute_workgroup_size_x.max(x);
+                limits.max_compute_workgroup_size_y = limits.max_compute_workgroup_size_y.max(y);
+            }
+        }
+        Ok(limits)
+    }
+
     /// Whether passes can be timed on the GPU with timestamp queries.
     pub fn supports_timestamps(&self) -> bool {
         self.features.contains(wgpu::Features::TIMESTAMP_QUERY)

@@ -213,6 +213,8 @@ pub struct Renderer<'g> {
     /// Readback buffers of finished frames, reused by later ones.
     spare_readbacks: Vec<(ReadbackLayout, wgpu::Buffer)>,
     uploaded: Option<(u64, GeometryKey)>,
+    /// The scene's [`Scene::vertex_stamps`] when its vertices were last uploaded.
+    vertex_stamps: Vec<u64>,
 }
 
 /// Where each output lies in a frame's readback buffer: every output asked for is copied
@@ -288,6 +290,7 @@ impl<'g> Renderer<'g> {
             grid,
             options,
             uploaded: None,
+            vertex_stamps: Vec::new(),
         })
     }
 
@@ -328,6 +331,74 @@ impl<'g> Renderer<'g> {
         }
     }
 
+    /// Records a copy of the last frame's 8-bit sRGB image into the caller's `texture`
+    /// (`Rgba8Unorm` or `Rgba8UnormSrgb`, `COPY_DST` usage, at least the frame's size) at its
+    /// origin, for programs that draw with it; no CPU readback. Submit `encoder` after
+    /// [`Renderer::finish`] (or `render`) returned the frame.
+    pub fn copy_image_to_texture(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+    ) -> GpuResult<()> {
+        let (width, height) = (self.options.width, self.options.height);
+        let format_ok = matches!(
+            texture.format(),
+            wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Rgba8UnormSrgb
+        );
+        if !format_ok
+            || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
+            || texture.width() < width
+            || texture.height() < height
+        {
+            return Err(GpuError::InvalidArgument(format!(
+                "the frame's texture must be Rgba8Unorm(Srgb) with COPY_DST usage and at least \
+                 {width}x{height}; got {:?}, {:?}, {}x{}",
+                texture.format(),
+                texture.usage(),
+                texture.width(),
+                texture.height()
+            )));
+        }
+        let row_bytes = 4 * width;
+        let copy = |encoder: &mut wgpu::CommandEncoder, first_row: u32, rows: u32| {
+            encoder.copy_buffer_to_texture(
+                wgpu::TexelCopyBufferInfo {
+                    buffer: self.shading.rgba8(),
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: u64::from(first_row) * u64::from(row_bytes),
+                        bytes_per_row: (rows > 1).then_some(row_bytes),
+                        rows_per_image: None,
+                    },
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: first_row,
+                        z: 0,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width,
+                    height: rows,
+                    depth_or_array_layers: 1,
+                },
+            )
+        };
+        // Whole-image copies need rows of a multiple of 256 bytes; other widths go a row at
+        // a time (one-row copies have no row pitch to align).
+        if row_bytes % wgpu::COPY_BYTES_PER_ROW_ALIGNMENT == 0 {
+            copy(encoder, 0, height);
+        } else {
+            for row in 0..height {
+                copy(encoder, row, 1);
+            }
+        }
+        Ok(())
+    }
+
     /// Renders `scene` at `time` seconds and waits for it.
     pub fn render(&mut self, scene: &Scene, time: f32) -> GpuResult<Frame> {
         let pending = self.submit(scene, time)?;
@@ -346,7 +417,7 @@ impl<'g> Renderer<'g> {
     /// Waits for a submitted frame and reads back what [`Renderer::set_readback`] asked for.
     /// An overflowed frame grows the buffers and is redone here (uploading its inputs again,
     /// so frames submitted after it are unaffected), hence `scene` must be the one it was
-    /// submitted with.
+    /// submitted with, unchanged since.
     pub fn finish(&mut self, scene: &Scene, pending: PendingFrame) -> GpuResult<Frame> {
         let gpu = self.gpu;
         let mut pending = pending;
@@ -403,6 +474,23 @@ impl<'g> Renderer<'g> {
             };
             self.grid.grow_for(gpu, wanted)?;
             self.uploaded = Some(key);
+            self.vertex_stamps = scene.vertex_stamps().to_vec();
+        } else if self.vertex_stamps != scene.vertex_stamps() {
+            // The caller moved vertices: upload only the meshes that changed.
+            let geometry = scene.geometry_at(time);
+            for (mesh, &stamp) in scene.vertex_stamps().iter().enumerate() {
+                if self.vertex_stamps.get(mesh) == Some(&stamp) {
+                    continue;
+                }
+                let Some(range) = geometry.meshes.get(mesh) else {
+                    continue;
+                };
+                let first = range.first_vertex as usize;
+                let vertices = &geometry.vertices[first..first + range.vertex_count as usize];
+                self.setup
+                    .update_vertices(gpu, range.first_vertex, vertices)?;
+            }
+            self.vertex_stamps = scene.vertex_stamps().to_vec();
         }
         let inputs = scene.frame_inputs(time);
         self.setup.upload_frame(gpu, &inputs)?;

@@ -130,6 +130,8 @@ impl SceneBuilder {
             frame_rate,
             rig: self.rig,
             sequences: self.sequences,
+            mesh_nodes: Vec::new(),
+            vertex_stamps: Vec::new(),
             fallback_camera: Camera {
                 eye: Vec3::new(0.0, 0.0, 1.0),
                 target: Vec3::ZERO,

@@ -37,6 +37,7 @@ pub mod deform;
 mod error;
 mod geometry;
 mod gltf_import;
+mod input;
 mod light;
 #[cfg(test)]
 mod loader_tests;
@@ -56,6 +57,7 @@ pub use camera::{Camera, CameraBasis};
 pub use deform::{deform_vertex, deform_vertices, normal_matrix, DeformedVertices, FrameInputs};
 pub use error::{SceneError, SceneWarning, SourceLocation};
 pub use geometry::{DeformVertex, Geometry, MeshRange, MorphDelta, Triangle};
+pub use input::{MeshInput, MeshTransform, SceneInput, SceneInputError};
 pub use light::{GpuLight, Light, LightKind};
 pub use material::{gpu_materials, GpuMaterial, Material, Texture};
 
@@ -87,6 +89,10 @@ pub struct Scene {
     fallback_camera: Camera,
     /// See [`Scene::identity`].
     identity: u64,
+    /// Rig node of each mesh of a scene built from a [`SceneInput`] (empty otherwise).
+    mesh_nodes: Vec<usize>,
+    /// See [`Scene::vertex_stamps`].
+    vertex_stamps: Vec<u64>,
 }
 
 /// A fresh value for [`Scene::identity`].
