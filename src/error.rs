@@ -64,6 +64,52 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// An image whose per-pixel buffers do not fit one storage binding of the device.
+    #[error(
+        "a {width}x{height} image needs {bytes_per_pixel} bytes a pixel in one buffer (hits, \
+         radiance, normals), {needed} bytes, but one storage binding holds at most {limit} bytes \
+         on this device: the largest image has {max_pixels} pixels, such as {suggested_width}x\
+         {suggested_height} at this aspect ratio (a device with a larger \
+         max_storage_buffer_binding_size, shown by `gridrt info`, renders larger ones)"
+    )]
+    ImageTooLarge {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// Bytes a pixel of the largest per-pixel buffer.
+        bytes_per_pixel: u64,
+        /// Bytes that buffer would need.
+        needed: u64,
+        /// The device's largest storage binding, bytes.
+        limit: u64,
+        /// The most pixels an image may have on this device.
+        max_pixels: u64,
+        /// A width that fits, at the requested aspect ratio.
+        suggested_width: u32,
+        /// The matching height.
+        suggested_height: u32,
+    },
+    /// A scene whose per-triangle or per-vertex buffers do not fit one storage binding.
+    #[error(
+        "the scene has {count} {what}s; at {bytes_each} bytes each their buffer needs {needed} \
+         bytes, but one storage binding holds at most {limit} bytes on this device, so at most \
+         {max_count} {what}s fit"
+    )]
+    SceneTooLarge {
+        /// "triangle" or "vertex".
+        what: &'static str,
+        /// How many the scene has.
+        count: u64,
+        /// Bytes each takes in the largest buffer.
+        bytes_each: u64,
+        /// Bytes the buffer would need.
+        needed: u64,
+        /// The device's largest storage binding, bytes.
+        limit: u64,
+        /// The most that fit.
+        max_count: u64,
+    },
     /// A device handed to [`crate::Gpu::from_device`] lacks a limit or feature gridrt needs.
     #[error(
         "the device cannot run gridrt: {missing} (request the adapter's limits, e.g. \

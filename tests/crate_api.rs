@@ -449,3 +449,69 @@ fn a_device_the_caller_made_is_adopted_or_refused_with_the_missing_limit() {
     // The application's device handle is the one gridrt renders with.
     assert_eq!(adopted.device, d);
 }
+
+#[test]
+fn images_and_scenes_beyond_one_binding_fail_naming_the_largest_that_fits() {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let info = gpu().adapter_info.clone();
+    let adapter = pollster::block_on(instance.enumerate_adapters(backends))
+        .into_iter()
+        .find(|a| a.get_info().name == info.name)
+        .expect("the test adapter");
+    // A device whose storage bindings hold 1 MiB: 65536 pixels of 16 bytes, 21845 triangles
+    // of 48 bytes.
+    let mut limits = adapter.limits();
+    limits.max_storage_buffer_binding_size = 1 << 20;
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("small bindings"),
+        required_limits: limits,
+        ..Default::default()
+    }))
+    .unwrap();
+    let small = gridrt::Gpu::from_device(device, queue, adapter.get_info()).unwrap();
+    assert_eq!(small.max_storage_binding(), 1 << 20);
+    let sized = |width, height| RenderOptions {
+        width,
+        height,
+        ..Default::default()
+    };
+    let error = Renderer::new(&small, sized(512, 256))
+        .err()
+        .expect("too large");
+    match &error {
+        gridrt::GpuError::ImageTooLarge {
+            max_pixels,
+            suggested_width,
+            suggested_height,
+            ..
+        } => {
+            assert_eq!(*max_pixels, 65536);
+            assert_eq!((*suggested_width, *suggested_height), (362, 181));
+        }
+        other => panic!("{other}"),
+    }
+    assert!(error
+        .to_string()
+        .contains("the largest image has 65536 pixels"));
+    // What the message suggests renders.
+    let mut renderer = Renderer::new(&small, sized(362, 181)).unwrap();
+    renderer.render(&scene_with(sheet(4, 0.0)), 0.0).unwrap();
+
+    let mut renderer = Renderer::new(&small, sized(32, 32)).unwrap();
+    let error = renderer
+        .render(&scene_with(sheet(105, 0.0)), 0.0)
+        .err()
+        .expect("22050 triangles do not fit");
+    match &error {
+        gridrt::GpuError::SceneTooLarge {
+            what: "triangle",
+            count: 22050,
+            max_count: 21845,
+            ..
+        } => {}
+        other => panic!("{other}"),
+    }
+    renderer.render(&scene_with(sheet(104, 0.0)), 0.0).unwrap();
+}

@@ -260,6 +260,74 @@ impl ReadbackLayout {
     }
 }
 
+/// Bytes a pixel of the largest per-pixel buffer (hits, radiance and normals: 16 each).
+const LARGEST_PIXEL_BYTES: u64 = 16;
+/// Bytes a triangle of the largest per-triangle buffer (corners and transforms: 3 x vec4).
+const LARGEST_TRIANGLE_BYTES: u64 = 48;
+/// Bytes a vertex of the rest-vertex buffer.
+const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;
+
+/// Fails with the largest size the device allows when a `width` x `height` frame's per-pixel
+/// buffers would exceed one storage binding.
+fn check_image_fits(gpu: &Gpu, width: u32, height: u32) -> GpuResult<()> {
+    let limit = gpu.max_storage_binding();
+    let pixels = u64::from(width) * u64::from(height);
+    let needed = pixels * LARGEST_PIXEL_BYTES;
+    if needed <= limit {
+        return Ok(());
+    }
+    let max_pixels = limit / LARGEST_PIXEL_BYTES;
+    let scale = (max_pixels as f64 / pixels as f64).sqrt();
+    let (mut w, mut h) = (
+        ((f64::from(width) * scale) as u32).max(1),
+        ((f64::from(height) * scale) as u32).max(1),
+    );
+    while u64::from(w) * u64::from(h) > max_pixels {
+        if w >= h {
+            w -= 1;
+        } else {
+            h -= 1;
+        }
+    }
+    Err(GpuError::ImageTooLarge {
+        width,
+        height,
+        bytes_per_pixel: LARGEST_PIXEL_BYTES,
+        needed,
+        limit,
+        max_pixels,
+        suggested_width: w,
+        suggested_height: h,
+    })
+}
+
+/// Fails, naming the counts, when a scene's per-triangle or per-vertex buffers would exceed
+/// one storage binding (they are not split over several).
+fn check_scene_fits(gpu: &Gpu, geometry: &crate::scene::Geometry) -> GpuResult<()> {
+    let limit = gpu.max_storage_binding();
+    for (what, count, bytes_each) in [
+        (
+            "triangle",
+            geometry.triangles.len() as u64,
+            LARGEST_TRIANGLE_BYTES,
+        ),
+        ("vertex", geometry.vertices.len() as u64, VERTEX_BYTES),
+    ] {
+        let needed = count * bytes_each;
+        if needed > limit {
+            return Err(GpuError::SceneTooLarge {
+                what,
+                count,
+                bytes_each,
+                needed,
+                limit,
+                max_count: limit / bytes_each,
+            });
+        }
+    }
+    Ok(())
+}
+
 impl<'g> Renderer<'g> {
     /// Compiles the passes and allocates the buffers for `options`.
     pub fn new(gpu: &'g Gpu, options: RenderOptions) -> GpuResult<Self> {
@@ -269,6 +337,7 @@ impl<'g> Renderer<'g> {
                 options.width, options.height
             )));
         }
+        check_image_fits(gpu, options.width, options.height)?;
         let grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
@@ -453,6 +522,7 @@ impl<'g> Renderer<'g> {
         let key = (scene.identity(), scene.geometry_key(time));
         if self.uploaded.as_ref() != Some(&key) {
             let geometry = scene.geometry_at(time);
+            check_scene_fits(gpu, &geometry)?;
             self.setup
                 .upload_geometry(gpu, &geometry, &scene.materials)?;
             self.shading.upload_materials(gpu, &scene.materials)?;
