@@ -4,7 +4,9 @@
 //! field of spheres, beside a brute-force kernel's ray-triangle tests per second on the same
 //! device (the ceiling). GPU times come from timestamp queries where the adapter has them,
 //! else from the wall clock around each submission. Prints a table after criterion's output.
-//! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024).
+//! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
+//! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside
+//! the shared folder lacks) and `GRIDRT_BENCH_SCENES=bunny,dragon,sibenik,spheres` which scenes to run.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -97,13 +99,21 @@ fn bounds(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
 }
 
 fn scenes() -> Vec<Scene> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    let root = std::env::var_os("GRIDRT_SCENES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"));
+    let wanted = std::env::var("GRIDRT_BENCH_SCENES").ok();
     let mut scenes = Vec::new();
     for (name, file, inside) in [
         ("bunny", "bunny/bunny.obj", false),
         ("dragon", "dragon/dragon_203k.obj", false),
         ("sibenik", "sibenik/sibenik.obj", true),
     ] {
+        if let Some(wanted) = &wanted {
+            if !wanted.split(',').any(|w| w.trim() == name) {
+                continue;
+            }
+        }
         let path = root.join(file);
         let Some(tris) = load_obj(&path) else {
             println!(
@@ -129,12 +139,14 @@ fn scenes() -> Vec<Scene> {
             view,
         });
     }
-    let tris = sphere_field();
-    scenes.push(Scene {
-        name: format!("sphere field {}k", tris.len() / 1000),
-        set: TriangleSet::new(&tris, &vec![false; tris.len()]).expect("one flag per triangle"),
-        view: (Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO),
-    });
+    if wanted.is_none_or(|w| w.split(',').any(|w| w.trim() == "spheres")) {
+        let tris = sphere_field();
+        scenes.push(Scene {
+            name: format!("sphere field {}k", tris.len() / 1000),
+            set: TriangleSet::new(&tris, &vec![false; tris.len()]).expect("one flag per triangle"),
+            view: (Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO),
+        });
+    }
     scenes
 }
 

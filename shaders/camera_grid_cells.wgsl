@@ -1,6 +1,7 @@
 // Camera grid build, cell ranges (CPU model: `stages::find_cell_ranges`): `clear_cells`
 // empties every cell, `find_cell_ranges` marks where each cell's run of sorted pairs starts
-// and ends (boundary detection), `cell_stats` counts non-empty cells and the largest cell.
+// and ends (boundary detection), and so does each tile's run of pairs (its cells are
+// contiguous: keys are tile-major), `cell_stats` counts non-empty cells and the largest cell.
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
@@ -11,6 +12,8 @@
 // Per cell key: [start, end) into the sorted pairs.
 @group(0) @binding(3) var<storage, read_write> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+// Per tile (tile_y * tiles_x + tile_x): [start, end) into the sorted pairs.
+@group(0) @binding(5) var<storage, read_write> tile_ranges: array<vec2<u32>>;
 
 fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
@@ -25,6 +28,10 @@ fn clear_cells(
     let cell = global_index(lid, wid, nwg);
     if cell < config.cell_count {
         cell_ranges[cell] = vec2<u32>(0u, 0u);
+    }
+    // cell_count >= tile count.
+    if cell < config.tiles_x * config.tiles_y {
+        tile_ranges[cell] = vec2<u32>(0u, 0u);
     }
 }
 
@@ -45,6 +52,13 @@ fn find_cell_ranges(
     }
     if i + 1u == n || pair_keys[i + 1u] != key {
         cell_ranges[key].y = i + 1u;
+    }
+    let tile = key / config.slices;
+    if i == 0u || pair_keys[i - 1u] / config.slices != tile {
+        tile_ranges[tile].x = i;
+    }
+    if i + 1u == n || pair_keys[i + 1u] / config.slices != tile {
+        tile_ranges[tile].y = i + 1u;
     }
 }
 

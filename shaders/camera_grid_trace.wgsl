@@ -6,6 +6,15 @@
 // entries of its own tile's cell. A ray's hit is final once `slice_of(depth)` is at most the
 // slice just searched; cells of tiles whose rays are all final are not loaded, and the
 // workgroup stops when all its rays are final. No workgroup waits on another.
+//
+// Work items bound every invocation's loop trips (lavapipe ends loops silently after 65535):
+// each tile's pairs, front to back, are cut into runs of `config.work_item_pairs`, and work
+// item `part` of a workgroup traces run `part` of each of its tiles, with the early exit
+// inside the run. `trace_tiles` traces the workgroups whose tiles are one run each (the
+// common case) straight into the outputs. A workgroup with a longer tile has
+// `group_items[group]` work items instead, traced by `trace_work_items` into candidate slots;
+// `camera_grid_resolve.wgsl` then keeps per pixel the best candidate by the hit rule. The
+// trip bound per invocation is `camera_grid::gpu::trace_loop_bound`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
@@ -26,8 +35,21 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
 @group(0) @binding(5) var<storage, read> transforms: array<TriangleTransform>;
 @group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
-@group(0) @binding(7) var<storage, read_write> hits: array<RayHit>;
-@group(0) @binding(8) var<storage, read_write> triangles_tested: array<u32>;
+// Per tile: [start, end) of its pairs (all its cells, which are contiguous).
+@group(0) @binding(7) var<storage, read> tile_ranges: array<vec2<u32>>;
+// Per tile group: its work items, 0 when `trace_tiles` traces it whole.
+@group(0) @binding(8) var<storage, read> group_items: array<u32>;
+// Exclusive scan of `group_items`: each group's first work item.
+@group(0) @binding(9) var<storage, read> group_item_offsets: array<u32>;
+// Word 0: the frame's work items.
+@group(0) @binding(10) var<storage, read> work_item_len: array<u32>;
+@group(0) @binding(11) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(12) var<storage, read_write> triangles_tested: array<u32>;
+// Per work item and invocation: the run's best hit and its tests.
+@group(0) @binding(13) var<storage, read_write> candidates: array<RayHit>;
+@group(0) @binding(14) var<storage, read_write> candidate_tested: array<u32>;
+// Per work item: its tile group.
+@group(0) @binding(15) var<storage, read_write> work_item_group: array<u32>;
 
 var<workgroup> batch_row0: array<vec4<f32>, BATCH>;
 var<workgroup> batch_row1: array<vec4<f32>, BATCH>;
@@ -36,9 +58,11 @@ var<workgroup> batch_triangle: array<u32, BATCH>;
 var<workgroup> batch_cull: array<u32, BATCH>;
 // Rays not yet final, per tile of the workgroup.
 var<workgroup> pending_rays: array<atomic<u32>, MAX_GROUP_TILES>;
+// Per tile: positions of its front-to-back pair list before the current slice (lid 0's).
+var<workgroup> tile_position: array<u32, MAX_GROUP_TILES>;
 
-// The current slice's cells of the workgroup's tiles, concatenated in tile order; the cells
-// of tiles whose rays are all final count as empty.
+// The current slice's cells of the workgroup's tiles, cut to the run, concatenated in tile
+// order; the cells of tiles whose rays are all final count as empty.
 struct SliceTable {
     // Triangles over all the tiles' cells.
     total: u32,
@@ -46,33 +70,57 @@ struct SliceTable {
     pending_rays: u32,
 }
 var<workgroup> slice_table: SliceTable;
-// Per tile: first pair of its cell, the cell's length, and where it starts in the
-// concatenation.
+// Per tile: first pair of its cell's part in the run, that part's length, and where it
+// starts in the concatenation.
 var<workgroup> cell_start: array<u32, MAX_GROUP_TILES>;
 var<workgroup> cell_length: array<u32, MAX_GROUP_TILES>;
 var<workgroup> cell_first: array<u32, MAX_GROUP_TILES>;
 
-// The cell of tile `i` (in the workgroup's k x k tiles, row-major) in `slice`, [start, end).
-fn group_cell_range(group_x: u32, group_y: u32, i: u32, slice: u32) -> vec2<u32> {
+struct TraceResult {
+    best: RayHit,
+    tested: u32,
+}
+
+// Grid coordinates of tile `i` (row-major) of the workgroup's k x k tiles.
+fn group_tile(group_x: u32, group_y: u32, i: u32) -> vec2<u32> {
     let k = config.tiles_per_group;
-    let tile_x = group_x * k + i % k;
-    let tile_y = group_y * k + i / k;
-    if tile_x < config.tiles_x && tile_y < config.tiles_y {
-        return cell_ranges[cell_key(config, tile_x, tile_y, slice)];
+    return vec2<u32>(group_x * k + i % k, group_y * k + i / k);
+}
+
+// The cell of tile `i` in `slice`, [start, end).
+fn group_cell_range(group_x: u32, group_y: u32, i: u32, slice: u32) -> vec2<u32> {
+    let tile = group_tile(group_x, group_y, i);
+    if tile.x < config.tiles_x && tile.y < config.tiles_y {
+        return cell_ranges[cell_key(config, tile.x, tile.y, slice)];
     }
     return vec2<u32>(0u, 0u);
 }
 
+// Pairs of tile `i` over all its slices.
+fn group_tile_pairs(group_x: u32, group_y: u32, i: u32) -> u32 {
+    let tile = group_tile(group_x, group_y, i);
+    if tile.x < config.tiles_x && tile.y < config.tiles_y {
+        let range = tile_ranges[tile.y * config.tiles_x + tile.x];
+        return range.y - range.x;
+    }
+    return 0u;
+}
+
 // One invocation fills the slice table (at most 16 tiles: cheaper than a parallel scan's
-// barriers). Call between barriers.
-fn fill_slice_table(group_x: u32, group_y: u32, slice: u32) {
+// barriers), keeping of each cell the positions in [run_begin, run_end). Call between
+// barriers, on every slice with triangles.
+fn fill_slice_table(group_x: u32, group_y: u32, slice: u32, run_begin: u32, run_end: u32) {
     var total = 0u;
     var pending = 0u;
     for (var i = 0u; i < config.tiles_per_group * config.tiles_per_group; i++) {
         let range = group_cell_range(group_x, group_y, i, slice);
         let tile_pending = atomicLoad(&pending_rays[i]);
-        let length = select(0u, range.y - range.x, tile_pending > 0u);
-        cell_start[i] = range.x;
+        let position = tile_position[i];
+        tile_position[i] = position + range.y - range.x;
+        let first = max(position, run_begin);
+        let end = min(position + range.y - range.x, run_end);
+        let length = select(0u, end - first, end > first && tile_pending > 0u);
+        cell_start[i] = range.x + first - position;
         cell_length[i] = length;
         cell_first[i] = total;
         total += length;
@@ -81,17 +129,39 @@ fn fill_slice_table(group_x: u32, group_y: u32, slice: u32) {
     slice_table = SliceTable(total, pending);
 }
 
-@compute @workgroup_size(GROUP_PIXELS)
-fn trace(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    contraction_guard = config.contraction_guard;
-    let group = linear_workgroup_id(wid, nwg);
-    if group >= config.groups_x * config.groups_y {
-        return;
+// The one place a staged triangle is tested (the intersection test's call).
+fn test_staged(j: u32, dir: vec3<f32>, t_min: f32, best: ptr<function, RayHit>) {
+    let hit = intersect_triangle(
+        batch_row0[j],
+        batch_row1[j],
+        batch_row2[j],
+        camera.eye,
+        dir,
+        t_min,
+        f32_infinity(),
+        batch_cull[j] != 0u,
+    );
+    offer_hit(best, batch_triangle[j], hit);
+}
+
+// Stages triangle `position` of the slice table into batch slot `j`.
+fn stage_triangle(position: u32, j: u32) {
+    // The tile whose run of the concatenation holds this position.
+    var tile = 0u;
+    while position >= cell_first[tile] + cell_length[tile] {
+        tile++;
     }
+    let triangle = pair_triangles[cell_start[tile] + position - cell_first[tile]];
+    let transform = transforms[triangle];
+    batch_row0[j] = transform.rows[0];
+    batch_row1[j] = transform.rows[1];
+    batch_row2[j] = transform.rows[2];
+    batch_triangle[j] = triangle;
+    batch_cull[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+}
+
+// Traces run `part` of every tile of tile group `group`; call in uniform control flow.
+fn trace_item(lid: u32, group: u32, part: u32) -> TraceResult {
     let k = config.tiles_per_group;
     let group_tiles = k * k;
     let tile_size = config.tile_size;
@@ -105,15 +175,20 @@ fn trace(
     let y = group_y * side + local_y;
     let in_image = x < camera.width && y < camera.height;
     let bounds = slice_bounds;
+    // part * work_item_pairs < a tile's pair count, so it fits; the end saturates.
+    let run_begin = part * config.work_item_pairs;
+    let run_end = run_begin + min(config.work_item_pairs, 0xffffffffu - run_begin);
 
-    // Every in-image ray starts pending. Counted per tile here, before the barrier, so that
-    // later reads can only see too many pending rays (stale), never too few.
+    // Every in-image ray with pairs in the run starts pending (run 0: every ray). Counted per
+    // tile here, before the barrier, so that later reads can only see too many pending rays
+    // (stale), never too few.
     if lid < group_tiles {
-        let tile_x = group_x * k + lid % k;
-        let tile_y = group_y * k + lid / k;
-        let columns = min(tile_size, camera.width - min(camera.width, tile_x * tile_size));
-        let rows = min(tile_size, camera.height - min(camera.height, tile_y * tile_size));
-        atomicStore(&pending_rays[lid], columns * rows);
+        let tile = group_tile(group_x, group_y, lid);
+        let columns = min(tile_size, camera.width - min(camera.width, tile.x * tile_size));
+        let rows = min(tile_size, camera.height - min(camera.height, tile.y * tile_size));
+        let has_run = part == 0u || group_tile_pairs(group_x, group_y, lid) > run_begin;
+        atomicStore(&pending_rays[lid], select(0u, columns * rows, has_run));
+        tile_position[lid] = 0u;
     }
     workgroupBarrier();
     let dir = pixel_ray(camera, x, y);
@@ -121,7 +196,10 @@ fn trace(
     let t_min = config.near_clip / depth_per_t;
     var best = ray_miss();
     var tested = 0u;
-    var done = !in_image || bounds.visible == 0u;
+    let no_run = part > 0u && group_tile_pairs(group_x, group_y, my_tile) <= run_begin;
+    var done = !in_image || bounds.visible == 0u || no_run;
+    // Positions of my tile's pair list before the next slice.
+    var my_position = 0u;
     if bounds.visible != 0u {
         for (var slice = 0u; slice < config.slices; slice++) {
             // Whether any of the workgroup's tiles has triangles in this slice (uniform:
@@ -138,7 +216,7 @@ fn trace(
                 // invocations; that only delays skipping and stopping by a slice (outputs do
                 // not depend on it), and saves a barrier per slice.
                 if lid == 0u {
-                    fill_slice_table(group_x, group_y, slice);
+                    fill_slice_table(group_x, group_y, slice, run_begin, run_end);
                 }
                 let table = workgroupUniformLoad(&slice_table);
                 if table.pending_rays == 0u {
@@ -157,20 +235,8 @@ fn trace(
                         workgroupBarrier();
                     }
                     for (var j = lid; j < BATCH; j += GROUP_PIXELS) {
-                        let position = batch_start + j;
-                        if position < table.total {
-                            // The tile whose run of the concatenation holds this position.
-                            var tile = 0u;
-                            while position >= cell_first[tile] + cell_length[tile] {
-                                tile++;
-                            }
-                            let triangle = pair_triangles[cell_start[tile] + position - cell_first[tile]];
-                            let transform = transforms[triangle];
-                            batch_row0[j] = transform.rows[0];
-                            batch_row1[j] = transform.rows[1];
-                            batch_row2[j] = transform.rows[2];
-                            batch_triangle[j] = triangle;
-                            batch_cull[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+                        if batch_start + j < table.total {
+                            stage_triangle(batch_start + j, j);
                         }
                     }
                     workgroupBarrier();
@@ -178,34 +244,85 @@ fn trace(
                         let first = max(my_first, batch_start);
                         let end = min(my_end, batch_start + BATCH);
                         for (var q = first; q < end; q++) {
-                            let j = q - batch_start;
-                            let hit = intersect_triangle(
-                                batch_row0[j],
-                                batch_row1[j],
-                                batch_row2[j],
-                                camera.eye,
-                                dir,
-                                t_min,
-                                f32_infinity(),
-                                batch_cull[j] != 0u,
-                            );
-                            offer_hit(&best, batch_triangle[j], hit);
+                            test_staged(q - batch_start, dir, t_min, &best);
                             tested++;
                         }
                     }
                 }
             }
-            // Final once the hit's slice has been searched: anything at smaller or equal
-            // depth starts in a slice no later than it.
-            if !done && best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice {
-                done = true;
-                atomicSub(&pending_rays[my_tile], 1u);
+            if !done {
+                let my_cell = group_cell_range(group_x, group_y, my_tile, slice);
+                my_position += my_cell.y - my_cell.x;
+                // Final once the hit's slice has been searched: anything at smaller or equal
+                // depth starts in a slice no later than it. Done too once the run is spent.
+                let final_hit = best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice;
+                if final_hit || my_position >= run_end {
+                    done = true;
+                    atomicSub(&pending_rays[my_tile], 1u);
+                }
             }
         }
     }
-    if in_image {
-        let pixel = y * camera.width + x;
-        hits[pixel] = best;
-        triangles_tested[pixel] = tested;
+    return TraceResult(best, tested);
+}
+
+// Every tile group once: groups of one run per tile are traced into the outputs; the pixels
+// of the others start as misses with no tests, for the resolve.
+@compute @workgroup_size(GROUP_PIXELS)
+fn trace_tiles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = config.contraction_guard;
+    let group = linear_workgroup_id(wid, nwg);
+    if group >= config.groups_x * config.groups_y {
+        return;
     }
+    let pixel = group_pixel(config, group, lid, camera.width, camera.height);
+    if group_items[group] > 0u {
+        if pixel != NO_PIXEL {
+            hits[pixel] = ray_miss();
+            triangles_tested[pixel] = 0u;
+        }
+        return;
+    }
+    let result = trace_item(lid, group, 0u);
+    if pixel != NO_PIXEL {
+        hits[pixel] = result.best;
+        triangles_tested[pixel] = result.tested;
+    }
+}
+
+// One workgroup per work item of the groups with longer tiles, into its candidate slots.
+@compute @workgroup_size(GROUP_PIXELS)
+fn trace_work_items(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = config.contraction_guard;
+    let item = linear_workgroup_id(wid, nwg);
+    if item >= work_item_len[0] {
+        return;
+    }
+    // The last group whose first item is <= item (a group traced whole shares its
+    // successor's offset). At most 32 steps.
+    var lo = 0u;
+    var hi = config.groups_x * config.groups_y;
+    while hi - lo > 1u {
+        let mid = lo + (hi - lo) / 2u;
+        if group_item_offsets[mid] <= item {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let group = lo;
+    if lid == 0u {
+        work_item_group[item] = group;
+    }
+    let result = trace_item(lid, group, item - group_item_offsets[group]);
+    candidates[item * GROUP_PIXELS + lid] = result.best;
+    candidate_tested[item * GROUP_PIXELS + lid] = result.tested;
 }

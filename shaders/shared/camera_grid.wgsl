@@ -21,6 +21,10 @@ struct GridConfig {
     cell_count: u32,
     // Always 0; see `shared/exact_math.wgsl`.
     contraction_guard: u32,
+    // A tile's front-to-back pairs are traced in runs of this many (`WORK_ITEM_PAIRS`).
+    work_item_pairs: u32,
+    // Candidate slots of the work items (`GpuCameraGrid` derives it from pair_capacity).
+    work_item_capacity: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.
@@ -56,8 +60,23 @@ const OVERFLOW_TRIANGLES: u32 = 1u;
 // Offsets (in u32) of the indirect dispatch arguments.
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
+const DISPATCH_PER_WORK_ITEM: u32 = 6u;
 
 const GROUP_SIZE: u32 = 256u;
+
+const NO_PIXEL: u32 = 0xffffffffu;
+
+// The image pixel of invocation `lid` of a tracing workgroup covering tile group `group`
+// (row-major pixels of its tiles_per_group x tiles_per_group tiles), or NO_PIXEL outside.
+fn group_pixel(config: GridConfig, group: u32, lid: u32, width: u32, height: u32) -> u32 {
+    let side = config.tiles_per_group * config.tile_size;
+    let x = (group % config.groups_x) * side + lid % side;
+    let y = (group / config.groups_x) * side + lid / side;
+    if x < width && y < height {
+        return y * width + x;
+    }
+    return NO_PIXEL;
+}
 
 fn cell_key(config: GridConfig, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
     return (tile_y * config.tiles_x + tile_x) * config.slices + slice;

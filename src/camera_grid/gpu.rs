@@ -10,8 +10,20 @@
 //!    sizes);
 //! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts);
 //! 4. [`RadixSort`] on the `ceil(log2(cell_count))` key bits;
-//! 5. `camera_grid_cells.wgsl`: cell ranges by boundary detection, counters;
-//! 6. `camera_grid_trace.wgsl`: the tile tracer.
+//! 5. `camera_grid_cells.wgsl`: cell and tile ranges by boundary detection, counters;
+//! 6. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
+//!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
+//! 7. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
+//!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
+//!    reduces per pixel.
+//!
+//! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
+//! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
+//! long invocations. No kernel here loops over a scene-sized range: per-element kernels loop
+//! at most over a triangle's 3 vertices, a binary search (32 steps) or a tile group's 16
+//! tiles, and a trace invocation at most [`trace_loop_bound`] times, whatever the scene,
+//! because it traces one run of at most [`WORK_ITEM_PAIRS`] pairs of its tile;
+//! [`GpuCameraGrid::new`] refuses configurations whose bound exceeds the limit.
 //!
 //! Counts chain through GPU buffers and indirect dispatch. A frame that needs more triangles
 //! or pairs than the capacities records what it needed in the overflow buffer and builds an
@@ -28,7 +40,7 @@
 
 use super::{
     BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, Projection, SliceSpacing,
-    SphericalProjection,
+    SphericalProjection, WORK_ITEM_PAIRS,
 };
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
@@ -52,6 +64,44 @@ pub const MAX_TILES_PER_GROUP: u32 = 4;
 
 /// Invocations of the per-element kernels (`GROUP_SIZE` in `shaders/shared/camera_grid.wgsl`).
 const GROUP_SIZE: u32 = 256;
+
+/// Loop iterations lavapipe (llvmpipe) lets one shader invocation run, all its loops counted
+/// together; after that every loop exits after one iteration, with no error.
+pub const LOOP_ITERATION_LIMIT: u64 = 65535;
+
+/// Triangles per workgroup-memory batch of the tracer (`BATCH` in the shader).
+const TRACE_BATCH: u64 = 64;
+
+/// The most loop iterations one invocation of `trace_work_items` (which does everything
+/// `trace_tiles` does, plus a binary search) can run for a grid of `slices` slices,
+/// `tile_size` pixel tiles and `tiles_per_group` tiles per workgroup side, for any scene.
+/// Every loop counts its iterations plus one (its exit test), and with `T` tiles per group,
+/// `G` invocations, `S` slices, batches of `B` = 64, runs of `C` = [`WORK_ITEM_PAIRS`]:
+///
+/// - the group search: at most 32 halvings, 33;
+/// - the slice loop: `S + 1`; per slice the any-triangles scan and (lid 0) the slice table,
+///   `T + 1` each;
+/// - the batches: per slice `ceil(total_s / B)` plus 1, where the slice's staged triangles
+///   `total_s` sum to at most `T·C` over the slices (every tile stages only its run), so at
+///   most `N = T·C / B + S` batches and `S` exits; per batch its own iteration and the
+///   staging loop, `ceil(B / G) + 1`, whose every step searches at most `T` tiles (`T - 1`
+///   steps + 1);
+/// - the test loops: at most `C` tests in all (a ray tests only its own tile's run) plus one
+///   exit per batch.
+///
+/// Total: `33 + (S + 1) + 2·S·(T + 1) + S + N·(ceil(B/G)·(T + 1) + 3) + C`; with the default
+/// 8x8 tiles, one per workgroup and 8 slices, 4538.
+pub fn trace_loop_bound(tile_size: u32, tiles_per_group: u32, slices: u32) -> u64 {
+    let tiles = u64::from(tiles_per_group).pow(2);
+    let invocations = (u64::from(tiles_per_group) * u64::from(tile_size))
+        .pow(2)
+        .max(1);
+    let slices = u64::from(slices);
+    let run = u64::from(WORK_ITEM_PAIRS);
+    let batches = tiles * run / TRACE_BATCH + slices;
+    let per_batch = TRACE_BATCH.div_ceil(invocations) * (tiles + 1) + 3;
+    33 + (slices + 1) + 2 * slices * (tiles + 1) + slices + batches * per_batch + run
+}
 
 crate::gpu_struct! {
     /// The projection uniform (`shaders/shared/projection.wgsl`).
@@ -84,6 +134,10 @@ crate::gpu_struct! {
         pub cell_count: u32,
         /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
         pub contraction_guard: u32,
+        /// [`WORK_ITEM_PAIRS`].
+        pub work_item_pairs: u32,
+        /// Candidate slots of the work items.
+        pub work_item_capacity: u32,
     }
 }
 
@@ -336,23 +390,48 @@ impl TriangleStage {
     }
 }
 
-/// Buffers and the sort sized by the pair capacity.
+/// Buffers and the sort sized by the pair capacity, and the trace's work-item candidates.
 struct PairStage {
     capacity: u32,
     keys: wgpu::Buffer,
     triangles: wgpu::Buffer,
     sort: RadixSort,
+    work_item_capacity: u32,
+    /// Per work item and pixel of a tile group: `RayHit`.
+    candidates: wgpu::Buffer,
+    /// Per work item and pixel: tests.
+    candidate_tested: wgpu::Buffer,
+    /// Per work item: its tile group.
+    work_item_group: wgpu::Buffer,
+}
+
+/// Work items a frame of at most `pair_capacity` pairs can need: a tile group with work items
+/// has `ceil(L / C) < 2·L / C` of them, `L > C` pairs of its longest tile, and the groups'
+/// longest tiles hold at most all pairs, so there are fewer than `2·pairs / C`. (So the
+/// work items never overflow: the pairs overflow first, and growing them grows these.)
+fn work_item_capacity(pair_capacity: u32) -> u32 {
+    (2 * u64::from(pair_capacity) / u64::from(WORK_ITEM_PAIRS) + 1) as u32
 }
 
 impl PairStage {
-    fn new(gpu: &Gpu, capacity: u32, key_bits: u32) -> GpuResult<Self> {
+    fn new(gpu: &Gpu, capacity: u32, key_bits: u32, group_pixels: u32) -> GpuResult<Self> {
         let bytes = 4 * u64::from(capacity.max(1));
         let none = wgpu::BufferUsages::empty();
+        let items = work_item_capacity(capacity);
+        let slots = u64::from(items) * u64::from(group_pixels);
         Ok(PairStage {
             capacity,
             keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
             triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
             sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
+            work_item_capacity: items,
+            candidates: gpu.storage_buffer("grid trace candidates", 16 * slots, none)?,
+            candidate_tested: gpu.storage_buffer("grid candidate tests", 4 * slots, none)?,
+            work_item_group: gpu.storage_buffer(
+                "grid work item groups",
+                4 * u64::from(items),
+                none,
+            )?,
         })
     }
 }
@@ -368,7 +447,13 @@ struct Kernels {
     clear_cells: Kernel,
     find_cell_ranges: Kernel,
     cell_stats: Kernel,
-    trace: Kernel,
+    count_work_items: Kernel,
+    prepare_work_items: Kernel,
+    trace_tiles: Kernel,
+    trace_work_items: Kernel,
+    resolve_depth: Kernel,
+    resolve_triangle: Kernel,
+    resolve_barycentrics: Kernel,
 }
 
 /// Bind groups of one set of input buffers.
@@ -383,7 +468,13 @@ struct FrameBindings {
     clear_cells: wgpu::BindGroup,
     find_cell_ranges: wgpu::BindGroup,
     cell_stats: wgpu::BindGroup,
-    trace: wgpu::BindGroup,
+    count_work_items: wgpu::BindGroup,
+    prepare_work_items: wgpu::BindGroup,
+    trace_tiles: wgpu::BindGroup,
+    trace_work_items: wgpu::BindGroup,
+    resolve_depth: wgpu::BindGroup,
+    resolve_triangle: wgpu::BindGroup,
+    resolve_barycentrics: wgpu::BindGroup,
 }
 
 /// A perspective grid built and traced on the GPU every frame.
@@ -403,6 +494,16 @@ pub struct GpuCameraGrid {
     dispatch_args: wgpu::Buffer,
     slice_bounds: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
+    /// Per tile: `[start, end)` of its pairs.
+    tile_ranges: wgpu::Buffer,
+    /// Per tile group: work items (0: traced whole).
+    group_items: wgpu::Buffer,
+    group_item_offsets: wgpu::Buffer,
+    /// Word 0: the number of tile groups (the length of the work-item scan).
+    group_len: wgpu::Buffer,
+    group_scan: Scan,
+    /// Word 0: the frame's work items.
+    work_item_len: wgpu::Buffer,
     hits: wgpu::Buffer,
     triangles_tested: wgpu::Buffer,
     triangle_stage: TriangleStage,
@@ -427,6 +528,10 @@ impl GpuCameraGrid {
         let side = config.tiles_per_group * config.params.tile_size;
         let groups = [config.width.div_ceil(side), config.height.div_ceil(side)];
         let trace_constants = [("GROUP_PIXELS", f64::from(side * side))];
+        let trace = "camera_grid_trace.wgsl";
+        let resolve = "camera_grid_resolve.wgsl";
+        let work_items = "camera_grid_work_items.wgsl";
+        let group_count = groups[0] * groups[1];
         let kernel = |shader: &str, entry: &str| Kernel::new(gpu, shader, entry, &[]);
         let bin = "camera_grid_bin.wgsl";
         let cells = "camera_grid_cells.wgsl";
@@ -440,7 +545,18 @@ impl GpuCameraGrid {
             clear_cells: kernel(cells, "clear_cells")?,
             find_cell_ranges: kernel(cells, "find_cell_ranges")?,
             cell_stats: kernel(cells, "cell_stats")?,
-            trace: Kernel::new(gpu, "camera_grid_trace.wgsl", "trace", &trace_constants)?,
+            count_work_items: kernel(work_items, "count_work_items")?,
+            prepare_work_items: kernel(work_items, "prepare_work_items")?,
+            trace_tiles: Kernel::new(gpu, trace, "trace_tiles", &trace_constants)?,
+            trace_work_items: Kernel::new(gpu, trace, "trace_work_items", &trace_constants)?,
+            resolve_depth: Kernel::new(gpu, resolve, "resolve_depth", &trace_constants)?,
+            resolve_triangle: Kernel::new(gpu, resolve, "resolve_triangle", &trace_constants)?,
+            resolve_barycentrics: Kernel::new(
+                gpu,
+                resolve,
+                "resolve_barycentrics",
+                &trace_constants,
+            )?,
         };
         let none = wgpu::BufferUsages::empty();
         let indirect = wgpu::BufferUsages::INDIRECT;
@@ -458,17 +574,35 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 8, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            dispatch_args: gpu.storage_buffer("grid dispatch", 24, indirect)?,
+            dispatch_args: gpu.storage_buffer("grid dispatch", 36, indirect)?,
             slice_bounds: gpu.storage_buffer("grid slice bounds", 16, none)?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
                 none,
             )?,
+            tile_ranges: gpu.storage_buffer(
+                "grid tile ranges",
+                8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
+                none,
+            )?,
+            group_items: gpu.storage_buffer(
+                "grid group items",
+                4 * u64::from(group_count),
+                none,
+            )?,
+            group_item_offsets: gpu.storage_buffer(
+                "grid group item offsets",
+                4 * u64::from(group_count),
+                none,
+            )?,
+            group_len: gpu.upload("grid group len", &[group_count], none)?,
+            group_scan: Scan::exclusive(gpu, group_count)?,
+            work_item_len: gpu.storage_buffer("grid work item len", 4, none)?,
             hits: gpu.storage_buffer("grid hits", 16 * pixels, none)?,
             triangles_tested: gpu.storage_buffer("grid triangles tested", 4 * pixels, none)?,
             triangle_stage: TriangleStage::new(gpu, config.triangle_capacity)?,
-            pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits)?,
+            pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits, side * side)?,
             bindings: None,
         };
         grid.write_config(gpu);
@@ -494,6 +628,8 @@ impl GpuCameraGrid {
             pair_capacity: self.pair_stage.capacity,
             cell_count: self.dims.cell_count(),
             contraction_guard: 0,
+            work_item_pairs: WORK_ITEM_PAIRS,
+            work_item_capacity: self.pair_stage.work_item_capacity,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
@@ -568,6 +704,33 @@ impl GpuCameraGrid {
         let k = &self.kernels;
         let t = &self.triangle_stage;
         let p = &self.pair_stage;
+        // The tracer's and resolve's buffers (each kernel binds those it uses).
+        let trace_buffers = [
+            ("camera", &self.camera),
+            ("config", &self.grid_config),
+            ("slice_bounds", &self.slice_bounds),
+            ("cell_ranges", &self.cell_ranges),
+            ("pair_triangles", &p.triangles),
+            ("transforms", inputs.transforms),
+            ("triangle_flags", inputs.triangle_flags),
+            ("tile_ranges", &self.tile_ranges),
+            ("group_items", &self.group_items),
+            ("group_item_offsets", &self.group_item_offsets),
+            ("work_item_len", &self.work_item_len),
+            ("hits", &self.hits),
+            ("triangles_tested", &self.triangles_tested),
+            ("candidates", &p.candidates),
+            ("candidate_tested", &p.candidate_tested),
+            ("work_item_group", &p.work_item_group),
+        ];
+        let bind_trace = |kernel: &Kernel| {
+            let used: Vec<(&str, &wgpu::Buffer)> = trace_buffers
+                .iter()
+                .copied()
+                .filter(|(name, _)| kernel.slots().iter().any(|slot| slot.name == *name))
+                .collect();
+            kernel.bind(gpu, &used)
+        };
         Ok(FrameBindings {
             inputs: key,
             begin_frame: k.begin_frame.bind(
@@ -643,14 +806,17 @@ impl GpuCameraGrid {
                 &[
                     ("config", &self.grid_config),
                     ("cell_ranges", &self.cell_ranges),
+                    ("tile_ranges", &self.tile_ranges),
                 ],
             )?,
             find_cell_ranges: k.find_cell_ranges.bind(
                 gpu,
                 &[
+                    ("config", &self.grid_config),
                     ("pair_len", &self.pair_len),
                     ("pair_keys", &p.keys),
                     ("cell_ranges", &self.cell_ranges),
+                    ("tile_ranges", &self.tile_ranges),
                 ],
             )?,
             cell_stats: k.cell_stats.bind(
@@ -661,20 +827,29 @@ impl GpuCameraGrid {
                     ("counters", &self.counters),
                 ],
             )?,
-            trace: k.trace.bind(
+            count_work_items: k.count_work_items.bind(
                 gpu,
                 &[
-                    ("camera", &self.camera),
                     ("config", &self.grid_config),
-                    ("slice_bounds", &self.slice_bounds),
-                    ("cell_ranges", &self.cell_ranges),
-                    ("pair_triangles", &p.triangles),
-                    ("transforms", inputs.transforms),
-                    ("triangle_flags", inputs.triangle_flags),
-                    ("hits", &self.hits),
-                    ("triangles_tested", &self.triangles_tested),
+                    ("tile_ranges", &self.tile_ranges),
+                    ("group_items", &self.group_items),
                 ],
             )?,
+            prepare_work_items: k.prepare_work_items.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("group_items", &self.group_items),
+                    ("group_item_offsets", &self.group_item_offsets),
+                    ("work_item_len", &self.work_item_len),
+                    ("dispatch_args", &self.dispatch_args),
+                ],
+            )?,
+            trace_tiles: bind_trace(&k.trace_tiles)?,
+            trace_work_items: bind_trace(&k.trace_work_items)?,
+            resolve_depth: bind_trace(&k.resolve_depth)?,
+            resolve_triangle: bind_trace(&k.resolve_triangle)?,
+            resolve_barycentrics: bind_trace(&k.resolve_barycentrics)?,
         })
     }
 
@@ -718,6 +893,19 @@ impl GpuCameraGrid {
         k.find_cell_ranges
             .dispatch_indirect(pass, &b.find_cell_ranges, args, per_pair);
         k.cell_stats.dispatch(pass, &b.cell_stats, cell_groups);
+        let group_count = self.groups[0] * self.groups[1];
+        k.count_work_items
+            .dispatch(pass, &b.count_work_items, group_count.div_ceil(GROUP_SIZE));
+        self.group_scan.record(
+            gpu,
+            pass,
+            &self.group_items,
+            None,
+            &self.group_item_offsets,
+            &self.group_len,
+        )?;
+        k.prepare_work_items
+            .dispatch(pass, &b.prepare_work_items, 1);
         Ok(())
     }
 
@@ -731,9 +919,24 @@ impl GpuCameraGrid {
     ) -> GpuResult<()> {
         self.bindings(gpu, inputs)?;
         let b = self.bindings.as_ref().expect("made above");
-        self.kernels
-            .trace
-            .dispatch(pass, &b.trace, self.groups[0] * self.groups[1]);
+        let k = &self.kernels;
+        let args = &self.dispatch_args;
+        // Byte offset of the per-work-item dispatch arguments (`DISPATCH_PER_WORK_ITEM` words).
+        let per_work_item = 24;
+        k.trace_tiles
+            .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]);
+        k.trace_work_items
+            .dispatch_indirect(pass, &b.trace_work_items, args, per_work_item);
+        k.resolve_depth
+            .dispatch_indirect(pass, &b.resolve_depth, args, per_work_item);
+        k.resolve_triangle
+            .dispatch_indirect(pass, &b.resolve_triangle, args, per_work_item);
+        k.resolve_barycentrics.dispatch_indirect(
+            pass,
+            &b.resolve_barycentrics,
+            args,
+            per_work_item,
+        );
         Ok(())
     }
 
@@ -781,7 +984,8 @@ impl GpuCameraGrid {
             }
             let limit = (gpu.max_storage_binding() / 4).min(u64::from(u32::MAX)) as u32;
             let capacity = grown(self.pair_stage.capacity, overflow.pairs, limit);
-            self.pair_stage = PairStage::new(gpu, capacity, self.key_bits)?;
+            let side = self.config.tiles_per_group * self.config.params.tile_size;
+            self.pair_stage = PairStage::new(gpu, capacity, self.key_bits, side * side)?;
         }
         self.bindings = None;
         self.write_config(gpu);
@@ -878,6 +1082,14 @@ fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
             "tiles_per_group {k} with tile size {}: need 1..={MAX_TILES_PER_GROUP} tiles per \
              side and at most {max_invocations} pixels per workgroup",
             p.tile_size
+        )));
+    }
+    let bound = trace_loop_bound(p.tile_size, k, p.slice_count);
+    if bound > LOOP_ITERATION_LIMIT {
+        return Err(GpuError::InvalidArgument(format!(
+            "tile size {}, {k} tiles per group side and {} slices: a trace invocation could run \
+             {bound} loop iterations, more than the {LOOP_ITERATION_LIMIT} lavapipe allows",
+            p.tile_size, p.slice_count
         )));
     }
     let dims = GridDims {

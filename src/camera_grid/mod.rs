@@ -15,7 +15,10 @@
 //!    by key), `find_cell_ranges` (see [`stages`]).
 //!
 //! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
-//! stops once the best hit lies in a slice already searched.
+//! stops once the best hit lies in a slice already searched. A tile's front-to-back pair
+//! list is walked in runs of [`WORK_ITEM_PAIRS`], each run on its own with that early exit,
+//! and the best of the runs' hits wins: the GPU traces each run in its own work item, so no
+//! GPU invocation loops over more than one run, however crowded the tile.
 //!
 //! [`gpu`] runs the same stages as WGSL kernels every frame ([`GpuCameraGrid`]), and its
 //! hits, pairs and cells are bit-identical to this model's.
@@ -46,6 +49,12 @@ pub use stages::{CellPair, CellRange, CellSpan, GridDims};
 
 use crate::reference::intersect::{cross3, dot3};
 use crate::reference::{CullMode, RayHit, TriangleSet};
+
+/// Pairs of one tile that one trace work item walks at most: a tile with more pairs is
+/// traced in runs of this many (positions `[r·N, (r + 1)·N)` of its front-to-back pair list),
+/// each with the early exit of a whole tile, and per ray the best hit of its runs wins. This
+/// bounds the GPU tracer's loop trips per invocation (`gpu::trace_loop_bound`).
+pub const WORK_ITEM_PAIRS: u32 = 4096;
 
 /// Extra screen padding in pixels, absolute part.
 const PIXEL_PAD: f32 = 0.01;
@@ -330,10 +339,14 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
     }
 
     /// Traces every pixel's ray from the eye (CPU mirror of the GPU tracer):
-    /// per tile, per pixel, visit the tile's cells front to back, test every
-    /// triangle in the cell with the shared hit rule and back faces of
-    /// single-sided triangles culled, and stop after the slice that holds
-    /// the best hit's depth (`t · depth_per_unit_t(dir)`).
+    /// per tile, per pixel, per run of [`WORK_ITEM_PAIRS`] of the tile's pairs, visit the
+    /// tile's cells front to back, test every triangle of the run in the cell with the
+    /// shared hit rule and back faces of single-sided triangles culled, and stop after the
+    /// slice that holds the run's best hit's depth (`t · depth_per_unit_t(dir)`) or at the
+    /// run's end; the best hit of the runs wins, and the tests of all runs count. (The best
+    /// hit is the one a single run would find: the run holding it in the hit's slice stops
+    /// no earlier than that slice, since stopping earlier needs a hit in an earlier slice,
+    /// which would be nearer.)
     pub fn trace(&self) -> TraceOutput {
         let (width, height) = (self.projection.width(), self.projection.height());
         let pixel_count = width as usize * height as usize;
@@ -346,8 +359,17 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
         };
         let eye = self.projection.eye();
         let tile = self.params.tile_size;
+        let run_length = WORK_ITEM_PAIRS as usize;
         for tile_y in 0..self.dims.tiles_y {
             for tile_x in 0..self.dims.tiles_x {
+                let cells: Vec<&[CellPair]> = (0..layout.count)
+                    .map(|slice| {
+                        let range = self.ranges[self.dims.cell_key(tile_x, tile_y, slice) as usize];
+                        &self.pairs[range.start as usize..range.end as usize]
+                    })
+                    .collect();
+                let tile_pairs: usize = cells.iter().map(|c| c.len()).sum();
+                let runs = tile_pairs.div_ceil(run_length).max(1);
                 for y in tile_y * tile..(tile_y + 1).saturating_mul(tile).min(height) {
                     for x in tile_x * tile..(tile_x + 1).saturating_mul(tile).min(width) {
                         let dir = self.projection.pixel_ray(x, y);
@@ -355,28 +377,45 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
                         let t_min = self.ray_t_min(dir);
                         let mut best = RayHit::MISS;
                         let mut tested = 0;
-                        for slice in 0..layout.count {
-                            let range =
-                                self.ranges[self.dims.cell_key(tile_x, tile_y, slice) as usize];
-                            for pair in &self.pairs[range.start as usize..range.end as usize] {
-                                tested += 1;
-                                let hit = self.triangles.intersect(
-                                    pair.triangle,
-                                    eye,
-                                    dir,
-                                    t_min,
-                                    f32::INFINITY,
-                                    CullMode::SingleSidedBackFaces,
-                                );
-                                if let Some(hit) = hit {
-                                    best.offer(pair.triangle, hit);
+                        for run in 0..runs {
+                            let run_start = run * run_length;
+                            let run_end = run_start + run_length;
+                            let mut run_best = RayHit::MISS;
+                            // Positions of the tile's pair list before this slice.
+                            let mut position = 0;
+                            for (slice, cell) in (0..).zip(&cells) {
+                                let first = run_start.clamp(position, position + cell.len());
+                                let end = run_end.clamp(position, position + cell.len());
+                                for pair in &cell[first - position..end - position] {
+                                    tested += 1;
+                                    let hit = self.triangles.intersect(
+                                        pair.triangle,
+                                        eye,
+                                        dir,
+                                        t_min,
+                                        f32::INFINITY,
+                                        CullMode::SingleSidedBackFaces,
+                                    );
+                                    if let Some(hit) = hit {
+                                        run_best.offer(pair.triangle, hit);
+                                    }
+                                }
+                                position += cell.len();
+                                // Final once the hit's slice has been searched: any
+                                // triangle at smaller (or equal) depth starts in a
+                                // slice no later than it.
+                                let final_hit = run_best.is_hit()
+                                    && layout.slice_of(run_best.t * depth_per_t) <= slice;
+                                if final_hit || position >= run_end {
+                                    break;
                                 }
                             }
-                            // Final once the hit's slice has been searched: any
-                            // triangle at smaller (or equal) depth starts in a
-                            // slice no later than it.
-                            if best.is_hit() && layout.slice_of(best.t * depth_per_t) <= slice {
-                                break;
+                            // The hit rule across runs.
+                            if run_best.is_hit()
+                                && (run_best.t < best.t
+                                    || (run_best.t == best.t && run_best.triangle < best.triangle))
+                            {
+                                best = run_best;
                             }
                         }
                         let pixel = y as usize * width as usize + x as usize;

@@ -1,0 +1,53 @@
+// Camera grid build, work items of the trace (CPU model: `CameraGrid::trace`, runs of
+// `WORK_ITEM_PAIRS`): `count_work_items` gives every tile group whose longest tile has more
+// pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole), and
+// after their exclusive scan `prepare_work_items` sizes the work-item dispatches. The items
+// always fit `work_item_capacity` (see `GpuCameraGrid`), so nothing here can overflow.
+
+#import "shared/dispatch.wgsl"
+#import "shared/camera_grid.wgsl"
+
+@group(0) @binding(0) var<uniform> config: GridConfig;
+@group(0) @binding(1) var<storage, read> tile_ranges: array<vec2<u32>>;
+@group(0) @binding(2) var<storage, read_write> group_items: array<u32>;
+@group(0) @binding(3) var<storage, read> group_item_offsets: array<u32>;
+@group(0) @binding(4) var<storage, read_write> work_item_len: array<u32>;
+@group(0) @binding(5) var<storage, read_write> dispatch_args: array<u32>;
+
+@compute @workgroup_size(GROUP_SIZE)
+fn count_work_items(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let group = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if group >= config.groups_x * config.groups_y {
+        return;
+    }
+    let k = config.tiles_per_group;
+    let group_x = group % config.groups_x;
+    let group_y = group / config.groups_x;
+    var longest = 0u;
+    // At most 16 tiles.
+    for (var i = 0u; i < k * k; i++) {
+        let tile_x = group_x * k + i % k;
+        let tile_y = group_y * k + i / k;
+        if tile_x < config.tiles_x && tile_y < config.tiles_y {
+            let range = tile_ranges[tile_y * config.tiles_x + tile_x];
+            longest = max(longest, range.y - range.x);
+        }
+    }
+    let runs = div_ceil(longest, config.work_item_pairs);
+    group_items[group] = select(0u, runs, runs > 1u);
+}
+
+@compute @workgroup_size(1)
+fn prepare_work_items() {
+    let last = config.groups_x * config.groups_y - 1u;
+    let total = group_item_offsets[last] + group_items[last];
+    work_item_len[0] = total;
+    let args = fold_dispatch(total);
+    dispatch_args[DISPATCH_PER_WORK_ITEM] = args.x;
+    dispatch_args[DISPATCH_PER_WORK_ITEM + 1u] = args.y;
+    dispatch_args[DISPATCH_PER_WORK_ITEM + 2u] = args.z;
+}
