@@ -3,12 +3,13 @@
 //! triangles than that is traced in work items of [`WORK_ITEM_PAIRS`] pairs per tile, and the
 //! trip count of one invocation is bounded by [`trace_loop_bound`] for any scene.
 //!
-//! GPU hits are compared with the BVH by triangle id (or a tie: equal t within 4 ulps), t, u
-//! and v within 4 ulps; on lavapipe's Vulkan driver, where the GPU grid is bit-identical to
-//! the CPU model, bits and per-pixel test counts are compared too.
+//! GPU hits are compared with the BVH under the rule of `common::hits` (same triangle within
+//! ulp bounds, or a tie verified in f64); on lavapipe's Vulkan driver, where the GPU grid is
+//! bit-identical to the CPU model, bits and per-pixel test counts are compared too.
 
 mod common;
 
+use common::hits::{assert_hits_agree, bit_exact_adapter, TestRay};
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
@@ -21,57 +22,12 @@ use gridrt::GpuError;
 use rand::Rng;
 
 const NEAR_CLIP: f32 = 1e-3;
-/// GPU t, u, v may differ from the CPU's by this many ulps on adapters other than lavapipe.
-const ULPS: u32 = 4;
-
 fn params(tile_size: u32, slice_count: u32) -> GridParams {
     GridParams {
         tile_size,
         slice_count,
         spacing: SliceSpacing::Uniform,
         near_clip: NEAR_CLIP,
-    }
-}
-
-/// Whether the adapter is lavapipe on Vulkan, where GPU and CPU model agree bit for bit.
-fn bit_exact_adapter() -> bool {
-    let name = gpu().describe();
-    name.contains("llvmpipe") && name.contains("Vulkan")
-}
-
-fn ulps_apart(a: f32, b: f32) -> u32 {
-    if a == b {
-        return 0;
-    }
-    // Finite values of one sign (t > 0; u, v >= 0 up to rounding): the bit distance.
-    if a.is_sign_negative() != b.is_sign_negative() || !a.is_finite() || !b.is_finite() {
-        return u32::MAX;
-    }
-    a.to_bits().abs_diff(b.to_bits())
-}
-
-fn assert_same_hit(what: &str, pixel: (u32, u32), got: &RayHit, want: &RayHit) {
-    assert_eq!(
-        got.is_hit(),
-        want.is_hit(),
-        "{what}: pixel {pixel:?}: GPU {got:?}, reference {want:?}"
-    );
-    if !got.is_hit() {
-        return;
-    }
-    let t_close = ulps_apart(got.t, want.t) <= ULPS;
-    if got.triangle == want.triangle {
-        let close =
-            t_close && ulps_apart(got.u, want.u) <= ULPS && ulps_apart(got.v, want.v) <= ULPS;
-        assert!(
-            close,
-            "{what}: pixel {pixel:?}: GPU {got:?}, reference {want:?}"
-        );
-    } else {
-        assert!(
-            t_close,
-            "{what}: pixel {pixel:?}: GPU {got:?}, reference {want:?} (no tie)"
-        );
     }
 }
 
@@ -175,6 +131,52 @@ fn gpu_trace(
     grid.read_trace(gpu).unwrap()
 }
 
+/// Per pixel (row-major) the ray the grid traces.
+fn pixel_rays(cam: &PinholeProjection) -> Vec<TestRay> {
+    let mut rays = Vec::new();
+    for y in 0..cam.height() {
+        for x in 0..cam.width() {
+            let dir = cam.pixel_ray(x, y);
+            rays.push(TestRay {
+                origin: cam.eye(),
+                dir,
+                t_min: NEAR_CLIP / cam.depth_per_unit_t(dir),
+                t_max: f32::INFINITY,
+                cull: CullMode::SingleSidedBackFaces,
+            });
+        }
+    }
+    rays
+}
+
+/// The GPU trace against the BVH and, on a bit-exact adapter, the CPU model's test counts;
+/// the CPU model against the BVH (bit for bit).
+fn check_against_references(
+    what: &str,
+    cam: &PinholeProjection,
+    set: &TriangleSet,
+    got: &TraceOutput,
+    want: &TraceOutput,
+) {
+    let bvh = Bvh::build(set);
+    let rays = pixel_rays(cam);
+    let reference: Vec<RayHit> = rays
+        .iter()
+        .map(|r| bvh.closest_hit(r.origin, r.dir, r.t_min, r.t_max, r.cull))
+        .collect();
+    assert!(
+        want.hits == reference,
+        "{what}: CPU model differs from the BVH"
+    );
+    assert_hits_agree(what, set, |i| rays[i], &got.hits, &reference);
+    if bit_exact_adapter() {
+        assert_eq!(
+            got.triangles_tested, want.triangles_tested,
+            "{what}: tests per pixel"
+        );
+    }
+}
+
 #[test]
 fn a_dense_model_in_one_tile_matches_the_bvh_in_every_pixel() {
     let cam = camera(16, 16);
@@ -188,38 +190,14 @@ fn a_dense_model_in_one_tile_matches_the_bvh_in_every_pixel() {
         u64::from(most_tests) > 2 * LOOP_ITERATION_LIMIT,
         "the scene must defeat lavapipe's loop cap: {most_tests} tests"
     );
-    let bvh = Bvh::build(&set);
-    let exact = bit_exact_adapter();
     for k in [1, 2] {
         let got = gpu_trace(&cam, &set, params, k);
         let what = format!("dense tile, k = {k}");
-        for y in 0..16 {
-            for x in 0..16 {
-                let pixel = (y * 16 + x) as usize;
-                let dir = cam.pixel_ray(x, y);
-                let t_min = NEAR_CLIP / cam.depth_per_unit_t(dir);
-                let reference = bvh.closest_hit(
-                    cam.eye(),
-                    dir,
-                    t_min,
-                    f32::INFINITY,
-                    CullMode::SingleSidedBackFaces,
-                );
-                assert!(reference.is_hit(), "the back quad fills the screen");
-                assert_same_hit(&what, (x, y), &got.hits[pixel], &reference);
-                assert_eq!(want.hits[pixel], reference, "CPU model, pixel ({x}, {y})");
-                if exact {
-                    assert_eq!(
-                        got.hits[pixel], want.hits[pixel],
-                        "{what}: pixel ({x}, {y})"
-                    );
-                    assert_eq!(
-                        got.triangles_tested[pixel], want.triangles_tested[pixel],
-                        "{what}: tests at pixel ({x}, {y})"
-                    );
-                }
-            }
-        }
+        check_against_references(&what, &cam, &set, &got, &want);
+        assert!(
+            got.hits.iter().all(|h| h.is_hit()),
+            "{what}: the back quad fills the screen"
+        );
         // The four covered pixels hit a speck, the others the quad behind.
         let specks_hit = got
             .hits
@@ -247,33 +225,13 @@ fn runs_of_a_crowded_tile_keep_the_hit_of_the_nearest_run_and_count_every_run() 
         let cpu = CameraGrid::build(cam, &set, params).unwrap();
         let want = cpu.trace();
         let got = gpu_trace(&cam, &set, params, k);
-        let bvh = Bvh::build(&set);
-        for y in 0..16 {
-            for x in 0..16 {
-                let pixel = (y * 16 + x) as usize;
-                let dir = cam.pixel_ray(x, y);
-                let t_min = NEAR_CLIP / cam.depth_per_unit_t(dir);
-                let reference = bvh.closest_hit(
-                    cam.eye(),
-                    dir,
-                    t_min,
-                    f32::INFINITY,
-                    CullMode::SingleSidedBackFaces,
-                );
-                let what = format!("{slices} slices, k = {k}");
-                assert_eq!(
-                    want.hits[pixel], reference,
-                    "CPU model, {what}, pixel ({x}, {y})"
-                );
-                assert_same_hit(&what, (x, y), &got.hits[pixel], &reference);
-                if bit_exact_adapter() {
-                    assert_eq!(
-                        got.triangles_tested[pixel], want.triangles_tested[pixel],
-                        "{what}: tests at ({x}, {y})"
-                    );
-                }
-            }
-        }
+        check_against_references(
+            &format!("{slices} slices, k = {k}"),
+            &cam,
+            &set,
+            &got,
+            &want,
+        );
         // With one slice the early exit cannot act: the tile's rays test every pair of every run.
         if slices == 1 {
             let tile_pairs = cpu.cell_ranges()[cpu.dims().cell_key(1, 1, 0) as usize];

@@ -48,7 +48,7 @@ pub use projection::{
 pub use stages::{CellPair, CellRange, CellSpan, GridDims};
 
 use crate::reference::intersect::{cross3, dot3};
-use crate::reference::{CullMode, RayHit, TriangleSet};
+use crate::reference::{CullMode, RayHit, TriangleSet, WatertightRay};
 
 /// Pairs of one tile that one trace work item walks at most: a tile with more pairs is
 /// traced in runs of this many (positions `[r·N, (r + 1)·N)` of its front-to-back pair list),
@@ -373,6 +373,7 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
                 for y in tile_y * tile..(tile_y + 1).saturating_mul(tile).min(height) {
                     for x in tile_x * tile..(tile_x + 1).saturating_mul(tile).min(width) {
                         let dir = self.projection.pixel_ray(x, y);
+                        let ray = WatertightRay::new(eye, dir);
                         let depth_per_t = self.projection.depth_per_unit_t(dir);
                         let t_min = self.ray_t_min(dir);
                         let mut best = RayHit::MISS;
@@ -388,10 +389,9 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
                                 let end = run_end.clamp(position, position + cell.len());
                                 for pair in &cell[first - position..end - position] {
                                     tested += 1;
-                                    let hit = self.triangles.intersect(
+                                    let hit = self.triangles.intersect_ray(
                                         pair.triangle,
-                                        eye,
-                                        dir,
+                                        &ray,
                                         t_min,
                                         f32::INFINITY,
                                         CullMode::SingleSidedBackFaces,
