@@ -1,12 +1,14 @@
 //! `cargo bench --bench primary`: GPU camera-grid build and trace per frame, direct mapping
 //! (k = 1) against indirect mapping (k = 2), on the shared scenes (`../shared/scenes`:
-//! bunny 69k, dragon 203k, sibenik 75k; skipped with a note when absent) and a procedural
+//! bunny 69k, dragon 203k, also from 35 model extents away so that it crowds a tile or two,
+//! sibenik 75k; skipped with a note when absent) and a procedural
 //! field of spheres, beside a brute-force kernel's ray-triangle tests per second on the same
 //! device (the ceiling). GPU times come from timestamp queries where the adapter has them,
 //! else from the wall clock around each submission. Prints a table after criterion's output.
 //! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
 //! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside
-//! the shared folder lacks) and `GRIDRT_BENCH_SCENES=bunny,dragon,sibenik,spheres` which scenes to run.
+//! the shared folder lacks) and `GRIDRT_BENCH_SCENES=bunny,dragon,dragon-far,sibenik,spheres`
+//! which scenes to run (default all).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -104,10 +106,13 @@ fn scenes() -> Vec<Scene> {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"));
     let wanted = std::env::var("GRIDRT_BENCH_SCENES").ok();
     let mut scenes = Vec::new();
-    for (name, file, inside) in [
-        ("bunny", "bunny/bunny.obj", false),
-        ("dragon", "dragon/dragon_203k.obj", false),
-        ("sibenik", "sibenik/sibenik.obj", true),
+    // (name, file, eye inside, eye distance in model extents). "dragon-far" crowds the whole
+    // model into a tile or two (at 256x256), so tiles are traced in several work items.
+    for (name, file, inside, distance) in [
+        ("bunny", "bunny/bunny.obj", false, 1.1),
+        ("dragon", "dragon/dragon_203k.obj", false, 1.1),
+        ("dragon-far", "dragon/dragon_203k.obj", false, 35.0),
+        ("sibenik", "sibenik/sibenik.obj", true, 0.0),
     ] {
         if let Some(wanted) = &wanted {
             if !wanted.split(',').any(|w| w.trim() == name) {
@@ -129,7 +134,7 @@ fn scenes() -> Vec<Scene> {
             let eye = centre - Vec3::new(0.4 * extent.x, 0.15 * extent.y, 0.0);
             (eye, eye + Vec3::new(1.0, 0.05, 0.0))
         } else {
-            let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * 1.1;
+            let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * distance;
             (eye, centre)
         };
         let set = TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle");

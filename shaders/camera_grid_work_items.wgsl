@@ -2,7 +2,8 @@
 // `WORK_ITEM_PAIRS`): `count_work_items` gives every tile group whose longest tile has more
 // pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole), and
 // after their exclusive scan `prepare_work_items` sizes the work-item dispatches. The items
-// always fit `work_item_capacity` (see `GpuCameraGrid`), so nothing here can overflow.
+// always fit the candidate buffers, which are sized from the pair capacity (see
+// `work_item_capacity` in `camera_grid::gpu`), so nothing here can overflow.
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"

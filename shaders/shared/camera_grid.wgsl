@@ -23,8 +23,6 @@ struct GridConfig {
     contraction_guard: u32,
     // A tile's front-to-back pairs are traced in runs of this many (`WORK_ITEM_PAIRS`).
     work_item_pairs: u32,
-    // Candidate slots of the work items (`GpuCameraGrid` derives it from pair_capacity).
-    work_item_capacity: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.

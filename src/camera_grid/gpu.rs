@@ -136,8 +136,6 @@ crate::gpu_struct! {
         pub contraction_guard: u32,
         /// [`WORK_ITEM_PAIRS`].
         pub work_item_pairs: u32,
-        /// Candidate slots of the work items.
-        pub work_item_capacity: u32,
     }
 }
 
@@ -388,7 +386,6 @@ struct PairStage {
     keys: wgpu::Buffer,
     triangles: wgpu::Buffer,
     sort: RadixSort,
-    work_item_capacity: u32,
     /// Per work item and pixel of a tile group: `RayHit`.
     candidates: wgpu::Buffer,
     /// Per work item and pixel: tests.
@@ -416,7 +413,6 @@ impl PairStage {
             keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
             triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
             sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
-            work_item_capacity: items,
             candidates: gpu.storage_buffer("grid trace candidates", 16 * slots, none)?,
             candidate_tested: gpu.storage_buffer("grid candidate tests", 4 * slots, none)?,
             work_item_group: gpu.storage_buffer(
@@ -621,7 +617,6 @@ impl GpuCameraGrid {
             cell_count: self.dims.cell_count(),
             contraction_guard: 0,
             work_item_pairs: WORK_ITEM_PAIRS,
-            work_item_capacity: self.pair_stage.work_item_capacity,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
