@@ -105,6 +105,11 @@ fn scenes() -> Vec<Scene> {
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"));
     let wanted = std::env::var("GRIDRT_BENCH_SCENES").ok();
+    let wants = |name: &str| {
+        wanted
+            .as_ref()
+            .map_or(true, |w| w.split(',').any(|w| w.trim() == name))
+    };
     let mut scenes = Vec::new();
     // (name, file, eye inside, eye distance in model extents). "dragon-far" crowds the whole
     // model into a tile or two (at 256x256), so tiles are traced in several work items.
@@ -114,10 +119,8 @@ fn scenes() -> Vec<Scene> {
         ("dragon-far", "dragon/dragon_203k.obj", false, 35.0),
         ("sibenik", "sibenik/sibenik.obj", true, 0.0),
     ] {
-        if let Some(wanted) = &wanted {
-            if !wanted.split(',').any(|w| w.trim() == name) {
-                continue;
-            }
+        if !wants(name) {
+            continue;
         }
         let path = root.join(file);
         let Some(tris) = load_obj(&path) else {
@@ -144,7 +147,7 @@ fn scenes() -> Vec<Scene> {
             view,
         });
     }
-    if wanted.is_none_or(|w| w.split(',').any(|w| w.trim() == "spheres")) {
+    if wants("spheres") {
         let tris = sphere_field();
         scenes.push(Scene {
             name: format!("sphere field {}k", tris.len() / 1000),
