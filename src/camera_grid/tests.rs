@@ -296,6 +296,41 @@ fn one_tile_holding_thousands_of_triangles() {
 }
 
 #[test]
+fn a_tile_of_several_runs_keeps_the_nearest_hit_and_counts_every_run() {
+    let mut rng = StdRng::seed_from_u64(11);
+    let cam = camera(Vec3::ZERO, -Vec3::Z, 32, 32);
+    // Five runs' worth of tiny triangles seen through the pixels of tile (1, 2).
+    let count = 5 * WORK_ITEM_PAIRS as usize;
+    let tris: Vec<[Vec3; 3]> = (0..count)
+        .map(|_| {
+            let dir = cam.pixel_ray(rng.random_range(8..16), rng.random_range(16..24));
+            let c = dir * rng.random_range(1.0..4.0);
+            [(); 3].map(|_| c + random_in_cube(&mut rng, 0.01))
+        })
+        .collect();
+    let set = set_of(&tris, true);
+    for slices in [1, 4] {
+        let grid = CameraGrid::build(cam, &set, params(8, slices, SliceSpacing::Uniform)).unwrap();
+        let (output, hits) = assert_matches_bvh(&grid, &set);
+        assert!(hits > 32, "{slices} slices");
+        let tile_key = |slice| grid.dims().cell_key(1, 2, slice) as usize;
+        let tile_pairs =
+            grid.cell_ranges()[tile_key(slices - 1)].end - grid.cell_ranges()[tile_key(0)].start;
+        assert!(tile_pairs > 4 * WORK_ITEM_PAIRS, "{tile_pairs}");
+        let tests = output.triangles_tested[(16 * 32 + 8) as usize];
+        if slices == 1 {
+            // No early exit within a run of one slice: every run is tested whole.
+            assert_eq!(tests, tile_pairs);
+        } else {
+            assert!(
+                tests < tile_pairs,
+                "the runs stop early: {tests} of {tile_pairs}"
+            );
+        }
+    }
+}
+
+#[test]
 fn single_and_double_sided_culling() {
     let mut rng = StdRng::seed_from_u64(12);
     let soup = random_soup(&mut rng, 800, 0.3);
