@@ -24,6 +24,8 @@ struct Cli {
 enum Command {
     /// Render frames of a scene (without SCENE: the built-in dynamic scene).
     Render(RenderArgs),
+    /// Trace a file of rays through the scene's uniform grid and write their hits.
+    Trace(TraceArgs),
     /// Describe a scene (without SCENE: the GPU adapter and its limits).
     Info {
         /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file.
@@ -36,10 +38,10 @@ struct RenderArgs {
     /// An OBJ, OBJ sequence pattern (frames/f_%03d.obj), glTF/GLB or TOML scene file.
     scene: Option<PathBuf>,
     /// Frames to render: A..B (half-open) or A..=B (inclusive); default: the whole animation.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     frames: Option<String>,
     /// Image size WxH.
-    #[arg(long, default_value = "256x256", value_parser = parse_size)]
+    #[arg(long, default_value = "256x256", allow_hyphen_values = true, value_parser = parse_size)]
     size: (u32, u32),
     /// Output path; `####` becomes the zero-padded frame number; `.png` writes 8-bit sRGB,
     /// `.exr` linear float.
@@ -52,35 +54,134 @@ struct RenderArgs {
     #[arg(long)]
     stats: Option<PathBuf>,
     /// Camera position x,y,z (overrides the scene's camera).
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_position)]
     eye: Option<Vec3>,
     /// Camera target x,y,z.
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_position)]
     target: Option<Vec3>,
-    /// Camera up x,y,z.
-    #[arg(long, value_parser = parse_vec3)]
+    /// Camera up x,y,z (not zero).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_direction)]
     up: Option<Vec3>,
-    /// Vertical field of view in degrees.
-    #[arg(long)]
+    /// Vertical field of view in degrees, in (0, 180).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_fov)]
     fov: Option<f32>,
-    /// Scale of every light's intensity.
-    #[arg(long, default_value_t = 1.0)]
+    /// Scale of every light's intensity (finite, >= 0).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     light_scale: f32,
-    /// Exposure applied before tonemapping.
-    #[arg(long, default_value_t = 1.0)]
+    /// Exposure applied before tonemapping (finite, >= 0).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     exposure: f32,
-    /// Camera-grid tile size in pixels.
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE)]
+    /// Camera-grid tile size in pixels (1 to 16).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_TILE_SIZE as i64))]
     tile_size: u32,
-    /// Camera-grid depth slices.
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT)]
+    /// Camera-grid depth slices (1 to 1024).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
-    /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP)]
+    /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
+    /// tile size x k at most 16).
+    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32)
+              .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+/// A tracing workgroup holds at most 256 invocations, one per pixel of its tiles: tile size
+/// times tiles per group is at most 16.
+const MAX_TILE_SIZE: u32 = 16;
+/// More depth slices than this only cost memory (cells are tiles x slices).
+const MAX_SLICES: u32 = 1024;
+/// Camera coordinates beyond this magnitude overflow f32 in the camera's basis.
+const MAX_COORDINATE: f32 = 1e15;
+/// Frames one run may render: beyond this a typo (`--frames 0..10000000000`) would run for
+/// days.
+const MAX_FRAMES_PER_RUN: usize = 1_000_000;
+
+fn parse_number(s: &str) -> Result<f32, String> {
+    s.trim()
+        .parse::<f32>()
+        .map_err(|_| format!("expected a number, got {s:?}"))
+}
+
+/// Exposure and light scale: finite and not negative.
+fn parse_scale(s: &str) -> Result<f32, String> {
+    let value = parse_number(s)?;
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("must be a finite number >= 0, got {s}"))
+    }
+}
+
+fn parse_fov(s: &str) -> Result<f32, String> {
+    let value = parse_number(s)?;
+    if value > 0.0 && value < 180.0 {
+        Ok(value)
+    } else {
+        Err(format!("must be a number of degrees in (0, 180), got {s}"))
+    }
+}
+
+fn parse_position(s: &str) -> Result<Vec3, String> {
+    let v = parse_vec3(s)?;
+    if v.abs().max_element() <= MAX_COORDINATE {
+        Ok(v)
+    } else {
+        Err(format!(
+            "coordinates must be at most {MAX_COORDINATE:e} in magnitude, got {s:?}"
+        ))
+    }
+}
+
+fn parse_direction(s: &str) -> Result<Vec3, String> {
+    let v = parse_position(s)?;
+    if v.length_squared() > 0.0 && v.length_squared().is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("must be a non-zero direction, got {s:?}"))
+    }
+}
+
+#[derive(clap::Args)]
+struct TraceArgs {
+    /// An OBJ, OBJ sequence pattern, glTF/GLB or TOML scene file (without: the built-in scene).
+    scene: Option<PathBuf>,
+    /// Rays: little-endian f32, 8 per ray (origin x y z, t_min, direction x y z, t_max).
+    #[arg(long)]
+    rays: PathBuf,
+    /// Hits: per ray t (f32, +inf on a miss), triangle id (u32, u32::MAX on a miss), u, v
+    /// (f32); with --any-hit one u32 per ray (1 if anything lies in t_min < t < t_max).
+    #[arg(long)]
+    out: PathBuf,
+    /// Write one any-hit flag per ray instead of the closest hit.
+    #[arg(long)]
+    any_hit: bool,
+    /// The secondary-ray tracer over the uniform grid.
+    #[arg(long, value_enum, default_value = "auto")]
+    secondary: SecondaryArg,
+    /// Scene time in seconds (the pose traced).
+    #[arg(long, default_value_t = 0.0)]
+    time: f32,
+    /// Uniform grid cells per triangle (lambda).
+    #[arg(long, default_value_t = gridrt::uniform_grid::DEFAULT_DENSITY)]
+    density: f32,
+    /// A fixed N^3 grid instead of the density.
+    #[arg(long)]
+    resolution: Option<u32>,
+    /// Write the grid and tracer statistics as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SecondaryArg {
+    Ivw,
+    Ec,
+    Auto,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -131,6 +232,12 @@ fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, S
     };
     if a >= b {
         return Err(format!("--frames {s:?} selects no frame"));
+    }
+    if b - a > MAX_FRAMES_PER_RUN {
+        return Err(format!(
+            "--frames {s:?} selects {} frames; at most {MAX_FRAMES_PER_RUN} per run",
+            b - a
+        ));
     }
     if b > frame_count {
         eprintln!(
@@ -187,6 +294,13 @@ fn render(args: RenderArgs) -> Result<(), String> {
             "--out {:?} has no #### for the frame number, so {} frames would overwrite one file",
             args.out,
             frames.len()
+        ));
+    }
+    if args.tile_size * args.tiles_per_group > MAX_TILE_SIZE {
+        return Err(format!(
+            "--tile-size {} x --tiles-per-group {} must be at most {MAX_TILE_SIZE} \
+             (a tracing workgroup holds at most 256 pixels)",
+            args.tile_size, args.tiles_per_group
         ));
     }
     let (width, height) = args.size;
@@ -268,6 +382,105 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
     })
 }
 
+/// The rays of a RAYS file, or an error naming the file and the first bad ray.
+fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if bytes.len() % 32 != 0 {
+        return Err(format!(
+            "{}: {} bytes is not a whole number of 32-byte rays (ray {} is cut short)",
+            path.display(),
+            bytes.len(),
+            bytes.len() / 32
+        ));
+    }
+    let rays: Vec<gridrt::uniform_grid::Ray> = bytes
+        .chunks_exact(32)
+        .map(|chunk| {
+            let mut words = [0f32; 8];
+            for (w, b) in words.iter_mut().zip(chunk.chunks_exact(4)) {
+                *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            }
+            gridrt::uniform_grid::Ray {
+                origin: [words[0], words[1], words[2]],
+                t_min: words[3],
+                direction: [words[4], words[5], words[6]],
+                t_max: words[7],
+            }
+        })
+        .collect();
+    gridrt::trace::check_rays(&rays).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(rays)
+}
+
+fn trace(args: TraceArgs) -> Result<(), String> {
+    use gridrt::trace::{Secondary, Tracer, TracerOptions};
+    use gridrt::uniform_grid::Resolution;
+    let scene = load_scene(args.scene.as_deref())?;
+    for warning in &scene.warnings {
+        eprintln!("warning: {warning}");
+    }
+    if !args.time.is_finite() {
+        return Err(format!("--time must be finite, got {}", args.time));
+    }
+    let rays = read_rays(&args.rays)?;
+    let options = TracerOptions {
+        resolution: match args.resolution {
+            Some(n) => Resolution::Fixed(n),
+            None => Resolution::Density(args.density),
+        },
+        secondary: match args.secondary {
+            SecondaryArg::Ivw => Secondary::Ivw,
+            SecondaryArg::Ec => Secondary::Ec,
+            SecondaryArg::Auto => Secondary::Auto,
+        },
+        ..Default::default()
+    };
+    let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
+    let mut tracer = Tracer::new(&gpu, options).map_err(|e| e.to_string())?;
+    let start = std::time::Instant::now();
+    tracer
+        .load_scene(&scene, args.time)
+        .map_err(|e| e.to_string())?;
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let start = std::time::Instant::now();
+    let mut out = Vec::with_capacity(rays.len() * if args.any_hit { 4 } else { 16 });
+    if args.any_hit {
+        for hit in tracer.any_hits(&rays).map_err(|e| e.to_string())? {
+            out.extend_from_slice(&u32::from(hit).to_le_bytes());
+        }
+    } else {
+        for hit in tracer.closest_hits(&rays).map_err(|e| e.to_string())? {
+            out.extend_from_slice(&hit.t.to_le_bytes());
+            out.extend_from_slice(&hit.triangle.to_le_bytes());
+            out.extend_from_slice(&hit.u.to_le_bytes());
+            out.extend_from_slice(&hit.v.to_le_bytes());
+        }
+    }
+    let trace_ms = start.elapsed().as_secs_f64() * 1e3;
+    std::fs::write(&args.out, out)
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    if let Some(stats_path) = &args.stats {
+        let grid = tracer.grid_stats().map_err(|e| e.to_string())?;
+        let json = serde_json::json!({
+            "adapter": gpu.describe(),
+            "secondary": format!("{:?}", tracer.secondary()).to_lowercase(),
+            "rays": rays.len(),
+            "triangles": scene.triangle_count(),
+            "grid_dims": grid.info.dims,
+            "grid_candidates": grid.candidates,
+            "grid_pairs": grid.pairs,
+            "build_ms": build_ms,
+            "trace_ms": trace_ms,
+        });
+        std::fs::write(
+            stats_path,
+            serde_json::to_string_pretty(&json).expect("json"),
+        )
+        .map_err(|e| format!("cannot write {}: {e}", stats_path.display()))?;
+    }
+    Ok(())
+}
+
 fn info(scene: Option<PathBuf>) -> Result<(), String> {
     if let Some(path) = scene {
         let scene = Scene::load(&path).map_err(|e| e.to_string())?;
@@ -316,6 +529,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let (name, result) = match cli.command {
         Command::Render(args) => ("render", render(args)),
+        Command::Trace(args) => ("trace", trace(args)),
         Command::Info { scene } => ("info", info(scene)),
     };
     match result {

@@ -29,7 +29,9 @@ use crate::scene::animation::{
     RigNode,
 };
 use crate::scene::builder::{SceneBuilder, Timing, DEFAULT_RESOLUTION};
-use crate::scene::error::{SceneError, SceneWarning, SourceLocation};
+use crate::scene::error::{
+    absolute, missing_reference, readable_file, SceneError, SceneWarning, SourceLocation,
+};
 use crate::scene::geometry::{Binding, MeshData, MorphTarget};
 use crate::scene::light::{Light, LightKind};
 use crate::scene::material::{Material, Texture};
@@ -71,22 +73,47 @@ pub(crate) fn import(
         path: path.to_path_buf(),
         source,
     })?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|error| convert_error(path, error))?;
+    let unchecked = gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|error| convert_error(path, error))?;
+    if let Some((field, reason)) = unsafe_for_validation(unchecked.document.as_json()) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(path),
+            field,
+            reason: reason.into(),
+        });
+    }
+    let gltf = gltf::Gltf {
+        document: gltf::Document::from_json(unchecked.document.into_json())
+            .map_err(|error| convert_error(path, error))?,
+        blob: unchecked.blob,
+    };
     let base = path.parent();
     // gltf's own error for a missing external buffer does not say which file it wanted.
     for buffer in gltf.document.buffers() {
         if let gltf::buffer::Source::Uri(uri) = buffer.source() {
             let file = base.unwrap_or(Path::new("")).join(relative_uri_path(uri));
-            if is_relative_file_uri(uri) && !file.is_file() {
-                return Err(SceneError::Io {
-                    path: file,
-                    source: std::io::Error::from(std::io::ErrorKind::NotFound),
-                });
+            if is_relative_file_uri(uri) {
+                readable_file(&file).map_err(|source| {
+                    missing_reference(
+                        SourceLocation::file(path),
+                        format!("buffer {}", buffer.index()),
+                        uri,
+                        &file,
+                        source,
+                    )
+                })?;
             }
         }
     }
     let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
         .map_err(|error| convert_error(path, error))?;
+    if let Some((field, reason)) = unbacked_accessor_too_large(&gltf.document, &buffers) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(path),
+            field,
+            reason,
+        });
+    }
     let mut importer = Importer {
         builder,
         path,
@@ -104,6 +131,66 @@ pub(crate) fn import(
         importer.add_node_contents(node)?;
     }
     importer.add_first_animation()
+}
+
+/// The first value that the gltf crate's own validation (or its accessors such as
+/// `Image::source`) indexes or unwraps without checking, and so would panic on.
+fn unsafe_for_validation(root: &gltf::json::Root) -> Option<(String, &'static str)> {
+    use gltf::json::mesh::Semantic;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive
+                .attributes
+                .get(&Checked::Valid(Semantic::Positions));
+            if position.is_some_and(|index| index.value() >= root.accessors.len()) {
+                return Some((
+                    format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
+                    "accessor index out of range",
+                ));
+            }
+        }
+    }
+    for (i, image) in root.images.iter().enumerate() {
+        let has_source = match (&image.buffer_view, &image.uri) {
+            (Some(_), _) => image.mime_type.is_some(),
+            (None, uri) => uri.is_some(),
+        };
+        if !has_source {
+            return Some((
+                format!("images[{i}]"),
+                "needs a uri, or a bufferView with a mimeType",
+            ));
+        }
+    }
+    None
+}
+
+/// An accessor without a bufferView (zeros, plus any sparse values) that describes more data
+/// than all of the file's buffers hold. The readers would allocate it in full, so a few bytes
+/// of JSON could ask for gigabytes; bounding it by the buffers keeps memory proportional to
+/// the input. (Sparse morph targets, the usual use, describe as much data as the positions
+/// they displace, which the buffers hold.)
+fn unbacked_accessor_too_large(
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+) -> Option<(String, String)> {
+    let buffer_bytes: u64 = buffers.iter().map(|b| b.0.len() as u64).sum();
+    document
+        .accessors()
+        .filter(|accessor| accessor.view().is_none())
+        .find_map(|accessor| {
+            let bytes = (accessor.count() as u64).saturating_mul(accessor.size() as u64);
+            (bytes > buffer_bytes).then(|| {
+                (
+                    format!("accessors[{}]", accessor.index()),
+                    format!(
+                        "{} elements without a bufferView ({bytes} bytes) exceed the file's \
+                         {buffer_bytes} bytes of buffers",
+                        accessor.count()
+                    ),
+                )
+            })
+        })
 }
 
 fn convert_error(path: &Path, error: gltf::Error) -> SceneError {
@@ -406,9 +493,18 @@ impl Importer<'_> {
             }
             _ => None,
         };
-        if let Some(uri) = &uri {
-            let file = self.path.parent().unwrap_or(Path::new("")).join(uri);
-            return self.builder.texture(file, self.path);
+        if let Some(file_name) = &uri {
+            let file = self.path.parent().unwrap_or(Path::new("")).join(file_name);
+            let reference = match image.source() {
+                gltf::image::Source::Uri { uri, .. } => uri,
+                gltf::image::Source::View { .. } => file_name,
+            };
+            let described = format!(
+                "image {} {reference:?} ({})",
+                image.index(),
+                absolute(&file).display()
+            );
+            return self.builder.texture(file, self.path, described);
         }
         let described = format!("image {}", image.index());
         let decoded =
