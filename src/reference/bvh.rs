@@ -182,13 +182,19 @@ impl<'a> Bvh<'a> {
         best
     }
 
-    /// Whether anything is hit with `t_min < t < t_max`, from either side (shadow rays).
+    /// Whether anything is hit with `t_min < t < t_max`, from either side.
     pub fn any_hit(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
+        self.any_hit_culled(o, d, t_min, t_max, CullMode::None)
+    }
+
+    /// Whether anything is hit with `t_min < t < t_max` under `cull` (shadow rays use
+    /// [`CullMode::SingleSidedFrontFaces`]).
+    pub fn any_hit_culled(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32, cull: CullMode) -> bool {
         let mut found = false;
         self.traverse(o, d, t_min, t_max, |id| {
             found = self
                 .triangles
-                .intersect(id, o, d, t_min, t_max, CullMode::None)
+                .intersect(id, o, d, t_min, t_max, cull)
                 .is_some();
             (found, t_max)
         });

@@ -145,6 +145,12 @@ impl TriangleTransform {
         self.intersect_facing(o, d, t_min, t_max, false)
     }
 
+    /// Whether a ray along `d` sees the triangle's back face (`dz > 0`, the sign the test
+    /// culls on).
+    pub fn seen_from_behind(&self, d: Vec3) -> bool {
+        linear3(self.rows[2], d) > 0.0
+    }
+
     /// Like [`TriangleTransform::intersect`], optionally rejecting back faces.
     ///
     /// `dz = n·d / |n|²` has the sign of `n·d`, so the ray sees the front face
@@ -189,15 +195,24 @@ pub enum CullMode {
     /// Single-sided triangles are hit only from the front (`dot(n, d) < 0`);
     /// double-sided triangles from both sides.
     SingleSidedBackFaces,
+    /// Single-sided triangles are hit only from behind (`dot(n, d) > 0`), double-sided ones
+    /// from both sides: a shadow ray travelling towards the light meets only the sides
+    /// that face the light (the light grids cull the others as back faces).
+    SingleSidedFrontFaces,
 }
 
 impl CullMode {
     /// Whether the back face of a triangle with this double-sided flag is culled.
     pub fn culls_back_face(self, double_sided: bool) -> bool {
         match self {
-            CullMode::None => false,
+            CullMode::None | CullMode::SingleSidedFrontFaces => false,
             CullMode::SingleSidedBackFaces => !double_sided,
         }
+    }
+
+    /// Whether the front face of a triangle with this double-sided flag is culled.
+    pub fn culls_front_face(self, double_sided: bool) -> bool {
+        self == CullMode::SingleSidedFrontFaces && !double_sided
     }
 }
 

@@ -11,6 +11,7 @@
 pub mod brute_force;
 pub mod bvh;
 pub mod intersect;
+pub mod shadow;
 pub mod shapes;
 
 #[cfg(test)]
@@ -122,6 +123,9 @@ impl TriangleSet {
     ) -> Option<Hit> {
         let i = id as usize;
         let transform = self.transforms.get(i)?;
+        if cull.culls_front_face(self.double_sided[i]) && !transform.seen_from_behind(d) {
+            return None;
+        }
         transform.intersect_facing(
             o,
             d,
