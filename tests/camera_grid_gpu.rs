@@ -658,13 +658,24 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
     use gridrt::camera_grid::SphericalProjection;
     let gpu = gpu();
     let set = random_soup(14, 1500, 0.2);
-    // A light inside the soup sees it all around; one outside sees a small patch.
-    for (light, min_hits) in [
-        (Vec3::new(0.05, -0.1, 0.02), 1000),
-        (Vec3::new(2.5, 1.5, 0.5), 50),
+    // A light inside the soup sees it all around; one outside sees a small patch; a window
+    // with a depth limit (as light grids fit) images part of the soup at finer angles.
+    for (light, window, min_hits) in [
+        (Vec3::new(0.05, -0.1, 0.02), None, 1000),
+        (Vec3::new(2.5, 1.5, 0.5), None, 50),
+        (
+            Vec3::new(0.05, -0.1, 0.02),
+            Some(((-0.8, 1.1), (-0.6, 0.4), 0.15)),
+            500,
+        ),
     ] {
-        let projection =
+        let mut projection =
             SphericalProjection::new(light, Vec3::Z, Vec3::X, -Vec3::Y, 64, 32).unwrap();
+        if let Some((azimuth, elevation, depth_limit)) = window {
+            projection = projection
+                .with_window(azimuth, elevation, depth_limit)
+                .unwrap();
+        }
         for (spacing, k) in [(SliceSpacing::Geometric, 1), (SliceSpacing::Uniform, 2)] {
             let grid_params = params(8, 8, spacing);
             let mut grid = grid_for(64, 32, grid_params, k);

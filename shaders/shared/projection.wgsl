@@ -8,7 +8,6 @@ const PROJECTION_PINHOLE: u32 = 0u;
 const PROJECTION_SPHERICAL: u32 = 1u;
 
 const PI: f32 = 3.14159265358979323846;
-const TAU: f32 = 6.28318530717958647692;
 const HALF_PI: f32 = 1.57079632679489661923;
 // Angular padding of spherical footprints (`SPHERICAL_ANGLE_PAD`).
 const SPHERICAL_ANGLE_PAD: f32 = 1e-4;
@@ -22,6 +21,13 @@ struct GpuCamera {
     width: u32,
     up: vec3<f32>,
     height: u32,
+    // Spherical window, radians: azimuth min, max, elevation min, max.
+    window: vec4<f32>,
+    // Spherical: triangles whose nearest point is farther get no footprint.
+    depth_limit: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Screen rectangle and depth range of a triangle's visible part (`Footprint`), plus whether
@@ -62,21 +68,29 @@ fn depth_per_unit_t(camera: GpuCamera, dir: vec3<f32>) -> f32 {
     return dot3(dir, camera.forward);
 }
 
-// Azimuth -pi + 2 pi (x + 0.5) / W (0 = forward, pi/2 = right), elevation
-// pi/2 - pi (y + 0.5) / H (pi/2 = up).
+// Azimuth a0 + (a1 - a0) (x + 0.5) / W (0 = forward, pi/2 = right), elevation
+// e1 - (e1 - e0) (y + 0.5) / H (pi/2 = up), over the window (a0, a1, e0, e1).
 fn spherical_pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
-    let azimuth = -PI + TAU * (f32(x) + 0.5) / f32(camera.width);
-    let elevation = HALF_PI - PI * (f32(y) + 0.5) / f32(camera.height);
+    let w = camera.window;
+    let azimuth = w.x + (w.y - w.x) * (f32(x) + 0.5) / f32(camera.width);
+    let elevation = w.w - (w.w - w.z) * (f32(y) + 0.5) / f32(camera.height);
     let horizontal = mul3(camera.forward, cos(azimuth)) + mul3(camera.right, sin(azimuth));
     return unit3(mul3(horizontal, cos(elevation)) + mul3(camera.up, sin(elevation)));
 }
 
 fn x_of_azimuth(camera: GpuCamera, azimuth: f32) -> f32 {
-    return (azimuth + PI) / TAU * f32(camera.width);
+    return (azimuth - camera.window.x) / (camera.window.y - camera.window.x) * f32(camera.width);
 }
 
 fn y_of_elevation(camera: GpuCamera, elevation: f32) -> f32 {
-    return (HALF_PI - elevation) / PI * f32(camera.height);
+    return (camera.window.w - elevation) / (camera.window.w - camera.window.z) * f32(camera.height);
+}
+
+// (azimuth, elevation) of a non-zero offset q from the light (`SphericalProjection::angles`).
+fn spherical_angles(camera: GpuCamera, q: vec3<f32>) -> vec2<f32> {
+    let azimuth = atan2(dot3(q, camera.right), dot3(q, camera.forward));
+    let elevation = asin(clamp(dot3(q, camera.up) / sqrt(dot3(q, q)), -1.0, 1.0));
+    return vec2<f32>(azimuth, elevation);
 }
 
 // `SphericalProjection::footprint`: the cone around the mean vertex direction that holds
@@ -97,6 +111,9 @@ fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32
     let plane_distance = abs(dot3(n, q[0])) / sqrt(dot3(n, n));
     let nearest_vertex = min(min(distance.x, distance.y), distance.z);
     let depth_min = min(select(0.0, plane_distance, plane_distance > 0.0), nearest_vertex);
+    if depth_min > camera.depth_limit {
+        return empty_footprint();
+    }
     var f = GpuFootprint(0.0, f32(camera.width), 0.0, f32(camera.height), depth_min, depth_max, 1u, 0u);
     if !(distance.x > 0.0 && distance.y > 0.0 && distance.z > 0.0) {
         return f;
@@ -114,8 +131,9 @@ fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32
     if alpha >= HALF_PI {
         return f;
     }
-    let azimuth = atan2(dot3(centre, camera.right), dot3(centre, camera.forward));
-    let elevation = asin(clamp(dot3(centre, camera.up) / sqrt(dot3(centre, centre)), -1.0, 1.0));
+    let angles = spherical_angles(camera, centre);
+    let azimuth = angles.x;
+    let elevation = angles.y;
     f.y_min = y_of_elevation(camera, elevation + alpha);
     f.y_max = y_of_elevation(camera, elevation - alpha);
     if abs(elevation) + alpha < HALF_PI {

@@ -64,6 +64,13 @@ crate::gpu_struct! {
         pub width: u32,
         pub up: [f32; 3],
         pub height: u32,
+        /// Spherical window (radians): azimuth min, max, elevation min, max.
+        pub window: [f32; 4],
+        /// Spherical: triangles nearer than this are binned (+inf for pinhole cameras).
+        pub depth_limit: f32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
     }
 }
 
@@ -159,17 +166,27 @@ impl GpuProjection {
                 width,
                 up: p.up().to_array(),
                 height,
+                window: [0.0; 4],
+                depth_limit: f32::INFINITY,
+                ..Default::default()
             },
-            GpuProjection::Spherical(p) => GpuCamera {
-                eye: p.eye().to_array(),
-                projection_kind: PROJECTION_SPHERICAL,
-                forward: p.forward().to_array(),
-                tan_half_fov_y: 0.0,
-                right: p.right().to_array(),
-                width,
-                up: p.up().to_array(),
-                height,
-            },
+            GpuProjection::Spherical(p) => {
+                let (a0, a1) = p.azimuth_range();
+                let (e0, e1) = p.elevation_range();
+                GpuCamera {
+                    eye: p.eye().to_array(),
+                    projection_kind: PROJECTION_SPHERICAL,
+                    forward: p.forward().to_array(),
+                    tan_half_fov_y: 0.0,
+                    right: p.right().to_array(),
+                    width,
+                    up: p.up().to_array(),
+                    height,
+                    window: [a0, a1, e0, e1],
+                    depth_limit: p.depth_limit(),
+                    ..Default::default()
+                }
+            }
         }
     }
 }

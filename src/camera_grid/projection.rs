@@ -10,7 +10,7 @@
 
 use crate::reference::intersect::{cross3, dot3};
 use glam::Vec3;
-use std::f32::consts::{FRAC_PI_2, PI, TAU};
+use std::f32::consts::{FRAC_PI_2, PI};
 
 /// Errors from constructing a projection.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -35,6 +35,14 @@ pub enum ProjectionError {
     /// `look_at` got a target equal to the eye or an up hint parallel to the view.
     #[error("look_at needs a target away from the eye and an up hint not parallel to the view")]
     DegenerateLookAt,
+    /// A spherical window is not an increasing range inside the sphere's angles.
+    #[error("spherical window azimuth {azimuth:?}, elevation {elevation:?} is not within [-pi, pi] x [-pi/2, pi/2] with min < max")]
+    InvalidWindow {
+        /// Azimuth range, radians.
+        azimuth: (f32, f32),
+        /// Elevation range, radians.
+        elevation: (f32, f32),
+    },
 }
 
 /// A world point mapped to the screen.
@@ -302,12 +310,15 @@ impl Projection for PinholeProjection {
     }
 }
 
-/// A point light seen as a camera: an equirectangular (azimuth × elevation) image.
+/// A point light seen as a camera: an equirectangular (azimuth × elevation) image of a
+/// window `[φ0, φ1] × [θ0, θ1]` of the sphere (the whole sphere by default; light grids fit
+/// it to the points their shadow rays start from).
 ///
-/// Pixel `(x, y)` looks at azimuth `φ = -π + 2π(x+0.5)/W` (0 = `forward`,
-/// `+π/2` = `right`) and elevation `θ = π/2 - π(y+0.5)/H` (`+π/2` = `up`,
+/// Pixel `(x, y)` looks at azimuth `φ = φ0 + (φ1 - φ0)(x+0.5)/W` (0 = `forward`,
+/// `+π/2` = `right`) and elevation `θ = θ1 - (θ1 - θ0)(y+0.5)/H` (`+π/2` = `up`,
 /// row 0 at the top): `dir = cos θ (cos φ·forward + sin φ·right) + sin θ·up`.
-/// Depth is the distance from the light.
+/// Depth is the distance from the light; triangles wholly beyond the depth limit get no
+/// footprint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SphericalProjection {
     light: Vec3,
@@ -316,6 +327,9 @@ pub struct SphericalProjection {
     up: Vec3,
     width: u32,
     height: u32,
+    azimuth: (f32, f32),
+    elevation: (f32, f32),
+    depth_limit: f32,
 }
 
 /// Angular padding (radians) added to spherical footprints against rounding.
@@ -342,7 +356,45 @@ impl SphericalProjection {
             up,
             width,
             height,
+            azimuth: (-PI, PI),
+            elevation: (-FRAC_PI_2, FRAC_PI_2),
+            depth_limit: f32::INFINITY,
         })
+    }
+
+    /// The same light and axes imaging only `azimuth` x `elevation` (radians, increasing,
+    /// within the sphere's ranges), for triangles nearer than `depth_limit`.
+    pub fn with_window(
+        self,
+        azimuth: (f32, f32),
+        elevation: (f32, f32),
+        depth_limit: f32,
+    ) -> Result<Self, ProjectionError> {
+        let inside = |(lo, hi): (f32, f32), limit: f32| lo >= -limit && lo < hi && hi <= limit;
+        if !(inside(azimuth, PI) && inside(elevation, FRAC_PI_2)) {
+            return Err(ProjectionError::InvalidWindow { azimuth, elevation });
+        }
+        Ok(SphericalProjection {
+            azimuth,
+            elevation,
+            depth_limit,
+            ..self
+        })
+    }
+
+    /// `(min, max)` azimuth of the window, radians.
+    pub fn azimuth_range(&self) -> (f32, f32) {
+        self.azimuth
+    }
+
+    /// `(min, max)` elevation of the window, radians.
+    pub fn elevation_range(&self) -> (f32, f32) {
+        self.elevation
+    }
+
+    /// Triangles whose nearest point is farther from the light get no footprint.
+    pub fn depth_limit(&self) -> f32 {
+        self.depth_limit
     }
 
     /// Direction of azimuth 0, elevation 0.
@@ -368,11 +420,13 @@ impl SphericalProjection {
     }
 
     fn x_of_azimuth(&self, azimuth: f32) -> f32 {
-        (azimuth + PI) / TAU * self.width as f32
+        let (lo, hi) = self.azimuth;
+        (azimuth - lo) / (hi - lo) * self.width as f32
     }
 
     fn y_of_elevation(&self, elevation: f32) -> f32 {
-        (FRAC_PI_2 - elevation) / PI * self.height as f32
+        let (lo, hi) = self.elevation;
+        (hi - elevation) / (hi - lo) * self.height as f32
     }
 }
 
@@ -403,8 +457,10 @@ impl Projection for SphericalProjection {
     }
 
     fn pixel_ray(&self, x: u32, y: u32) -> Vec3 {
-        let azimuth = -PI + TAU * (x as f32 + 0.5) / self.width as f32;
-        let elevation = FRAC_PI_2 - PI * (y as f32 + 0.5) / self.height as f32;
+        let (a0, a1) = self.azimuth;
+        let (e0, e1) = self.elevation;
+        let azimuth = a0 + (a1 - a0) * (x as f32 + 0.5) / self.width as f32;
+        let elevation = e1 - (e1 - e0) * (y as f32 + 0.5) / self.height as f32;
         let horizontal = self.forward * azimuth.cos() + self.right * azimuth.sin();
         unit(horizontal * elevation.cos() + self.up * elevation.sin())
     }
@@ -441,6 +497,9 @@ impl Projection for SphericalProjection {
             0.0
         }
         .min(nearest_vertex);
+        if depth_min > self.depth_limit {
+            return None;
+        }
         let (w, h) = (self.width as f32, self.height as f32);
         let whole_image = Footprint {
             x_min: 0.0,
@@ -689,7 +748,9 @@ mod tests {
                 };
                 let point = tri[0] + (tri[1] - tri[0]) * a + (tri[2] - tri[0]) * b;
                 let Some(s) = p.project(point) else { continue };
-                if s.depth < near_clip {
+                let in_image = (0.0..=p.width() as f32).contains(&s.x)
+                    && (0.0..=p.height() as f32).contains(&s.y);
+                if s.depth < near_clip || !in_image {
                     continue;
                 }
                 let f = footprint.expect("a visible point implies a footprint");
@@ -720,5 +781,31 @@ mod tests {
     #[test]
     fn spherical_footprints_are_conservative() {
         assert_footprints_contain_points(&light(), 0.05, 2);
+    }
+
+    #[test]
+    fn windowed_spherical_footprints_are_conservative_and_the_depth_limit_culls() {
+        let window = ((-0.9, 1.3), (-0.4, 0.7));
+        let unlimited = light()
+            .with_window(window.0, window.1, f32::INFINITY)
+            .unwrap();
+        assert_footprints_contain_points(&unlimited, 0.05, 3);
+        let windowed = light().with_window(window.0, window.1, 4.0).unwrap();
+        let (x, y) = (17, 9);
+        let d = windowed.pixel_ray(x, y);
+        let s = windowed.project(windowed.eye() + d * 2.0).unwrap();
+        assert!(
+            (s.x - 17.5).abs() < 1e-3 && (s.y - 9.5).abs() < 1e-3,
+            "{s:?}"
+        );
+        let (a, centre) = (d.any_orthonormal_vector(), windowed.eye() + d * 5.0);
+        let far = [
+            centre + a * 0.1,
+            centre + d.cross(a) * 0.1,
+            centre - a * 0.1,
+        ];
+        assert!(windowed.footprint(&far, 0.05).is_none());
+        assert!(light().with_window((0.5, 0.5), (-0.1, 0.1), 1.0).is_err());
+        assert!(light().with_window((-4.0, 0.5), (-0.1, 0.1), 1.0).is_err());
     }
 }
