@@ -1,7 +1,20 @@
 //! `cargo bench --bench frame`: whole frames of the built-in dynamic scene and the shared
 //! scenes (`../shared/scenes`, skipped with a message when absent) at 256x256 and 1024x1024
 //! (`GRIDRT_BENCH_SIZES=256,1024` overrides), then a per-pass table in the layout of the
-//! paper's Table 1 (GPU milliseconds per pass from timestamp queries, median of the samples).
+//! paper's Table 1 (GPU milliseconds per pass from timestamp queries, median of the samples;
+//! the shadow columns sum the frame's lights: "light grid" = fit + build of the light grids,
+//! "shadow reorder" = Algorithm 1, "shadow trace").
+
+/// Table columns: each sums the passes whose names start with it.
+const COLUMNS: &[&str] = &[
+    "triangle setup",
+    "camera grid build",
+    "primary trace",
+    "light grid",
+    "shadow reorder",
+    "shadow trace",
+    "shading",
+];
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -9,7 +22,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use criterion::Criterion;
-use gridrt::render::{graph::FRAME_PASSES, FrameStats, RenderOptions, Renderer};
+use gridrt::render::{FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 use gridrt::Gpu;
 
@@ -97,7 +110,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn print_table(gpu: &Gpu) {
     let samples = SAMPLES.lock().unwrap();
     println!("\nframes on {}", gpu.describe());
-    let passes: Vec<&str> = FRAME_PASSES.iter().map(|p| p.name).collect();
+    let passes = COLUMNS;
     println!(
         "| scene | triangles | size | {} | total ms | fps | pairs | non-empty cells | largest cell | tests/ray |",
         passes.join(" ms | ") + " ms"
@@ -113,7 +126,13 @@ fn print_table(gpu: &Gpu) {
                 median(
                     stats
                         .iter()
-                        .filter_map(|s| s.pass_ms.iter().find(|(n, _)| n == p).map(|(_, ms)| *ms))
+                        .map(|s| {
+                            s.pass_ms
+                                .iter()
+                                .filter(|(n, _)| n.starts_with(p))
+                                .map(|(_, ms)| ms)
+                                .sum()
+                        })
                         .collect(),
                 )
             })

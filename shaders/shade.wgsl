@@ -1,5 +1,6 @@
 // Whitted-style shading of the primary hits: Lambertian diffuse under point and spot lights
 // (inverse-square falloff, glTF KHR_lights_punctual range window and smooth cone falloff),
+// each light counted where its bit in the shadow mask says it reaches the point unoccluded,
 // diffuse textures sampled with UVs, smooth vertex normals where given, emission and a small
 // ambient term. Writes linear HDR radiance and the tonemapped sRGB RGBA8 image. One
 // invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
@@ -7,6 +8,7 @@
 #import "shared/projection.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/scene_types.wgsl"
+#import "shared/shadow_ray.wgsl"
 
 const NO_TEXTURE: u32 = 0xffffffffu;
 
@@ -45,6 +47,9 @@ struct TextureInfo {
 @group(0) @binding(12) var<storage, read_write> rgba8_out: array<u32>;
 // The shading normal (facing the viewer) per pixel; zero for a miss.
 @group(0) @binding(13) var<storage, read_write> normal_out: array<vec4<f32>>;
+// Bit (light % 32) of word (light / 32) * pixels + pixel: the light reaches the pixel's point
+// and nothing occludes it (written by the shadow passes).
+@group(0) @binding(14) var<storage, read> shadow_mask: array<u32>;
 
 fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
@@ -102,7 +107,8 @@ fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     let v0 = triangle_vertices[3u * hit.triangle].xyz;
     let v1 = triangle_vertices[3u * hit.triangle + 1u].xyz;
     let v2 = triangle_vertices[3u * hit.triangle + 2u].xyz;
-    let point = camera.eye + hit.t * direction;
+    let point = surface_point(v0, v1, v2, hit.u, hit.v);
+    let pixels = camera.width * camera.height;
     var geometric = cross3(v1 - v0, v2 - v0);
     geometric = geometric / sqrt(max(dot3(geometric, geometric), 1e-30));
     let ids = triangle.indices;
@@ -136,6 +142,9 @@ fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     }
     var irradiance = vec3<f32>(0.0);
     for (var i = 0u; i < params.light_count; i++) {
+        if (shadow_mask[(i / 32u) * pixels + pixel] & (1u << (i % 32u))) == 0u {
+            continue;
+        }
         let light = lights[i];
         let offset = light.position - point;
         let distance = sqrt(dot3(offset, offset));

@@ -131,5 +131,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
         StructLayout::of::<crate::camera_grid::gpu::GpuCellSpan>(),
         StructLayout::of::<crate::camera_grid::gpu::BruteForceParams>(),
+        StructLayout::of::<crate::shadow::ShadowParams>(),
     ]
 }

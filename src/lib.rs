@@ -38,6 +38,7 @@ pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod shader;
+pub mod shadow;
 pub mod timing;
 
 pub use error::{GpuError, GpuResult};

@@ -94,11 +94,22 @@ fn shade(scene: &Scene, all_miss: bool) -> Shaded {
     let hit_buffer = gpu
         .upload("hits", &hits, wgpu::BufferUsages::empty())
         .unwrap();
+    // Every light sees every point: the closed forms have no shadows.
+    let words = inputs.lights.len().div_ceil(32).max(1) * (SIZE * SIZE) as usize;
+    let all_lit = gpu
+        .upload(
+            "shadow mask",
+            &vec![u32::MAX; words],
+            wgpu::BufferUsages::empty(),
+        )
+        .unwrap();
     let mut encoder = gpu.encoder("shade");
     {
         let mut pass = encoder.begin_compute_pass(&Default::default());
         setup.record(gpu, &mut pass).unwrap();
-        shading.record(gpu, &mut pass, &hit_buffer, &setup).unwrap();
+        shading
+            .record(gpu, &mut pass, &hit_buffer, &all_lit, &setup)
+            .unwrap();
     }
     gpu.submit_and_wait(encoder).unwrap();
     let radiance = gpu

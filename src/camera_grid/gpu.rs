@@ -810,6 +810,17 @@ impl GpuCameraGrid {
         &self.hits
     }
 
+    /// The projection uniform (one [`GpuCamera`]); light grids copy their GPU-fitted
+    /// projection into it before the build.
+    pub fn camera_buffer(&self) -> &wgpu::Buffer {
+        &self.camera
+    }
+
+    /// The grid's [`GridConfig`] uniform.
+    pub fn config_buffer(&self) -> &wgpu::Buffer {
+        &self.grid_config
+    }
+
     /// Per pixel, the ray-triangle tests its ray made: `array<u32>`.
     pub fn triangles_tested(&self) -> &wgpu::Buffer {
         &self.triangles_tested

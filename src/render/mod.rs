@@ -1,5 +1,6 @@
-//! The renderer: per-frame geometry, the camera grid, primary rays and shading, recorded as
-//! the frame graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
+//! The renderer: per-frame geometry, the camera grid, primary rays, per-light shadow rays
+//! through light grids ([`crate::shadow`]) and shading, recorded as the frame graph's passes
+//! ([`graph`]), returning frames with images, AOVs and statistics.
 //!
 //! ```
 //! use gridrt::render::{RenderOptions, Renderer};
@@ -30,8 +31,10 @@ use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
-use crate::scene::{Camera, GeometryKey, Scene};
+use crate::scene::{Camera, GeometryKey, GpuLight, Scene};
+use crate::shadow::{LightStats, ShadowInputs, ShadowOptions, Shadows};
 use crate::timing::PassTimer;
+use graph::PassKind;
 
 /// Regrow-and-redo rounds allowed per frame.
 const MAX_FRAME_REDOS: u32 = 4;
@@ -51,6 +54,8 @@ pub struct RenderOptions {
     pub shading: ShadingOptions,
     /// Replaces the scene's camera (its resolution is taken from `width` x `height`).
     pub camera: Option<Camera>,
+    /// Light grids and the shadow-ray chunk size r.
+    pub shadows: ShadowOptions,
 }
 
 impl Default for RenderOptions {
@@ -68,6 +73,7 @@ impl Default for RenderOptions {
             tiles_per_group: DEFAULT_TILES_PER_GROUP,
             shading: ShadingOptions::default(),
             camera: None,
+            shadows: ShadowOptions::default(),
         }
     }
 }
@@ -83,6 +89,26 @@ pub struct Aovs {
     pub normal: Vec<[f32; 3]>,
     /// Triangles tested by the pixel's ray (the paper's Fig. 2 heat map).
     pub heat: Vec<u32>,
+    /// Barycentrics `(u, v)` of the primary hit (zero for a miss).
+    pub barycentric: Vec<[f32; 2]>,
+    /// Lights that see the pixel's point: they reach it (side, range, cone) and nothing
+    /// occludes their shadow ray.
+    pub shadow: Vec<u32>,
+    /// The shadow mask the count comes from: `mask_words` words per pixel, word `w` of pixel
+    /// `p` at `w * pixels + p`, bit `light % 32` of word `light / 32` set when that light
+    /// sees the point.
+    pub light_mask: Vec<u32>,
+}
+
+impl Aovs {
+    /// Whether light `light` sees the point of pixel `pixel`.
+    pub fn light_sees(&self, pixel: usize, light: u32) -> bool {
+        let pixels = self.prim.len();
+        let word = light as usize / 32 * pixels + pixel;
+        self.light_mask
+            .get(word)
+            .is_some_and(|w| w & (1 << (light % 32)) != 0)
+    }
 }
 
 /// What one frame cost and what its stages counted.
@@ -108,6 +134,8 @@ pub struct FrameStats {
     pub triangles_tested: u64,
     /// Times the frame was redone after a buffer grew.
     pub redone: u32,
+    /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
+    pub lights: Vec<LightStats>,
 }
 
 /// One rendered frame.
@@ -133,45 +161,42 @@ pub struct Renderer<'g> {
     options: RenderOptions,
     setup: FrameSetup,
     grid: GpuCameraGrid,
+    shadows: Shadows,
     shading: Shading,
+    passes: Vec<graph::Pass>,
     timer: PassTimer,
+    timer_passes: usize,
     readback: wgpu::Buffer,
     uploaded: Option<(u64, GeometryKey)>,
 }
 
-/// Where each output lies in the renderer's one readback buffer: every output is copied
-/// there at the end of the frame's commands and mapped once.
-#[derive(Clone, Copy)]
-struct ReadbackLayout {
-    rgba8: u64,
-    radiance: u64,
-    hits: u64,
-    heat: u64,
-    normals: u64,
-    counters: u64,
-    overflow: u64,
-    total: u64,
+/// What a frame hands back to the CPU. Each is copied into the renderer's one readback
+/// buffer at the end of the frame's commands ([`Renderer::outputs`] is the one list of
+/// sources and sizes) and the buffer is mapped once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Output {
+    Rgba8,
+    Radiance,
+    Hits,
+    Heat,
+    Normals,
+    GridCounters,
+    GridOverflow,
+    ShadowMask,
+    LightStats,
 }
 
-impl ReadbackLayout {
-    fn new(pixels: u64) -> Self {
-        let rgba8 = 0;
-        let radiance = rgba8 + 4 * pixels;
-        let hits = radiance + 16 * pixels;
-        let heat = hits + 16 * pixels;
-        let normals = heat + 4 * pixels;
-        let counters = normals + 16 * pixels;
-        let overflow = counters + 16;
-        ReadbackLayout {
-            rgba8,
-            radiance,
-            hits,
-            heat,
-            normals,
-            counters,
-            overflow,
-            total: overflow + 8,
-        }
+/// The outputs' bytes after the readback, by output.
+struct Readback(Vec<(Output, Vec<u8>)>);
+
+impl Readback {
+    fn take<T: bytemuck::Pod>(&mut self, output: Output) -> Vec<T> {
+        let index = self
+            .0
+            .iter()
+            .position(|(o, _)| *o == output)
+            .expect("every output is read back");
+        bytemuck::pod_collect_to_vec(&std::mem::take(&mut self.0[index].1))
     }
 }
 
@@ -195,19 +220,16 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
-        let layout = ReadbackLayout::new(u64::from(options.width) * u64::from(options.height));
-        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame readback"),
-            size: layout.total,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let passes = graph::frame_passes(0);
         Ok(Renderer {
             gpu,
-            readback,
+            readback: readback_buffer(gpu, 4),
             setup: FrameSetup::new(gpu)?,
+            shadows: Shadows::new(gpu, options.width, options.height, options.shadows, 1 << 12)?,
             shading: Shading::new(gpu, options.width, options.height)?,
-            timer: PassTimer::new(gpu, graph::FRAME_PASSES.len() as u32),
+            timer: PassTimer::new(gpu, passes.len() as u32),
+            timer_passes: passes.len(),
+            passes,
             grid,
             options,
             uploaded: None,
@@ -217,6 +239,16 @@ impl<'g> Renderer<'g> {
     /// The options the renderer was made with.
     pub fn options(&self) -> &RenderOptions {
         &self.options
+    }
+
+    /// The passes of the last frame, in order.
+    pub fn passes(&self) -> &[graph::Pass] {
+        &self.passes
+    }
+
+    /// The shadow stages (their buffers hold the last light's state after a frame).
+    pub fn shadows(&self) -> &Shadows {
+        &self.shadows
     }
 
     /// Forgets the uploaded geometry and materials, so the next frame uploads them again
@@ -240,8 +272,8 @@ impl<'g> Renderer<'g> {
             self.setup
                 .upload_geometry(gpu, &geometry, &scene.materials)?;
             self.shading.upload_materials(gpu, &scene.materials)?;
-            // Size the grid for the new geometry up front (as an overflow would, four pairs a
-            // triangle to start), so a big scene's first frame is not redone.
+            // Size the grids for the new geometry up front (as an overflow would, four pairs
+            // a triangle to start), so a big scene's first frame is not redone.
             let triangles = self.setup.triangle_count();
             let config = self.grid.config();
             let wanted = GridOverflow {
@@ -257,6 +289,7 @@ impl<'g> Renderer<'g> {
                 },
             };
             self.grid.grow_for(gpu, wanted)?;
+            self.shadows.reserve(gpu, triangles)?;
             self.uploaded = Some(key);
         }
         let inputs = scene.frame_inputs(time);
@@ -281,13 +314,30 @@ impl<'g> Renderer<'g> {
             &self.options.shading,
             &self.setup,
         )?;
+        let lights: Vec<GpuLight> = inputs
+            .lights
+            .iter()
+            .map(|light| GpuLight {
+                intensity: light.intensity * self.options.shading.light_scale,
+                ..light.to_gpu()
+            })
+            .collect();
+        self.shadows.upload_lights(gpu, &lights)?;
+        self.passes = graph::frame_passes(self.shadows.light_count());
+        if self.passes.len() > self.timer_passes {
+            self.timer = PassTimer::new(gpu, self.passes.len() as u32);
+            self.timer_passes = self.passes.len();
+        }
         let mut redone = 0;
         loop {
             let pass_ms = self.record_and_submit()?;
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
-            let (frame, overflow) = self.read_frame(time, pass_ms, redone, start)?;
-            if !self.grid.grow_for(gpu, overflow)? {
+            let (frame, overflow, light_overflow) =
+                self.read_frame(time, pass_ms, redone, start)?;
+            let grew_camera_grid = self.grid.grow_for(gpu, overflow)?;
+            let grew_light_grid = self.shadows.grow_for(gpu, light_overflow)?;
+            if !(grew_camera_grid || grew_light_grid) {
                 return Ok(frame);
             }
             redone += 1;
@@ -301,30 +351,56 @@ impl<'g> Renderer<'g> {
         }
     }
 
+    /// What the frame hands back: each output's source buffer and bytes.
+    fn outputs(&self) -> Vec<(Output, &wgpu::Buffer, u64)> {
+        let pixels = u64::from(self.options.width) * u64::from(self.options.height);
+        let mask_words = u64::from(self.shadows.mask_words());
+        vec![
+            (Output::Rgba8, self.shading.rgba8(), 4 * pixels),
+            (Output::Radiance, self.shading.radiance(), 16 * pixels),
+            (Output::Hits, self.grid.hits(), 16 * pixels),
+            (Output::Heat, self.grid.triangles_tested(), 4 * pixels),
+            (Output::Normals, self.shading.normals(), 16 * pixels),
+            (Output::GridCounters, self.grid.counters(), 16),
+            (Output::GridOverflow, self.grid.overflow_buffer(), 8),
+            (
+                Output::ShadowMask,
+                self.shadows.shadow_mask(),
+                4 * mask_words * pixels,
+            ),
+            (
+                Output::LightStats,
+                self.shadows.stats_buffer(),
+                self.shadows.stats_bytes(),
+            ),
+        ]
+    }
+
     fn record_and_submit(&mut self) -> GpuResult<Vec<(String, f64)>> {
         let gpu = self.gpu;
         let mut encoder = gpu.encoder("frame");
         // A frame that failed while recording may have left passes in the timer.
         self.timer.reset();
         let start = Instant::now();
-        for pass in graph::FRAME_PASSES {
-            let mut compute = self.timer.begin_pass(&mut encoder, pass.name)?;
-            self.record_pass(pass.name, &mut compute)?;
-        }
+        let passes = std::mem::take(&mut self.passes);
+        let recorded = passes.iter().try_for_each(|pass| {
+            self.prepare_pass(pass.kind, &mut encoder);
+            let mut compute = self.timer.begin_pass(&mut encoder, &pass.name)?;
+            self.record_pass(pass.kind, &mut compute)
+        });
+        self.passes = passes;
+        recorded?;
         self.timer.resolve(&mut encoder);
-        let layout = self.readback_layout();
-        let pixels = layout.radiance / 4;
-        let copies = [
-            (self.shading.rgba8(), layout.rgba8, 4 * pixels),
-            (self.shading.radiance(), layout.radiance, 16 * pixels),
-            (self.grid.hits(), layout.hits, 16 * pixels),
-            (self.grid.triangles_tested(), layout.heat, 4 * pixels),
-            (self.shading.normals(), layout.normals, 16 * pixels),
-            (self.grid.counters(), layout.counters, 16),
-            (self.grid.overflow_buffer(), layout.overflow, 8),
-        ];
-        for (source, offset, bytes) in copies {
-            encoder.copy_buffer_to_buffer(source, 0, &self.readback, offset, bytes);
+        let total: u64 = self.outputs().iter().map(|(_, _, bytes)| bytes).sum();
+        if self.readback.size() < total {
+            self.readback = readback_buffer(gpu, total);
+        }
+        let mut offset = 0;
+        for (_, source, bytes) in self.outputs() {
+            if bytes > 0 {
+                encoder.copy_buffer_to_buffer(source, 0, &self.readback, offset, bytes);
+            }
+            offset += bytes;
         }
         gpu.submit_and_wait(encoder)?;
         let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -334,30 +410,46 @@ impl<'g> Renderer<'g> {
             .unwrap_or_else(|| vec![("frame".to_string(), cpu_ms)]))
     }
 
-    /// Records one pass of [`graph::FRAME_PASSES`].
-    fn record_pass(&mut self, name: &str, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
+    /// Copies a pass needs in place before it starts (per-light state lives in shared
+    /// buffers, filled on the GPU).
+    fn prepare_pass(&self, kind: PassKind, encoder: &mut wgpu::CommandEncoder) {
+        match kind {
+            PassKind::LightGridFit(light) => self.shadows.prepare_fit(encoder, light),
+            PassKind::LightGridBuild(_) => self.shadows.prepare_build(encoder),
+            _ => {}
+        }
+    }
+
+    /// Records one pass of the frame graph.
+    fn record_pass(&mut self, kind: PassKind, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
         let gpu = self.gpu;
-        let inputs = GridInputs {
+        let triangles = GridInputs {
             vertices: self.setup.triangle_vertices(),
             transforms: self.setup.transforms(),
             triangle_flags: self.setup.triangle_flags(),
             triangle_count: self.setup.triangle_count_buffer(),
         };
-        match name {
-            "triangle setup" => self.setup.record(gpu, pass),
-            "camera grid build" => self.grid.record_build(gpu, pass, inputs),
-            "primary trace" => self.grid.record_trace(gpu, pass, inputs),
-            "shading" => self
-                .shading
-                .record(gpu, pass, self.grid.hits(), &self.setup),
-            other => Err(GpuError::InvalidArgument(format!(
-                "the frame graph names a pass {other:?} that the renderer cannot record"
-            ))),
+        let shadow_inputs = ShadowInputs {
+            camera: self.grid.camera_buffer(),
+            hits: self.grid.hits(),
+            triangles,
+        };
+        match kind {
+            PassKind::TriangleSetup => self.setup.record(gpu, pass),
+            PassKind::CameraGridBuild => self.grid.record_build(gpu, pass, triangles),
+            PassKind::PrimaryTrace => self.grid.record_trace(gpu, pass, triangles),
+            PassKind::LightGridFit(_) => self.shadows.record_fit(gpu, pass, shadow_inputs),
+            PassKind::LightGridBuild(_) => self.shadows.record_build(gpu, pass, shadow_inputs),
+            PassKind::ShadowReorder(_) => self.shadows.record_reorder(gpu, pass),
+            PassKind::ShadowTrace(_) => self.shadows.record_trace(gpu, pass, shadow_inputs),
+            PassKind::Shading => self.shading.record(
+                gpu,
+                pass,
+                self.grid.hits(),
+                self.shadows.shadow_mask(),
+                &self.setup,
+            ),
         }
-    }
-
-    fn readback_layout(&self) -> ReadbackLayout {
-        ReadbackLayout::new(u64::from(self.options.width) * u64::from(self.options.height))
     }
 
     fn read_frame(
@@ -366,37 +458,44 @@ impl<'g> Renderer<'g> {
         pass_ms: Vec<(String, f64)>,
         redone: u32,
         start: Instant,
-    ) -> GpuResult<(Frame, GridOverflow)> {
-        let layout = self.readback_layout();
-        let (rgba8, linear, hits, heat, normals, counters, overflow) =
+    ) -> GpuResult<(Frame, GridOverflow, GridOverflow)> {
+        let outputs = self.outputs();
+        let mut readback =
             self.gpu
                 .read_mapped(&self.readback, "reading the frame back", |view| {
-                    let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
-                    (
-                        bytes(layout.rgba8, layout.radiance).to_vec(),
-                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                            layout.radiance,
-                            layout.hits,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
-                            layout.hits,
-                            layout.heat,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
-                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                            layout.normals,
-                            layout.counters,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.counters,
-                            layout.overflow,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.overflow,
-                            layout.total,
-                        )),
+                    let mut offset = 0;
+                    Readback(
+                        outputs
+                            .iter()
+                            .map(|&(output, _, bytes)| {
+                                let range = offset as usize..(offset + bytes) as usize;
+                                offset += bytes;
+                                (output, view[range].to_vec())
+                            })
+                            .collect(),
                     )
                 })?;
+        let rgba8: Vec<u8> = readback.take(Output::Rgba8);
+        let linear: Vec<[f32; 4]> = readback.take(Output::Radiance);
+        let hits: Vec<crate::reference::RayHit> = readback.take(Output::Hits);
+        let heat: Vec<u32> = readback.take(Output::Heat);
+        let normals: Vec<[f32; 4]> = readback.take(Output::Normals);
+        let counters: Vec<u32> = readback.take(Output::GridCounters);
+        let overflow: Vec<u32> = readback.take(Output::GridOverflow);
+        let light_mask: Vec<u32> = readback.take(Output::ShadowMask);
+        let light_words: Vec<u32> = readback.take(Output::LightStats);
+        let (light_overflow, light_stats) = Shadows::parse_stats(&light_words);
+        let pixels = hits.len();
+        let shadow = (0..pixels)
+            .map(|p| {
+                light_mask
+                    .iter()
+                    .skip(p)
+                    .step_by(pixels.max(1))
+                    .map(|w| w.count_ones())
+                    .sum()
+            })
+            .collect();
         let stats = FrameStats {
             time,
             pass_ms,
@@ -408,6 +507,7 @@ impl<'g> Renderer<'g> {
             largest_cell: counters[3],
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
+            lights: light_stats,
         };
         let overflow = GridOverflow {
             pairs: overflow[0],
@@ -423,9 +523,21 @@ impl<'g> Renderer<'g> {
                 prim: hits.iter().map(|h| h.triangle).collect(),
                 normal: normals.iter().map(|n| [n[0], n[1], n[2]]).collect(),
                 heat,
+                barycentric: hits.iter().map(|h| [h.u, h.v]).collect(),
+                shadow,
+                light_mask,
             },
             stats,
         };
-        Ok((frame, overflow))
+        Ok((frame, overflow, light_overflow))
     }
+}
+
+fn readback_buffer(gpu: &Gpu, size: u64) -> wgpu::Buffer {
+    gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("frame readback"),
+        size: size.max(4),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
 }

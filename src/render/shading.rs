@@ -163,12 +163,14 @@ impl Shading {
         Ok(())
     }
 
-    /// Records the shading of `hits` (one `RayHit` per pixel).
+    /// Records the shading of `hits` (one `RayHit` per pixel) under the lights whose bits
+    /// `shadow_mask` sets (`crate::shadow::Shadows::shadow_mask`).
     pub fn record(
         &self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         hits: &wgpu::Buffer,
+        shadow_mask: &wgpu::Buffer,
         geometry: &FrameSetup,
     ) -> GpuResult<()> {
         let buffers = [
@@ -186,6 +188,7 @@ impl Shading {
             ("radiance_out", &self.radiance),
             ("rgba8_out", &self.rgba8),
             ("normal_out", &self.normals),
+            ("shadow_mask", shadow_mask),
         ];
         // Rebound only when a buffer was reallocated (scene change, growth).
         let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();

@@ -1,0 +1,171 @@
+// Shadow trace over a light grid (CPU model: `reference::shadow::light_visible`): one
+// workgroup per chunk of at most r rays of one light-grid tile (`shadow_reorder.wgsl`) and
+// per range of at most TRIANGLE_RANGE of that tile's triangles, so no invocation loops more
+// than about TRIANGLE_RANGE + TRIANGLE_RANGE / BATCH times (lavapipe's 65535-iteration limit)
+// however crowded a cell is. The workgroup loads its range's triangles, from the tile's cells
+// up to the slice of its farthest ray, into workgroup memory in batches; each ray tests them
+// until one occludes it, and the workgroup stops when all its rays are occluded. A hit clears
+// the light's bit in the pixel's shadow-mask word (atomicAnd: any-hit is order-independent,
+// so workgroups of one chunk combine deterministically). `finish_light` records the light's
+// counters and folds the light grid's overflow words into the frame's.
+
+#import "shared/dispatch.wgsl"
+#import "shared/intersect.wgsl"
+#import "shared/projection.wgsl"
+#import "shared/camera_grid.wgsl"
+#import "shared/shadow_ray.wgsl"
+
+override CHUNK: u32 = 64u;
+const BATCH: u32 = 64u;
+// `shadow_reorder.wgsl`'s TRIANGLE_RANGE.
+const TRIANGLE_RANGE: u32 = 4096u;
+
+const INFO_RANGES: u32 = 0u;
+const INFO_CHUNKS: u32 = 1u;
+const INFO_RAYS: u32 = 2u;
+
+// Words of `light_stats`: the frame's light-grid overflow, then one row per light.
+const STATS_OVERFLOW: u32 = 0u;
+const STATS_ROW_START: u32 = 2u;
+const STATS_ROW: u32 = 4u;
+
+@group(0) @binding(0) var<uniform> config: GridConfig;
+@group(0) @binding(1) var<uniform> params: ShadowParams;
+@group(0) @binding(2) var<storage, read> slice_bounds: SliceBounds;
+@group(0) @binding(3) var<storage, read> cell_ranges: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
+@group(0) @binding(5) var<storage, read> transforms: array<TriangleTransform>;
+@group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
+@group(0) @binding(7) var<storage, read> rays: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> tile_keys: array<u32>;
+@group(0) @binding(9) var<storage, read> tile_rays: array<u32>;
+@group(0) @binding(10) var<storage, read> chunk_starts: array<u32>;
+@group(0) @binding(11) var<storage, read> trace_info: array<u32>;
+@group(0) @binding(12) var<storage, read_write> shadow_mask: array<atomic<u32>>;
+@group(0) @binding(13) var<storage, read> grid_counters: array<u32>;
+@group(0) @binding(14) var<storage, read> grid_overflow: array<u32>;
+@group(0) @binding(15) var<storage, read_write> light_stats: array<u32>;
+
+var<workgroup> batch_row0: array<vec4<f32>, BATCH>;
+var<workgroup> batch_row1: array<vec4<f32>, BATCH>;
+var<workgroup> batch_row2: array<vec4<f32>, BATCH>;
+var<workgroup> batch_single_sided: array<u32, BATCH>;
+// Rays of the workgroup not yet occluded, and a copy for uniform reads.
+var<workgroup> pending: atomic<u32>;
+var<workgroup> pending_snapshot: u32;
+// Bits of the farthest ray origin's distance from the light (positive floats order like
+// their bits).
+var<workgroup> farthest_bits: atomic<u32>;
+// This workgroup's [start, end) in the sorted pairs.
+var<workgroup> pair_span: vec2<u32>;
+
+// The tile's pairs in slices 0..=last: its cells are consecutive keys, so one run.
+fn tile_span(tile: u32, last: u32) -> vec2<u32> {
+    var lo = 0xffffffffu;
+    var hi = 0u;
+    for (var s = 0u; s <= last; s++) {
+        let range = cell_ranges[tile * config.slices + s];
+        if range.y > range.x {
+            lo = min(lo, range.x);
+            hi = max(hi, range.y);
+        }
+    }
+    return select(vec2<u32>(0u, 0u), vec2<u32>(lo, hi), hi > lo);
+}
+
+@compute @workgroup_size(CHUNK)
+fn trace_shadows(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = params.contraction_guard;
+    let chunk = linear_workgroup_id(wid, nwg);
+    let part = wid.z;
+    let chunks = trace_info[INFO_CHUNKS];
+    if chunk >= chunks || part >= trace_info[INFO_RANGES] {
+        return;
+    }
+    let first = chunk_starts[chunk];
+    let end = select(trace_info[INFO_RAYS], chunk_starts[chunk + 1u], chunk + 1u < chunks);
+    let i = first + lid;
+    let has_ray = i < end;
+    var pixel = 0u;
+    var origin = vec3<f32>(0.0);
+    var to_light = vec3<f32>(0.0);
+    if lid == 0u {
+        atomicStore(&pending, 0u);
+        atomicStore(&farthest_bits, 0u);
+    }
+    workgroupBarrier();
+    if has_ray {
+        pixel = tile_rays[i];
+        origin = rays[pixel].xyz;
+        to_light = params.light_position - origin;
+        atomicAdd(&pending, 1u);
+        atomicMax(&farthest_bits, bitcast<u32>(sqrt(dot3(to_light, to_light))));
+    }
+    workgroupBarrier();
+    if lid == 0u {
+        let bounds = slice_bounds;
+        var span = vec2<u32>(0u, 0u);
+        if bounds.visible != 0u {
+            let last = slice_of(config, bounds, bitcast<f32>(atomicLoad(&farthest_bits)));
+            let tile = tile_span(tile_keys[first], last);
+            let start = tile.x + min(part * TRIANGLE_RANGE, tile.y - tile.x);
+            span = vec2<u32>(start, min(start + TRIANGLE_RANGE, tile.y));
+        }
+        pair_span = span;
+    }
+    let span = workgroupUniformLoad(&pair_span);
+    var occluded = false;
+    for (var batch_start = span.x; batch_start < span.y; batch_start += BATCH) {
+        if lid == 0u {
+            pending_snapshot = atomicLoad(&pending);
+        }
+        // Also keeps the previous batch in place until every ray has tested it. A stale
+        // count only delays stopping by a batch.
+        if workgroupUniformLoad(&pending_snapshot) == 0u {
+            break;
+        }
+        let batch_end = min(batch_start + BATCH, span.y);
+        for (var j = lid; j < BATCH; j += CHUNK) {
+            if batch_start + j < batch_end {
+                let triangle = pair_triangles[batch_start + j];
+                let transform = transforms[triangle];
+                batch_row0[j] = transform.rows[0];
+                batch_row1[j] = transform.rows[1];
+                batch_row2[j] = transform.rows[2];
+                batch_single_sided[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+            }
+        }
+        workgroupBarrier();
+        if has_ray && !occluded {
+            for (var j = 0u; j < batch_end - batch_start; j++) {
+                if shadow_hit(batch_row0[j], batch_row1[j], batch_row2[j], batch_single_sided[j] != 0u, origin, to_light) {
+                    occluded = true;
+                    atomicSub(&pending, 1u);
+                    break;
+                }
+            }
+        }
+    }
+    if occluded {
+        atomicAnd(&shadow_mask[params.mask_offset + pixel], ~params.mask_bit);
+    }
+}
+
+// After the light's trace: its row of counters (shadow rays, light-grid pairs, non-empty
+// light-grid cells, chunks launched) and the largest overflow words of the frame's lights.
+@compute @workgroup_size(1)
+fn finish_light() {
+    let row = STATS_ROW_START + params.light_index * STATS_ROW;
+    light_stats[row] = trace_info[INFO_RAYS];
+    light_stats[row + 1u] = grid_counters[COUNTER_PAIRS];
+    light_stats[row + 2u] = grid_counters[COUNTER_NON_EMPTY_CELLS];
+    light_stats[row + 3u] = trace_info[INFO_CHUNKS];
+    for (var w = 0u; w < 2u; w++) {
+        let earlier = select(light_stats[STATS_OVERFLOW + w], 0u, params.light_index == 0u);
+        light_stats[STATS_OVERFLOW + w] = max(earlier, grid_overflow[w]);
+    }
+}
