@@ -48,7 +48,8 @@ pub fn write_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
 }
 
 /// Writes the AOVs as one EXR with layers `depth` (Z, f32, +inf for a miss), `prim` (id, u32,
-/// u32::MAX for a miss), `normal` (X, Y, Z, f32) and `heat` (count, u32: triangles tested).
+/// u32::MAX for a miss), `normal` (X, Y, Z, f32), `heat` (count, u32: triangles tested) and
+/// `shadow` (count, u32: lights that see the point, i.e. reach it and are not occluded).
 pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
     use exr::prelude::*;
     let size = Vec2(frame.width as usize, frame.height as usize);
@@ -84,6 +85,13 @@ pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
             vec![AnyChannel::new(
                 "count",
                 FlatSamples::U32(aovs.heat.clone()),
+            )],
+        ),
+        layer(
+            "shadow",
+            vec![AnyChannel::new(
+                "count",
+                FlatSamples::U32(aovs.shadow.clone()),
             )],
         ),
     ];

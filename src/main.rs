@@ -45,7 +45,7 @@ struct RenderArgs {
     /// `.exr` linear float.
     #[arg(long, default_value = "out/frame_####.png")]
     out: String,
-    /// Also write an EXR per frame with layers depth, prim, normal and heat.
+    /// Also write an EXR per frame with layers depth, prim, normal, heat and shadow.
     #[arg(long)]
     aov: bool,
     /// Write per-frame statistics (pass timings and counters) as JSON.
@@ -63,6 +63,11 @@ struct RenderArgs {
     /// Vertical field of view in degrees.
     #[arg(long)]
     fov: Option<f32>,
+    /// Add a point light x,y,z[,intensity] (repeatable; intensity in candela, by default
+    /// the squared distance to the scene's centre). The headlight a scene without lights
+    /// gets is then not added.
+    #[arg(long = "point-light", value_parser = parse_point_light, allow_hyphen_values = true)]
+    point_lights: Vec<(Vec3, Option<f32>)>,
     /// Scale of every light's intensity.
     #[arg(long, default_value_t = 1.0)]
     light_scale: f32,
@@ -107,6 +112,27 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
         [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
         _ => Err(format!("expected three finite numbers x,y,z, got {s:?}")),
     }
+}
+
+fn parse_point_light(s: &str) -> Result<(Vec3, Option<f32>), String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("expected x,y,z or x,y,z,intensity with finite numbers, got {s:?}");
+    let intensity = match parts.len() {
+        3 => None,
+        4 => Some(
+            parts[3]
+                .trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|i| i.is_finite() && *i >= 0.0)
+                .ok_or_else(bad)?,
+        ),
+        _ => return Err(bad()),
+    };
+    Ok((
+        parse_vec3(&parts[..3].join(",")).map_err(|_| bad())?,
+        intensity,
+    ))
 }
 
 /// Frame numbers from `A..B` or `A..=B`.
@@ -165,7 +191,10 @@ fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
 }
 
 fn render(args: RenderArgs) -> Result<(), String> {
-    let scene = load_scene(args.scene.as_deref())?;
+    let mut scene = load_scene(args.scene.as_deref())?;
+    for &(position, intensity) in &args.point_lights {
+        scene.add_point_light(position, intensity);
+    }
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }

@@ -170,6 +170,7 @@ fn render_command_exercises_every_flag() {
             "--eye", "0,2,6", "--target", "0,1,0", "--up", "0,1,0", "--fov", "50",
         ])
         .args(["--light-scale", "2", "--exposure", "0.8"])
+        .args(["--point-light", "-1,4,2", "--point-light", "2,3,-1,40"])
         .args([
             "--tile-size",
             "16",
@@ -206,7 +207,7 @@ fn render_command_exercises_every_flag() {
         })
         .collect();
     layers.sort();
-    assert_eq!(layers, ["depth", "heat", "normal", "prim"]);
+    assert_eq!(layers, ["depth", "heat", "normal", "prim", "shadow"]);
     assert!(aov
         .layer_data
         .iter()
@@ -215,6 +216,12 @@ fn render_command_exercises_every_flag() {
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), 2);
     assert!(!json[0]["pass_ms"].as_array().unwrap().is_empty());
+    // The built-in scene has its own lights; the two named ones are added to them.
+    let lights = json[0]["lights"].as_array().unwrap();
+    let scene_lights = gridrt::scene::Scene::builtin().light_count();
+    assert_eq!(lights.len(), scene_lights + 2);
+    assert!(lights[0]["shadow_rays"].as_u64().unwrap() > 0);
+    assert!(lights[0]["chunks"].as_u64().unwrap() > 0);
 
     let png = dir.join("one.png");
     let status = gridrt()

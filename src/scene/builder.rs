@@ -130,6 +130,7 @@ impl SceneBuilder {
             frame_rate,
             rig: self.rig,
             sequences: self.sequences,
+            generated_headlight: false,
             fallback_camera: Camera {
                 eye: Vec3::new(0.0, 0.0, 1.0),
                 target: Vec3::ZERO,
@@ -148,6 +149,7 @@ impl SceneBuilder {
             let framing = framing_camera(&scene, start);
             scene.fallback_camera = framing;
             if scene.rig.lights.is_empty() {
+                scene.generated_headlight = true;
                 // A headlight keeps unlit files (plain meshes) visible.
                 scene.rig.lights.push(LightSource::Keyed {
                     name: "headlight".into(),

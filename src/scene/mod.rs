@@ -87,6 +87,8 @@ pub struct Scene {
     fallback_camera: Camera,
     /// See [`Scene::identity`].
     identity: u64,
+    /// Whether the only light is the headlight added because the file had none.
+    generated_headlight: bool,
 }
 
 /// A fresh value for [`Scene::identity`].
@@ -316,6 +318,38 @@ impl Scene {
             geometry.extend(&sequence.frames[frame]);
         }
         Cow::Owned(geometry)
+    }
+
+    /// Adds a constant white point light at `position` with `intensity` candela (default:
+    /// the squared distance to the scene's bounding-box centre at the start time, so the
+    /// centre gets an irradiance of about 1). The first light added replaces the headlight
+    /// generated for a file without lights, so the frame is lit by exactly the lights added.
+    pub fn add_point_light(&mut self, position: Vec3, intensity: Option<f32>) {
+        if std::mem::take(&mut self.generated_headlight) {
+            self.rig.lights.clear();
+        }
+        let intensity = intensity.unwrap_or_else(|| {
+            let corners = self.world_triangles(self.time_range.0);
+            let points = corners.iter().flatten().filter(|p| p.is_finite());
+            let (lo, hi) = points.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
+            let centre = if lo.cmple(hi).all() {
+                (lo + hi) * 0.5
+            } else {
+                Vec3::ZERO
+            };
+            (centre - position).length_squared().max(f32::MIN_POSITIVE)
+        });
+        self.rig.lights.push(animation::LightSource::Keyed {
+            name: format!("point light {}", self.rig.lights.len()),
+            kind: LightKind::Point,
+            position: Keyframes::constant(&position.to_array()),
+            direction: Keyframes::constant(&[0.0, -1.0, 0.0]),
+            color: Keyframes::constant(&[1.0, 1.0, 1.0]),
+            intensity: Keyframes::constant(&[intensity]),
+            range: None,
+        });
     }
 
     /// World-space corners of every triangle at `time`, in id order (invalid triangles come
