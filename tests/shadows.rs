@@ -1,0 +1,434 @@
+//! Shadow rays through the light grids against the CPU BVH's any-hit
+//! (`gridrt::reference::shadow`): per pixel and light, the GPU's shadow-mask bit must equal
+//! the reference's "the light reaches the point and nothing occludes it".
+//!
+//! Tolerance rule: a pixel may differ only when it is a tie, verified in f64 from the
+//! reference's own ray: the ray passes within 2^-16 (barycentric units) of an edge or vertex
+//! of a triangle it may hit, or the hit lies within 2^-16 of the ray's ends (t = 0 or
+//! t_max), or the point is within 2^-16 of the light's reach boundary (its side, range or
+//! cone). Ties must stay under 1% of the lit pixels.
+
+mod common;
+
+use common::gpu;
+use glam::{DVec3, Vec3};
+use gridrt::camera_grid::Projection;
+use gridrt::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
+use gridrt::reference::{Bvh, TriangleSet};
+use gridrt::render::{Frame, RenderOptions, Renderer};
+use gridrt::scene::{GpuLight, Scene};
+use gridrt::shadow::ShadowOptions;
+
+const SIZE: u32 = 64;
+const TIE: f64 = 1.0 / 65536.0;
+
+fn load(name: &str, toml: &str) -> Scene {
+    let dir = std::env::temp_dir().join(format!("gridrt_shadows_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, toml).unwrap();
+    Scene::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A scene: camera at `eye` looking at `target`, `objects` and `lights` as TOML tables.
+fn scene(name: &str, eye: [f32; 3], target: [f32; 3], body: &str) -> Scene {
+    load(
+        name,
+        &format!(
+            "[camera]\neye = {eye:?}\ntarget = {target:?}\nfov_degrees = 60\n\
+             [[materials]]\nname = \"two\"\ndouble_sided = true\n\
+             [[materials]]\nname = \"one\"\n{body}"
+        ),
+    )
+}
+
+fn point(position: [f32; 3]) -> String {
+    format!("[[lights]]\nkind = \"point\"\nposition = {position:?}\nintensity = 10\n")
+}
+
+const FLOOR: &str =
+    "[[objects]]\nplane = { size = [8, 8], subdivisions = 4 }\nmaterial = \"one\"\n";
+const BOX: &str =
+    "[[objects]]\nbox = { size = [1, 1, 1] }\ntranslate = [0, 0.5, 0]\nmaterial = \"one\"\n";
+const BALL: &str = "[[objects]]\nsphere = { radius = 0.5, segments = 24, rings = 12 }\ntranslate = [1.5, 0.5, 0.5]\nmaterial = \"one\"\n";
+
+struct Checked {
+    frame: Frame,
+    /// (pixel, light) pairs the reference lights.
+    lit: usize,
+    /// (pixel, light) pairs that cast a shadow ray but are occluded.
+    shadowed: usize,
+}
+
+fn render(scene: &Scene, shadows: ShadowOptions) -> Frame {
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        shadows,
+        ..Default::default()
+    };
+    Renderer::new(gpu(), options)
+        .unwrap()
+        .render(scene, 0.0)
+        .unwrap()
+}
+
+fn f64v(v: Vec3) -> DVec3 {
+    v.as_dvec3()
+}
+
+/// Whether the reference's ray is a tie (see the module docs) against `set`.
+fn is_tie(set: &[[Vec3; 3]], ray: &ShadowRay) -> bool {
+    let o = f64v(ray.origin);
+    let d = f64v(ray.to_light);
+    set.iter().any(|tri| {
+        let [a, b, c] = tri.map(f64v);
+        let (e1, e2) = (b - a, c - a);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-300 {
+            return false;
+        }
+        let s = o - a;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = d.dot(q) / det;
+        let t = e2.dot(q) / det;
+        let w = 1.0 - u - v;
+        let inside = u >= -TIE && v >= -TIE && w >= -TIE;
+        let near_edge = u.abs() <= TIE || v.abs() <= TIE || w.abs() <= TIE;
+        let in_range = t > -TIE && t < f64::from(SHADOW_T_MAX) + TIE;
+        let near_end = t.abs() <= TIE || (t - f64::from(SHADOW_T_MAX)).abs() <= TIE;
+        inside && ((near_edge && in_range) || near_end)
+    })
+}
+
+/// Whether the point is within the tie tolerance of the light's reach boundary.
+fn reach_tie(corners: [Vec3; 3], u: f32, v: f32, light: &GpuLight) -> bool {
+    let [a, b, c] = corners.map(f64v);
+    let point = a + (b - a) * f64::from(u) + (c - a) * f64::from(v);
+    let n = (b - a).cross(c - a).normalize();
+    let to_light = (DVec3::from(light.position.map(f64::from)) - point).normalize();
+    let distance = (DVec3::from(light.position.map(f64::from)) - point).length();
+    let cone = -DVec3::from(light.direction.map(f64::from)).dot(to_light);
+    n.dot(to_light).abs() <= TIE
+        || (light.range > 0.0 && (distance / f64::from(light.range) - 1.0).abs() <= TIE)
+        || (light.kind == GpuLight::SPOT && (cone - f64::from(light.cos_outer)).abs() <= TIE)
+}
+
+/// Renders `scene` and compares every pixel's and light's visibility with the reference.
+fn check(name: &str, scene: &Scene, shadows: ShadowOptions) -> Checked {
+    let frame = render(scene, shadows);
+    let triangles = scene.world_triangles(0.0);
+    let double_sided: Vec<bool> = scene
+        .geometry
+        .triangles
+        .iter()
+        .map(|t| {
+            scene
+                .materials
+                .get(t.material as usize)
+                .is_none_or(|m| m.double_sided)
+        })
+        .collect();
+    let set = TriangleSet::new(&triangles, &double_sided).unwrap();
+    let bvh = Bvh::build(&set);
+    let inputs = scene.frame_inputs(0.0);
+    let lights: Vec<GpuLight> = inputs.lights.iter().map(|l| l.to_gpu()).collect();
+    let projection = inputs
+        .camera
+        .with_resolution(SIZE, SIZE)
+        .projection()
+        .unwrap();
+    let (mut lit, mut shadowed, mut ties) = (0, 0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let pixel = (y * SIZE + x) as usize;
+            let prim = frame.aovs.prim[pixel];
+            let view = projection.pixel_ray(x, y);
+            for (index, light) in lights.iter().enumerate() {
+                let got = frame.aovs.light_sees(pixel, index as u32);
+                if prim == u32::MAX {
+                    assert!(
+                        !got,
+                        "{name}: pixel {x},{y} misses but light {index} sees it"
+                    );
+                    continue;
+                }
+                let corners = triangles[prim as usize];
+                let [u, v] = frame.aovs.barycentric[pixel];
+                let ray = shadow_ray(corners, u, v, view, light);
+                let want = ray.is_some_and(|r| light_visible(&bvh, &r));
+                lit += usize::from(want);
+                shadowed += usize::from(ray.is_some() && !want);
+                if got != want {
+                    let tie = reach_tie(corners, u, v, light)
+                        || ray.is_some_and(|r| is_tie(&triangles, &r));
+                    assert!(
+                        tie,
+                        "{name}: pixel {x},{y} light {index}: GPU sees {got}, reference {want}, \
+                         and the ray is no tie"
+                    );
+                    ties += 1;
+                }
+            }
+        }
+    }
+    assert!(ties * 100 <= lit.max(1), "{name}: {ties} ties of {lit} lit");
+    let counted: u32 = frame.aovs.shadow.iter().sum();
+    let bits: usize = (0..(SIZE * SIZE) as usize)
+        .map(|p| {
+            (0..lights.len() as u32)
+                .filter(|&l| frame.aovs.light_sees(p, l))
+                .count()
+        })
+        .sum();
+    assert_eq!(
+        counted as usize, bits,
+        "{name}: the shadow AOV counts the mask bits"
+    );
+    Checked {
+        frame,
+        lit,
+        shadowed,
+    }
+}
+
+fn default_check(name: &str, scene: &Scene) -> Checked {
+    check(name, scene, ShadowOptions::default())
+}
+
+#[test]
+fn light_outside_the_scene_casts_shadows_of_box_and_ball() {
+    let body = format!("{FLOOR}{BOX}{BALL}{}", point([6.0, 9.0, 5.0]));
+    let c = default_check(
+        "outside",
+        &scene("outside", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body),
+    );
+    assert!(
+        c.lit > 1000 && c.shadowed > 20,
+        "lit {} shadowed {}",
+        c.lit,
+        c.shadowed
+    );
+}
+
+#[test]
+fn light_inside_the_bounds_between_objects() {
+    let body = format!("{FLOOR}{BOX}{BALL}{}", point([0.9, 0.6, 0.2]));
+    let c = default_check(
+        "inside",
+        &scene("inside", [-1.0, 3.0, 6.0], [0.5, 0.0, 0.0], &body),
+    );
+    assert!(
+        c.lit > 500 && c.shadowed > 100,
+        "lit {} shadowed {}",
+        c.lit,
+        c.shadowed
+    );
+}
+
+#[test]
+fn light_inside_a_closed_room_sees_all_around_including_its_poles() {
+    // A closed double-sided room; the rays surround the light, their mean cancels and the
+    // floor straight below lies on the pole of the light grid's mapping.
+    let room =
+        "[[objects]]\nbox = { size = [6, 4, 6] }\ntranslate = [0, 2, 0]\nmaterial = \"two\"\n";
+    let body = format!("{room}{BOX}{BALL}{}", point([0.0, 2.5, 0.0]));
+    let c = default_check(
+        "room",
+        &scene("room", [2.5, 3.5, 2.8], [0.0, 0.5, 0.0], &body),
+    );
+    assert!(
+        c.lit > 2000 && c.shadowed > 100,
+        "lit {} shadowed {}",
+        c.lit,
+        c.shadowed
+    );
+    assert!(
+        c.frame.aovs.prim.iter().all(|&p| p != u32::MAX),
+        "the room is closed"
+    );
+}
+
+#[test]
+fn light_just_above_a_surface_and_far_away() {
+    // Close: the light 1/64 above the floor next to the box. Far: a thousand units away,
+    // all rays within a few milliradians.
+    for (name, light) in [
+        ("close", [0.8, 1.0 / 64.0, 0.0]),
+        ("far", [600.0, 800.0, 300.0]),
+    ] {
+        let body = format!("{FLOOR}{BOX}{BALL}{}", point(light));
+        let c = default_check(name, &scene(name, [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body));
+        assert!(
+            c.lit > 300 && c.shadowed > 20,
+            "{name}: lit {} shadowed {}",
+            c.lit,
+            c.shadowed
+        );
+    }
+}
+
+#[test]
+fn crowded_tiles_are_split_into_chunks_of_r() {
+    // An 8x8 light grid is a single tile: every ray crowds into it.
+    let body = format!("{FLOOR}{BOX}{BALL}{}", point([3.0, 6.0, 4.0]));
+    let s = scene("crowded", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body);
+    for r in [64, 256] {
+        let options = ShadowOptions {
+            light_grid_size: [8, 8],
+            chunk_rays: r,
+            ..Default::default()
+        };
+        let c = check("crowded", &s, options);
+        let stats = c.frame.stats.lights[0];
+        assert!(stats.shadow_rays > 1500, "{stats:?}");
+        assert_eq!(stats.chunks, stats.shadow_rays.div_ceil(r), "{stats:?}");
+        assert_eq!(stats.non_empty_light_cells, 8, "one tile, eight slices");
+    }
+}
+
+#[test]
+fn algorithm_1_chunks_match_the_cpu_model() {
+    use gridrt::shadow::shadow_reorder::chunk_starts;
+    let body = format!("{FLOOR}{BOX}{BALL}{}", point([2.0, 5.0, 3.0]));
+    let s = scene("chunks", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body);
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        shadows: ShadowOptions {
+            light_grid_size: [32, 32],
+            chunk_rays: 16,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(gpu(), options).unwrap();
+    let frame = renderer.render(&s, 0.0).unwrap();
+    let [count, keys, pixels, chunk_count, starts] = renderer.shadows().reorder_buffers();
+    let rays = common::read_u32(count, 1)[0] as usize;
+    assert_eq!(rays as u32, frame.stats.lights[0].shadow_rays);
+    let keys = common::read_u32(keys, rays);
+    let pixels = common::read_u32(pixels, rays);
+    assert!(keys.windows(2).all(|w| w[0] <= w[1]), "sorted by tile");
+    // Stable: within a tile the pixels keep their increasing order.
+    assert!((1..rays).all(|i| keys[i - 1] != keys[i] || pixels[i - 1] < pixels[i]));
+    let chunks = common::read_u32(chunk_count, 1)[0] as usize;
+    assert_eq!(common::read_u32(starts, chunks), chunk_starts(&keys, 16));
+    assert!(chunks > 16, "several tiles and chunks ({chunks})");
+}
+
+#[test]
+fn spotlight_covering_part_of_the_view_and_one_that_sees_nothing() {
+    let spot =
+        "[[lights]]\nkind = \"spot\"\nposition = [0.5, 4, 1]\ndirection = [-0.3, -1, -0.2]\n\
+                intensity = 30\nouter_cone_degrees = 25\ninner_cone_degrees = 15\n";
+    let body = format!("{FLOOR}{BOX}{BALL}{spot}");
+    let c = default_check(
+        "spot",
+        &scene("spot", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body),
+    );
+    assert!(
+        c.lit > 200 && c.shadowed > 5,
+        "lit {} shadowed {}",
+        c.lit,
+        c.shadowed
+    );
+    assert!(
+        c.lit < (SIZE * SIZE) as usize / 2,
+        "the cone covers part of the view"
+    );
+    let away = "[[lights]]\nkind = \"spot\"\nposition = [0, 3, 0]\ndirection = [0, 1, 0]\n\
+                intensity = 30\nouter_cone_degrees = 20\n";
+    let body = format!("{FLOOR}{BOX}{away}");
+    let c = default_check(
+        "spot away",
+        &scene("away", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body),
+    );
+    assert_eq!(c.lit, 0);
+    assert_eq!(c.frame.stats.lights[0].shadow_rays, 0);
+    assert_eq!(c.frame.stats.lights[0].chunks, 0);
+}
+
+#[test]
+fn thirty_four_lights_in_one_frame() {
+    // More than 32: the shadow mask takes two words per pixel.
+    let mut body = format!("{FLOOR}{BOX}{BALL}");
+    for i in 0..34 {
+        let a = i as f32 * 0.7;
+        body += &point([3.5 * a.cos(), 0.6 + 0.25 * (i % 9) as f32, 3.5 * a.sin()]);
+    }
+    let c = default_check(
+        "many",
+        &scene("many", [0.0, 5.0, 6.0], [0.0, 0.0, 0.0], &body),
+    );
+    assert_eq!(c.frame.stats.lights.len(), 34);
+    assert!(c.frame.stats.lights.iter().all(|l| l.shadow_rays > 0));
+    assert!(c.shadowed > 1000, "shadowed {}", c.shadowed);
+    assert!((0..(SIZE * SIZE) as usize).any(|p| c.frame.aovs.light_sees(p, 33)));
+}
+
+#[test]
+fn grazing_light_on_a_plane_shows_no_acne() {
+    for scale in [1e-2f32, 1.0, 1e3] {
+        let s = |v: f32| v * scale;
+        let body = format!(
+            "[[objects]]\nplane = {{ size = [{}, {}], subdivisions = 8 }}\nmaterial = \"one\"\n{}",
+            s(8.0),
+            s(8.0),
+            point([s(-40.0), s(0.05), s(1.0)]),
+        );
+        let name = format!("grazing {scale}");
+        let c = default_check(
+            &name,
+            &scene("grazing", [0.0, s(3.0), s(5.0)], [0.0, 0.0, 0.0], &body),
+        );
+        assert_eq!(c.shadowed, 0, "{name}: nothing occludes a lone plane");
+        assert!(c.lit > 1500, "{name}: lit {}", c.lit);
+    }
+}
+
+#[test]
+fn double_sided_quad_lit_from_behind_shadows_the_floor_but_not_its_front() {
+    // A double-sided quad standing between the camera and the light.
+    let quad =
+        "[[objects]]\nplane = { size = [2, 2] }\nrotate = [90, 0, 0]\ntranslate = [0, 1.2, 0]\n\
+                material = \"two\"\n";
+    let body = format!("{FLOOR}{quad}{}", point([0.3, 2.0, -2.5]));
+    let c = default_check(
+        "quad",
+        &scene("quad", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body),
+    );
+    assert!(
+        c.shadowed > 50,
+        "the quad shadows the floor ({})",
+        c.shadowed
+    );
+}
+
+#[test]
+fn occluder_thinner_than_the_ray_offset_still_shadows() {
+    // A closed slab 2^-20 thick hovering over the floor: thinner than the offset, but its
+    // light-facing side is met first.
+    let slab = "[[objects]]\nbox = { size = [1.5, 0.00000095367431640625, 1.5] }\ntranslate = [0, 0.4, 0]\n\
+                material = \"one\"\n";
+    let body = format!("{FLOOR}{slab}{}", point([0.5, 3.0, 0.5]));
+    let c = default_check(
+        "slab",
+        &scene("slab", [0.0, 3.0, 5.0], [0.0, 0.0, 0.0], &body),
+    );
+    assert!(c.shadowed > 50, "shadowed {}", c.shadowed);
+}
+
+#[test]
+fn a_frame_whose_pixels_all_miss() {
+    let body = format!("{FLOOR}{BOX}{}", point([0.0, 3.0, 0.0]));
+    let c = default_check(
+        "miss",
+        &scene("miss", [0.0, 1.0, 7.0], [0.0, 1.0, 20.0], &body),
+    );
+    assert!(c.frame.aovs.prim.iter().all(|&p| p == u32::MAX));
+    assert_eq!(c.frame.stats.lights[0].shadow_rays, 0);
+    assert!(c.frame.aovs.shadow.iter().all(|&s| s == 0));
+}
