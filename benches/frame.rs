@@ -3,7 +3,10 @@
 //! (`GRIDRT_BENCH_SIZES=256,1024` overrides), then a per-pass table in the layout of the
 //! paper's Table 1 (GPU milliseconds per pass from timestamp queries, median of the samples;
 //! the shadow columns sum the frame's lights: "light grid" = fit + build of the light grids,
-//! "shadow reorder" = Algorithm 1, "shadow trace").
+//! "shadow reorder" = Algorithm 1, "shadow trace"), and a table after the paper's Fig. 9:
+//! shadow time of one point light moving away from the bunny (the built-in scene without
+//! the shared scenes) along the line to its centroid, for r = 64, 128 and 256, at 256x256
+//! (`GRIDRT_BENCH_FIG9=0` skips it).
 
 /// Table columns: each sums the passes whose names start with it.
 const COLUMNS: &[&str] = &[
@@ -22,8 +25,10 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use criterion::Criterion;
+use glam::Vec3;
 use gridrt::render::{FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
+use gridrt::shadow::ShadowOptions;
 use gridrt::Gpu;
 
 type Samples = BTreeMap<(String, u32), Vec<FrameStats>>;
@@ -100,6 +105,84 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     print_table(&gpu);
+    if std::env::var("GRIDRT_BENCH_FIG9").as_deref() != Ok("0") {
+        let model = scenes
+            .iter()
+            .find(|(name, _)| name.starts_with("bunny"))
+            .unwrap_or(&scenes[0]);
+        print_light_distance_table(&gpu, &model.0, &model.1);
+    }
+}
+
+/// Milliseconds of the passes whose names start with `prefix`.
+fn pass_sum(stats: &FrameStats, prefix: &str) -> f64 {
+    stats
+        .pass_ms
+        .iter()
+        .filter(|(n, _)| n.starts_with(prefix))
+        .map(|(_, ms)| ms)
+        .sum()
+}
+
+/// The paper's Fig. 9: one point light at growing distances from the model's centroid.
+fn print_light_distance_table(gpu: &Gpu, name: &str, scene: &Scene) {
+    let corners = scene.world_triangles(scene.time_range.0);
+    let points: Vec<Vec3> = corners
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|p| p.is_finite())
+        .collect();
+    let centroid = points.iter().copied().sum::<Vec3>() / points.len().max(1) as f32;
+    let radius = points
+        .iter()
+        .map(|p| p.distance(centroid))
+        .fold(0.0f32, f32::max);
+    let camera = scene.frame_inputs(scene.time_range.0).camera;
+    // Above and beside the camera, so the model casts shadows the camera sees.
+    let away = ((camera.eye - centroid).normalize() + Vec3::Y + Vec3::X * 0.5).normalize();
+    println!(
+        "\nshadow time vs light distance ({name}, 256x256, one point light) on {}",
+        gpu.describe()
+    );
+    println!("| distance / radius | r | light grid ms | shadow reorder ms | shadow trace ms | shadow ms | rays | chunks | light-grid pairs |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in [64, 128, 256] {
+        let options = RenderOptions {
+            width: 256,
+            height: 256,
+            shadows: ShadowOptions {
+                chunk_rays: r,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let mut renderer = Renderer::new(gpu, options).expect("renderer");
+        for distance in [1.5f32, 3.0, 6.0, 12.0, 24.0, 48.0] {
+            let mut lit = scene.clone();
+            lit.add_point_light(centroid + away * (distance * radius), None);
+            // The first frame warms the caches and sizes the grids.
+            renderer.render(&lit, 0.0).expect("frame");
+            let samples: Vec<FrameStats> = (0..3)
+                .map(|_| renderer.render(&lit, 0.0).expect("frame").stats)
+                .collect();
+            let column =
+                |prefix: &str| median(samples.iter().map(|s| pass_sum(s, prefix)).collect());
+            let (grid, reorder, trace) = (
+                column("light grid"),
+                column("shadow reorder"),
+                column("shadow trace"),
+            );
+            let light = samples[0].lights[0];
+            println!(
+                "| {distance} | {r} | {grid:.1} | {reorder:.1} | {trace:.1} | {:.1} | {} | {} | {} |",
+                grid + reorder + trace,
+                light.shadow_rays,
+                light.chunks,
+                light.light_grid_pairs,
+            );
+        }
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
