@@ -36,7 +36,10 @@ static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
 fn scenes() -> Vec<(String, Scene)> {
     let mut scenes = vec![("built-in (dynamic)".to_string(), Scene::builtin())];
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    // `GRIDRT_SCENES` overrides the folder (e.g. for a worktree beside no `shared/`).
+    let shared = std::env::var_os("GRIDRT_SCENES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"));
     for file in [
         "bunny/bunny.obj",
         "dragon/dragon_203k.obj",

@@ -1,4 +1,6 @@
-// Light grid fitting, per light (CPU model: `shadow::light_grid_fit`): `begin_light` resets
+// Light grid fitting, per light (`shadow::light_grid_fit`; the rays' CPU model is
+// `reference::shadow::shadow_ray`, and tests/shadows.rs checks the fitted grids end to end
+// against the CPU BVH): `begin_light` resets
 // the reductions, `generate_rays` makes each primary hit's shadow ray (or none) and sums the
 // rays' directions from the light, `fit_frame` turns the mean direction into the light
 // grid's forward axis (the paper's fix for the pole singularity: the rays gather around

@@ -1,5 +1,5 @@
-// Shadow-ray reordering and load balancing, the paper's Algorithm 1 (CPU model:
-// `shadow::shadow_reorder`). Between these kernels the primitives run:
+// Shadow-ray reordering and load balancing, the paper's Algorithm 1 (CPU model of the chunks:
+// `shadow::shadow_reorder::chunk_starts`). Between these kernels the primitives run:
 //
 //   map_rays            each ray's light-grid tile (clamped to the grid) as its sort key
 //   RadixSort           (tile, pixel) pairs by tile
