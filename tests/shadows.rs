@@ -128,7 +128,7 @@ fn check(name: &str, scene: &Scene, shadows: ShadowOptions) -> Checked {
             scene
                 .materials
                 .get(t.material as usize)
-                .is_none_or(|m| m.double_sided)
+                .map_or(true, |m| m.double_sided)
         })
         .collect();
     let set = TriangleSet::new(&triangles, &double_sided).unwrap();

@@ -64,6 +64,8 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
 /// Whether `light` can light `point`, whose unit geometric normal facing the viewer is
 /// `facing`: the light is on that side, within its range and inside a spot's outer cone.
 /// Only such points cast a shadow ray (and only they can receive the light).
+// Negated comparisons, as in the WGSL: a NaN fails every test.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn light_reaches(light: &GpuLight, point: Vec3, facing: Vec3) -> bool {
     let offset = Vec3::from(light.position) - point;
     let distance = dot3(offset, offset).sqrt();
