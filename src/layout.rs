@@ -134,5 +134,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::lbvh::LbvhParams>(),
         StructLayout::of::<crate::lbvh::GpuRay>(),
         StructLayout::of::<crate::lbvh::TraceParams>(),
+        StructLayout::of::<crate::shadow::ShadowParams>(),
     ]
 }

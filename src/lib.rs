@@ -92,6 +92,7 @@ pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod shader;
+pub mod shadow;
 pub mod timing;
 pub mod trace;
 pub mod uniform_grid;

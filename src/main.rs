@@ -50,7 +50,7 @@ struct RenderArgs {
     /// `.exr` linear float.
     #[arg(long, default_value = "out/frame_####.png")]
     out: String,
-    /// Also write an EXR per frame with layers depth, prim, normal and heat.
+    /// Also write an EXR per frame with layers depth, prim, normal, heat and shadow.
     #[arg(long)]
     aov: bool,
     /// Stream per-frame statistics as JSON Lines: one object per frame as it is written, with
@@ -82,6 +82,11 @@ struct RenderArgs {
     /// Vertical field of view in degrees, in (0, 180).
     #[arg(long, allow_hyphen_values = true, value_parser = parse_fov)]
     fov: Option<f32>,
+    /// Add a point light x,y,z[,intensity] (repeatable; intensity in candela, by default
+    /// the squared distance to the scene's centre). The headlight a scene without lights
+    /// gets is then not added.
+    #[arg(long = "point-light", value_parser = parse_point_light, allow_hyphen_values = true)]
+    point_lights: Vec<(Vec3, Option<f32>)>,
     /// Scale of every light's intensity (finite, >= 0).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     light_scale: f32,
@@ -232,6 +237,27 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     }
 }
 
+fn parse_point_light(s: &str) -> Result<(Vec3, Option<f32>), String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("expected x,y,z or x,y,z,intensity with finite numbers, got {s:?}");
+    let intensity = match parts.len() {
+        3 => None,
+        4 => Some(
+            parts[3]
+                .trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|i| i.is_finite() && *i >= 0.0)
+                .ok_or_else(bad)?,
+        ),
+        _ => return Err(bad()),
+    };
+    Ok((
+        parse_vec3(&parts[..3].join(",")).map_err(|_| bad())?,
+        intensity,
+    ))
+}
+
 /// Frame numbers from `A..B` or `A..=B`.
 fn parse_frames(s: &str, frame_count: usize) -> Result<std::ops::Range<usize>, String> {
     let bad = || format!("--frames expects A..B or A..=B with whole numbers, got {s:?}");
@@ -279,7 +305,10 @@ fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
 
 fn render(args: RenderArgs) -> Result<(), String> {
     use gridrt::export::{self, ExportOptions, FrameEvent, FrameRequest, Shard};
-    let scene = load_scene(args.scene.as_deref())?;
+    let mut scene = load_scene(args.scene.as_deref())?;
+    for &(position, intensity) in &args.point_lights {
+        scene.add_point_light(position, intensity);
+    }
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }

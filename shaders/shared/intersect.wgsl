@@ -84,6 +84,11 @@ fn edge_function(a: f32, b: f32, c: f32, d: f32) -> f32 {
     return product_error(a, b, p) - product_error(c, d, q);
 }
 
+// The face `intersect_triangle_culled` ignores (`reference::CulledFace`).
+const CULL_NEITHER: u32 = 0u;
+const CULL_BACK: u32 = 1u;
+const CULL_FRONT: u32 = 2u;
+
 // (t, u, v) in xyz and 1.0 in w for a hit with t_min < t < t_max, w = 0.0 for a miss.
 // Corners are world space; a triangle whose corners are all zero (how triangle setup writes
 // invalid ones) is never hit.
@@ -95,6 +100,20 @@ fn intersect_triangle(
     t_min: f32,
     t_max: f32,
     cull_back_face: bool,
+) -> vec4<f32> {
+    return intersect_triangle_culled(ray, p0, p1, p2, t_min, t_max, select(CULL_NEITHER, CULL_BACK, cull_back_face));
+}
+
+// `intersect_triangle` ignoring the `culled` face (CULL_*): the front face is the one whose
+// corners the ray sees counter-clockwise (det > 0).
+fn intersect_triangle_culled(
+    ray: WatertightRay,
+    p0: vec3<f32>,
+    p1: vec3<f32>,
+    p2: vec3<f32>,
+    t_min: f32,
+    t_max: f32,
+    culled: u32,
 ) -> vec4<f32> {
     let kx = ray.axes.x;
     let ky = ray.axes.y;
@@ -116,7 +135,7 @@ fn intersect_triangle(
         return vec4<f32>(0.0);
     }
     let det = u + v + w;
-    if det == 0.0 || (cull_back_face && det < 0.0) {
+    if det == 0.0 || (culled == CULL_BACK && det < 0.0) || (culled == CULL_FRONT && det > 0.0) {
         return vec4<f32>(0.0);
     }
     let az = mul(s.z, a[kz]);

@@ -187,6 +187,12 @@ impl LbvhTracer {
         let (cache, cull) = match query {
             Query::Closest(CullMode::None) => (0, 0),
             Query::Closest(CullMode::SingleSidedBackFaces) => (1, 1),
+            Query::Closest(CullMode::SingleSidedFrontFaces) => {
+                return Err(GpuError::InvalidArgument(
+                    "the LBVH's closest hit culls no faces or single-sided back faces, not front faces"
+                        .into(),
+                ))
+            }
             Query::Any => (2, 0),
         };
         let key = [

@@ -31,7 +31,7 @@
 //! u = cx * by - cy * bx;  v = ax * cy - ay * cx;  w = bx * ay - by * ax
 //! (an edge function that is exactly 0: recomputed as err(first product) - err(second))
 //! if (u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0) { miss }
-//! det = (u + v) + w;  if det == 0 || (cull_back_face && det < 0) { miss }
+//! det = (u + v) + w;  if det == 0 || (culled back && det < 0) || (culled front && det > 0) { miss }
 //! tz = (u * (sz * a[kz]) + v * (sz * b[kz])) + w * (sz * c[kz])
 //! inv = 1 / det;  t = tz * inv;  if !(t > t_min && t < t_max) { miss }
 //! hit (t, v * inv, w * inv)
@@ -148,15 +148,14 @@ fn edge_function(a: f32, b: f32, c: f32, d: f32) -> f32 {
 /// Intersects `ray` with the triangle `(p0, p1, p2)`, accepting `t_min < t < t_max`.
 ///
 /// Points on edges and vertices count as inside. The front face is the one whose corners
-/// the ray sees counter-clockwise (`dot(cross(p1 - p0, p2 - p0), d) < 0`); with
-/// `cull_back_face` only front faces are hit. Degenerate triangles (all edge functions
-/// zero) are never hit.
+/// the ray sees counter-clockwise (`dot(cross(p1 - p0, p2 - p0), d) < 0`, `det > 0`); the
+/// `culled` face is never hit. Degenerate triangles (all edge functions zero) are never hit.
 pub fn intersect_triangle(
     ray: &WatertightRay,
     [p0, p1, p2]: [Vec3; 3],
     t_min: f32,
     t_max: f32,
-    cull_back_face: bool,
+    culled: CulledFace,
 ) -> Option<Hit> {
     let [kx, ky, kz] = ray.axes;
     let s = ray.shear;
@@ -178,7 +177,12 @@ pub fn intersect_triangle(
     let det = u + v + w;
     // det == 0: the ray is parallel to the plane or the triangle is degenerate. A NaN det
     // passes here but makes t NaN, which the range test rejects.
-    if det == 0.0 || (cull_back_face && det < 0.0) {
+    let culled = match culled {
+        CulledFace::Neither => false,
+        CulledFace::Back => det < 0.0,
+        CulledFace::Front => det > 0.0,
+    };
+    if det == 0.0 || culled {
         return None;
     }
     let az = s.z * a[kz];
@@ -197,7 +201,18 @@ pub fn intersect_triangle(
         v: w * inv_det,
     })
 }
-/// Which triangles a ray may hit from behind.
+/// The side of one triangle a test ignores (`CULL_*` in `shared/intersect.wgsl`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CulledFace {
+    /// Both sides are hit.
+    Neither,
+    /// Only the front face (corners counter-clockwise as the ray sees them) is hit.
+    Back,
+    /// Only the back face is hit.
+    Front,
+}
+
+/// Which triangles a ray may hit from which side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CullMode {
     /// Every triangle is hit from both sides.
@@ -205,14 +220,30 @@ pub enum CullMode {
     /// Single-sided triangles are hit only from the front (`dot(n, d) < 0`);
     /// double-sided triangles from both sides.
     SingleSidedBackFaces,
+    /// Single-sided triangles are hit only from behind (`dot(n, d) > 0`), double-sided ones
+    /// from both sides: a shadow ray travelling towards the light meets only the sides
+    /// that face the light (the light grids cull the others as back faces).
+    SingleSidedFrontFaces,
 }
 
 impl CullMode {
     /// Whether the back face of a triangle with this double-sided flag is culled.
     pub fn culls_back_face(self, double_sided: bool) -> bool {
+        self == CullMode::SingleSidedBackFaces && !double_sided
+    }
+
+    /// Whether the front face of a triangle with this double-sided flag is culled.
+    pub fn culls_front_face(self, double_sided: bool) -> bool {
+        self == CullMode::SingleSidedFrontFaces && !double_sided
+    }
+
+    /// The face of a triangle with this double-sided flag that the test ignores.
+    pub fn culled_face(self, double_sided: bool) -> CulledFace {
         match self {
-            CullMode::None => false,
-            CullMode::SingleSidedBackFaces => !double_sided,
+            _ if double_sided => CulledFace::Neither,
+            CullMode::None => CulledFace::Neither,
+            CullMode::SingleSidedBackFaces => CulledFace::Back,
+            CullMode::SingleSidedFrontFaces => CulledFace::Front,
         }
     }
 }
@@ -269,7 +300,7 @@ mod tests {
     const UNIT: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
 
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3], t_min: f32, t_max: f32) -> Option<Hit> {
-        intersect_triangle(&WatertightRay::new(o, d), tri, t_min, t_max, false)
+        intersect_triangle(&WatertightRay::new(o, d), tri, t_min, t_max, CulledFace::Neither)
     }
 
     #[test]
@@ -374,7 +405,7 @@ mod tests {
     }
 
     #[test]
-    fn back_face_culling_keeps_counter_clockwise_front_faces() {
+    fn culling_keeps_the_other_face_counter_clockwise_is_front() {
         // n = +z: seen from +z the corners run counter-clockwise.
         for d in [
             -Vec3::Z,
@@ -383,10 +414,13 @@ mod tests {
         ] {
             let o = Vec3::new(0.2, 0.2, 0.0) - d;
             let front = WatertightRay::new(o, d);
-            assert!(intersect_triangle(&front, UNIT, 0.0, 10.0, true).is_some());
             let back = WatertightRay::new(Vec3::new(0.2, 0.2, 0.0) + d, -d);
-            assert!(intersect_triangle(&back, UNIT, 0.0, 10.0, true).is_none());
-            assert!(intersect_triangle(&back, UNIT, 0.0, 10.0, false).is_some());
+            for (ray, hit_culling_back, hit_culling_front) in [(front, true, false), (back, false, true)] {
+                let hits = |culled| intersect_triangle(&ray, UNIT, 0.0, 10.0, culled).is_some();
+                assert!(hits(CulledFace::Neither));
+                assert_eq!(hits(CulledFace::Back), hit_culling_back);
+                assert_eq!(hits(CulledFace::Front), hit_culling_front);
+            }
         }
     }
 

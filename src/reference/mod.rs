@@ -11,13 +11,16 @@
 pub mod brute_force;
 pub mod bvh;
 pub mod intersect;
+pub mod shadow;
 pub mod shapes;
 
 #[cfg(test)]
 pub(crate) mod test_support;
 
 pub use bvh::Bvh;
-pub use intersect::{intersect_triangle, triangle_is_valid, CullMode, Hit, RayHit, WatertightRay};
+pub use intersect::{
+    intersect_triangle, triangle_is_valid, CullMode, CulledFace, Hit, RayHit, WatertightRay,
+};
 
 use glam::Vec3;
 
@@ -144,7 +147,7 @@ impl TriangleSet {
             self.vertices[i],
             t_min,
             t_max,
-            cull.culls_back_face(self.double_sided[i]),
+            cull.culled_face(self.double_sided[i]),
         )
     }
 }

@@ -1,5 +1,6 @@
-//! The renderer: per-frame geometry, the camera grid, primary rays and shading, recorded as
-//! the frame graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
+//! The renderer: per-frame geometry, the camera grid, primary rays, per-light shadow rays
+//! through light grids ([`crate::shadow`]) and shading, recorded as the frame graph's passes
+//! ([`graph`]), returning frames with images, AOVs and statistics.
 //!
 //! ```
 //! use gridrt::render::{RenderOptions, Renderer};
@@ -30,8 +31,10 @@ use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
-use crate::scene::{Camera, GeometryKey, Scene};
+use crate::scene::{Camera, GeometryKey, GpuLight, Scene};
+use crate::shadow::{LightStats, ShadowInputs, ShadowOptions, Shadows};
 use crate::timing::PassTimer;
+use graph::PassKind;
 
 /// Regrow-and-redo rounds allowed per frame.
 const MAX_FRAME_REDOS: u32 = 4;
@@ -51,6 +54,8 @@ pub struct RenderOptions {
     pub shading: ShadingOptions,
     /// Replaces the scene's camera (its resolution is taken from `width` x `height`).
     pub camera: Option<Camera>,
+    /// Light grids and the shadow-ray chunk size r.
+    pub shadows: ShadowOptions,
 }
 
 impl Default for RenderOptions {
@@ -68,6 +73,7 @@ impl Default for RenderOptions {
             tiles_per_group: DEFAULT_TILES_PER_GROUP,
             shading: ShadingOptions::default(),
             camera: None,
+            shadows: ShadowOptions::default(),
         }
     }
 }
@@ -83,7 +89,28 @@ pub struct Aovs {
     pub normal: Vec<[f32; 3]>,
     /// Triangles tested by the pixel's ray (the paper's Fig. 2 heat map).
     pub heat: Vec<u32>,
+    /// Barycentrics `(u, v)` of the primary hit (zero for a miss).
+    pub barycentric: Vec<[f32; 2]>,
+    /// Lights that see the pixel's point: they reach it (side, range, cone) and nothing
+    /// occludes their shadow ray.
+    pub shadow: Vec<u32>,
+    /// The shadow mask the count comes from: `mask_words` words per pixel, word `w` of pixel
+    /// `p` at `w * pixels + p`, bit `light % 32` of word `light / 32` set when that light
+    /// sees the point.
+    pub light_mask: Vec<u32>,
 }
+
+impl Aovs {
+    /// Whether light `light` sees the point of pixel `pixel`.
+    pub fn light_sees(&self, pixel: usize, light: u32) -> bool {
+        let pixels = self.prim.len();
+        let word = light as usize / 32 * pixels + pixel;
+        self.light_mask
+            .get(word)
+            .is_some_and(|w| w & (1 << (light % 32)) != 0)
+    }
+}
+
 
 /// What one frame cost and what its stages counted.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
@@ -108,6 +135,8 @@ pub struct FrameStats {
     pub triangles_tested: u64,
     /// Times the frame was redone after a buffer grew.
     pub redone: u32,
+    /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
+    pub lights: Vec<LightStats>,
 }
 
 /// One rendered frame.
@@ -136,7 +165,8 @@ pub struct Readback {
     pub image: bool,
     /// `Frame::linear` (16 bytes a pixel).
     pub radiance: bool,
-    /// `Aovs::depth`, `prim` and `normal` (32 bytes a pixel).
+    /// `Aovs::depth`, `prim`, `normal`, `barycentric` (32 bytes a pixel), `shadow` and
+    /// `light_mask` (4 bytes a pixel per 32 lights).
     pub aovs: bool,
     /// `Aovs::heat` (4 bytes a pixel); without it `FrameStats::triangles_tested` is 0.
     pub heat: bool,
@@ -179,6 +209,8 @@ pub struct FrameOutputs<'a> {
     pub normals: &'a wgpu::Buffer,
     /// Triangles tested, `u32` per pixel.
     pub heat: &'a wgpu::Buffer,
+    /// The shadow mask (`Aovs::light_mask`'s layout).
+    pub shadow_mask: &'a wgpu::Buffer,
 }
 
 /// A frame submitted to the GPU and not yet read back ([`Renderer::submit`]); hand it to
@@ -207,8 +239,13 @@ pub struct Renderer<'g> {
     options: RenderOptions,
     setup: FrameSetup,
     grid: GpuCameraGrid,
+    shadows: Shadows,
     shading: Shading,
+    /// The passes of the last frame submitted, from [`graph::frame_passes`].
+    passes: Vec<graph::Pass>,
     timer: PassTimer,
+    /// Passes the timer has room for.
+    timer_passes: usize,
     readback: Readback,
     /// Readback buffers of finished frames, reused by later ones.
     spare_readbacks: Vec<(ReadbackLayout, wgpu::Buffer)>,
@@ -227,14 +264,18 @@ struct ReadbackLayout {
     hits: u64,
     heat: u64,
     normals: u64,
+    shadow_mask: u64,
     counters: u64,
     overflow: u64,
+    light_stats: u64,
     timestamps: u64,
     total: u64,
 }
 
 impl ReadbackLayout {
-    fn new(pixels: u64, readback: Readback) -> Self {
+    /// The layout for `pixels`, the outputs asked for, `mask_words` shadow-mask words a
+    /// pixel, `light_stats` bytes of light counters and `passes` timed passes.
+    fn new(pixels: u64, readback: Readback, mask_words: u64, light_stats: u64, passes: usize) -> Self {
         let size =
             |wanted: bool, bytes_per_pixel: u64| u64::from(wanted) * bytes_per_pixel * pixels;
         let rgba8 = 0;
@@ -242,9 +283,11 @@ impl ReadbackLayout {
         let hits = radiance + size(readback.radiance, 16);
         let heat = hits + size(readback.aovs, 16);
         let normals = heat + size(readback.heat, 4);
-        let counters = normals + size(readback.aovs, 16);
+        let shadow_mask = normals + size(readback.aovs, 16);
+        let counters = shadow_mask + size(readback.aovs, 4 * mask_words);
         let overflow = counters + 16;
-        let timestamps = overflow + 8;
+        let light_stats_at = overflow + 8;
+        let timestamps = light_stats_at + light_stats;
         ReadbackLayout {
             pixels,
             rgba8,
@@ -252,17 +295,19 @@ impl ReadbackLayout {
             hits,
             heat,
             normals,
+            shadow_mask,
             counters,
             overflow,
+            light_stats: light_stats_at,
             timestamps,
-            total: timestamps + PassTimer::resolved_bytes(graph::FRAME_PASSES.len()),
+            total: timestamps + PassTimer::resolved_bytes(passes),
         }
     }
 }
 
 /// Bytes a pixel of the largest per-pixel buffer (hits, radiance and normals: 16 each).
 const LARGEST_PIXEL_BYTES: u64 = 16;
-/// Bytes a triangle of the largest per-triangle buffer (corners and transforms: 3 x vec4).
+/// Bytes a triangle of the largest per-triangle buffer (corners: 3 x vec4).
 const LARGEST_TRIANGLE_BYTES: u64 = 48;
 /// Bytes a vertex of the rest-vertex buffer.
 const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;
@@ -349,13 +394,17 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
+        let passes = graph::frame_passes(0);
         Ok(Renderer {
             gpu,
             readback: Readback::ALL,
             spare_readbacks: Vec::new(),
             setup: FrameSetup::new(gpu)?,
+            shadows: Shadows::new(gpu, options.width, options.height, options.shadows, 1 << 12)?,
             shading: Shading::new(gpu, options.width, options.height)?,
-            timer: PassTimer::new(gpu, graph::FRAME_PASSES.len() as u32),
+            timer: PassTimer::new(gpu, passes.len() as u32),
+            timer_passes: passes.len(),
+            passes,
             grid,
             options,
             uploaded: None,
@@ -366,6 +415,16 @@ impl<'g> Renderer<'g> {
     /// The options the renderer was made with.
     pub fn options(&self) -> &RenderOptions {
         &self.options
+    }
+
+    /// The passes of the last frame submitted, in order.
+    pub fn passes(&self) -> &[graph::Pass] {
+        &self.passes
+    }
+
+    /// The shadow stages (their buffers hold the last light's state after a frame).
+    pub fn shadows(&self) -> &Shadows {
+        &self.shadows
     }
 
     /// Forgets the uploaded geometry and materials, so the next frame uploads them again
@@ -397,6 +456,7 @@ impl<'g> Renderer<'g> {
             hits: self.grid.hits(),
             normals: self.shading.normals(),
             heat: self.grid.triangles_tested(),
+            shadow_mask: self.shadows.shadow_mask(),
         }
     }
 
@@ -495,8 +555,10 @@ impl<'g> Renderer<'g> {
                 (pending.time, pending.camera, pending.start, pending.redone);
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
-            let (frame, overflow) = self.read_frame(pending)?;
-            if !self.grid.grow_for(gpu, overflow)? {
+            let (frame, overflow, light_overflow) = self.read_frame(pending)?;
+            let grew_camera_grid = self.grid.grow_for(gpu, overflow)?;
+            let grew_light_grid = self.shadows.grow_for(gpu, light_overflow)?;
+            if !(grew_camera_grid || grew_light_grid) {
                 return Ok(frame);
             }
             // Each growth at least covers what the frame asked for, so a frame needs one
@@ -543,6 +605,7 @@ impl<'g> Renderer<'g> {
                 },
             };
             self.grid.grow_for(gpu, wanted)?;
+            self.shadows.reserve(gpu, triangles)?;
             self.uploaded = Some(key);
             self.vertex_stamps = scene.vertex_stamps().to_vec();
         } else if self.vertex_stamps != scene.vertex_stamps() {
@@ -582,15 +645,33 @@ impl<'g> Renderer<'g> {
             &self.options.shading,
             &self.setup,
         )?;
+        let lights: Vec<GpuLight> = inputs
+            .lights
+            .iter()
+            .map(|light| GpuLight {
+                intensity: light.intensity * self.options.shading.light_scale,
+                ..light.to_gpu()
+            })
+            .collect();
+        self.shadows.upload_lights(gpu, &lights)?;
+        self.passes = graph::frame_passes(self.shadows.light_count());
+        if self.passes.len() > self.timer_passes {
+            self.timer = PassTimer::new(gpu, self.passes.len() as u32);
+            self.timer_passes = self.passes.len();
+        }
         let layout = self.readback_layout();
         let readback = self.take_readback(layout);
         let mut encoder = gpu.encoder("frame");
         // A frame that failed while recording may have left passes in the timer.
         self.timer.reset();
-        for pass in graph::FRAME_PASSES {
-            let mut compute = self.timer.begin_pass(&mut encoder, pass.name)?;
-            self.record_pass(pass.name, &mut compute)?;
-        }
+        let passes = std::mem::take(&mut self.passes);
+        let recorded = passes.iter().try_for_each(|pass| {
+            self.prepare_pass(pass.kind, &mut encoder);
+            let mut compute = self.timer.begin_pass(&mut encoder, &pass.name)?;
+            self.record_pass(pass.kind, &mut compute)
+        });
+        self.passes = passes;
+        recorded?;
         let timed_passes = self
             .timer
             .resolve_to(&mut encoder, &readback, layout.timestamps);
@@ -600,17 +681,24 @@ impl<'g> Renderer<'g> {
             (self.shading.radiance(), layout.radiance, layout.hits),
             (self.grid.hits(), layout.hits, layout.heat),
             (self.grid.triangles_tested(), layout.heat, layout.normals),
-            (self.shading.normals(), layout.normals, layout.counters),
+            (self.shading.normals(), layout.normals, layout.shadow_mask),
+            (self.shadows.shadow_mask(), layout.shadow_mask, layout.counters),
             (self.grid.counters(), layout.counters, layout.overflow),
             (
                 self.grid.overflow_buffer(),
                 layout.overflow,
+                layout.light_stats,
+            ),
+            (
+                self.shadows.stats_buffer(),
+                layout.light_stats,
                 layout.timestamps,
             ),
         ];
         debug_assert!(copies[..5]
             .iter()
             .all(|&(_, from, to)| to - from <= 16 * pixels));
+        let _ = pixels;
         for (source, from, to) in copies {
             if to > from {
                 encoder.copy_buffer_to_buffer(source, 0, &readback, from, to - from);
@@ -643,24 +731,44 @@ impl<'g> Renderer<'g> {
         }
     }
 
-    /// Records one pass of [`graph::FRAME_PASSES`].
-    fn record_pass(&mut self, name: &str, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
+    /// Copies a pass needs in place before it starts (per-light state lives in shared
+    /// buffers, filled on the GPU).
+    fn prepare_pass(&self, kind: PassKind, encoder: &mut wgpu::CommandEncoder) {
+        match kind {
+            PassKind::LightGridFit(light) => self.shadows.prepare_fit(encoder, light),
+            PassKind::LightGridBuild(_) => self.shadows.prepare_build(encoder),
+            _ => {}
+        }
+    }
+
+    /// Records one pass of the frame graph.
+    fn record_pass(&mut self, kind: PassKind, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
         let gpu = self.gpu;
-        let inputs = GridInputs {
+        let triangles = GridInputs {
             vertices: self.setup.triangle_vertices(),
             triangle_flags: self.setup.triangle_flags(),
             triangle_count: self.setup.triangle_count_buffer(),
         };
-        match name {
-            "triangle setup" => self.setup.record(gpu, pass),
-            "camera grid build" => self.grid.record_build(gpu, pass, inputs),
-            "primary trace" => self.grid.record_trace(gpu, pass, inputs),
-            "shading" => self
-                .shading
-                .record(gpu, pass, self.grid.hits(), &self.setup),
-            other => Err(GpuError::InvalidArgument(format!(
-                "the frame graph names a pass {other:?} that the renderer cannot record"
-            ))),
+        let shadow_inputs = ShadowInputs {
+            camera: self.grid.camera_buffer(),
+            hits: self.grid.hits(),
+            triangles,
+        };
+        match kind {
+            PassKind::TriangleSetup => self.setup.record(gpu, pass),
+            PassKind::CameraGridBuild => self.grid.record_build(gpu, pass, triangles),
+            PassKind::PrimaryTrace => self.grid.record_trace(gpu, pass, triangles),
+            PassKind::LightGridFit(_) => self.shadows.record_fit(gpu, pass, shadow_inputs),
+            PassKind::LightGridBuild(_) => self.shadows.record_build(gpu, pass, shadow_inputs),
+            PassKind::ShadowReorder(_) => self.shadows.record_reorder(gpu, pass),
+            PassKind::ShadowTrace(_) => self.shadows.record_trace(gpu, pass, shadow_inputs),
+            PassKind::Shading => self.shading.record(
+                gpu,
+                pass,
+                self.grid.hits(),
+                self.shadows.shadow_mask(),
+                &self.setup,
+            ),
         }
     }
 
@@ -668,10 +776,16 @@ impl<'g> Renderer<'g> {
         ReadbackLayout::new(
             u64::from(self.options.width) * u64::from(self.options.height),
             self.readback,
+            u64::from(self.shadows.mask_words()),
+            self.shadows.stats_bytes(),
+            self.passes.len(),
         )
     }
 
-    fn read_frame(&mut self, pending: PendingFrame) -> GpuResult<(Frame, GridOverflow)> {
+    fn read_frame(
+        &mut self,
+        pending: PendingFrame,
+    ) -> GpuResult<(Frame, GridOverflow, GridOverflow)> {
         let PendingFrame {
             time,
             readback,
@@ -682,7 +796,7 @@ impl<'g> Renderer<'g> {
             redone,
             ..
         } = pending;
-        let (rgba8, linear, hits, heat, normals, counters, overflow, ticks) =
+        let (rgba8, linear, hits, heat, normals, light_mask, counters, overflow, light_words, ticks) =
             self.gpu.read_mapped_after(
                 &readback,
                 Some(submission),
@@ -702,6 +816,10 @@ impl<'g> Renderer<'g> {
                         bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
                         bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
                             layout.normals,
+                            layout.shadow_mask,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                            layout.shadow_mask,
                             layout.counters,
                         )),
                         bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
@@ -710,6 +828,10 @@ impl<'g> Renderer<'g> {
                         )),
                         bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
                             layout.overflow,
+                            layout.light_stats,
+                        )),
+                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                            layout.light_stats,
                             layout.timestamps,
                         )),
                         bytemuck::pod_collect_to_vec::<u8, u64>(bytes(
@@ -720,6 +842,18 @@ impl<'g> Renderer<'g> {
                 },
             )?;
         self.spare_readbacks.push((layout, readback));
+        let (light_overflow, light_stats) = Shadows::parse_stats(&light_words);
+        let pixels = hits.len();
+        let shadow = (0..pixels)
+            .map(|p| {
+                light_mask
+                    .iter()
+                    .skip(p)
+                    .step_by(pixels.max(1))
+                    .map(|w| w.count_ones())
+                    .sum()
+            })
+            .collect();
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         let pass_ms = if self.timer.is_gpu_timed() {
             PassTimer::milliseconds(self.gpu, timed_passes, &ticks)
@@ -737,6 +871,7 @@ impl<'g> Renderer<'g> {
             largest_cell: counters[3],
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
+            lights: light_stats,
         };
         let overflow = GridOverflow {
             pairs: overflow[0],
@@ -752,9 +887,12 @@ impl<'g> Renderer<'g> {
                 prim: hits.iter().map(|h| h.triangle).collect(),
                 normal: normals.iter().map(|n| [n[0], n[1], n[2]]).collect(),
                 heat,
+                barycentric: hits.iter().map(|h| [h.u, h.v]).collect(),
+                shadow,
+                light_mask,
             },
             stats,
         };
-        Ok((frame, overflow))
+        Ok((frame, overflow, light_overflow))
     }
 }

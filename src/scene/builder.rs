@@ -142,6 +142,7 @@ impl SceneBuilder {
             sequences: self.sequences,
             mesh_nodes: Vec::new(),
             vertex_stamps: Vec::new(),
+            generated_headlight: false,
             fallback_camera: Camera {
                 eye: Vec3::new(0.0, 0.0, 1.0),
                 target: Vec3::ZERO,
@@ -160,6 +161,7 @@ impl SceneBuilder {
             let framing = framing_camera(&scene, start);
             scene.fallback_camera = framing;
             if scene.rig.lights.is_empty() {
+                scene.generated_headlight = true;
                 // A headlight keeps unlit files (plain meshes) visible.
                 scene.rig.lights.push(LightSource::Keyed {
                     name: "headlight".into(),
