@@ -37,14 +37,26 @@ pub fn write_png(path: &Path, frame: &Frame) -> Result<(), ExportError> {
     .map_err(|e| write_error(path, e))
 }
 
+/// RLE in 64x64 tiles, written in increasing order: exr compresses blocks in parallel, and
+/// with its default unspecified line order it writes them as they finish, so the same frame
+/// would give different bytes from run to run.
+const EXR_ENCODING: exr::prelude::Encoding = exr::prelude::Encoding {
+    line_order: exr::prelude::LineOrder::Increasing,
+    ..exr::prelude::Encoding::FAST_LOSSLESS
+};
+
 /// Writes the frame's linear radiance as an RGBA float EXR.
 pub fn write_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
+    use exr::prelude::*;
     let width = frame.width as usize;
-    exr::prelude::write_rgba_file(path, width, frame.height as usize, |x, y| {
+    let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
         let [r, g, b, a] = frame.linear[y * width + x];
         (r, g, b, a)
-    })
-    .map_err(|e| write_error(path, e))
+    });
+    Image::from_encoded_channels((width, frame.height as usize), EXR_ENCODING, channels)
+        .write()
+        .to_file(path)
+        .map_err(|e| write_error(path, e))
 }
 
 /// Writes the AOVs as one EXR with layers `depth` (Z, f32, +inf for a miss), `prim` (id, u32,
@@ -58,7 +70,7 @@ pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
         Layer::new(
             size,
             LayerAttributes::named(name),
-            Encoding::FAST_LOSSLESS,
+            EXR_ENCODING,
             AnyChannels::sort(channels.into()),
         )
     };

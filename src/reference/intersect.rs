@@ -300,7 +300,13 @@ mod tests {
     const UNIT: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
 
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3], t_min: f32, t_max: f32) -> Option<Hit> {
-        intersect_triangle(&WatertightRay::new(o, d), tri, t_min, t_max, CulledFace::Neither)
+        intersect_triangle(
+            &WatertightRay::new(o, d),
+            tri,
+            t_min,
+            t_max,
+            CulledFace::Neither,
+        )
     }
 
     #[test]
@@ -415,7 +421,9 @@ mod tests {
             let o = Vec3::new(0.2, 0.2, 0.0) - d;
             let front = WatertightRay::new(o, d);
             let back = WatertightRay::new(Vec3::new(0.2, 0.2, 0.0) + d, -d);
-            for (ray, hit_culling_back, hit_culling_front) in [(front, true, false), (back, false, true)] {
+            for (ray, hit_culling_back, hit_culling_front) in
+                [(front, true, false), (back, false, true)]
+            {
                 let hits = |culled| intersect_triangle(&ray, UNIT, 0.0, 10.0, culled).is_some();
                 assert!(hits(CulledFace::Neither));
                 assert_eq!(hits(CulledFace::Back), hit_culling_back);

@@ -111,7 +111,6 @@ impl Aovs {
     }
 }
 
-
 /// What one frame cost and what its stages counted.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct FrameStats {
@@ -275,7 +274,13 @@ struct ReadbackLayout {
 impl ReadbackLayout {
     /// The layout for `pixels`, the outputs asked for, `mask_words` shadow-mask words a
     /// pixel, `light_stats` bytes of light counters and `passes` timed passes.
-    fn new(pixels: u64, readback: Readback, mask_words: u64, light_stats: u64, passes: usize) -> Self {
+    fn new(
+        pixels: u64,
+        readback: Readback,
+        mask_words: u64,
+        light_stats: u64,
+        passes: usize,
+    ) -> Self {
         let size =
             |wanted: bool, bytes_per_pixel: u64| u64::from(wanted) * bytes_per_pixel * pixels;
         let rgba8 = 0;
@@ -682,7 +687,11 @@ impl<'g> Renderer<'g> {
             (self.grid.hits(), layout.hits, layout.heat),
             (self.grid.triangles_tested(), layout.heat, layout.normals),
             (self.shading.normals(), layout.normals, layout.shadow_mask),
-            (self.shadows.shadow_mask(), layout.shadow_mask, layout.counters),
+            (
+                self.shadows.shadow_mask(),
+                layout.shadow_mask,
+                layout.counters,
+            ),
             (self.grid.counters(), layout.counters, layout.overflow),
             (
                 self.grid.overflow_buffer(),
@@ -796,51 +805,58 @@ impl<'g> Renderer<'g> {
             redone,
             ..
         } = pending;
-        let (rgba8, linear, hits, heat, normals, light_mask, counters, overflow, light_words, ticks) =
-            self.gpu.read_mapped_after(
-                &readback,
-                Some(submission),
-                "reading the frame back",
-                |view| {
-                    let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
-                    (
-                        bytes(layout.rgba8, layout.radiance).to_vec(),
-                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                            layout.radiance,
-                            layout.hits,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
-                            layout.hits,
-                            layout.heat,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
-                        bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                            layout.normals,
-                            layout.shadow_mask,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.shadow_mask,
-                            layout.counters,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.counters,
-                            layout.overflow,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.overflow,
-                            layout.light_stats,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                            layout.light_stats,
-                            layout.timestamps,
-                        )),
-                        bytemuck::pod_collect_to_vec::<u8, u64>(bytes(
-                            layout.timestamps,
-                            layout.total,
-                        )),
-                    )
-                },
-            )?;
+        let (
+            rgba8,
+            linear,
+            hits,
+            heat,
+            normals,
+            light_mask,
+            counters,
+            overflow,
+            light_words,
+            ticks,
+        ) = self.gpu.read_mapped_after(
+            &readback,
+            Some(submission),
+            "reading the frame back",
+            |view| {
+                let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
+                (
+                    bytes(layout.rgba8, layout.radiance).to_vec(),
+                    bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
+                        layout.radiance,
+                        layout.hits,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
+                        layout.hits,
+                        layout.heat,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
+                    bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
+                        layout.normals,
+                        layout.shadow_mask,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.shadow_mask,
+                        layout.counters,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.counters,
+                        layout.overflow,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.overflow,
+                        layout.light_stats,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.light_stats,
+                        layout.timestamps,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u64>(bytes(layout.timestamps, layout.total)),
+                )
+            },
+        )?;
         self.spare_readbacks.push((layout, readback));
         let (light_overflow, light_stats) = Shadows::parse_stats(&light_words);
         let pixels = hits.len();
