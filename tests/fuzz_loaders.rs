@@ -164,10 +164,14 @@ impl Case {
         self.files.iter().map(|(_, b)| b.len()).sum()
     }
 
-    /// Writes the files into a fresh `folder`.
+    /// Writes the files into a fresh `folder`, which stays.
     fn write(&self, folder: &Path) {
         let _ = std::fs::remove_dir_all(folder);
-        Scratch::new(folder.to_path_buf()).write(self);
+        for (name, bytes) in &self.files {
+            let path = folder.join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, bytes).unwrap();
+        }
     }
 
     fn read(folder: &Path) -> Case {

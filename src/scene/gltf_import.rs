@@ -150,6 +150,18 @@ fn unsafe_for_validation(root: &gltf::json::Root) -> Option<(String, &'static st
             }
         }
     }
+    // Unlike the rest of the document, the crate does not validate channel targets.
+    for (a, animation) in root.animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let field = format!("animations[{a}].channels[{c}].target");
+            if channel.target.node.value() >= root.nodes.len() {
+                return Some((format!("{field}.node"), "node index out of range"));
+            }
+            if !matches!(channel.target.path, Checked::Valid(_)) {
+                return Some((format!("{field}.path"), "not a known target path"));
+            }
+        }
+    }
     for (i, image) in root.images.iter().enumerate() {
         let has_source = match (&image.buffer_view, &image.uri) {
             (Some(_), _) => image.mime_type.is_some(),
@@ -255,19 +267,39 @@ struct Importer<'a> {
 impl Importer<'_> {
     /// Rejects accessors the gltf crate would panic on or allocate without bound for: no
     /// elements, more elements than any scene here needs, a sparse part larger than the
-    /// accessor, and POSITION or indices of the wrong shape.
+    /// accessor, and attributes, morph targets or indices of a shape the crate's readers do
+    /// not handle (they end in `unreachable!`).
     fn check_accessors(
         &self,
         primitive: &gltf::Primitive<'_>,
         field: &str,
     ) -> Result<(), SceneError> {
         use gltf::accessor::{DataType, Dimensions};
+        use gltf::Semantic;
         const MAX_ELEMENTS: usize = 1 << 27;
+        let vec3_f32 = |shape| matches!(shape, (Dimensions::Vec3, DataType::F32));
         let attributes = primitive
             .attributes()
-            .map(|(semantic, accessor)| (format!("{semantic:?}"), accessor));
-        let indices = primitive.indices().map(|a| ("indices".to_string(), a));
-        for (name, accessor) in attributes.chain(indices) {
+            .map(|(semantic, accessor)| (format!("{semantic:?}"), Some(semantic), accessor));
+        let indices = primitive
+            .indices()
+            .map(|a| ("indices".to_string(), None, a));
+        let targets = primitive
+            .morph_targets()
+            .enumerate()
+            .flat_map(|(t, target)| {
+                [
+                    ("POSITION", target.positions()),
+                    ("NORMAL", target.normals()),
+                    ("TANGENT", target.tangents()),
+                ]
+                .into_iter()
+                .filter_map(move |(name, accessor)| {
+                    // Every morph target attribute is VEC3 of f32, as POSITION is.
+                    accessor.map(|a| (format!("target {t} {name}"), Some(Semantic::Positions), a))
+                })
+            });
+        for (name, semantic, accessor) in attributes.chain(indices).chain(targets) {
             let what = format!("{field} {name} (accessor {})", accessor.index());
             let count = accessor.count();
             if count == 0 || count > MAX_ELEMENTS {
@@ -280,18 +312,43 @@ impl Importer<'_> {
                 return Err(self.invalid(what, "sparse part larger than the accessor"));
             }
             let shape = (accessor.dimensions(), accessor.data_type());
-            let expected = match name.as_str() {
-                "Positions" | "Normals" => {
-                    matches!(shape, (Dimensions::Vec3, DataType::F32))
+            let expected = match semantic {
+                Some(Semantic::Positions | Semantic::Normals) => vec3_f32(shape),
+                Some(Semantic::Tangents) => {
+                    matches!(shape, (Dimensions::Vec4, DataType::F32))
                 }
-                "indices" => matches!(
+                Some(Semantic::TexCoords(_)) => matches!(
+                    shape,
+                    (
+                        Dimensions::Vec2,
+                        DataType::F32 | DataType::U8 | DataType::U16
+                    )
+                ),
+                Some(Semantic::Joints(_)) => {
+                    matches!(shape, (Dimensions::Vec4, DataType::U8 | DataType::U16))
+                }
+                Some(Semantic::Weights(_)) => matches!(
+                    shape,
+                    (
+                        Dimensions::Vec4,
+                        DataType::F32 | DataType::U8 | DataType::U16
+                    )
+                ),
+                Some(Semantic::Colors(_)) => matches!(
+                    shape,
+                    (
+                        Dimensions::Vec3 | Dimensions::Vec4,
+                        DataType::F32 | DataType::U8 | DataType::U16
+                    )
+                ),
+                Some(_) => true,
+                None => matches!(
                     shape,
                     (
                         Dimensions::Scalar,
                         DataType::U8 | DataType::U16 | DataType::U32
                     )
                 ),
-                _ => true,
             };
             if !expected {
                 return Err(
@@ -770,6 +827,9 @@ impl Importer<'_> {
             let Some(node) = self.rig_nodes.get(target.node().index()).copied().flatten() else {
                 continue; // drives a node outside the loaded scene
             };
+            if let Some(problem) = sampler_shape_problem(&channel) {
+                return Err(self.invalid(field, problem));
+            }
             let reader =
                 channel.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
             let times: Vec<f32> = reader
@@ -820,6 +880,41 @@ impl Importer<'_> {
         }
         Ok(())
     }
+}
+
+/// Why a channel's sampler accessors have a shape the gltf crate's readers do not handle
+/// (they end in `unreachable!`), if they do.
+fn sampler_shape_problem(channel: &gltf::animation::Channel<'_>) -> Option<String> {
+    use gltf::accessor::{DataType, Dimensions};
+    use gltf::animation::Property;
+    let sampler = channel.sampler();
+    let (input, output) = (sampler.input(), sampler.output());
+    if (input.dimensions(), input.data_type()) != (Dimensions::Scalar, DataType::F32) {
+        return Some(format!(
+            "input accessor {} must be SCALAR of f32",
+            input.index()
+        ));
+    }
+    let normalisable = matches!(
+        output.data_type(),
+        DataType::F32 | DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16
+    );
+    let fits = match channel.target().property() {
+        Property::Translation | Property::Scale => {
+            (output.dimensions(), output.data_type()) == (Dimensions::Vec3, DataType::F32)
+        }
+        Property::Rotation => output.dimensions() == Dimensions::Vec4 && normalisable,
+        Property::MorphTargetWeights => output.dimensions() == Dimensions::Scalar && normalisable,
+    };
+    (!fits).then(|| {
+        format!(
+            "output accessor {} of {:?} {:?} does not fit the target {:?}",
+            output.index(),
+            output.dimensions(),
+            output.data_type(),
+            channel.target().property()
+        )
+    })
 }
 
 #[derive(Debug, Clone, Copy)]
