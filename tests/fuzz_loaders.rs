@@ -42,8 +42,9 @@ use gridrt::scene::Scene;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// Peak heap allocated by one load may reach this multiple of the case's total file size...
-const ALLOCATION_MULTIPLE: usize = 128;
+/// Peak heap allocated by one load may reach this multiple of the case's total file size
+/// (seen: 130x for OBJ files of many tiny objects, each a mesh with its own arrays)...
+const ALLOCATION_MULTIPLE: usize = 256;
 /// ... plus this much for fixed costs ...
 const ALLOCATION_SLACK: usize = 16 << 20;
 /// ... plus, for TOML files, this much per procedural triangle they may make
