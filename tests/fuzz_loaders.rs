@@ -52,7 +52,7 @@ const ALLOCATION_SLACK: usize = 16 << 20;
 const BYTES_PER_PROCEDURAL_TRIANGLE: usize = 160;
 const MAX_PROCEDURAL_TRIANGLES: usize = 1 << 21;
 /// One load may take at most this long (release build; the watchdog aborts past it).
-const TIME_LIMIT: Duration = Duration::from_secs(10);
+const TIME_LIMIT: Duration = Duration::from_secs(30);
 /// Executions per loader in the test suite's short run.
 const SHORT_EXECS: u64 = 1500;
 

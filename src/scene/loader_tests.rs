@@ -648,3 +648,24 @@ fn shared_glb_truncated_anywhere_is_an_error_not_a_panic() {
     }
     std::fs::remove_dir_all(&folder).unwrap();
 }
+
+#[test]
+fn a_material_library_named_twice_is_read_once() {
+    let folder = std::env::temp_dir().join(format!("gridrt-mtllib-twice-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::copy(asset("obj/shapes.mtl"), folder.join("shapes.mtl")).unwrap();
+    let triangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glass\nf 1 2 3\n";
+    std::fs::write(
+        folder.join("once.obj"),
+        format!("mtllib shapes.mtl\n{triangle}"),
+    )
+    .unwrap();
+    let twice = format!("mtllib shapes.mtl\nmtllib shapes.mtl\n{triangle}");
+    std::fs::write(folder.join("twice.obj"), twice).unwrap();
+    let once = Scene::load(folder.join("once.obj")).unwrap();
+    let twice = Scene::load(folder.join("twice.obj")).unwrap();
+    assert_eq!(once.materials, twice.materials);
+    let glass = twice.geometry.triangles[0].material as usize;
+    assert_eq!(twice.materials[glass].name, "glass");
+    std::fs::remove_dir_all(&folder).unwrap();
+}

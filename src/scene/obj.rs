@@ -158,6 +158,15 @@ pub(crate) fn read_obj(
     let libraries: RefCell<Vec<Library>> = RefCell::new(Vec::new());
     let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
         let full = folder.join(library);
+        // A library named again is read once: tobj would append its materials again, so a
+        // short OBJ naming a large library many times would take memory without bound.
+        if let Some(seen) = libraries.borrow().iter().find(|l| l.path == full) {
+            return match seen.outcome {
+                Ok(_) => Ok((Vec::new(), Default::default())),
+                Err(LibraryProblem::Unreadable(_)) => Err(tobj::LoadError::OpenFileFailed),
+                Err(LibraryProblem::Malformed(_)) => Err(tobj::LoadError::MaterialParseError),
+            };
+        }
         let loaded = read_library(&full).and_then(|text| {
             tobj::load_mtl_buf(&mut text.as_bytes())
                 .map_err(|error| LibraryProblem::Malformed((0, error.to_string())))
