@@ -721,7 +721,7 @@ fn mutate_text(rng: &mut StdRng, bytes: &mut Vec<u8>, words: &[&str], donor: &[u
             let mut insert = pick(rng, words).to_string();
             for _ in 0..rng.random_range(0..5) {
                 insert.push(' ');
-                insert.push_str(*pick(rng, INTERESTING_NUMBERS));
+                insert.push_str(pick::<&str>(rng, INTERESTING_NUMBERS));
             }
             let lines = line_spans(bytes);
             let at = if rng.random_bool(0.7) {

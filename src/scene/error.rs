@@ -76,15 +76,15 @@ pub enum SceneError {
         source: std::io::Error,
     },
     /// A file that the scene file refers to (a glTF buffer, a mesh included by a TOML scene,
-    /// ...) could not be read.
+    /// ...) could not be read. (Boxed strings keep the error, and every `Result` of it, small.)
     #[error("{at}: {what} references {reference:?} ({}): cannot read file: {source}", resolved.display())]
     MissingReference {
         /// The referring file, and line/column when known.
         at: SourceLocation,
         /// What refers to it, e.g. `buffer 0` or `object 'floor' mesh`.
-        what: String,
+        what: Box<str>,
         /// The reference as written in the file.
-        reference: String,
+        reference: Box<str>,
         /// The file it resolves to (absolute where the working folder is known).
         resolved: PathBuf,
         /// The operating system's reason.
@@ -205,8 +205,8 @@ pub(crate) fn readable_file(path: &Path) -> Result<(), std::io::Error> {
 /// A readable-file check's failure as a [`SceneError::MissingReference`].
 pub(crate) fn missing_reference(
     at: SourceLocation,
-    what: impl Into<String>,
-    reference: impl Into<String>,
+    what: impl Into<Box<str>>,
+    reference: impl Into<Box<str>>,
     resolved: &Path,
     source: std::io::Error,
 ) -> SceneError {

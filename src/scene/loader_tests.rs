@@ -552,8 +552,8 @@ fn gltf_missing_external_buffer_names_the_gltf_and_the_buffer_file() {
         panic!("expected a missing-reference error, got {error}");
     };
     assert!(at.path.ends_with("missing_buffer.gltf"), "{error}");
-    assert_eq!(what, "buffer 0");
-    assert_eq!(reference, "missing.bin");
+    assert_eq!(&**what, "buffer 0");
+    assert_eq!(&**reference, "missing.bin");
     assert!(
         resolved.is_absolute() && resolved.ends_with("bad/missing.bin"),
         "{error}"

@@ -212,7 +212,7 @@ pub(crate) fn read_obj(
             column: None,
         };
         match library.outcome {
-            Ok(count) => material_sources.extend(std::iter::repeat_n(library.path, count)),
+            Ok(count) => material_sources.extend(std::iter::repeat(library.path).take(count)),
             Err(LibraryProblem::Unreadable(error)) => {
                 builder.warnings.push(SceneWarning::MaterialLibrary {
                     path: path.to_path_buf(),

@@ -407,7 +407,13 @@ impl Composer<'_> {
                 return Err(self.invalid(at, what, "expected an .obj, .gltf or .glb file"));
             }
             readable_file(&mesh_path).map_err(|source| {
-                missing_reference(self.location(at), &what, &reference, &mesh_path, source)
+                missing_reference(
+                    self.location(at),
+                    what.as_str(),
+                    reference.as_str(),
+                    &mesh_path,
+                    source,
+                )
             })?;
             let loaded = if extension.as_deref() == Some("obj") {
                 let slot = self.builder.rig.add_palette(PaletteSource::Node(node));
