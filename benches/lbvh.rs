@@ -14,9 +14,10 @@ use glam::Vec3;
 use gridrt::camera_grid::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
 };
-use gridrt::lbvh::{GpuRay, LbvhBuild, LbvhStage, LbvhTracer, RayBatch};
+use gridrt::lbvh::{LbvhBuild, LbvhStage, LbvhTracer, RayBatch};
 use gridrt::reference::{CullMode, TriangleSet};
 use gridrt::timing::PassTimer;
+use gridrt::uniform_grid::Ray;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
@@ -238,8 +239,8 @@ fn main() {
             bvh.record(&gpu, pass, triangles.inputs()).unwrap()
         });
         let lbvh_stages = time_stages(&gpu, samples, &bvh, &triangles);
-        let rays: Vec<GpuRay> = (0..size * size)
-            .map(|i| GpuRay {
+        let rays: Vec<Ray> = (0..size * size)
+            .map(|i| Ray {
                 origin: eye.to_array(),
                 t_min: 0.0,
                 direction: camera.pixel_ray(i % size, i / size).to_array(),

@@ -12,6 +12,7 @@
 // 2n - 1 nodes at most once, so ceil((2n - 1) / STEPS_PER_ROUND) rounds finish every ray;
 // the Rust side records that many, each sized on the GPU by the previous one's pending count.
 
+#import "shared/ray.wgsl"
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/lbvh.wgsl"
@@ -20,13 +21,7 @@
 const TRACE_GROUP_SIZE: u32 = 64u;
 override STEPS_PER_ROUND: u32 = 32768u;
 
-// One ray (`lbvh::GpuRay`).
-struct GpuRay {
-    origin: vec3<f32>,
-    t_min: f32,
-    direction: vec3<f32>,
-    t_max: f32,
-}
+// One ray (`lbvh::Ray`).
 
 struct TraceParams {
     // 0: every ray; r > 0: the rays left pending by round r - 1.
@@ -45,7 +40,7 @@ struct TraceParams {
 @group(0) @binding(3) var<storage, read_write> overflow: array<u32>;
 // [0]: rays traced this call; [1], [2]: pending counts of even and odd rounds.
 @group(0) @binding(4) var<storage, read_write> trace_counts: array<atomic<u32>, 3>;
-@group(0) @binding(5) var<storage, read> rays: array<GpuRay>;
+@group(0) @binding(5) var<storage, read> rays: array<Ray>;
 @group(0) @binding(6) var<storage, read> leaf_count: array<u32>;
 @group(0) @binding(7) var<storage, read> nodes: array<LbvhNode>;
 @group(0) @binding(8) var<storage, read> parents: array<u32>;

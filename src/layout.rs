@@ -132,7 +132,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::uniform_grid::ec::EcParams>(),
         StructLayout::of::<crate::lbvh::LbvhNode>(),
         StructLayout::of::<crate::lbvh::LbvhParams>(),
-        StructLayout::of::<crate::lbvh::GpuRay>(),
         StructLayout::of::<crate::lbvh::TraceParams>(),
         StructLayout::of::<crate::shadow::ShadowParams>(),
     ]

@@ -8,9 +8,10 @@ use common::hits::{assert_hits_agree, bit_exact_adapter, check_hit, TestRay};
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::GpuTriangles;
-use gridrt::lbvh::{cpu, GpuRay, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT};
+use gridrt::lbvh::{cpu, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT};
 use gridrt::reference::shapes::{icosphere, subdivided_cube, torus};
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::uniform_grid::Ray;
 use rand::Rng;
 
 fn random_soup(seed: u64, count: usize, size: f32) -> TriangleSet {
@@ -105,7 +106,7 @@ fn check_tree(what: &str, set: &TriangleSet) -> (LbvhBuild, GpuTriangles) {
 
 /// Rays from random points around the box `[-extent, extent]^3`, towards random points in
 /// it; some axis-parallel (zero direction components), some with a finite `t_max`.
-fn random_rays(seed: u64, count: usize, centre: Vec3, extent: f32) -> Vec<GpuRay> {
+fn random_rays(seed: u64, count: usize, centre: Vec3, extent: f32) -> Vec<Ray> {
     let mut r = rng(seed);
     (0..count)
         .map(|i| {
@@ -128,7 +129,7 @@ fn random_rays(seed: u64, count: usize, centre: Vec3, extent: f32) -> Vec<GpuRay
                 direction = Vec3::Z;
             }
             let t_max = if i % 5 == 0 { 0.9 } else { f32::INFINITY };
-            GpuRay {
+            Ray {
                 origin: origin.to_array(),
                 t_min: if i % 3 == 0 { 0.1 } else { 0.0 },
                 direction: direction.to_array(),
@@ -138,7 +139,7 @@ fn random_rays(seed: u64, count: usize, centre: Vec3, extent: f32) -> Vec<GpuRay
         .collect()
 }
 
-fn test_ray(ray: &GpuRay, cull: CullMode) -> TestRay {
+fn test_ray(ray: &Ray, cull: CullMode) -> TestRay {
     TestRay {
         origin: Vec3::from_array(ray.origin),
         dir: Vec3::from_array(ray.direction),
@@ -154,7 +155,7 @@ fn trace(
     bvh: &LbvhBuild,
     triangles: &GpuTriangles,
     tracer: &mut LbvhTracer,
-    rays: &[GpuRay],
+    rays: &[Ray],
     cull: CullMode,
 ) -> (Vec<RayHit>, Vec<bool>) {
     let gpu = gpu();
@@ -194,7 +195,7 @@ fn check_trace(
     what: &str,
     set: &TriangleSet,
     built: &(LbvhBuild, GpuTriangles),
-    rays: &[GpuRay],
+    rays: &[Ray],
     steps: u32,
 ) -> Vec<RayHit> {
     let reference = Bvh::build(set);
@@ -267,7 +268,7 @@ fn closed_meshes_match_the_cpu_bvh_from_outside_and_inside() {
         let built = check_tree(name, &set);
         let mut rays = random_rays(4, 2000, centre, 1.0);
         // From the centre outwards: every one of these must hit.
-        rays.extend(random_rays(5, 500, Vec3::ZERO, 1.0).iter().map(|r| GpuRay {
+        rays.extend(random_rays(5, 500, Vec3::ZERO, 1.0).iter().map(|r| Ray {
             origin: centre.to_array(),
             t_min: 0.0,
             t_max: f32::INFINITY,
@@ -393,8 +394,8 @@ fn more_than_65535_workgroups_of_rays_fold_into_2d() {
         [Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
     ]);
     let built = build(&set, 4);
-    let rays: Vec<GpuRay> = (0..count)
-        .map(|i| GpuRay {
+    let rays: Vec<Ray> = (0..count)
+        .map(|i| Ray {
             origin: [
                 ((i % side) as f32 + 0.5) / side as f32,
                 ((i / side) as f32 + 0.5) / (count / side + 1) as f32,

@@ -2,15 +2,8 @@
 // cell exits for the 3D-DDA and the one ray-triangle call. Importers declare
 // `triangle_vertices` and `triangle_flags`.
 
+#import "shared/ray.wgsl"
 #import "shared/uniform_grid.wgsl"
-
-// One traced ray of a batch (`uniform_grid::Ray`, the `gridrt trace` file record).
-struct Ray {
-    origin: vec3<f32>,
-    t_min: f32,
-    direction: vec3<f32>,
-    t_max: f32,
-}
 
 // The ray's interval inside the grid box, [t_enter, t_exit] within (t_min, t_max); empty
 // (x > y or NaN) when it misses the box. Axes the ray is parallel to only test the origin.

@@ -20,17 +20,6 @@ use crate::reference::{CullMode, RayHit};
 pub const STEPS_PER_ROUND: u32 = 32768;
 
 crate::gpu_struct! {
-    /// One ray, as `gridrt trace` reads them: `origin + t * direction` for
-    /// `t_min < t < t_max` (32 bytes).
-    pub struct GpuRay {
-        pub origin: [f32; 3],
-        pub t_min: f32,
-        pub direction: [f32; 3],
-        pub t_max: f32,
-    }
-}
-
-crate::gpu_struct! {
     /// Per-round parameters of `shaders/lbvh_traverse.wgsl`.
     pub struct TraceParams {
         /// 0: every ray; `r > 0`: the rays round `r - 1` left pending.
@@ -46,7 +35,7 @@ crate::gpu_struct! {
 /// A ray buffer and its count, both on the GPU.
 #[derive(Clone, Copy, Debug)]
 pub struct RayBatch<'a> {
-    /// `array<GpuRay>`.
+    /// `array<Ray>` ([`crate::uniform_grid::Ray`]).
     pub rays: &'a wgpu::Buffer,
     /// Word 0: the number of rays.
     pub ray_count: &'a wgpu::Buffer,
