@@ -7,9 +7,11 @@
 //! (default 5) after one warm-up. `GRIDRT_BENCH_SIZE` sets the square image (default 1024),
 //! `GRIDRT_SCENES` the scene folder (default `../shared/scenes`, for a git worktree elsewhere).
 
-use std::path::Path;
+mod common;
+
 use std::time::Instant;
 
+use common::{load_obj, scenes_root, sphere_field};
 use glam::Vec3;
 use gridrt::camera_grid::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
@@ -22,61 +24,9 @@ use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
 
-/// Positions of an OBJ file's faces (fan-triangulated; negative indices are relative).
-fn load_obj(path: &Path) -> Option<Vec<[Vec3; 3]>> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut positions = Vec::new();
-    let mut triangles = Vec::new();
-    for line in text.lines() {
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
-                positions.push(Vec3::new(c[0], c[1], c[2]));
-            }
-            Some("f") => {
-                let corners: Vec<usize> = words
-                    .filter_map(|w| w.split('/').next()?.parse::<i64>().ok())
-                    .map(|i| {
-                        if i < 0 {
-                            (positions.len() as i64 + i) as usize
-                        } else {
-                            i as usize - 1
-                        }
-                    })
-                    .collect();
-                for k in 1..corners.len().saturating_sub(1) {
-                    triangles.push([
-                        positions[corners[0]],
-                        positions[corners[k]],
-                        positions[corners[k + 1]],
-                    ]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Some(triangles)
-}
-
-/// 8 x 8 spheres of 1280 triangles on a plane (82k triangles).
-fn sphere_field() -> Vec<[Vec3; 3]> {
-    let mut tris = Vec::new();
-    for i in 0..8 {
-        for j in 0..8 {
-            let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
-            tris.extend(gridrt::reference::shapes::icosphere(centre, 0.5, 3));
-        }
-    }
-    tris
-}
-
 /// (name, triangles, whether it is a dragon).
 fn scenes() -> Vec<(String, Vec<[Vec3; 3]>, bool)> {
-    let root = std::env::var("GRIDRT_SCENES")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"))
-        .join("dragon");
+    let root = scenes_root().join("dragon");
     let mut scenes = Vec::new();
     for size in ["11k", "48k", "203k"] {
         let path = root.join(format!("dragon_{size}.obj"));

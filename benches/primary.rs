@@ -10,11 +10,13 @@
 //! the shared folder lacks) and `GRIDRT_BENCH_SCENES=bunny,dragon,dragon-far,sibenik,spheres`
 //! which scenes to run (default all).
 
+mod common;
+
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use common::{load_obj, scenes_root, sphere_field};
 use criterion::Criterion;
 use glam::Vec3;
 use gridrt::camera_grid::{
@@ -37,55 +39,6 @@ const BRUTE_FORCE_TRIANGLES: usize = 512;
 type Samples = BTreeMap<(String, u32, u32, u32), Vec<(f64, f64)>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
-/// Positions of an OBJ file's faces (fan-triangulated; negative indices are relative).
-fn load_obj(path: &Path) -> Option<Vec<[Vec3; 3]>> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut positions = Vec::new();
-    let mut triangles = Vec::new();
-    for line in text.lines() {
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
-                positions.push(Vec3::new(c[0], c[1], c[2]));
-            }
-            Some("f") => {
-                let corners: Vec<usize> = words
-                    .filter_map(|w| w.split('/').next()?.parse::<i64>().ok())
-                    .map(|i| {
-                        if i < 0 {
-                            (positions.len() as i64 + i) as usize
-                        } else {
-                            i as usize - 1
-                        }
-                    })
-                    .collect();
-                for k in 1..corners.len().saturating_sub(1) {
-                    triangles.push([
-                        positions[corners[0]],
-                        positions[corners[k]],
-                        positions[corners[k + 1]],
-                    ]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Some(triangles)
-}
-
-/// 8 x 8 spheres of 1280 triangles on a plane (82k triangles).
-fn sphere_field() -> Vec<[Vec3; 3]> {
-    let mut tris = Vec::new();
-    for i in 0..8 {
-        for j in 0..8 {
-            let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
-            tris.extend(gridrt::reference::shapes::icosphere(centre, 0.5, 3));
-        }
-    }
-    tris
-}
-
 struct Scene {
     name: String,
     set: TriangleSet,
@@ -101,9 +54,7 @@ fn bounds(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
 }
 
 fn scenes() -> Vec<Scene> {
-    let root = std::env::var_os("GRIDRT_SCENES")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"));
+    let root = scenes_root();
     let wanted = std::env::var("GRIDRT_BENCH_SCENES").ok();
     let wants = |name: &str| {
         wanted
