@@ -32,25 +32,6 @@ fn camera(eye: Vec3, target: Vec3, width: u32, height: u32) -> PinholeProjection
     PinholeProjection::look_at(eye, target, Vec3::Y, 60f32.to_radians(), width, height).unwrap()
 }
 
-fn random_soup(seed: u64, count: usize, size: f32) -> TriangleSet {
-    let mut r = rng(seed);
-    let mut point = |scale: f32| {
-        Vec3::new(
-            r.random_range(-scale..=scale),
-            r.random_range(-scale..=scale),
-            r.random_range(-scale..=scale),
-        )
-    };
-    let triangles: Vec<[Vec3; 3]> = (0..count)
-        .map(|_| {
-            let c = point(1.0);
-            [c + point(size), c + point(size), c + point(size)]
-        })
-        .collect();
-    let flags: Vec<bool> = (0..count).map(|i| i % 2 == 0).collect();
-    TriangleSet::new(&triangles, &flags).unwrap()
-}
-
 fn set_of(triangles: &[[Vec3; 3]], double_sided: bool) -> TriangleSet {
     TriangleSet::new(triangles, &vec![double_sided; triangles.len()]).unwrap()
 }

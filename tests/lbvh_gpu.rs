@@ -14,25 +14,6 @@ use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::uniform_grid::Ray;
 use rand::Rng;
 
-fn random_soup(seed: u64, count: usize, size: f32) -> TriangleSet {
-    let mut r = rng(seed);
-    let mut point = |scale: f32| {
-        Vec3::new(
-            r.random_range(-scale..=scale),
-            r.random_range(-scale..=scale),
-            r.random_range(-scale..=scale),
-        )
-    };
-    let triangles: Vec<[Vec3; 3]> = (0..count)
-        .map(|_| {
-            let c = point(1.0);
-            [c + point(size), c + point(size), c + point(size)]
-        })
-        .collect();
-    let flags: Vec<bool> = (0..count).map(|i| i % 2 == 0).collect();
-    TriangleSet::new(&triangles, &flags).unwrap()
-}
-
 fn set_of(triangles: &[[Vec3; 3]]) -> TriangleSet {
     TriangleSet::new(triangles, &vec![false; triangles.len()]).unwrap()
 }

@@ -79,3 +79,24 @@ pub fn first_mismatch(a: &[u32], b: &[u32]) -> Option<(usize, u32, u32)> {
         .find(|(_, (x, y))| x != y)
         .map(|(i, (x, y))| (i, *x, *y))
 }
+
+/// `count` random triangles of about `size` around the unit cube, every other one
+/// double-sided (seeded, so failures reproduce).
+pub fn random_soup(seed: u64, count: usize, size: f32) -> gridrt::reference::TriangleSet {
+    let mut r = rng(seed);
+    let mut point = |scale: f32| {
+        glam::Vec3::new(
+            r.random_range(-scale..=scale),
+            r.random_range(-scale..=scale),
+            r.random_range(-scale..=scale),
+        )
+    };
+    let triangles: Vec<[glam::Vec3; 3]> = (0..count)
+        .map(|_| {
+            let c = point(1.0);
+            [c + point(size), c + point(size), c + point(size)]
+        })
+        .collect();
+    let flags: Vec<bool> = (0..count).map(|i| i % 2 == 0).collect();
+    gridrt::reference::TriangleSet::new(&triangles, &flags).unwrap()
+}
