@@ -6,14 +6,14 @@
 
 mod common;
 
-use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, TestRay};
+use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, pixel_test_ray};
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
     CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
     GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
 };
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
 use rand::Rng;
 
@@ -87,19 +87,6 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
     }
 }
 
-/// The primary ray of pixel `i` (row-major) as the grid tracers shoot it.
-fn pixel_test_ray(camera: &impl Projection, i: usize) -> TestRay {
-    let (x, y) = (i as u32 % camera.width(), i as u32 / camera.width());
-    let dir = camera.pixel_ray(x, y);
-    TestRay {
-        origin: camera.eye(),
-        dir,
-        t_min: NEAR_CLIP / camera.depth_per_unit_t(dir),
-        t_max: f32::INFINITY,
-        cull: CullMode::SingleSidedBackFaces,
-    }
-}
-
 /// Hits agree (`common::hits`); on a bit-exact adapter also the per-pixel test counts.
 fn assert_same_trace(
     what: &str,
@@ -111,7 +98,7 @@ fn assert_same_trace(
     assert_hits_agree(
         what,
         set,
-        |i| pixel_test_ray(camera, i),
+        |i| pixel_test_ray(camera, NEAR_CLIP, i),
         &got.hits,
         &want.hits,
     );
@@ -132,11 +119,17 @@ fn assert_matches_bvh(
     let bvh = Bvh::build(set);
     let want: Vec<RayHit> = (0..got.hits.len())
         .map(|i| {
-            let ray = pixel_test_ray(camera, i);
+            let ray = pixel_test_ray(camera, NEAR_CLIP, i);
             bvh.closest_hit(ray.origin, ray.dir, ray.t_min, ray.t_max, ray.cull)
         })
         .collect();
-    assert_hits_agree(what, set, |i| pixel_test_ray(camera, i), &got.hits, &want);
+    assert_hits_agree(
+        what,
+        set,
+        |i| pixel_test_ray(camera, NEAR_CLIP, i),
+        &got.hits,
+        &want,
+    );
 }
 
 /// Builds and traces on the GPU and the CPU model; compares hits, and for uniform spacing also
@@ -162,7 +155,7 @@ fn check_scene(
         assert_hits_agree(
             what,
             set,
-            |i| pixel_test_ray(camera, i),
+            |i| pixel_test_ray(camera, NEAR_CLIP, i),
             &got.hits,
             &want.hits,
         );
@@ -710,7 +703,7 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
                 .hits;
             // WGSL's sin and cos may round differently from Rust's, so ray directions can
             // differ in the last bits, which the tolerances of `common::hits` cover.
-            let rays = |i| pixel_test_ray(&projection, i);
+            let rays = |i| pixel_test_ray(&projection, NEAR_CLIP, i);
             for (i, (g, w)) in got.iter().zip(&want).enumerate() {
                 if let Err(e) = common::hits::check_hit(&set, &rays(i), g, w) {
                     panic!("{light} {spacing:?}: ray {i}: {e}");

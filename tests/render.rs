@@ -78,9 +78,8 @@ fn builtin_scene_matches_its_snapshot() {
 
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
-    use common::hits::{check_hit, TestRay};
-    use gridrt::camera_grid::Projection;
-    use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+    use common::hits::{check_hit, pixel_test_ray};
+    use gridrt::reference::{Bvh, RayHit, TriangleSet};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
@@ -111,15 +110,8 @@ fn primary_hits_match_the_cpu_reference_tracer() {
     for y in 0..size {
         for x in 0..size {
             let i = (y * size + x) as usize;
-            let d = projection.pixel_ray(x, y);
-            let ray = TestRay {
-                origin: camera.eye,
-                dir: d,
-                t_min: near_clip / projection.depth_per_unit_t(d),
-                t_max: f32::INFINITY,
-                cull: CullMode::SingleSidedBackFaces,
-            };
-            let want = bvh.closest_hit(ray.origin, d, ray.t_min, ray.t_max, ray.cull);
+            let ray = pixel_test_ray(&projection, near_clip, i);
+            let want = bvh.closest_hit(ray.origin, ray.dir, ray.t_min, ray.t_max, ray.cull);
             let (prim, depth) = (frame.aovs.prim[i], frame.aovs.depth[i]);
             if prim != want.triangle {
                 // Another triangle only as a tie verified in f64 (`common::hits`).

@@ -7,12 +7,12 @@
 
 mod common;
 
-use common::hits::{assert_hits_agree, TestRay};
+use common::hits::{assert_hits_agree, pixel_test_ray, TestRay};
 use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
     CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
-    Projection, SliceSpacing,
+    SliceSpacing,
 };
 use gridrt::reference::shapes::{icosphere, subdivided_cube, torus};
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
@@ -162,18 +162,6 @@ fn trace(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &TriangleSet
     }
 }
 
-fn pixel_test_ray(camera: &PinholeProjection, i: usize) -> TestRay {
-    let (x, y) = (i as u32 % camera.width(), i as u32 / camera.width());
-    let dir = camera.pixel_ray(x, y);
-    TestRay {
-        origin: camera.eye(),
-        dir,
-        t_min: NEAR_CLIP / camera.depth_per_unit_t(dir),
-        t_max: f32::INFINITY,
-        cull: CullMode::SingleSidedBackFaces,
-    }
-}
-
 #[test]
 fn gpu_centre_pixels_aimed_at_vertices_and_edges_hit() {
     // An odd image's centre pixel looks along the view axis, through the target.
@@ -202,7 +190,7 @@ fn gpu_centre_pixels_aimed_at_vertices_and_edges_hit() {
             assert_hits_agree(
                 &name,
                 &set,
-                |i| pixel_test_ray(&camera, i),
+                |i| pixel_test_ray(&camera, NEAR_CLIP, i),
                 &hits,
                 &cpu.hits,
             );
@@ -225,11 +213,17 @@ fn gpu_images_of_closed_meshes_match_the_bvh() {
             let hits = trace(&mut grid, &camera, &set);
             let want: Vec<RayHit> = (0..hits.len())
                 .map(|i| {
-                    let r = pixel_test_ray(&camera, i);
+                    let r = pixel_test_ray(&camera, NEAR_CLIP, i);
                     bvh.closest_hit(r.origin, r.dir, r.t_min, r.t_max, r.cull)
                 })
                 .collect();
-            assert_hits_agree(&name, &set, |i| pixel_test_ray(&camera, i), &hits, &want);
+            assert_hits_agree(
+                &name,
+                &set,
+                |i| pixel_test_ray(&camera, NEAR_CLIP, i),
+                &hits,
+                &want,
+            );
             assert!(
                 hits.iter().filter(|h| h.is_hit()).count() > 500,
                 "{name}: in view"

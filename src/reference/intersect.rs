@@ -227,16 +227,6 @@ pub enum CullMode {
 }
 
 impl CullMode {
-    /// Whether the back face of a triangle with this double-sided flag is culled.
-    pub fn culls_back_face(self, double_sided: bool) -> bool {
-        self == CullMode::SingleSidedBackFaces && !double_sided
-    }
-
-    /// Whether the front face of a triangle with this double-sided flag is culled.
-    pub fn culls_front_face(self, double_sided: bool) -> bool {
-        self == CullMode::SingleSidedFrontFaces && !double_sided
-    }
-
     /// The face of a triangle with this double-sided flag that the test ignores.
     pub fn culled_face(self, double_sided: bool) -> CulledFace {
         match self {

@@ -11,7 +11,8 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use gridrt::reference::{CullMode, RayHit, TriangleSet};
+use gridrt::camera_grid::Projection;
+use gridrt::reference::{CullMode, CulledFace, RayHit, TriangleSet};
 
 /// `t` of the same triangle may differ by this many ulps between adapters (division and
 /// square root need not be correctly rounded on GPUs: 2.5 ulp each in WebGPU).
@@ -36,6 +37,20 @@ pub struct TestRay {
     pub t_min: f32,
     pub t_max: f32,
     pub cull: CullMode,
+}
+
+/// The primary ray of pixel `i` (row-major) as the grid tracers shoot it: from the eye,
+/// starting at `near_clip` depth, single-sided back faces culled.
+pub fn pixel_test_ray(camera: &impl Projection, near_clip: f32, i: usize) -> TestRay {
+    let (x, y) = (i as u32 % camera.width(), i as u32 / camera.width());
+    let dir = camera.pixel_ray(x, y);
+    TestRay {
+        origin: camera.eye(),
+        dir,
+        t_min: near_clip / camera.depth_per_unit_t(dir),
+        t_max: f32::INFINITY,
+        cull: CullMode::SingleSidedBackFaces,
+    }
 }
 
 /// Distance in ulps between two finite f32 of the same sign (u32::MAX across signs).
@@ -106,7 +121,12 @@ fn exact(set: &TriangleSet, id: u32, ray: &TestRay) -> Exact {
     }
     let [p0, p1, p2] = set.vertices()[id as usize].map(|p| p.as_dvec3());
     let front = (p1 - p0).cross(p2 - p0).dot(ray.dir.as_dvec3()) < 0.0;
-    if !front && ray.cull.culls_back_face(set.double_sided()[id as usize]) {
+    let culled = match ray.cull.culled_face(set.double_sided()[id as usize]) {
+        CulledFace::Neither => false,
+        CulledFace::Back => !front,
+        CulledFace::Front => front,
+    };
+    if culled {
         return Exact::Miss;
     }
     let grazing = boundary <= tolerance
