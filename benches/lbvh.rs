@@ -16,10 +16,11 @@ use glam::Vec3;
 use gridrt::camera_grid::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
 };
-use gridrt::lbvh::{LbvhBuild, LbvhStage, LbvhTracer, RayBatch};
+use gridrt::lbvh::{LbvhBuild, LbvhStage, LbvhTracer};
 use gridrt::reference::{CullMode, TriangleSet};
 use gridrt::timing::PassTimer;
 use gridrt::uniform_grid::Ray;
+use gridrt::uniform_grid::RayBatch;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;

@@ -11,14 +11,10 @@
 #import "shared/uniform_grid_trace.wgsl"
 
 struct IvwParams {
-    ray_count: u32,
     budget: u32,
     any_hit: u32,
     cull_back_faces: u32,
     contraction_guard: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
 }
 
 // A paused walk: the current cell, the next entry of its triangle list, the best hit so far.
@@ -42,10 +38,19 @@ struct WalkState {
 @group(0) @binding(11) var<storage, read_write> active_out: array<u32>;
 @group(0) @binding(12) var<storage, read_write> count_out: array<atomic<u32>>;
 @group(0) @binding(13) var<storage, read_write> round_args: array<u32, 3>;
+// Word 0: the rays of the batch (written on the GPU by the stage that made them, or by the
+// caller), at most the length of `states`.
+@group(0) @binding(14) var<storage, read> ray_count: array<u32>;
 
-// Zeroes the first round's list.
+fn batch_size() -> u32 {
+    return min(ray_count[0], arrayLength(&states));
+}
+
+// Sizes the start dispatch from the batch's count and zeroes the first round's list.
 @compute @workgroup_size(1)
 fn begin_walks() {
+    let groups = fold_dispatch(div_ceil(batch_size(), GROUP_SIZE));
+    round_args = array<u32, 3>(groups.x, groups.y, groups.z);
     atomicStore(&count_out[0], 0u);
 }
 
@@ -61,7 +66,7 @@ fn start_walks(
     let grid = grid_info;
     contraction_guard = params.contraction_guard;
     let r = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if r >= params.ray_count {
+    if r >= batch_size() {
         return;
     }
     let ray = rays[r];

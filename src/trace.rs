@@ -28,7 +28,9 @@ use crate::gpu::Gpu;
 use crate::reference::RayHit;
 use crate::scene::{Camera, DeformVertex, FrameInputs, Geometry, Material, Scene, Triangle};
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use crate::uniform_grid::{EcTracer, IvwTracer, Ray, Resolution, UniformGrid, UniformGridStats};
+use crate::uniform_grid::{
+    EcTracer, IvwTracer, Ray, RayBatch, Resolution, UniformGrid, UniformGridStats,
+};
 
 /// Rays traced per GPU batch; longer slices are split.
 pub const BATCH_RAYS: u32 = 1 << 20;
@@ -420,12 +422,16 @@ impl<'g> Tracer<'g> {
             let mut encoder = gpu.encoder("ivw rounds");
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
+                let batch = RayBatch {
+                    rays,
+                    ray_count: self.ivw.given_count(),
+                };
                 self.ivw.record_more(
                     gpu,
                     &mut pass,
                     &self.grid,
                     &self.setup,
-                    rays,
+                    batch,
                     hits,
                     done,
                     ROUNDS_PER_SUBMIT,

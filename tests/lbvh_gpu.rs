@@ -143,7 +143,7 @@ fn trace(
     let none = wgpu::BufferUsages::empty();
     let ray_buffer = gpu.upload("rays", rays, none).unwrap();
     let count = gpu.upload("ray count", &[rays.len() as u32], none).unwrap();
-    let batch = gridrt::lbvh::RayBatch {
+    let batch = gridrt::uniform_grid::RayBatch {
         rays: &ray_buffer,
         ray_count: &count,
     };

@@ -702,3 +702,90 @@ fn rays_on_cell_planes_edges_and_corners() {
     }
     check_tracers("cell planes", &triangles, &rays, TracerOptions::default());
 }
+
+/// IVW over a batch whose count an earlier pass wrote on the GPU (as the renderer's stages
+/// do): exactly the counted rays are traced, the rest of the hit buffer keeps its garbage,
+/// and a ray buffer larger than the tracer's capacity is refused.
+#[test]
+fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
+    use gridrt::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
+    use gridrt::uniform_grid::{IvwTracer, RayBatch};
+    let gpu = gpu();
+    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+    let triangles = soup(70, 600, lo, hi, 0.2);
+    let rays = rays_for(71, &triangles, lo, hi, 300);
+    let (closest, _) = reference_hits(&triangles, &rays);
+    let mut tracer = Tracer::new(gpu, TracerOptions::default()).unwrap();
+    tracer.load_triangles(&triangles).unwrap();
+    let none = wgpu::BufferUsages::empty();
+    let ivw = IvwTracer::new(gpu, rays.len() as u32, DEFAULT_STEP_BUDGET).unwrap();
+    let ray_buffer = gpu.upload("rays", &rays, none).unwrap();
+    const GARBAGE: u32 = 0xdead_beef;
+    for counted in [0u32, 1, 257, rays.len() as u32] {
+        let hits = gpu
+            .upload("hits", &vec![GARBAGE; 4 * rays.len()], none)
+            .unwrap();
+        // An earlier "pass": the count is copied into place on the GPU in the same commands.
+        let source = gpu.upload("count source", &[counted], none).unwrap();
+        let count = gpu.storage_buffer("count", 4, none).unwrap();
+        let mut encoder = gpu.encoder("batch");
+        encoder.copy_buffer_to_buffer(&source, 0, &count, 0, 4);
+        let rounds = 64;
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            let batch = RayBatch {
+                rays: &ray_buffer,
+                ray_count: &count,
+            };
+            ivw.record_batch(
+                gpu,
+                &mut pass,
+                tracer.grid(),
+                tracer.setup(),
+                batch,
+                &hits,
+                TraceQuery::default(),
+                rounds,
+            )
+            .unwrap();
+        }
+        gpu.submit_and_wait(encoder).unwrap();
+        assert_eq!(
+            gpu.read_buffer::<u32>(ivw.remaining(rounds), 1).unwrap(),
+            [0]
+        );
+        let got = gpu.read_buffer::<RayHit>(&hits, rays.len()).unwrap();
+        let counted = counted as usize;
+        for (i, (g, c)) in got[..counted].iter().zip(&closest).enumerate() {
+            assert!(
+                agrees(&triangles, &rays[i], g, c),
+                "ray {i}: GPU {g:?}, BVH {c:?}"
+            );
+        }
+        let untouched: RayHit = bytemuck::cast([GARBAGE; 4]);
+        assert!(
+            got[counted..].iter().all(|h| *h == untouched),
+            "{counted} counted"
+        );
+    }
+    let small = IvwTracer::new(gpu, 10, DEFAULT_STEP_BUDGET).unwrap();
+    let count = gpu.upload("count", &[5u32], none).unwrap();
+    let hits = gpu.storage_buffer("hits", 16 * 300, none).unwrap();
+    let mut encoder = gpu.encoder("too many");
+    let mut pass = encoder.begin_compute_pass(&Default::default());
+    let batch = RayBatch {
+        rays: &ray_buffer,
+        ray_count: &count,
+    };
+    let refused = small.record_batch(
+        gpu,
+        &mut pass,
+        tracer.grid(),
+        tracer.setup(),
+        batch,
+        &hits,
+        TraceQuery::default(),
+        1,
+    );
+    assert!(refused.unwrap_err().to_string().contains("300 rays"));
+}

@@ -30,7 +30,7 @@ pub mod cpu;
 pub mod traverse;
 
 pub use build::{LbvhBuild, LbvhParams, LbvhStage};
-pub use traverse::{LbvhTracer, RayBatch, TraceParams, STEPS_PER_ROUND};
+pub use traverse::{LbvhTracer, TraceParams, STEPS_PER_ROUND};
 
 crate::gpu_struct! {
     /// One node (`shaders/shared/lbvh.wgsl`): internal nodes `0..n-1`, then leaf `i` (the

@@ -14,6 +14,7 @@ use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
 use crate::reference::{CullMode, RayHit};
+use crate::uniform_grid::RayBatch;
 
 /// Nodes one invocation visits per round by default (`STEPS_PER_ROUND`): with the climb that
 /// rebuilds a resumed stack (at most 64 steps) well inside lavapipe's 65535 iterations.
@@ -30,15 +31,6 @@ crate::gpu_struct! {
         /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
         pub contraction_guard: u32,
     }
-}
-
-/// A ray buffer and its count, both on the GPU.
-#[derive(Clone, Copy, Debug)]
-pub struct RayBatch<'a> {
-    /// `array<Ray>` ([`crate::uniform_grid::Ray`]).
-    pub rays: &'a wgpu::Buffer,
-    /// Word 0: the number of rays.
-    pub ray_count: &'a wgpu::Buffer,
 }
 
 /// Which query a call records.

@@ -2,11 +2,12 @@
 //! the uniform grid. Each invocation takes at most `budget` steps and then hands its ray to
 //! the next round (an indirect dispatch over the rays still walking), so no invocation comes
 //! near lavapipe's 65535 loop iterations, however crowded the cells. `start_walks` and each
-//! round are recorded with no readback; the caller checks [`IvwTracer::remaining`] after the
-//! rounds it recorded and records more while rays are left.
+//! round are recorded with no readback, and the batch's ray count may live on the GPU
+//! ([`IvwTracer::record_batch`]); the caller checks [`IvwTracer::remaining`] after the rounds
+//! it recorded and records more while rays are left.
 
-use super::build::{bind_used, GROUP_SIZE};
-use super::UniformGrid;
+use super::build::bind_used;
+use super::{RayBatch, UniformGrid};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -21,14 +22,10 @@ pub const MAX_STEP_BUDGET: u32 = 8192;
 crate::gpu_struct! {
     /// Parameters of `shaders/ivw_trace.wgsl`.
     pub struct IvwParams {
-        pub ray_count: u32,
         pub budget: u32,
         pub any_hit: u32,
         pub cull_back_faces: u32,
         pub contraction_guard: u32,
-        pub _pad0: u32,
-        pub _pad1: u32,
-        pub _pad2: u32,
     }
 }
 
@@ -51,6 +48,8 @@ pub struct IvwTracer {
     prepare_round: Kernel,
     walk: Kernel,
     params: wgpu::Buffer,
+    /// The count of batches whose count the CPU gives ([`IvwTracer::record`]).
+    given_count: wgpu::Buffer,
     states: wgpu::Buffer,
     lists: [wgpu::Buffer; 2],
     counts: [wgpu::Buffer; 2],
@@ -79,6 +78,7 @@ impl IvwTracer {
             prepare_round: Kernel::new(gpu, shader, "prepare_round", &[])?,
             walk: Kernel::new(gpu, shader, "walk", &[])?,
             params: gpu.uniform("ivw params", &IvwParams::default()),
+            given_count: gpu.storage_buffer("ivw given ray count", 4, none)?,
             states: gpu.storage_buffer("ivw walk states", 32 * u64::from(ray_capacity), none)?,
             lists: [
                 gpu.storage_buffer("ivw rays a", list_bytes, none)?,
@@ -128,8 +128,55 @@ impl IvwTracer {
                 self.ray_capacity
             )));
         }
+        gpu.queue
+            .write_buffer(&self.given_count, 0, bytemuck::bytes_of(&ray_count));
+        let batch = RayBatch {
+            rays,
+            ray_count: &self.given_count,
+        };
+        self.record_start(gpu, pass, grid, setup, batch, hits, query, rounds)
+    }
+
+    /// Records the start of a batch whose ray count lives on the GPU (word 0 of
+    /// `batch.ray_count`, written by an earlier pass), then `rounds` rounds, with no
+    /// readback. The ray buffer may hold at most [`IvwTracer::ray_capacity`] rays, so no
+    /// count it can hold is cut short.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record_batch(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        grid: &UniformGrid,
+        setup: &FrameSetup,
+        batch: RayBatch<'_>,
+        hits: &wgpu::Buffer,
+        query: TraceQuery,
+        rounds: u32,
+    ) -> GpuResult<()> {
+        let ray_bytes = std::mem::size_of::<super::Ray>() as u64;
+        let buffer_rays = batch.rays.size() / ray_bytes;
+        if buffer_rays > u64::from(self.ray_capacity) {
+            return Err(GpuError::InvalidArgument(format!(
+                "a ray buffer of {buffer_rays} rays given to an IVW tracer for {}",
+                self.ray_capacity
+            )));
+        }
+        self.record_start(gpu, pass, grid, setup, batch, hits, query, rounds)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_start(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        grid: &UniformGrid,
+        setup: &FrameSetup,
+        batch: RayBatch<'_>,
+        hits: &wgpu::Buffer,
+        query: TraceQuery,
+        rounds: u32,
+    ) -> GpuResult<()> {
         let params = IvwParams {
-            ray_count,
             budget: self.budget,
             any_hit: u32::from(query.any_hit),
             cull_back_faces: u32::from(query.cull_back_faces),
@@ -137,17 +184,18 @@ impl IvwTracer {
         };
         gpu.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-        self.with_groups(gpu, grid, setup, rays, hits, |groups| {
+        self.with_groups(gpu, grid, setup, batch, hits, |groups| {
             // groups[k] reads list k and fills list 1 - k; the start fills list 0.
             self.begin.dispatch(pass, &groups[1][0], 1);
             self.start
-                .dispatch(pass, &groups[1][1], ray_count.div_ceil(GROUP_SIZE));
+                .dispatch_indirect(pass, &groups[1][1], &self.round_args, 0);
             self.record_rounds_with(pass, groups, 0, rounds);
             Ok(())
         })
     }
 
-    /// Records `rounds` more rounds after the `done` rounds already recorded for this batch.
+    /// Records `rounds` more rounds after the `done` rounds already recorded for this batch
+    /// (the same `batch` and `hits` as its start).
     #[allow(clippy::too_many_arguments)]
     pub fn record_more(
         &self,
@@ -155,15 +203,21 @@ impl IvwTracer {
         pass: &mut wgpu::ComputePass<'_>,
         grid: &UniformGrid,
         setup: &FrameSetup,
-        rays: &wgpu::Buffer,
+        batch: RayBatch<'_>,
         hits: &wgpu::Buffer,
         done: u32,
         rounds: u32,
     ) -> GpuResult<()> {
-        self.with_groups(gpu, grid, setup, rays, hits, |groups| {
+        self.with_groups(gpu, grid, setup, batch, hits, |groups| {
             self.record_rounds_with(pass, groups, done, rounds);
             Ok(())
         })
+    }
+
+    /// The count buffer [`IvwTracer::record`] writes: with its `rays`, the batch to hand to
+    /// [`IvwTracer::record_more`].
+    pub fn given_count(&self) -> &wgpu::Buffer {
+        &self.given_count
     }
 
     /// One u32: the rays still walking after `done` rounds.
@@ -191,12 +245,13 @@ impl IvwTracer {
         gpu: &Gpu,
         grid: &UniformGrid,
         setup: &FrameSetup,
-        rays: &wgpu::Buffer,
+        batch: RayBatch<'_>,
         hits: &wgpu::Buffer,
         record: impl FnOnce(&[Vec<wgpu::BindGroup>]) -> GpuResult<()>,
     ) -> GpuResult<()> {
         let key = [
-            rays,
+            batch.rays,
+            batch.ray_count,
             hits,
             grid.info(),
             grid.cell_ranges(),
@@ -209,14 +264,15 @@ impl IvwTracer {
             || {
                 let mut all = Vec::new();
                 for k in 0..2 {
-                    let buffers: [(&str, &wgpu::Buffer); 13] = [
+                    let buffers: [(&str, &wgpu::Buffer); 14] = [
                         ("params", &self.params),
                         ("grid_info", grid.info()),
                         ("cell_ranges", grid.cell_ranges()),
                         ("pair_triangles", grid.pair_triangles()),
                         ("triangle_vertices", setup.triangle_vertices()),
                         ("triangle_flags", setup.triangle_flags()),
-                        ("rays", rays),
+                        ("rays", batch.rays),
+                        ("ray_count", batch.ray_count),
                         ("states", &self.states),
                         ("hits", hits),
                         ("active_in", &self.lists[k]),

@@ -42,6 +42,16 @@ crate::gpu_struct! {
     }
 }
 
+/// A ray buffer and its count, both on the GPU, as the stage that made the rays left them:
+/// what the in-frame tracers ([`IvwTracer::record_batch`], [`crate::lbvh::LbvhTracer`]) take.
+#[derive(Clone, Copy, Debug)]
+pub struct RayBatch<'a> {
+    /// `array<Ray>` ([`Ray`]).
+    pub rays: &'a wgpu::Buffer,
+    /// Word 0: the number of rays.
+    pub ray_count: &'a wgpu::Buffer,
+}
+
 crate::gpu_struct! {
     /// The grid the build resolves on the GPU (`shaders/shared/uniform_grid.wgsl`).
     pub struct UniformGridInfo {
