@@ -101,42 +101,33 @@ impl Gpu {
     ) -> GpuResult<Gpu> {
         let limits = device.limits();
         let required = Self::required_limits()?;
-        let mut missing = Vec::new();
-        let mut check = |name: &str, have: u64, need: u64| {
-            if have < need {
-                missing.push(format!("{name} is {have}, needs {need}"));
-            }
-        };
-        check(
-            "max_storage_buffers_per_shader_stage",
-            limits.max_storage_buffers_per_shader_stage.into(),
-            required.max_storage_buffers_per_shader_stage.into(),
-        );
-        check(
-            "max_compute_invocations_per_workgroup",
-            limits.max_compute_invocations_per_workgroup.into(),
-            required.max_compute_invocations_per_workgroup.into(),
-        );
-        check(
-            "max_compute_workgroup_size_x",
-            limits.max_compute_workgroup_size_x.into(),
-            required.max_compute_workgroup_size_x.into(),
-        );
-        check(
-            "max_compute_workgroup_size_y",
-            limits.max_compute_workgroup_size_y.into(),
-            required.max_compute_workgroup_size_y.into(),
-        );
-        check(
-            "max_compute_workgroups_per_dimension",
-            limits.max_compute_workgroups_per_dimension.into(),
-            required.max_compute_workgroups_per_dimension.into(),
-        );
-        check(
-            "max_compute_workgroup_storage_size",
-            limits.max_compute_workgroup_storage_size.into(),
-            required.max_compute_workgroup_storage_size.into(),
-        );
+        // The limits the kernels' reflection raises, by name, read from both sides.
+        type Read = fn(&wgpu::Limits) -> u32;
+        let checked: [(&str, Read); 6] = [
+            ("max_storage_buffers_per_shader_stage", |l| {
+                l.max_storage_buffers_per_shader_stage
+            }),
+            ("max_compute_invocations_per_workgroup", |l| {
+                l.max_compute_invocations_per_workgroup
+            }),
+            ("max_compute_workgroup_size_x", |l| {
+                l.max_compute_workgroup_size_x
+            }),
+            ("max_compute_workgroup_size_y", |l| {
+                l.max_compute_workgroup_size_y
+            }),
+            ("max_compute_workgroups_per_dimension", |l| {
+                l.max_compute_workgroups_per_dimension
+            }),
+            ("max_compute_workgroup_storage_size", |l| {
+                l.max_compute_workgroup_storage_size
+            }),
+        ];
+        let missing: Vec<String> = checked
+            .iter()
+            .filter(|(_, read)| read(&limits) < read(&required))
+            .map(|(name, read)| format!("{name} is {}, needs {}", read(&limits), read(&required)))
+            .collect();
         if !missing.is_empty() {
             return Err(GpuError::UnsuitableDevice {
                 missing: missing.join("; "),
@@ -157,8 +148,10 @@ impl Gpu {
     /// most storage buffers one entry point binds, its largest workgroup) on top of WebGPU's
     /// defaults, which cover the rest (buffer sizes are checked as buffers are made).
     pub fn required_limits() -> GpuResult<wgpu::Limits> {
-        let mut limits = wgpu::Limits::default();
-        limits.max_compute_invocations_per_workgroup = 256;
+        let mut limits = wgpu::Limits {
+            max_compute_invocations_per_workgroup: 256,
+            ..Default::default()
+        };
         for name in shader::stage_shaders() {
             let validated = shader::validate(name)?;
             let module = &validated.module;

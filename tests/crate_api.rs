@@ -423,8 +423,10 @@ fn a_device_the_caller_made_is_adopted_or_refused_with_the_missing_limit() {
     };
     let required = gridrt::Gpu::required_limits().unwrap();
     assert!(required.max_storage_buffers_per_shader_stage > 8);
-    let mut too_few = wgpu::Limits::default();
-    too_few.max_storage_buffers_per_shader_stage = 4;
+    let too_few = wgpu::Limits {
+        max_storage_buffers_per_shader_stage: 4,
+        ..Default::default()
+    };
     let (d, q) = device(too_few);
     let error = gridrt::Gpu::from_device(d, q, adapter.get_info())
         .err()
@@ -502,8 +504,7 @@ fn images_and_scenes_beyond_one_binding_fail_naming_the_largest_that_fits() {
     let mut renderer = Renderer::new(&small, sized(32, 32)).unwrap();
     let error = renderer
         .render(&scene_with(sheet(105, 0.0)), 0.0)
-        .err()
-        .expect("22050 triangles do not fit");
+        .expect_err("22050 triangles do not fit");
     match &error {
         gridrt::GpuError::SceneTooLarge {
             what: "triangle",
