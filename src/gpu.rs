@@ -24,6 +24,11 @@ pub struct Gpu {
     modules: Mutex<HashMap<String, wgpu::ShaderModule>>,
 }
 
+/// Features gridrt uses where the device has them, and needs nowhere: timestamp queries time
+/// passes on the GPU, subgroups select the subgroup scan kernels.
+const OPTIONAL_FEATURES: wgpu::Features =
+    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::SUBGROUP);
+
 impl Gpu {
     /// Creates a headless device from any adapter.
     ///
@@ -68,7 +73,7 @@ impl Gpu {
         };
         let adapter_info = adapter.get_info();
         let limits = adapter.limits();
-        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let features = adapter.features() & OPTIONAL_FEATURES;
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("gridrt"),
@@ -91,7 +96,7 @@ impl Gpu {
 
     /// Adopts a device and queue the application already has (an engine's, a windowed
     /// program's), after checking its limits against [`Gpu::required_limits`]. No feature is
-    /// required; `TIMESTAMP_QUERY`, when the device has it, times passes on the GPU. gridrt's
+    /// required; `TIMESTAMP_QUERY`, when the device has it, times passes on the GPU, and `SUBGROUP` selects the subgroup scan kernels. gridrt's
     /// buffers live on that device, so its frames can be used there without copies
     /// ([`crate::render::Renderer::outputs`]).
     pub fn from_device(
@@ -142,7 +147,7 @@ impl Gpu {
                 missing: missing.join("; "),
             });
         }
-        let features = device.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let features = device.features() & OPTIONAL_FEATURES;
         Ok(Gpu {
             device,
             queue,
@@ -187,6 +192,12 @@ impl Gpu {
     /// Whether passes can be timed on the GPU with timestamp queries.
     pub fn supports_timestamps(&self) -> bool {
         self.features.contains(wgpu::Features::TIMESTAMP_QUERY)
+    }
+
+    /// Whether the device runs subgroup operations (`wgpu::Features::SUBGROUP`), which the
+    /// subgroup scan kernels need (`primitives::ScanKernels::Subgroup`).
+    pub fn supports_subgroups(&self) -> bool {
+        self.features.contains(wgpu::Features::SUBGROUP)
     }
 
     /// The largest buffer one storage binding may hold, in bytes.

@@ -613,6 +613,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
+    let primitives = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
     if json {
         let i = &gpu.adapter_info;
         let value = serde_json::json!({
@@ -626,6 +627,14 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
                 "device": i.device,
             },
             "timestamp_queries": gpu.supports_timestamps(),
+            "subgroups": gpu.supports_subgroups(),
+            "primitives": {
+                "scan_kernels": primitives.scan_kernels.name(),
+                "chunk_items": primitives.chunk_items,
+                "subgroup_items": primitives.subgroup_items,
+                "workgroup_size": primitives.workgroup_size,
+                "sort_items": primitives.sort_items,
+            },
             "limits": {
                 "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
                 "max_buffer_size": l.max_buffer_size,
@@ -667,6 +676,26 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     println!(
         "max workgroups per dimension: {}",
         l.max_compute_workgroups_per_dimension
+    );
+    println!(
+        "subgroups: {}",
+        if gpu.supports_subgroups() {
+            "yes"
+        } else {
+            "no"
+        }
+    );
+    let items = match primitives.scan_kernels {
+        gridrt::primitives::ScanKernels::Chunked => primitives.chunk_items,
+        gridrt::primitives::ScanKernels::Subgroup => primitives.subgroup_items,
+    };
+    println!(
+        "primitives: {} scans, {items} elements per invocation, {} invocations per workgroup; \
+         compaction {} elements per invocation; radix sort {} pairs per invocation",
+        primitives.scan_kernels.name(),
+        primitives.workgroup_size,
+        primitives.chunk_items,
+        primitives.sort_items
     );
     Ok(())
 }

@@ -89,6 +89,13 @@ pub struct ValidatedShader {
     pub info: naga::valid::ModuleInfo,
 }
 
+/// Whether a stage shader uses subgroup operations: those are named `*_subgroup.wgsl`, are
+/// validated with naga's subgroup capability and run only on devices with
+/// `wgpu::Features::SUBGROUP`; every other shader is validated without it.
+pub fn uses_subgroups(name: &str) -> bool {
+    name.ends_with("_subgroup.wgsl")
+}
+
 /// Composes, parses and validates a stage shader with naga; needs no GPU.
 pub fn validate(name: &str) -> GpuResult<ValidatedShader> {
     let source = compose(name)?;
@@ -98,7 +105,11 @@ pub fn validate(name: &str) -> GpuResult<ValidatedShader> {
     })?;
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
+        if uses_subgroups(name) {
+            naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP
+        } else {
+            naga::valid::Capabilities::default()
+        },
     )
     .validate(&module)
     .map_err(|e| GpuError::Shader {

@@ -200,6 +200,16 @@ fn info_json_describes_the_adapter_and_a_scene() {
             > 0
     );
     assert!(json["timestamp_queries"].is_boolean());
+    // The primitives' shapes for this adapter class, as the library picks them.
+    let gpu = gridrt::Gpu::new().unwrap();
+    let config = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
+    assert_eq!(json["subgroups"], gpu.supports_subgroups());
+    assert_eq!(
+        json["primitives"]["scan_kernels"],
+        config.scan_kernels.name()
+    );
+    assert_eq!(json["primitives"]["sort_items"], config.sort_items);
+    assert_eq!(json["primitives"]["chunk_items"], config.chunk_items);
 
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/obj/shapes.obj");
     let output = run(&["info", "--json", scene]);

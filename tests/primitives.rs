@@ -381,3 +381,121 @@ fn repeated_calls_on_the_same_buffers_see_new_data() {
         assert_same(&what, &read_u32(&values, m), &want_values);
     }
 }
+
+/// Subgroup-scan shapes: the default, a workgroup smaller than any subgroup (partial
+/// subgroups), the longest chunks, and middle sizes.
+const SUBGROUP_SHAPES: &[(u32, u32)] = &[(8, 256), (4, 1), (4, 4), (64, 256), (16, 32)];
+
+/// `ScanKernels::Subgroup` where the device has subgroups (lavapipe does through wgpu 30;
+/// wgpu's GL backend has none, and the test then only checks that asking for them is a typed
+/// error).
+#[test]
+fn subgroup_scans_match_cpu() {
+    let gpu = gpu();
+    if !gpu.supports_subgroups() {
+        eprintln!(
+            "subgroup scans skipped: {} has no subgroups (wgpu::Features::SUBGROUP)",
+            gpu.describe()
+        );
+        assert!(matches!(
+            Scan::subgroup(gpu, 10, false, 8, 256),
+            Err(gridrt::GpuError::InvalidArgument(_))
+        ));
+        return;
+    }
+    let n = 1 << 20;
+    for &(items, workgroup) in SUBGROUP_SHAPES {
+        let scan = Scan::subgroup(gpu, n as u32, false, items, workgroup).unwrap();
+        let segmented = Scan::subgroup(gpu, n as u32, true, items, workgroup).unwrap();
+        let tile = (items * workgroup) as usize;
+        for (seed, &len) in LENGTHS
+            .iter()
+            .chain(&[tile - 1, tile, tile + 1, tile * tile + 3])
+            .filter(|&&len| len <= n)
+            .enumerate()
+        {
+            let seed = seed as u64 + 100 * u64::from(items * workgroup);
+            check_scan(&scan, &random_u32(seed, len, 0), seed);
+            let values = random_u32(seed, len, 100);
+            let sparse: Vec<u32> = random_u32(seed + 1, len, 3000)
+                .iter()
+                .map(|&r| u32::from(r == 0))
+                .collect();
+            let dense: Vec<u32> = random_u32(seed + 2, len, 3)
+                .iter()
+                .map(|&r| r * 5)
+                .collect();
+            check_segmented(&segmented, &values, &sparse, seed);
+            check_segmented(&segmented, &values, &dense, seed + 1);
+            check_segmented(&segmented, &values, &vec![1; len], seed + 2);
+            check_segmented(&segmented, &values, &vec![0; len], seed + 3);
+        }
+        check_scan(&scan, &vec![7; 5000], 1);
+    }
+    for (items, workgroup) in [(6, 256), (2, 256), (68, 256), (8, 48), (8, 512)] {
+        assert!(
+            Scan::subgroup(gpu, 10, false, items, workgroup).is_err(),
+            "{items} x {workgroup}"
+        );
+    }
+}
+
+/// Tiles of 4 elements (one-invocation workgroups): 65537 workgroups, folded into 2D.
+#[test]
+fn subgroup_scan_beyond_65535_workgroups() {
+    let gpu = gpu();
+    if !gpu.supports_subgroups() {
+        eprintln!("subgroup scan skipped: {} has no subgroups", gpu.describe());
+        return;
+    }
+    let n = 65_536 * 4 + 1;
+    let scan = Scan::subgroup(gpu, n as u32, false, 4, 1).unwrap();
+    check_scan(&scan, &random_u32(21, n, 0), 21);
+    let segmented = Scan::subgroup(gpu, n as u32, true, 4, 1).unwrap();
+    let flags: Vec<u32> = random_u32(22, n, 1000)
+        .iter()
+        .map(|&r| u32::from(r == 0))
+        .collect();
+    check_segmented(&segmented, &random_u32(23, n, 100), &flags, 22);
+}
+
+/// Defaults per adapter class: CPU devices get the shapes measured on lavapipe, GPUs the
+/// subgroup scans only where they have subgroups.
+#[test]
+fn primitive_defaults_follow_the_adapter_class() {
+    use gridrt::primitives::{PrimitiveConfig, ScanKernels};
+    let adapter = |device_type| wgpu::AdapterInfo {
+        device_type,
+        ..gpu().adapter_info.clone()
+    };
+    for subgroups in [false, true] {
+        assert_eq!(
+            PrimitiveConfig::for_adapter(&adapter(wgpu::DeviceType::Cpu), subgroups),
+            PrimitiveConfig::CPU_DEVICE
+        );
+        let discrete =
+            PrimitiveConfig::for_adapter(&adapter(wgpu::DeviceType::DiscreteGpu), subgroups);
+        assert_eq!(discrete.sort_items, PrimitiveConfig::GPU.sort_items);
+        let kernels = if subgroups {
+            ScanKernels::Subgroup
+        } else {
+            ScanKernels::Chunked
+        };
+        assert_eq!(discrete.scan_kernels, kernels);
+    }
+    // Every default shape builds (the subgroup one where the device has subgroups).
+    for config in [PrimitiveConfig::CPU_DEVICE, PrimitiveConfig::GPU] {
+        let config = PrimitiveConfig {
+            scan_kernels: if gpu().supports_subgroups() {
+                config.scan_kernels
+            } else {
+                ScanKernels::Chunked
+            },
+            ..config
+        };
+        let scan = Scan::with_config(gpu(), 3000, false, &config).unwrap();
+        check_scan(&scan, &random_u32(31, 3000, 0), 31);
+        let sort = RadixSort::with_items_per_thread(gpu(), 3000, 32, config.sort_items).unwrap();
+        check_sort(&sort, &random_u32(32, 3000, 0), 32);
+    }
+}

@@ -109,3 +109,25 @@ fn fold_dispatch_covers_every_workgroup() {
         );
     }
 }
+
+#[test]
+fn subgroup_shaders_validate_only_with_the_subgroup_capability() {
+    let names: Vec<&str> = shader::stage_shaders()
+        .filter(|name| shader::uses_subgroups(name))
+        .collect();
+    assert!(names.contains(&"scan_subgroup.wgsl"), "found {names:?}");
+    for name in names {
+        shader::validate(name).unwrap_or_else(|e| panic!("{e}"));
+        let source = shader::compose(name).unwrap();
+        let module = naga::front::wgsl::parse_str(&source).unwrap();
+        let without = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module);
+        assert!(
+            without.is_err(),
+            "{name} validates without subgroups: drop `_subgroup` from its name"
+        );
+    }
+}

@@ -1,8 +1,8 @@
 //! Stream compaction (`shaders/compact.wgsl`).
 
 use super::{
-    check_capacity, check_items, count_buffer, quad_view, words_buffer, Scan,
-    DEFAULT_ITEMS_PER_THREAD, WORKGROUP_SIZE,
+    check_capacity, check_items, count_buffer, quad_view, words_buffer, PrimitiveConfig, Scan,
+    WORKGROUP_SIZE,
 };
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
@@ -36,9 +36,11 @@ pub struct Compaction {
 }
 
 impl Compaction {
-    /// A compaction of up to `capacity` predicates.
+    /// A compaction of up to `capacity` predicates, shaped for the adapter
+    /// ([`PrimitiveConfig::for_gpu`]).
     pub fn new(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
-        Self::with_items_per_thread(gpu, capacity, DEFAULT_ITEMS_PER_THREAD)
+        let config = PrimitiveConfig::for_gpu(gpu);
+        Self::with_shape(gpu, capacity, config.chunk_items, config.workgroup_size)
     }
 
     /// A compaction whose invocations each handle `items` (1..=1024) consecutive predicates.

@@ -18,8 +18,11 @@
 //! elements serially (read as vec4 where the chunk is whole), and the hierarchy runs across
 //! dispatches instead of within workgroups. On lavapipe a barrier costs about 1.3 us per
 //! workgroup and a barrier-free kernel skips llvmpipe's coroutines; the measurements are in
-//! BENCHMARKS.md. There is no subgroup path yet: wgpu does not expose subgroups on lavapipe,
-//! where these kernels are measured. [`cpu`] holds the plain-Rust references.
+//! BENCHMARKS.md. Where the device has `wgpu::Features::SUBGROUP` (real GPUs; wgpu does not
+//! expose subgroups on lavapipe) the scans can run `shaders/scan_subgroup.wgsl` instead, one
+//! workgroup per tile with subgroup scans and one barrier ([`ScanKernels`]). Kernel shapes are
+//! chosen per adapter class ([`PrimitiveConfig::for_gpu`], reported by `gridrt info`).
+//! [`cpu`] holds the plain-Rust references.
 
 mod compact;
 pub mod cpu;
@@ -30,18 +33,16 @@ pub use compact::{CompactParams, Compaction};
 pub use radix_sort::{RadixSort, SortPass};
 pub use scan::{Scan, ScanLevel};
 
+mod config;
+pub use config::{PrimitiveConfig, ScanKernels};
+
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 
 /// Invocations per workgroup of the scan and compaction kernels (their `WORKGROUP_SIZE`
-/// override). The kernels have no barriers, so the size only sets how many chunks one
-/// workgroup launch covers.
+/// override) where no shape is given, and their largest. The chunked kernels have no
+/// barriers, so the size only sets how many chunks one workgroup launch covers.
 pub const WORKGROUP_SIZE: u32 = 256;
-
-/// Consecutive elements each scan and compaction invocation handles (the shaders' `ITEMS`
-/// override): each level of the scan is this many times shorter than the one below, and
-/// whole chunks are read as vec4. `with_items_per_thread` constructors take other values.
-pub const DEFAULT_ITEMS_PER_THREAD: u32 = 32;
 
 /// Checks a per-invocation count or workgroup size against the shader's limits.
 fn check_items(items: u32, min: u32, max: u32) -> GpuResult<()> {

@@ -1,6 +1,8 @@
 //! Stable key-value LSD radix sort (`shaders/radix_sort.wgsl`).
 
-use super::{check_capacity, check_items, count_buffer, quad_view, words_buffer, Scan};
+use super::{
+    check_capacity, check_items, count_buffer, quad_view, words_buffer, PrimitiveConfig, Scan,
+};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::BindGroupCache;
@@ -8,11 +10,6 @@ use crate::kernel::Kernel;
 
 /// Most key bits sorted per pass (256 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
 pub const BITS_PER_PASS: u32 = 8;
-
-/// Consecutive pairs per invocation by default (the shader's `ITEMS`): each invocation keeps
-/// its own 256 digit counters, so the digit table a pass scans has `256 * len / items`
-/// entries, a sixteenth of the pairs at 4096.
-pub const SORT_ITEMS_PER_THREAD: u32 = 4096;
 
 /// Invocations per workgroup of the sort kernels (`WORKGROUP_SIZE` in the shader): small,
 /// because an invocation handles a whole chunk and the cores need several workgroups.
@@ -55,11 +52,15 @@ pub struct RadixSort {
 impl RadixSort {
     /// A sort of up to `capacity` pairs on the low `key_bits` (0..=32) bits of the keys.
     /// Sorting needs only as many passes as the key bits need: a grid of 2^18 cells names 18.
+    /// Pairs per invocation: the adapter's default ([`PrimitiveConfig::for_gpu`]).
     pub fn new(gpu: &Gpu, capacity: u32, key_bits: u32) -> GpuResult<Self> {
-        Self::with_items_per_thread(gpu, capacity, key_bits, SORT_ITEMS_PER_THREAD)
+        let items = PrimitiveConfig::for_gpu(gpu).sort_items;
+        Self::with_items_per_thread(gpu, capacity, key_bits, items)
     }
 
-    /// A sort whose invocations each handle `items` (1..=16384) consecutive pairs.
+    /// A sort whose invocations each handle `items` (1..=16384) consecutive pairs (the
+    /// shader's `ITEMS`): each invocation keeps its own 256 digit counters, so the digit table
+    /// a pass scans has `256 * len / items` entries.
     pub fn with_items_per_thread(
         gpu: &Gpu,
         capacity: u32,

@@ -1,8 +1,8 @@
 //! Exclusive and segmented exclusive scan of u32 (`shaders/scan.wgsl`).
 
 use super::{
-    check_capacity, check_items, count_buffer, quad_view, words_buffer, DEFAULT_ITEMS_PER_THREAD,
-    WORKGROUP_SIZE,
+    check_capacity, check_items, count_buffer, quad_view, words_buffer, PrimitiveConfig,
+    ScanKernels, WORKGROUP_SIZE,
 };
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
@@ -49,17 +49,78 @@ pub struct Scan {
 }
 
 impl Scan {
-    /// A plain exclusive scan.
+    /// A plain exclusive scan with the adapter's kernels ([`PrimitiveConfig::for_gpu`]).
     pub fn exclusive(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
-        Self::with_items_per_thread(gpu, capacity, false, DEFAULT_ITEMS_PER_THREAD)
+        Self::with_config(gpu, capacity, false, &PrimitiveConfig::for_gpu(gpu))
     }
 
-    /// A segmented exclusive scan (head flags, the paper's "soft boundaries").
+    /// A segmented exclusive scan (head flags, the paper's "soft boundaries") with the
+    /// adapter's kernels.
     pub fn segmented(gpu: &Gpu, capacity: u32) -> GpuResult<Self> {
-        Self::with_items_per_thread(gpu, capacity, true, DEFAULT_ITEMS_PER_THREAD)
+        Self::with_config(gpu, capacity, true, &PrimitiveConfig::for_gpu(gpu))
     }
 
-    /// A scan whose invocations each handle `items` (2..=1024) consecutive elements, in
+    /// A scan with the kernels and shape of `config`; [`ScanKernels::Subgroup`] needs a
+    /// device with subgroups.
+    pub fn with_config(
+        gpu: &Gpu,
+        capacity: u32,
+        segmented: bool,
+        config: &PrimitiveConfig,
+    ) -> GpuResult<Self> {
+        match config.scan_kernels {
+            ScanKernels::Chunked => Self::with_shape(
+                gpu,
+                capacity,
+                segmented,
+                config.chunk_items,
+                config.workgroup_size,
+            ),
+            ScanKernels::Subgroup => Self::subgroup(
+                gpu,
+                capacity,
+                segmented,
+                config.subgroup_items,
+                config.workgroup_size,
+            ),
+        }
+    }
+
+    /// A scan by `shaders/scan_subgroup.wgsl`: `items` (a multiple of 4, 4..=64) elements per
+    /// invocation, `workgroup_size` (a power of two, 1..=256) invocations, one tile of
+    /// `items * workgroup_size` elements per workgroup. Needs a device with subgroups.
+    pub fn subgroup(
+        gpu: &Gpu,
+        capacity: u32,
+        segmented: bool,
+        items: u32,
+        workgroup_size: u32,
+    ) -> GpuResult<Self> {
+        if !gpu.supports_subgroups() {
+            return Err(GpuError::InvalidArgument(format!(
+                "the subgroup scan needs a device with subgroups, and {} has none",
+                gpu.adapter_info.name
+            )));
+        }
+        check_items(items, 4, 64)?;
+        check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
+        if items % 4 != 0 || !workgroup_size.is_power_of_two() {
+            return Err(GpuError::InvalidArgument(format!(
+                "the subgroup scan needs items a multiple of 4 and a power-of-two workgroup, \
+                 got {items} and {workgroup_size}"
+            )));
+        }
+        Self::build(
+            gpu,
+            capacity,
+            segmented,
+            ScanKernels::Subgroup,
+            items,
+            workgroup_size,
+        )
+    }
+
+    /// A chunked scan (`shaders/scan.wgsl`) whose invocations each handle `items` (2..=1024) consecutive elements, in
     /// workgroups of `WORKGROUP_SIZE`.
     pub fn with_items_per_thread(
         gpu: &Gpu,
@@ -70,7 +131,7 @@ impl Scan {
         Self::with_shape(gpu, capacity, segmented, items, WORKGROUP_SIZE)
     }
 
-    /// A scan with `items` (2..=1024) elements per invocation and `workgroup_size` (1..=256)
+    /// A chunked scan with `items` (2..=1024) elements per invocation and `workgroup_size` (1..=256)
     /// invocations per workgroup; small shapes give the most workgroups (to test 2D
     /// dispatch folding).
     pub fn with_shape(
@@ -80,21 +141,44 @@ impl Scan {
         items: u32,
         workgroup_size: u32,
     ) -> GpuResult<Self> {
-        check_capacity(gpu, "scan input", u64::from(capacity))?;
         // Each level is `items` times shorter than the one below, so one element per
         // invocation would never reach a single chunk.
         check_items(items, 2, 1024)?;
         check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
+        Self::build(
+            gpu,
+            capacity,
+            segmented,
+            ScanKernels::Chunked,
+            items,
+            workgroup_size,
+        )
+    }
+
+    /// The scan's buffers and kernels; a level is one chunk (chunked) or one tile (subgroup)
+    /// shorter per element of the level above.
+    fn build(
+        gpu: &Gpu,
+        capacity: u32,
+        segmented: bool,
+        kernels: ScanKernels,
+        items: u32,
+        workgroup_size: u32,
+    ) -> GpuResult<Self> {
+        check_capacity(gpu, "scan input", u64::from(capacity))?;
+        let (shader, shrink) = match kernels {
+            ScanKernels::Chunked => ("scan.wgsl", items),
+            ScanKernels::Subgroup => ("scan_subgroup.wgsl", items * workgroup_size),
+        };
         let constants = [
             ("SEGMENTED", if segmented { 1.0 } else { 0.0 }),
             ("ITEMS", f64::from(items)),
             ("WORKGROUP_SIZE", f64::from(workgroup_size)),
         ];
-        let shader = "scan.wgsl";
-        // Level sizes at capacity; the top level fits one chunk.
+        // Level sizes at capacity; the top level fits one chunk (or tile).
         let mut sizes = vec![capacity.max(1)];
-        while *sizes.last().expect("non-empty") > items {
-            let next = sizes.last().expect("non-empty").div_ceil(items);
+        while *sizes.last().expect("non-empty") > shrink {
+            let next = sizes.last().expect("non-empty").div_ceil(shrink);
             sizes.push(next);
         }
         let level_count = sizes.len() as u32;
