@@ -42,11 +42,11 @@ pub struct PrimitiveConfig {
 }
 
 impl PrimitiveConfig {
-    /// The shapes measured fastest on lavapipe (BENCHMARKS.md, primitives): 32 elements and
+    /// The shapes measured fastest on lavapipe (BENCHMARKS.md, primitives): 64 elements and
     /// 4096 pairs per invocation, 256-invocation workgroups, chunked scans.
     pub const CPU_DEVICE: PrimitiveConfig = PrimitiveConfig {
         scan_kernels: ScanKernels::Chunked,
-        chunk_items: 32,
+        chunk_items: 64,
         subgroup_items: 8,
         workgroup_size: 256,
         sort_items: 4096,
