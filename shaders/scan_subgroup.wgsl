@@ -5,8 +5,10 @@
 // each invocation reduces its ITEMS consecutive elements serially, a subgroup scan combines
 // the invocations' aggregates, and one workgroup barrier combines the subgroups'. Invocations
 // are ordered by (subgroup_id, subgroup_invocation_id), so nothing assumes how the adapter
-// groups local invocation indices into subgroups. No workgroup waits on another. Loops per
-// invocation: 2 * ITEMS / 4 + log2(subgroup size) + 2 * (workgroup size / 4) at most.
+// groups local invocation indices into subgroups. No workgroup waits on another. Loop
+// iterations per invocation, all loops counted: under 6 * ITEMS (the chunk read twice, the
+// last quad word by word) + 7 (shuffle steps, subgroups of up to 128) + 64 (subgroup totals),
+// 455 at the largest ITEMS (64), far under lavapipe's 65535.
 // CPU mirror: `primitives::cpu::exclusive_scan` / `segmented_exclusive_scan`.
 
 #import "shared/dispatch.wgsl"

@@ -9,7 +9,7 @@ use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
 
 crate::gpu_struct! {
-    /// Per-dispatch parameters of `shaders/scan.wgsl`.
+    /// Per-dispatch parameters of `shaders/scan.wgsl` and `shaders/scan_subgroup.wgsl`.
     pub struct ScanLevel {
         pub level: u32,
         pub level_count: u32,
