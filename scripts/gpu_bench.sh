@@ -139,6 +139,14 @@ run() {
     mkdir -p "$XDG_RUNTIME_DIR"
     export WGPU_BACKEND=${WGPU_BACKEND:-vulkan}
 
+    # Built against this machine's glibc (Debian 12's 2.36; the binaries ask for 2.35): say so
+    # plainly where the device's is older.
+    if ! "$work/bin/gridrt" --version >/dev/null 2>"$out/info.json"; then
+        { echo "gridrt does not start here:"; ldd --version | head -n 1; ldd "$work/bin/gridrt"; } \
+            >>"$out/info.json" 2>&1
+        cat "$out/info.json" >&2
+        exit 1
+    fi
     "$work/bin/gridrt" info --json >"$out/info.json" || true
     local adapter
     adapter=$("$work/bin/gridrt" info 2>&1 | sed -n 's/^adapter: //p' | head -n 1)
