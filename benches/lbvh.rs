@@ -11,6 +11,7 @@ mod common;
 
 use std::time::Instant;
 
+use common::report::log_log_slope;
 use common::{load_obj, scenes_root, sphere_field};
 use glam::Vec3;
 use gridrt::camera_grid::{
@@ -108,19 +109,6 @@ fn time_stages(gpu: &Gpu, samples: usize, bvh: &LbvhBuild, triangles: &GpuTriang
         column.sort_by(f64::total_cmp);
         column[column.len() / 2]
     })
-}
-
-/// Least-squares slope of log(time) against log(triangles).
-fn log_log_slope(points: &[(f64, f64)]) -> f64 {
-    let logs: Vec<(f64, f64)> = points.iter().map(|&(n, t)| (n.ln(), t.ln())).collect();
-    let k = logs.len() as f64;
-    let (mx, my) = logs
-        .iter()
-        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x / k, b + y / k));
-    let (sxy, sxx) = logs.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
-        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
-    });
-    sxy / sxx
 }
 
 struct Row {
@@ -289,6 +277,7 @@ fn main() {
                     .map(|r| (r.triangles as f64, f(r)))
                     .collect::<Vec<_>>(),
             )
+            .unwrap_or(f64::NAN)
         };
         println!(
             "\nlog-log slope of build time against triangles over the dragons: camera grid {:.2}, LBVH {:.2}",

@@ -1,5 +1,8 @@
-//! What the benches share: the scene folder, a plain OBJ reader and a procedural scene.
+//! What the benches share: the scene folder, a plain OBJ reader, a procedural scene and the
+//! report helpers (`report`: markdown tables, log-log slopes, dates).
 #![allow(dead_code)]
+
+pub mod report;
 
 use std::path::{Path, PathBuf};
 
