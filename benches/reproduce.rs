@@ -45,7 +45,7 @@ use gridrt::lbvh::{LbvhBuild, LbvhTracer, RayBatch};
 use gridrt::reference::shadow::{
     offset_ray_origin, shadow_ray, surface_point, unit_normal, SHADOW_T_MAX,
 };
-use gridrt::reference::{intersect_triangle, CullMode, CulledFace, RayHit, WatertightRay};
+use gridrt::reference::{intersect_triangle, CullMode, RayHit, WatertightRay};
 use gridrt::render::{Frame, FrameStats, Readback, RenderOptions, Renderer};
 use gridrt::scene::{GpuLight, Scene};
 use gridrt::shadow::ShadowOptions;
@@ -376,6 +376,11 @@ struct WalkCounts {
     grid_tests: f64,
     bvh_nodes: f64,
     bvh_tests: f64,
+    sampled: usize,
+    /// Sampled rays whose CPU walk found another triangle (or flag) than IVW on the GPU.
+    grid_unlike_gpu: usize,
+    /// The same against the GPU LBVH.
+    bvh_unlike_gpu: usize,
 }
 
 struct Measured {
@@ -443,20 +448,43 @@ fn measure_scene(gpu: &Gpu, config: &Config, entry: &Entry) -> Measured {
     let uploads = [&rays.primary, &rays.shadow, &rays.reflection].map(|r| GpuRays::upload(gpu, r));
     let uniform = uniform_grid_times(gpu, config, &tracer, &uploads, &rays.reflection);
     let lbvh = lbvh_times(gpu, config, &tracer, &uploads);
-    let tree = lbvh_tree(gpu, &tracer);
-    let cells = tracer.grid().read_cells(gpu).expect("grid cells");
-    let info = tracer.grid_stats().expect("grid stats").info;
-    let walk = |kind: &[Ray], any_hit: bool| {
-        walk_counts(&info, &cells, &tree, &triangles, kind, any_hit, config)
+    let walker = Walker {
+        info: tracer.grid_stats().expect("grid stats").info,
+        cells: tracer.grid().read_cells(gpu).expect("grid cells"),
+        tree: lbvh_tree(gpu, &tracer),
+        triangles: &triangles,
+        double_sided: double_sided(&entry.scene),
     };
+    let front = CullMode::SingleSidedBackFaces;
+    let primary_counts = walker.counts(
+        &rays.primary,
+        [&uniform.primary, &lbvh.primary],
+        false,
+        front,
+        config,
+    );
+    let shadow_counts = walker.counts(
+        &rays.shadow,
+        [&uniform.shadow, &lbvh.shadow],
+        true,
+        CullMode::None,
+        config,
+    );
+    let reflection_counts = walker.counts(
+        &rays.reflection,
+        [&uniform.reflection, &lbvh.reflection],
+        false,
+        front,
+        config,
+    );
     let measured = Measured {
         name: entry.name.clone(),
         triangles: frame.stats.triangles,
         dragon: entry.dragon,
         grids,
-        primary_counts: walk(&rays.primary, false),
-        shadow_counts: walk(&rays.shadow, true),
-        reflection_counts: walk(&rays.reflection, false),
+        primary_counts,
+        shadow_counts,
+        reflection_counts,
         uniform,
         lbvh,
         stats: samples.last().cloned().unwrap_or(frame.stats),
@@ -599,6 +627,21 @@ fn ec_trace(
     }
 }
 
+/// Per triangle, whether its material is double-sided (missing materials are).
+fn double_sided(scene: &Scene) -> Vec<bool> {
+    scene
+        .geometry
+        .triangles
+        .iter()
+        .map(|t| {
+            scene
+                .materials
+                .get(t.material as usize)
+                .map_or(true, |m| m.double_sided)
+        })
+        .collect()
+}
+
 fn setup_inputs<'a>(tracer: &'a Tracer<'_>) -> GridInputs<'a> {
     let setup = tracer.setup();
     GridInputs {
@@ -696,161 +739,210 @@ fn lbvh_times(
     }
 }
 
-/// Cells entered and triangles tested by a 3D-DDA walk of the uniform grid that stops as IVW
-/// does: at the first hit for any hit, else once the closest hit lies before the cell's exit.
-fn grid_walk(
-    info: &UniformGridInfo,
-    cells: &[Vec<u32>],
-    triangles: &[[Vec3; 3]],
-    ray: &Ray,
-    any_hit: bool,
-) -> (u32, u32) {
-    let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
-    let dims = glam::UVec3::from(info.dims);
-    let size = Vec3::from(info.cell_size);
-    let lo = Vec3::from(info.origin);
-    let hi = lo + size * dims.as_vec3();
-    let inv = d.recip();
-    let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
-    let enter = t0.min(t1).max_element().max(ray.t_min);
-    let exit = t0.max(t1).min_element().min(ray.t_max);
-    // Negated, so a NaN bound (a ray parallel to a face, on it) misses too.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    if !(enter <= exit) {
-        return (0, 0);
-    }
-    let start = ((o + d * enter - lo) / size).floor();
-    let mut cell = start
-        .max(Vec3::ZERO)
-        .min((dims - glam::UVec3::ONE).as_vec3())
-        .as_ivec3();
-    let step = d.signum().as_ivec3();
-    let next_boundary = |c: glam::IVec3| {
-        let upper = (c + step.max(glam::IVec3::ZERO)).as_vec3();
-        (lo + upper * size - o) * inv
-    };
-    let mut t_next = next_boundary(cell);
-    let delta = (size * inv).abs();
-    let ray_box = WatertightRay::new(o, d);
-    let (mut entered, mut tested) = (0, 0);
-    let mut best = ray.t_max;
-    let limit = info.dims.iter().sum::<u32>() + 3;
-    for _ in 0..limit {
-        entered += 1;
-        let index = cell.x as u32 + info.dims[0] * (cell.y as u32 + info.dims[1] * cell.z as u32);
-        for &triangle in &cells[index as usize] {
-            tested += 1;
-            let corners = triangles[triangle as usize];
-            if let Some(hit) =
-                intersect_triangle(&ray_box, corners, ray.t_min, best, CulledFace::Neither)
-            {
-                if any_hit {
-                    return (entered, tested);
-                }
-                best = hit.t;
-            }
-        }
-        let axis = if t_next.x <= t_next.y && t_next.x <= t_next.z {
-            0
-        } else if t_next.y <= t_next.z {
-            1
-        } else {
-            2
-        };
-        if best <= t_next[axis] || t_next[axis] > exit {
-            break;
-        }
-        cell[axis] += step[axis];
-        t_next[axis] += delta[axis];
-        if cell[axis] < 0 || cell[axis] >= info.dims[axis] as i32 {
-            break;
-        }
-    }
-    (entered, tested)
+/// The CPU walks behind the counters: the GPU-built uniform grid and LBVH read back, walked
+/// ray by ray with the same triangle test, so what they visit can be counted.
+struct Walker<'a> {
+    info: UniformGridInfo,
+    cells: Vec<Vec<u32>>,
+    tree: CpuLbvh,
+    triangles: &'a [[Vec3; 3]],
+    double_sided: Vec<bool>,
 }
 
-/// Nodes whose box is tested and triangles tested by a stack walk of the LBVH, nearer child
-/// first, as `lbvh_traverse.wgsl` orders it.
-fn bvh_walk(tree: &CpuLbvh, triangles: &[[Vec3; 3]], ray: &Ray, any_hit: bool) -> (u32, u32) {
-    let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
-    let inv = d.recip();
-    let ray_box = WatertightRay::new(o, d);
-    let mut best = ray.t_max;
-    let entry = |node: usize, best: f32| {
-        let n = &tree.nodes[node];
-        let (t0, t1) = (
-            (Vec3::from(n.bounds_min) - o) * inv,
-            (Vec3::from(n.bounds_max) - o) * inv,
-        );
-        let enter = t0.min(t1).max_element().max(ray.t_min);
-        let exit = t0.max(t1).min_element().min(best);
-        (enter <= exit).then_some(enter)
-    };
-    let (mut visited, mut tested) = (0, 0);
-    let mut stack = vec![0usize];
-    while let Some(node) = stack.pop() {
-        visited += 1;
-        if tree.nodes.is_empty() || entry(node, best).is_none() {
-            continue;
+/// What one walk visited and found.
+struct Walk {
+    /// Cells entered (grid) or nodes whose box was tested (LBVH).
+    visited: u32,
+    tested: u32,
+    /// The closest triangle hit, or some triangle hit for an any-hit walk.
+    hit: Option<u32>,
+}
+
+impl Walker<'_> {
+    /// Tests `triangle` against `ray` between `t_min` and `best`; updates `best` on a hit.
+    fn test(
+        &self,
+        ray: &(WatertightRay, Ray),
+        triangle: u32,
+        cull: CullMode,
+        best: &mut (f32, Option<u32>),
+    ) -> bool {
+        let culled = cull.culled_face(self.double_sided[triangle as usize]);
+        let corners = self.triangles[triangle as usize];
+        match intersect_triangle(&ray.0, corners, ray.1.t_min, best.0, culled) {
+            Some(hit) => {
+                *best = (hit.t, Some(triangle));
+                true
+            }
+            None => false,
         }
-        let n = tree.nodes[node];
-        if n.is_leaf() {
-            tested += 1;
-            let corners = triangles[n.left as usize];
-            if let Some(hit) =
-                intersect_triangle(&ray_box, corners, ray.t_min, best, CulledFace::Neither)
-            {
-                if any_hit {
+    }
+
+    /// A 3D-DDA walk of the uniform grid that stops as IVW does: at the first hit for any
+    /// hit, else once the closest hit lies before the cell's exit.
+    fn grid(&self, ray: &Ray, any_hit: bool, cull: CullMode) -> Walk {
+        let info = &self.info;
+        let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
+        let dims = glam::UVec3::from(info.dims);
+        let size = Vec3::from(info.cell_size);
+        let lo = Vec3::from(info.origin);
+        let hi = lo + size * dims.as_vec3();
+        let inv = d.recip();
+        let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
+        let enter = t0.min(t1).max_element().max(ray.t_min);
+        let exit = t0.max(t1).min_element().min(ray.t_max);
+        let mut walk = Walk {
+            visited: 0,
+            tested: 0,
+            hit: None,
+        };
+        // Negated, so a NaN bound (a ray in the plane of a face) misses too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(enter <= exit) {
+            return walk;
+        }
+        let start = ((o + d * enter - lo) / size).floor();
+        let mut cell = start
+            .max(Vec3::ZERO)
+            .min((dims - glam::UVec3::ONE).as_vec3())
+            .as_ivec3();
+        let step = d.signum().as_ivec3();
+        let upper = (cell + step.max(glam::IVec3::ZERO)).as_vec3();
+        let mut t_next = (lo + upper * size - o) * inv;
+        let delta = (size * inv).abs();
+        let prepared = (WatertightRay::new(o, d), *ray);
+        let mut best = (ray.t_max, None);
+        for _ in 0..info.dims.iter().sum::<u32>() + 3 {
+            walk.visited += 1;
+            let index =
+                cell.x as u32 + info.dims[0] * (cell.y as u32 + info.dims[1] * cell.z as u32);
+            for &triangle in &self.cells[index as usize] {
+                walk.tested += 1;
+                if self.test(&prepared, triangle, cull, &mut best) && any_hit {
+                    walk.hit = best.1;
+                    return walk;
+                }
+            }
+            let axis = if t_next.x <= t_next.y && t_next.x <= t_next.z {
+                0
+            } else if t_next.y <= t_next.z {
+                1
+            } else {
+                2
+            };
+            if best.0 <= t_next[axis] || t_next[axis] > exit {
+                break;
+            }
+            cell[axis] += step[axis];
+            t_next[axis] += delta[axis];
+            if cell[axis] < 0 || cell[axis] >= info.dims[axis] as i32 {
+                break;
+            }
+        }
+        walk.hit = best.1;
+        walk
+    }
+
+    /// A stack walk of the LBVH, nearer child first, as `lbvh_traverse.wgsl` orders it.
+    fn bvh(&self, ray: &Ray, any_hit: bool, cull: CullMode) -> Walk {
+        let nodes = &self.tree.nodes;
+        let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
+        let inv = d.recip();
+        let prepared = (WatertightRay::new(o, d), *ray);
+        let mut best = (ray.t_max, None);
+        let entry = |node: usize, best: f32| {
+            let n = &nodes[node];
+            let (t0, t1) = (
+                (Vec3::from(n.bounds_min) - o) * inv,
+                (Vec3::from(n.bounds_max) - o) * inv,
+            );
+            let enter = t0.min(t1).max_element().max(ray.t_min);
+            let exit = t0.max(t1).min_element().min(best);
+            (enter <= exit).then_some(enter)
+        };
+        let mut walk = Walk {
+            visited: 0,
+            tested: 0,
+            hit: None,
+        };
+        let mut stack = if nodes.is_empty() {
+            vec![]
+        } else {
+            vec![0usize]
+        };
+        while let Some(node) = stack.pop() {
+            walk.visited += 1;
+            if entry(node, best.0).is_none() {
+                continue;
+            }
+            let n = nodes[node];
+            if n.is_leaf() {
+                walk.tested += 1;
+                if self.test(&prepared, n.left, cull, &mut best) && any_hit {
                     break;
                 }
-                best = hit.t;
+                continue;
             }
-            continue;
+            let (left, right) = (n.left as usize, n.right as usize);
+            let key = |c: usize| entry(c, best.0).unwrap_or(f32::INFINITY);
+            let (near, far) = if key(left) <= key(right) {
+                (left, right)
+            } else {
+                (right, left)
+            };
+            stack.push(far);
+            stack.push(near);
         }
-        let (left, right) = (n.left as usize, n.right as usize);
-        let key = |c: usize| entry(c, best).unwrap_or(f32::INFINITY);
-        let (near, far) = if key(left) <= key(right) {
-            (left, right)
-        } else {
-            (right, left)
-        };
-        stack.push(far);
-        stack.push(near);
+        walk.hit = best.1;
+        walk
     }
-    (visited, tested)
-}
 
-fn walk_counts(
-    info: &UniformGridInfo,
-    cells: &[Vec<u32>],
-    tree: &CpuLbvh,
-    triangles: &[[Vec3; 3]],
-    rays: &[Ray],
-    any_hit: bool,
-    config: &Config,
-) -> WalkCounts {
-    if rays.is_empty() || config.count_rays == 0 {
-        return WalkCounts::default();
-    }
-    let stride = rays.len().div_ceil(config.count_rays).max(1);
-    let sample: Vec<&Ray> = rays.iter().step_by(stride).collect();
-    let mut sums = [0u64; 4];
-    for ray in &sample {
-        let (cells_entered, grid_tests) = grid_walk(info, cells, triangles, ray, any_hit);
-        let (nodes, bvh_tests) = bvh_walk(tree, triangles, ray, any_hit);
-        for (sum, v) in sums
-            .iter_mut()
-            .zip([cells_entered, grid_tests, nodes, bvh_tests])
-        {
-            *sum += u64::from(v);
+    /// Means per ray over a sample of `rays` (every k-th, at most `config.count_rays`), and
+    /// how many sampled rays found another triangle (or flag) than the GPU tracers did.
+    fn counts(
+        &self,
+        rays: &[Ray],
+        gpu: [&Traced; 2],
+        any_hit: bool,
+        cull: CullMode,
+        config: &Config,
+    ) -> WalkCounts {
+        if rays.is_empty() || config.count_rays == 0 {
+            return WalkCounts::default();
         }
-    }
-    let mean = |s: u64| s as f64 / sample.len() as f64;
-    WalkCounts {
-        grid_cells: mean(sums[0]),
-        grid_tests: mean(sums[1]),
-        bvh_nodes: mean(sums[2]),
-        bvh_tests: mean(sums[3]),
+        let stride = rays.len().div_ceil(config.count_rays).max(1);
+        let mut sums = [0u64; 4];
+        let mut counts = WalkCounts::default();
+        let unlike = |walk: &Walk, traced: &Traced, index: usize| {
+            traced.hits.get(index).is_some_and(|h| {
+                if any_hit {
+                    h.is_hit() != walk.hit.is_some()
+                } else {
+                    Some(h.triangle).filter(|&t| t != u32::MAX) != walk.hit
+                }
+            })
+        };
+        for index in (0..rays.len()).step_by(stride) {
+            let grid = self.grid(&rays[index], any_hit, cull);
+            let bvh = self.bvh(&rays[index], any_hit, cull);
+            counts.sampled += 1;
+            counts.grid_unlike_gpu += usize::from(unlike(&grid, gpu[0], index));
+            counts.bvh_unlike_gpu += usize::from(unlike(&bvh, gpu[1], index));
+            for (sum, v) in
+                sums.iter_mut()
+                    .zip([grid.visited, grid.tested, bvh.visited, bvh.tested])
+            {
+                *sum += u64::from(v);
+            }
+        }
+        let mean = |s: u64| s as f64 / counts.sampled as f64;
+        WalkCounts {
+            grid_cells: mean(sums[0]),
+            grid_tests: mean(sums[1]),
+            bvh_nodes: mean(sums[2]),
+            bvh_tests: mean(sums[3]),
+            ..counts
+        }
     }
 }
 
@@ -934,6 +1026,7 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
         "IVW tests/shadow ray",
         "primary hits unlike the frame's",
         "shadow flags unlike the frame's",
+        "walked rays unlike IVW / LBVH",
     ]);
     for m in measured {
         let rays = m.rays.primary.len();
@@ -981,6 +1074,16 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
             format!("{:.1}", m.shadow_counts.grid_tests),
             count(disagreements(&frame_hits, &m.uniform.primary.hits, false)),
             count(disagreements(&frame_shadow, &m.uniform.shadow.hits, true)),
+            {
+                let kinds = [&m.primary_counts, &m.shadow_counts, &m.reflection_counts];
+                let sum = |f: fn(&WalkCounts) -> usize| kinds.iter().map(|c| f(c)).sum::<usize>();
+                format!(
+                    "{} / {} of {}",
+                    sum(|c| c.grid_unlike_gpu),
+                    sum(|c| c.bvh_unlike_gpu),
+                    sum(|c| c.sampled)
+                )
+            },
         ]);
     }
     section(
@@ -991,7 +1094,12 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
          lights). Uniform: one uniform-grid build (lambda = 2) and IVW closest hit of the frame's \
          primary rays and any hit of its shadow rays. Speedup = uniform / grids (above 1: the \
          perspective grids are faster). Primary: uniform build + IVW primary against camera \
-         grid build + primary trace; shadow: IVW shadow against light grid + reorder + trace.",
+         grid build + primary trace; shadow: IVW shadow against light grid + reorder + trace. \
+         Counters: camera-grid tests per ray from the heat AOV; IVW cells and tests per ray \
+         from CPU walks of the GPU-built uniform grid over a sample of the same rays (the \
+         last column: sampled rays whose walk found another triangle than IVW or the LBVH on \
+         the GPU, i.e. how far the walks can be trusted); \"unlike the frame's\": rays where \
+         IVW and the renderer disagree.",
         &[&times, &counters],
     );
 }
@@ -1287,7 +1395,8 @@ fn fig2(measured: &[Measured], config: &Config, stamp: &str, report: &mut String
         let side = config.size;
         let image = image::RgbImage::from_fn(side, side, |x, y| {
             let h = m.heat[(y * side + x) as usize];
-            image::Rgb(heat_colour(f64::from(h) / f64::from(max)))
+            // Log scale: a few crowded cells would leave the rest of a linear map black.
+            image::Rgb(heat_colour(f64::from(h).ln_1p() / f64::from(max).ln_1p()))
         });
         let written = match image.save(&path) {
             Ok(()) => file,
@@ -1305,7 +1414,7 @@ fn fig2(measured: &[Measured], config: &Config, stamp: &str, report: &mut String
         "Fig. 2: triangles tested per primary ray",
         stamp,
         "Heat maps of the camera grid's tests per pixel (`Aovs::heat`), black (none) through \
-         blue, red and yellow to white (the scene's maximum).",
+         blue, red and yellow to white (the scene's maximum), on a log scale (ln(1 + tests)).",
         &[&table],
     );
 }
@@ -1352,10 +1461,14 @@ fn section(report: &mut String, title: &str, stamp: &str, about: &str, tables: &
     report.push_str(&text);
 }
 
+/// Notes the plot in the report, by its name in the output folder (beside `reproduce.md`).
 fn report_plot(report: &mut String, path: &Path, result: PlotResult) {
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().to_string());
     let line = match result {
-        Ok(()) => format!("Plot: {}\n\n", path.display()),
-        Err(e) => format!("Plot {} not written: {e}\n\n", path.display()),
+        Ok(()) => format!("Plot: [{name}]({name})\n\n"),
+        Err(e) => format!("Plot {name} not written: {e}\n\n"),
     };
     print!("{line}");
     report.push_str(&line);
