@@ -336,7 +336,10 @@ struct Traced {
 struct GridTimes {
     camera_build: f64,
     primary_trace: f64,
-    light_grid: f64,
+    /// Shadow rays from the primary hits, their compaction and the fitted window: work
+    /// the other tracers are spared here, as they are handed the rays.
+    light_fit: f64,
+    light_build: f64,
     shadow_reorder: f64,
     shadow_trace: f64,
 }
@@ -345,8 +348,9 @@ impl GridTimes {
     fn primary(&self) -> f64 {
         self.camera_build + self.primary_trace
     }
+    /// Light grid build, reorder and trace: the passes after the rays exist.
     fn shadow(&self) -> f64 {
-        self.light_grid + self.shadow_reorder + self.shadow_trace
+        self.light_build + self.shadow_reorder + self.shadow_trace
     }
 }
 
@@ -425,7 +429,8 @@ fn measure_scene(gpu: &Gpu, config: &Config, entry: &Entry) -> Measured {
     let grids = GridTimes {
         camera_build: column("camera grid build"),
         primary_trace: column("primary trace"),
-        light_grid: column("light grid"),
+        light_fit: column("light grid fit"),
+        light_build: column("light grid build"),
         shadow_reorder: column("shadow reorder"),
         shadow_trace: column("shadow trace"),
     };
@@ -976,7 +981,8 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
         "triangles",
         "camera grid build ms",
         "primary trace ms",
-        "light grid ms",
+        "(light grid fit ms)",
+        "light grid build ms",
         "shadow reorder ms",
         "shadow trace ms",
         "grids ms",
@@ -997,7 +1003,8 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
             m.triangles.to_string(),
             ms(Some(g.camera_build)),
             ms(Some(g.primary_trace)),
-            ms(Some(g.light_grid)),
+            ms(Some(g.light_fit)),
+            ms(Some(g.light_build)),
             ms(Some(g.shadow_reorder)),
             ms(Some(g.shadow_trace)),
             ms(Some(g.primary() + g.shadow())),
@@ -1090,11 +1097,13 @@ fn table1(measured: &[Measured], stamp: &str, report: &mut String) {
         report,
         "Table 1: perspective grids against the uniform grid",
         stamp,
-        "Grids: the renderer's passes (light grid = fit + build, summed over the scene's \
-         lights). Uniform: one uniform-grid build (lambda = 2) and IVW closest hit of the frame's \
+        "Grids: the renderer's passes, summed over the scene's lights; the light grid fit \
+         (shadow rays from the hits, their compaction, the fitted window) is shown but left out \
+         of the sums, as the other tracers are handed the same rays made on the CPU. Uniform: one uniform-grid build (lambda = 2) and IVW closest hit of the frame's \
          primary rays and any hit of its shadow rays. Speedup = uniform / grids (above 1: the \
          perspective grids are faster). Primary: uniform build + IVW primary against camera \
-         grid build + primary trace; shadow: IVW shadow against light grid + reorder + trace. \
+         grid build + primary trace; shadow: IVW shadow against light grid build + reorder + \
+         trace. \
          Counters: camera-grid tests per ray from the heat AOV; IVW cells and tests per ray \
          from CPU walks of the GPU-built uniform grid over a sample of the same rays (the \
          last column: sampled rays whose walk found another triangle than IVW or the LBVH on \
@@ -1165,7 +1174,7 @@ fn fig10(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
         bars.push((
             m.name.clone(),
             [
-                g.camera_build + g.light_grid + u.build,
+                g.camera_build + g.light_build + u.build,
                 g.primary_trace,
                 g.shadow_reorder + g.shadow_trace,
                 u.reflection.ms.unwrap_or(0.0),
@@ -1177,7 +1186,8 @@ fn fig10(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
         report,
         "Fig. 10: grids against the LBVH per pass, rebuilds included",
         stamp,
-        "Grids: primary = camera grid build + trace, shadow = light grid + reorder + trace, \
+        "Grids: primary = camera grid build + trace, shadow = light grid build + reorder + \
+         trace (the fit left out, as in Table 1), \
          reflection = uniform grid build + IVW (or EC) of mirror rays from every primary hit. \
          LBVH: one build per frame, then closest hit of the primary and reflection rays and any \
          hit of the shadow rays. Frame columns sum the passes (grids with IVW). Counters: CPU \
@@ -1199,7 +1209,7 @@ fn fig11(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
         "scene",
         "triangles",
         "camera grid build ms",
-        "light grid ms",
+        "light grid build ms",
         "uniform grid build ms",
         "grid builds ms",
         "LBVH build ms",
@@ -1207,10 +1217,10 @@ fn fig11(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
     ]);
     let series: [BuildSeries; 5] = [
         ("camera grid", |m| m.grids.camera_build),
-        ("light grid", |m| m.grids.light_grid),
+        ("light grid", |m| m.grids.light_build),
         ("uniform grid", |m| m.uniform.build),
         ("grid builds", |m| {
-            m.grids.camera_build + m.grids.light_grid + m.uniform.build
+            m.grids.camera_build + m.grids.light_build + m.uniform.build
         }),
         ("LBVH", |m| m.lbvh.build),
     ];
@@ -1220,7 +1230,7 @@ fn fig11(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
             m.name.clone(),
             m.triangles.to_string(),
             ms(Some(m.grids.camera_build)),
-            ms(Some(m.grids.light_grid)),
+            ms(Some(m.grids.light_build)),
             ms(Some(m.uniform.build)),
             ms(Some(builds)),
             ms(Some(m.lbvh.build)),
@@ -1247,7 +1257,7 @@ fn fig11(measured: &[Measured], config: &Config, stamp: &str, report: &mut Strin
         report,
         "Fig. 11: build times over the dragons",
         stamp,
-        "Camera grid build and light grid (fit + build) from the renderer's passes, uniform \
+        "Camera grid build and light grid build (its fit left out) from the renderer's passes, uniform \
          grid and LBVH builds timed on the same triangles.",
         &[&table],
     );
@@ -1300,7 +1310,7 @@ fn fig9(gpu: &Gpu, config: &Config, entries: &[Entry], stamp: &str, report: &mut
     let mut table = Table::new(&[
         "distance / radius",
         "r",
-        "light grid ms",
+        "light grid fit + build ms",
         "shadow reorder ms",
         "shadow trace ms",
         "shadow ms",
