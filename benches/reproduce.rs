@@ -1205,6 +1205,15 @@ type BuildSeries = (&'static str, fn(&Measured) -> f64);
 /// Fig. 11: build times over the dragons, with log-log slopes.
 fn fig11(measured: &[Measured], config: &Config, stamp: &str, report: &mut String) {
     let dragons: Vec<&Measured> = measured.iter().filter(|m| m.dragon).collect();
+    if dragons.is_empty() {
+        let note = format!(
+            "### Fig. 11: skipped, no dragon_*.obj in {}.\n\n",
+            scenes_root().join("dragon").display()
+        );
+        print!("{note}");
+        report.push_str(&note);
+        return;
+    }
     let mut table = Table::new(&[
         "scene",
         "triangles",
@@ -1335,14 +1344,23 @@ fn fig9(gpu: &Gpu, config: &Config, entries: &[Entry], stamp: &str, report: &mut
         let mut line = Vec::new();
         for &distance in &config.distances {
             let mut lit = scene.clone();
-            // The scene's own lights are replaced by this one (OBJ files have none).
+            // It replaces an OBJ file's generated headlight; a scene with lights keeps
+            // them, and only this light's passes are counted.
             lit.add_point_light(centroid + away * (distance * radius), None);
+            let suffix = format!(" {}", lit.light_count() - 1);
             renderer.render(&lit, model.time).expect("frame");
             let samples: Vec<FrameStats> = (0..config.samples)
                 .map(|_| renderer.render(&lit, model.time).expect("frame").stats)
                 .collect();
+            let light_pass = |stats: &FrameStats, prefix: &str| -> f64 {
+                let passes = stats.pass_ms.iter();
+                passes
+                    .filter(|(n, _)| n.starts_with(prefix) && n.ends_with(&suffix))
+                    .map(|(_, ms)| ms)
+                    .sum()
+            };
             let column =
-                |prefix: &str| median(samples.iter().map(|s| pass_sum(s, prefix)).collect());
+                |prefix: &str| median(samples.iter().map(|s| light_pass(s, prefix)).collect());
             let (grid, reorder, trace) = (
                 column("light grid"),
                 column("shadow reorder"),
