@@ -38,6 +38,7 @@ use std::time::Instant;
 
 use common::report::{log_log_slope, median, ms, ratio, today, Table};
 use common::scenes_root;
+use common::walk::{Walk, Walker};
 use glam::Vec3;
 use gridrt::camera_grid::{GridInputs, Projection};
 use gridrt::lbvh::cpu::CpuLbvh;
@@ -45,14 +46,14 @@ use gridrt::lbvh::{LbvhBuild, LbvhTracer, RayBatch};
 use gridrt::reference::shadow::{
     offset_ray_origin, shadow_ray, surface_point, unit_normal, SHADOW_T_MAX,
 };
-use gridrt::reference::{intersect_triangle, CullMode, RayHit, WatertightRay};
+use gridrt::reference::{CullMode, RayHit};
 use gridrt::render::{Frame, FrameStats, Readback, RenderOptions, Renderer};
 use gridrt::scene::{GpuLight, Scene};
 use gridrt::shadow::ShadowOptions;
 use gridrt::timing::PassTimer;
 use gridrt::trace::{Secondary, Tracer, TracerOptions, EC_BATCH_RAYS};
 use gridrt::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use gridrt::uniform_grid::{EcTracer, IvwTracer, Ray, UniformGridInfo};
+use gridrt::uniform_grid::{EcTracer, IvwTracer, Ray};
 use gridrt::Gpu;
 use plotters::prelude::*;
 
@@ -461,21 +462,24 @@ fn measure_scene(gpu: &Gpu, config: &Config, entry: &Entry) -> Measured {
         double_sided: double_sided(&entry.scene),
     };
     let front = CullMode::SingleSidedBackFaces;
-    let primary_counts = walker.counts(
+    let primary_counts = walk_counts(
+        &walker,
         &rays.primary,
         [&uniform.primary, &lbvh.primary],
         false,
         front,
         config,
     );
-    let shadow_counts = walker.counts(
+    let shadow_counts = walk_counts(
+        &walker,
         &rays.shadow,
         [&uniform.shadow, &lbvh.shadow],
         true,
         CullMode::None,
         config,
     );
-    let reflection_counts = walker.counts(
+    let reflection_counts = walk_counts(
+        &walker,
         &rays.reflection,
         [&uniform.reflection, &lbvh.reflection],
         false,
@@ -744,210 +748,52 @@ fn lbvh_times(
     }
 }
 
-/// The CPU walks behind the counters: the GPU-built uniform grid and LBVH read back, walked
-/// ray by ray with the same triangle test, so what they visit can be counted.
-struct Walker<'a> {
-    info: UniformGridInfo,
-    cells: Vec<Vec<u32>>,
-    tree: CpuLbvh,
-    triangles: &'a [[Vec3; 3]],
-    double_sided: Vec<bool>,
-}
-
-/// What one walk visited and found.
-struct Walk {
-    /// Cells entered (grid) or nodes whose box was tested (LBVH).
-    visited: u32,
-    tested: u32,
-    /// The closest triangle hit, or some triangle hit for an any-hit walk.
-    hit: Option<u32>,
-}
-
-impl Walker<'_> {
-    /// Tests `triangle` against `ray` between `t_min` and `best`; updates `best` on a hit.
-    fn test(
-        &self,
-        ray: &(WatertightRay, Ray),
-        triangle: u32,
-        cull: CullMode,
-        best: &mut (f32, Option<u32>),
-    ) -> bool {
-        let culled = cull.culled_face(self.double_sided[triangle as usize]);
-        let corners = self.triangles[triangle as usize];
-        match intersect_triangle(&ray.0, corners, ray.1.t_min, best.0, culled) {
-            Some(hit) => {
-                *best = (hit.t, Some(triangle));
-                true
-            }
-            None => false,
-        }
+/// Means per ray of CPU walks of the frame's GPU-built structures over a sample of `rays`
+/// (every k-th, at most `config.count_rays`), and how many sampled rays found another
+/// triangle (or flag) than the GPU tracers did.
+fn walk_counts(
+    walker: &Walker<'_>,
+    rays: &[Ray],
+    gpu: [&Traced; 2],
+    any_hit: bool,
+    cull: CullMode,
+    config: &Config,
+) -> WalkCounts {
+    if rays.is_empty() || config.count_rays == 0 {
+        return WalkCounts::default();
     }
-
-    /// A 3D-DDA walk of the uniform grid that stops as IVW does: at the first hit for any
-    /// hit, else once the closest hit lies before the cell's exit.
-    fn grid(&self, ray: &Ray, any_hit: bool, cull: CullMode) -> Walk {
-        let info = &self.info;
-        let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
-        let dims = glam::UVec3::from(info.dims);
-        let size = Vec3::from(info.cell_size);
-        let lo = Vec3::from(info.origin);
-        let hi = lo + size * dims.as_vec3();
-        let inv = d.recip();
-        let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
-        let enter = t0.min(t1).max_element().max(ray.t_min);
-        let exit = t0.max(t1).min_element().min(ray.t_max);
-        let mut walk = Walk {
-            visited: 0,
-            tested: 0,
-            hit: None,
-        };
-        // Negated, so a NaN bound (a ray in the plane of a face) misses too.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if !(enter <= exit) {
-            return walk;
-        }
-        let start = ((o + d * enter - lo) / size).floor();
-        let mut cell = start
-            .max(Vec3::ZERO)
-            .min((dims - glam::UVec3::ONE).as_vec3())
-            .as_ivec3();
-        let step = d.signum().as_ivec3();
-        let upper = (cell + step.max(glam::IVec3::ZERO)).as_vec3();
-        let mut t_next = (lo + upper * size - o) * inv;
-        let delta = (size * inv).abs();
-        let prepared = (WatertightRay::new(o, d), *ray);
-        let mut best = (ray.t_max, None);
-        for _ in 0..info.dims.iter().sum::<u32>() + 3 {
-            walk.visited += 1;
-            let index =
-                cell.x as u32 + info.dims[0] * (cell.y as u32 + info.dims[1] * cell.z as u32);
-            for &triangle in &self.cells[index as usize] {
-                walk.tested += 1;
-                if self.test(&prepared, triangle, cull, &mut best) && any_hit {
-                    walk.hit = best.1;
-                    return walk;
-                }
-            }
-            let axis = if t_next.x <= t_next.y && t_next.x <= t_next.z {
-                0
-            } else if t_next.y <= t_next.z {
-                1
+    let stride = rays.len().div_ceil(config.count_rays).max(1);
+    let mut sums = [0u64; 4];
+    let mut counts = WalkCounts::default();
+    let unlike = |walk: &Walk, traced: &Traced, index: usize| {
+        traced.hits.get(index).is_some_and(|h| {
+            if any_hit {
+                h.is_hit() != walk.hit.is_some()
             } else {
-                2
-            };
-            if best.0 <= t_next[axis] || t_next[axis] > exit {
-                break;
+                Some(h.triangle).filter(|&t| t != u32::MAX) != walk.hit
             }
-            cell[axis] += step[axis];
-            t_next[axis] += delta[axis];
-            if cell[axis] < 0 || cell[axis] >= info.dims[axis] as i32 {
-                break;
-            }
+        })
+    };
+    for index in (0..rays.len()).step_by(stride) {
+        let grid = walker.grid(&rays[index], any_hit, cull);
+        let bvh = walker.bvh(&rays[index], any_hit, cull);
+        counts.sampled += 1;
+        counts.grid_unlike_gpu += usize::from(unlike(&grid, gpu[0], index));
+        counts.bvh_unlike_gpu += usize::from(unlike(&bvh, gpu[1], index));
+        for (sum, v) in sums
+            .iter_mut()
+            .zip([grid.visited, grid.tested, bvh.visited, bvh.tested])
+        {
+            *sum += u64::from(v);
         }
-        walk.hit = best.1;
-        walk
     }
-
-    /// A stack walk of the LBVH, nearer child first, as `lbvh_traverse.wgsl` orders it.
-    fn bvh(&self, ray: &Ray, any_hit: bool, cull: CullMode) -> Walk {
-        let nodes = &self.tree.nodes;
-        let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
-        let inv = d.recip();
-        let prepared = (WatertightRay::new(o, d), *ray);
-        let mut best = (ray.t_max, None);
-        let entry = |node: usize, best: f32| {
-            let n = &nodes[node];
-            let (t0, t1) = (
-                (Vec3::from(n.bounds_min) - o) * inv,
-                (Vec3::from(n.bounds_max) - o) * inv,
-            );
-            let enter = t0.min(t1).max_element().max(ray.t_min);
-            let exit = t0.max(t1).min_element().min(best);
-            (enter <= exit).then_some(enter)
-        };
-        let mut walk = Walk {
-            visited: 0,
-            tested: 0,
-            hit: None,
-        };
-        let mut stack = if nodes.is_empty() {
-            vec![]
-        } else {
-            vec![0usize]
-        };
-        while let Some(node) = stack.pop() {
-            walk.visited += 1;
-            if entry(node, best.0).is_none() {
-                continue;
-            }
-            let n = nodes[node];
-            if n.is_leaf() {
-                walk.tested += 1;
-                if self.test(&prepared, n.left, cull, &mut best) && any_hit {
-                    break;
-                }
-                continue;
-            }
-            let (left, right) = (n.left as usize, n.right as usize);
-            let key = |c: usize| entry(c, best.0).unwrap_or(f32::INFINITY);
-            let (near, far) = if key(left) <= key(right) {
-                (left, right)
-            } else {
-                (right, left)
-            };
-            stack.push(far);
-            stack.push(near);
-        }
-        walk.hit = best.1;
-        walk
-    }
-
-    /// Means per ray over a sample of `rays` (every k-th, at most `config.count_rays`), and
-    /// how many sampled rays found another triangle (or flag) than the GPU tracers did.
-    fn counts(
-        &self,
-        rays: &[Ray],
-        gpu: [&Traced; 2],
-        any_hit: bool,
-        cull: CullMode,
-        config: &Config,
-    ) -> WalkCounts {
-        if rays.is_empty() || config.count_rays == 0 {
-            return WalkCounts::default();
-        }
-        let stride = rays.len().div_ceil(config.count_rays).max(1);
-        let mut sums = [0u64; 4];
-        let mut counts = WalkCounts::default();
-        let unlike = |walk: &Walk, traced: &Traced, index: usize| {
-            traced.hits.get(index).is_some_and(|h| {
-                if any_hit {
-                    h.is_hit() != walk.hit.is_some()
-                } else {
-                    Some(h.triangle).filter(|&t| t != u32::MAX) != walk.hit
-                }
-            })
-        };
-        for index in (0..rays.len()).step_by(stride) {
-            let grid = self.grid(&rays[index], any_hit, cull);
-            let bvh = self.bvh(&rays[index], any_hit, cull);
-            counts.sampled += 1;
-            counts.grid_unlike_gpu += usize::from(unlike(&grid, gpu[0], index));
-            counts.bvh_unlike_gpu += usize::from(unlike(&bvh, gpu[1], index));
-            for (sum, v) in
-                sums.iter_mut()
-                    .zip([grid.visited, grid.tested, bvh.visited, bvh.tested])
-            {
-                *sum += u64::from(v);
-            }
-        }
-        let mean = |s: u64| s as f64 / counts.sampled as f64;
-        WalkCounts {
-            grid_cells: mean(sums[0]),
-            grid_tests: mean(sums[1]),
-            bvh_nodes: mean(sums[2]),
-            bvh_tests: mean(sums[3]),
-            ..counts
-        }
+    let mean = |s: u64| s as f64 / counts.sampled as f64;
+    WalkCounts {
+        grid_cells: mean(sums[0]),
+        grid_tests: mean(sums[1]),
+        bvh_nodes: mean(sums[2]),
+        bvh_tests: mean(sums[3]),
+        ..counts
     }
 }
 

@@ -1,8 +1,10 @@
 //! What the benches share: the scene folder, a plain OBJ reader, a procedural scene and the
-//! report helpers (`report`: markdown tables, log-log slopes, dates).
+//! report helpers (`report`: markdown tables, log-log slopes, dates) and the counting walks
+//! of the reproduction bench (`walk`).
 #![allow(dead_code)]
 
 pub mod report;
+pub mod walk;
 
 use std::path::{Path, PathBuf};
 
