@@ -1375,6 +1375,12 @@ fn plot_lines(
     if !(x0 < x1 && y0 > 0.0 && y1.is_finite()) {
         return Err("fewer than two distinct points with positive times".into());
     }
+    let mut x_ticks: Vec<f64> = lines
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.0))
+        .collect();
+    x_ticks.sort_by(f64::total_cmp);
+    x_ticks.dedup();
     let (y0, y1) = if y0 < y1 {
         (y0 / 1.5, y1 * 1.5)
     } else {
@@ -1393,8 +1399,17 @@ fn plot_lines(
         .margin(12)
         .x_label_area_size(44)
         .y_label_area_size(70)
-        .build_cartesian_2d((x0 / 1.2..x1 * 1.2).log_scale(), (y0..y1).log_scale())?;
-    chart.configure_mesh().x_desc(x_label).y_desc("ms").draw()?;
+        .build_cartesian_2d(
+            (x0 / 1.2..x1 * 1.2).log_scale().with_key_points(x_ticks),
+            (y0..y1).log_scale().with_key_points(nice_ticks(y0, y1)),
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("ms")
+        .x_label_formatter(&|x| short_number(*x))
+        .y_label_formatter(&|y| short_number(*y))
+        .draw()?;
     for (k, (name, points)) in lines.iter().enumerate() {
         let colour = SERIES_COLOURS[k % SERIES_COLOURS.len()];
         chart
@@ -1416,6 +1431,33 @@ fn plot_lines(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// 1, 2 and 5 times the powers of ten within `lo..=hi` (a log axis's labels).
+fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mut ticks = Vec::new();
+    let mut decade = 10f64.powf(lo.log10().floor());
+    while decade <= hi {
+        for m in [1.0, 2.0, 5.0] {
+            let t = m * decade;
+            if (lo..=hi).contains(&t) {
+                ticks.push(t);
+            }
+        }
+        decade *= 10.0;
+    }
+    ticks
+}
+
+/// An axis label: thousands as `k`, whole numbers without decimals.
+fn short_number(x: f64) -> String {
+    if x >= 1000.0 {
+        format!("{:.0}k", x / 1000.0)
+    } else if x.fract() == 0.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.1}")
+    }
 }
 
 /// Fig. 10's plot: per scene, a stacked bar for the grids and one for the LBVH, segments
