@@ -15,7 +15,8 @@
 //! - Fig. 10: primary, shadow and reflection passes, grids against the LBVH, builds included.
 //! - Fig. 11: build times of camera grid, light grid, uniform grid and LBVH over the dragons
 //!   (`dragon_*.obj`, every size present), log-log slopes.
-//! - Fig. 9: shadow time of one point light moving away from the bunny, r = 64, 128, 256.
+//! - Fig. 9: shadow time of one point light moving away from the bunny (the built-in scene
+//!   without the shared scenes), r = 64, 128, 256.
 //! - Fig. 2: triangles tested per primary ray, one PNG per scene.
 //! - Counters: pairs, tests per ray, cells and nodes visited (CPU walks of the GPU-built
 //!   uniform grid and LBVH over a sample of the same rays).
@@ -369,6 +370,8 @@ struct UniformTimes {
 
 struct LbvhTimes {
     build: f64,
+    /// The built tree, read back for the counting walks.
+    tree: CpuLbvh,
     primary: Traced,
     shadow: Traced,
     reflection: Traced,
@@ -457,7 +460,7 @@ fn measure_scene(gpu: &Gpu, config: &Config, entry: &Entry) -> Measured {
     let walker = Walker {
         info: tracer.grid_stats().expect("grid stats").info,
         cells: tracer.grid().read_cells(gpu).expect("grid cells"),
-        tree: lbvh_tree(gpu, &tracer),
+        tree: lbvh.tree.clone(),
         triangles: &triangles,
         double_sided: double_sided(&entry.scene),
     };
@@ -676,10 +679,6 @@ fn built_lbvh(gpu: &Gpu, tracer: &Tracer<'_>) -> LbvhBuild {
     }
 }
 
-fn lbvh_tree(gpu: &Gpu, tracer: &Tracer<'_>) -> CpuLbvh {
-    built_lbvh(gpu, tracer).read_tree(gpu).expect("LBVH tree")
-}
-
 fn lbvh_times(
     gpu: &Gpu,
     config: &Config,
@@ -742,6 +741,7 @@ fn lbvh_times(
     };
     LbvhTimes {
         build,
+        tree: bvh.read_tree(gpu).expect("LBVH tree"),
         primary: trace(&uploads[0], false),
         shadow: trace(&uploads[1], true),
         reflection: trace(&uploads[2], false),
