@@ -43,7 +43,7 @@ use common::walk::{Walk, Walker};
 use glam::Vec3;
 use gridrt::camera_grid::{GridInputs, Projection};
 use gridrt::lbvh::cpu::CpuLbvh;
-use gridrt::lbvh::{LbvhBuild, LbvhTracer, RayBatch};
+use gridrt::lbvh::{LbvhBuild, LbvhTracer};
 use gridrt::reference::shadow::{
     offset_ray_origin, shadow_ray, surface_point, unit_normal, SHADOW_T_MAX,
 };
@@ -54,6 +54,7 @@ use gridrt::shadow::ShadowOptions;
 use gridrt::timing::PassTimer;
 use gridrt::trace::{Secondary, Tracer, TracerOptions, EC_BATCH_RAYS};
 use gridrt::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
+use gridrt::uniform_grid::RayBatch;
 use gridrt::uniform_grid::{EcTracer, IvwTracer, Ray};
 use gridrt::Gpu;
 use plotters::prelude::*;
