@@ -61,7 +61,10 @@ pub fn write_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
 
 /// Writes the AOVs as one EXR with layers `depth` (Z, f32, +inf for a miss), `prim` (id, u32,
 /// u32::MAX for a miss), `normal` (X, Y, Z, f32), `heat` (count, u32: triangles tested) and
-/// `shadow` (count, u32: lights that see the point, i.e. reach it and are not occluded).
+/// `shadow` (count, u32: lights that see the point, i.e. reach it and are not occluded), and
+/// with bounces `bounce1.prim` (id, u32: the triangle the pixel's first secondary ray hits,
+/// u32::MAX for a miss or no secondary ray) and `bounce1.depth` (Z, f32: its distance along
+/// the unit secondary direction, +inf likewise).
 pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
     use exr::prelude::*;
     let size = Vec2(frame.width as usize, frame.height as usize);
@@ -75,7 +78,7 @@ pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
         )
     };
     let normal_axis = |axis: usize| FlatSamples::F32(aovs.normal.iter().map(|n| n[axis]).collect());
-    let layers = vec![
+    let mut layers = vec![
         layer(
             "depth",
             vec![AnyChannel::new("Z", FlatSamples::F32(aovs.depth.clone()))],
@@ -107,6 +110,22 @@ pub fn write_aov_exr(path: &Path, frame: &Frame) -> Result<(), ExportError> {
             )],
         ),
     ];
+    if !aovs.bounce1_prim.is_empty() {
+        layers.push(layer(
+            "bounce1.prim",
+            vec![AnyChannel::new(
+                "id",
+                FlatSamples::U32(aovs.bounce1_prim.clone()),
+            )],
+        ));
+        layers.push(layer(
+            "bounce1.depth",
+            vec![AnyChannel::new(
+                "Z",
+                FlatSamples::F32(aovs.bounce1_depth.clone()),
+            )],
+        ));
+    }
     let image = Image::from_layers(
         ImageAttributes::new(IntegerBounds::from_dimensions(size)),
         layers,

@@ -134,5 +134,7 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::lbvh::LbvhParams>(),
         StructLayout::of::<crate::lbvh::TraceParams>(),
         StructLayout::of::<crate::shadow::ShadowParams>(),
+        StructLayout::of::<crate::secondary::BounceParams>(),
+        StructLayout::of::<crate::secondary::PathInfo>(),
     ]
 }

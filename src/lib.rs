@@ -91,6 +91,7 @@ pub mod primitives;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod secondary;
 pub mod shader;
 pub mod shadow;
 pub mod timing;

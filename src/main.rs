@@ -107,6 +107,15 @@ struct RenderArgs {
           value_parser = clap::value_parser!(u32)
               .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
+    /// Bounces of secondary rays (mirror reflection, refraction) through the per-frame
+    /// uniform grid, 0 to 8; 0 traces none.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32).range(0..=gridrt::secondary::MAX_BOUNCES as i64))]
+    bounces: u32,
+    /// The tracer of the secondary rays over the uniform grid (`auto`: chosen per adapter;
+    /// `--stats` reports the choice).
+    #[arg(long, value_enum, default_value = "auto")]
+    secondary: SecondaryArg,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -204,6 +213,16 @@ enum SecondaryArg {
     Ivw,
     Ec,
     Auto,
+}
+
+impl From<SecondaryArg> for gridrt::trace::Secondary {
+    fn from(arg: SecondaryArg) -> Self {
+        match arg {
+            SecondaryArg::Ivw => Self::Ivw,
+            SecondaryArg::Ec => Self::Ec,
+            SecondaryArg::Auto => Self::Auto,
+        }
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -357,6 +376,8 @@ fn render(args: RenderArgs) -> Result<(), String> {
     options.grid.slice_count = args.slices;
     options.shading.exposure = args.exposure;
     options.shading.light_scale = args.light_scale;
+    options.bounces = args.bounces;
+    options.secondary = args.secondary.into();
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let mut renderer = Renderer::new(&gpu, options).map_err(|e| e.to_string())?;
     let mut stats_file = match &args.stats {
@@ -474,6 +495,8 @@ fn stats_line(
             "fov": args.fov,
             "shard": [shard.index, shard.count],
             "pipelined": !args.no_pipeline,
+            "bounces": args.bounces,
+            "secondary": format!("{:?}", gridrt::trace::Secondary::from(args.secondary)).to_lowercase(),
         },
         "stats": stats,
     })
@@ -526,7 +549,7 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
 }
 
 fn trace(args: TraceArgs) -> Result<(), String> {
-    use gridrt::trace::{Secondary, Tracer, TracerOptions};
+    use gridrt::trace::{Tracer, TracerOptions};
     use gridrt::uniform_grid::Resolution;
     let scene = load_scene(args.scene.as_deref())?;
     for warning in &scene.warnings {
@@ -541,11 +564,7 @@ fn trace(args: TraceArgs) -> Result<(), String> {
             Some(n) => Resolution::Fixed(n),
             None => Resolution::Density(args.density),
         },
-        secondary: match args.secondary {
-            SecondaryArg::Ivw => Secondary::Ivw,
-            SecondaryArg::Ec => Secondary::Ec,
-            SecondaryArg::Auto => Secondary::Auto,
-        },
+        secondary: args.secondary.into(),
         ..Default::default()
     };
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;

@@ -1,7 +1,8 @@
 //! Whole frames of the built-in scene: determinism, a stored snapshot, and the CLI.
 //!
 //! The snapshot `tests/snapshots/builtin_128_t1.png` is the built-in scene at t = 1 s,
-//! 128x128, default options. Regenerate it after an intended change to the image with
+//! 128x128, default options but no bounces: on a bit-exact adapter a frame with `bounces = 0`
+//! must equal it bit for bit (the image of the renderer before secondary rays). Regenerate it after an intended change to the image with
 //! `GRIDRT_UPDATE_SNAPSHOTS=1 cargo test --release --test render` and look at the new file
 //! before committing it.
 
@@ -42,7 +43,11 @@ fn two_renders_of_a_frame_are_bit_identical() {
 #[test]
 fn builtin_scene_matches_its_snapshot() {
     let scene = Scene::builtin();
-    let frame = Renderer::new(gpu(), options(128))
+    let no_bounces = RenderOptions {
+        bounces: 0,
+        ..options(128)
+    };
+    let frame = Renderer::new(gpu(), no_bounces)
         .unwrap()
         .render(&scene, 1.0)
         .unwrap();
@@ -61,6 +66,13 @@ fn builtin_scene_matches_its_snapshot() {
         })
         .to_rgba8();
     assert_eq!(reference.dimensions(), (128, 128));
+    if common::hits::bit_exact_adapter() {
+        assert!(
+            reference.as_raw() == &frame.rgba8,
+            "bounces 0 differs from {} on a bit-exact adapter",
+            path.display()
+        );
+    }
     // Tolerance: drivers may round transcendental functions differently, so a channel may
     // differ by a few levels; more than 0.5% of pixels differing by more than 8 is a change.
     let differing = reference
@@ -201,7 +213,18 @@ fn render_command_exercises_every_flag() {
         })
         .collect();
     layers.sort();
-    assert_eq!(layers, ["depth", "heat", "normal", "prim", "shadow"]);
+    assert_eq!(
+        layers,
+        [
+            "bounce1.depth",
+            "bounce1.prim",
+            "depth",
+            "heat",
+            "normal",
+            "prim",
+            "shadow"
+        ]
+    );
     assert!(aov
         .layer_data
         .iter()
@@ -214,6 +237,11 @@ fn render_command_exercises_every_flag() {
         .collect();
     assert_eq!(lines.len(), 2);
     assert!(!lines[0]["stats"]["pass_ms"].as_array().unwrap().is_empty());
+    // One bounce by default, its tracer chosen per adapter and reported.
+    assert_eq!(lines[0]["options"]["bounces"], 1);
+    assert_eq!(lines[0]["options"]["secondary"], "auto");
+    assert_eq!(lines[0]["stats"]["secondary"], "ivw");
+    assert!(lines[0]["stats"]["bounce_rays"][0].as_u64().unwrap() > 0);
     // The built-in scene has its own lights; the two named ones are added to them.
     let lights = lines[0]["stats"]["lights"].as_array().unwrap();
     let scene_lights = gridrt::scene::Scene::builtin().light_count();
@@ -253,6 +281,8 @@ fn bad_arguments_get_clear_messages() {
         (&["render", "--frames", "0..2", "--out", "same.png"], "####"),
         (&["render", "--eye", "1,2"], "x,y,z"),
         (&["render", "missing.obj"], "missing.obj"),
+        (&["render", "--bounces", "9"], "0..=8"),
+        (&["render", "--secondary", "bvh"], "ivw"),
     ];
     for (args, expected) in cases {
         let output = gridrt().args(*args).output().unwrap();

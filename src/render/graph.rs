@@ -29,6 +29,25 @@ pub enum PassKind {
     ShadowTrace(u32),
     /// Shading of the primary hits under the visible lights.
     Shading,
+    /// The per-frame uniform grid over the frame's triangles (secondary rays).
+    UniformGridBuild,
+    /// The secondary rays of a bounce (1-based): children of the previous bounce's hits.
+    BounceSpawn(u32),
+    /// Closest hits of a bounce's rays through the uniform grid.
+    BounceTrace(u32),
+    /// Shadow rays of a bounce's hits, any-hit through the uniform grid.
+    BounceShadows(u32),
+    /// Shading of a bounce's hits, summed into their pixels (the image after the last).
+    BounceShade(u32),
+}
+
+/// What decides a frame's passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameShape {
+    /// Lights of the frame (each gets its shadow passes).
+    pub lights: u32,
+    /// Bounces of secondary rays (0: none).
+    pub bounces: u32,
 }
 
 /// One pass of the frame and what it does with the frame's named resources.
@@ -67,30 +86,44 @@ pub const FRAME_INPUTS: &[&str] = &[
     "lights",
 ];
 
-/// The passes of a frame with `lights` lights, in execution order.
-pub fn frame_passes(lights: u32) -> Vec<Pass> {
-    let mut passes = vec![
-        pass(
-            PassKind::TriangleSetup,
-            "triangle setup".into(),
+/// The passes of a frame of `shape`, in execution order.
+pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
+    let lights = shape.lights;
+    let mut passes = vec![pass(
+        PassKind::TriangleSetup,
+        "triangle setup".into(),
+        &[
+            "rest vertices",
+            "morph deltas",
+            "triangles",
+            "materials",
+            "palette",
+            "morph weights",
+        ],
+        &[
+            "world vertices",
+            "world normals",
+            "triangle vertices",
+            "triangle flags",
+            "triangle bounds",
+            "triangle count",
+            "scene bounds",
+        ],
+    )];
+    if shape.bounces > 0 {
+        passes.push(pass(
+            PassKind::UniformGridBuild,
+            "uniform grid build".into(),
             &[
-                "rest vertices",
-                "morph deltas",
-                "triangles",
-                "materials",
-                "palette",
-                "morph weights",
-            ],
-            &[
-                "world vertices",
-                "world normals",
                 "triangle vertices",
                 "triangle flags",
-                "triangle bounds",
                 "triangle count",
                 "scene bounds",
             ],
-        ),
+            &["uniform grid"],
+        ));
+    }
+    passes.extend([
         pass(
             PassKind::CameraGridBuild,
             "camera grid build".into(),
@@ -113,7 +146,7 @@ pub fn frame_passes(lights: u32) -> Vec<Pass> {
             ],
             &["primary hits", "triangles tested"],
         ),
-    ];
+    ]);
     for light in 0..lights {
         let rays = format!("shadow rays {light}");
         let grid = format!("light grid {light}");
@@ -179,6 +212,92 @@ pub fn frame_passes(lights: u32) -> Vec<Pass> {
         &shading_reads,
         &["radiance", "image", "normal aov"],
     ));
+    passes.extend(bounce_passes(shape));
+    passes
+}
+
+/// The passes of the secondary rays, after the primary shading: per bounce its rays, their
+/// closest hits, their shadow rays (with lights) and their shading into the radiance.
+fn bounce_passes(shape: &FrameShape) -> Vec<Pass> {
+    let mut passes = Vec::new();
+    let surface = [
+        "triangles",
+        "rest vertices",
+        "world normals",
+        "triangle vertices",
+        "materials",
+        "textures",
+    ];
+    let named = |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
+    for bounce in 1..=shape.bounces {
+        let parents = if bounce == 1 {
+            "primary hits".to_string()
+        } else {
+            format!("bounce hits {}", bounce - 1)
+        };
+        let rays = format!("bounce rays {bounce}");
+        let hits = format!("bounce hits {bounce}");
+        let mut reads = named(&surface);
+        reads.extend([parents, "camera".into()]);
+        if bounce > 1 {
+            reads.push(format!("bounce rays {}", bounce - 1));
+        }
+        passes.push(Pass {
+            kind: PassKind::BounceSpawn(bounce),
+            name: format!("bounce spawn {bounce}"),
+            reads,
+            writes: vec![rays.clone()],
+        });
+        passes.push(Pass {
+            kind: PassKind::BounceTrace(bounce),
+            name: format!("bounce trace {bounce}"),
+            reads: vec![
+                rays.clone(),
+                "uniform grid".into(),
+                "triangle vertices".into(),
+                "triangle flags".into(),
+            ],
+            writes: vec![hits.clone()],
+        });
+        let mut shade_reads = named(&surface);
+        shade_reads.extend([
+            rays.clone(),
+            hits.clone(),
+            "lights".into(),
+            "radiance".into(),
+        ]);
+        if shape.lights > 0 {
+            let shadows = format!("bounce shadows {bounce}");
+            let mut reads = named(&surface);
+            reads.extend([
+                rays,
+                hits,
+                "lights".into(),
+                "uniform grid".into(),
+                "triangle flags".into(),
+            ]);
+            passes.push(Pass {
+                kind: PassKind::BounceShadows(bounce),
+                name: format!("bounce shadows {bounce}"),
+                reads,
+                writes: vec![shadows.clone()],
+            });
+            shade_reads.push(shadows);
+        }
+        let mut writes = vec!["radiance".to_string()];
+        if bounce == 1 {
+            writes.push("bounce1 aov".into());
+        }
+        if bounce == shape.bounces {
+            writes.push("image".into());
+        }
+        passes.push(Pass {
+            kind: PassKind::BounceShade(bounce),
+            name: format!("bounce shade {bounce}"),
+            reads: shade_reads,
+            writes,
+        });
+    }
     passes
 }
 
@@ -208,11 +327,11 @@ mod tests {
     #[test]
     fn the_frame_graph_is_well_ordered_for_any_light_count() {
         for lights in [0, 1, 2, 17] {
-            let passes = frame_passes(lights);
+            let passes = frame_passes(&lit(lights));
             validate(FRAME_INPUTS, &passes).unwrap();
             assert_eq!(passes.len(), 4 + 4 * lights as usize);
         }
-        let kinds: Vec<PassKind> = frame_passes(1).iter().map(|p| p.kind).collect();
+        let kinds: Vec<PassKind> = frame_passes(&lit(1)).iter().map(|p| p.kind).collect();
         assert_eq!(
             kinds[3..],
             [
@@ -225,19 +344,40 @@ mod tests {
         );
     }
 
+    fn lit(lights: u32) -> FrameShape {
+        FrameShape { lights, bounces: 0 }
+    }
+
+    #[test]
+    fn bounces_add_the_uniform_grid_and_four_passes_each() {
+        for (lights, bounces) in [(0, 1), (1, 1), (2, 3), (1, 8)] {
+            let shape = FrameShape { lights, bounces };
+            let passes = frame_passes(&shape);
+            validate(FRAME_INPUTS, &passes).unwrap();
+            let per_bounce = 3 + u32::from(lights > 0);
+            assert_eq!(
+                passes.len() as u32,
+                5 + 4 * lights + per_bounce * bounces,
+                "{shape:?}"
+            );
+            assert_eq!(passes[1].kind, PassKind::UniformGridBuild);
+            assert_eq!(passes.last().unwrap().kind, PassKind::BounceShade(bounces));
+        }
+    }
+
     #[test]
     fn misordered_or_duplicated_passes_are_rejected() {
-        let mut passes = frame_passes(2);
+        let mut passes = frame_passes(&lit(2));
         passes.swap(0, 1);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("camera grid build"));
-        let mut passes = frame_passes(1);
+        let mut passes = frame_passes(&lit(1));
         passes.swap(4, 5);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("shadow reorder 0"));
-        let passes = frame_passes(0);
+        let passes = frame_passes(&lit(0));
         let twice = [passes[0].clone(), passes[0].clone()];
         assert!(validate(FRAME_INPUTS, &twice)
             .unwrap_err()

@@ -32,8 +32,10 @@ use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
 use crate::scene::{Camera, GeometryKey, GpuLight, Scene};
+use crate::secondary::{BounceInputs, Bounces, SecondaryTracer};
 use crate::shadow::{LightStats, ShadowInputs, ShadowOptions, Shadows};
 use crate::timing::PassTimer;
+use crate::trace::Secondary;
 use graph::PassKind;
 
 /// Regrow-and-redo rounds allowed per frame.
@@ -56,6 +58,11 @@ pub struct RenderOptions {
     pub camera: Option<Camera>,
     /// Light grids and the shadow-ray chunk size r.
     pub shadows: ShadowOptions,
+    /// Bounces of secondary rays (reflection, refraction) through the per-frame uniform
+    /// grid, 0..=[`crate::secondary::MAX_BOUNCES`]; 0 traces none.
+    pub bounces: u32,
+    /// The tracer of the secondary rays' closest hits over the uniform grid.
+    pub secondary: Secondary,
 }
 
 impl Default for RenderOptions {
@@ -74,6 +81,8 @@ impl Default for RenderOptions {
             shading: ShadingOptions::default(),
             camera: None,
             shadows: ShadowOptions::default(),
+            bounces: 1,
+            secondary: Secondary::Auto,
         }
     }
 }
@@ -98,6 +107,13 @@ pub struct Aovs {
     /// `p` at `w * pixels + p`, bit `light % 32` of word `light / 32` set when that light
     /// sees the point.
     pub light_mask: Vec<u32>,
+    /// Triangle hit by the pixel's first secondary ray (its reflection, or its refraction
+    /// when it has no mirror ray), `u32::MAX` for a miss or no secondary ray; empty with
+    /// `bounces = 0`.
+    pub bounce1_prim: Vec<u32>,
+    /// Distance along the (unit) direction of the pixel's first secondary ray to its hit,
+    /// `+inf` for a miss or no secondary ray; empty with `bounces = 0`.
+    pub bounce1_depth: Vec<f32>,
 }
 
 impl Aovs {
@@ -136,6 +152,10 @@ pub struct FrameStats {
     pub redone: u32,
     /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
     pub lights: Vec<LightStats>,
+    /// The tracer of the secondary rays (`"ivw"` or `"ec"`; `None` with no bounces).
+    pub secondary: Option<String>,
+    /// Secondary rays traced per bounce.
+    pub bounce_rays: Vec<u32>,
 }
 
 /// One rendered frame.
@@ -210,6 +230,9 @@ pub struct FrameOutputs<'a> {
     pub heat: &'a wgpu::Buffer,
     /// The shadow mask (`Aovs::light_mask`'s layout).
     pub shadow_mask: &'a wgpu::Buffer,
+    /// Per pixel `[triangle, depth bits]` of the first secondary ray (`Aovs::bounce1_prim`,
+    /// `bounce1_depth`); `None` with no bounces.
+    pub bounce1: Option<&'a wgpu::Buffer>,
 }
 
 /// A frame submitted to the GPU and not yet read back ([`Renderer::submit`]); hand it to
@@ -240,6 +263,10 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shadows: Shadows,
     shading: Shading,
+    /// The per-frame uniform grid of the secondary rays.
+    uniform_grid: crate::uniform_grid::UniformGrid,
+    /// The bounce stages (`None` with `bounces = 0`).
+    bounces: Option<Bounces>,
     /// The passes of the last frame submitted, from [`graph::frame_passes`].
     passes: Vec<graph::Pass>,
     timer: PassTimer,
@@ -267,18 +294,22 @@ struct ReadbackLayout {
     counters: u64,
     overflow: u64,
     light_stats: u64,
+    bounce1: u64,
+    bounce_stats: u64,
     timestamps: u64,
     total: u64,
 }
 
 impl ReadbackLayout {
     /// The layout for `pixels`, the outputs asked for, `mask_words` shadow-mask words a
-    /// pixel, `light_stats` bytes of light counters and `passes` timed passes.
+    /// pixel, `light_stats` bytes of light counters, whether bounces are traced (bounce1 AOV
+    /// and `bounce_stats` bytes of their counters) and `passes` timed passes.
     fn new(
         pixels: u64,
         readback: Readback,
         mask_words: u64,
         light_stats: u64,
+        bounce_stats: Option<u64>,
         passes: usize,
     ) -> Self {
         let size =
@@ -292,7 +323,9 @@ impl ReadbackLayout {
         let counters = shadow_mask + size(readback.aovs, 4 * mask_words);
         let overflow = counters + 16;
         let light_stats_at = overflow + 8;
-        let timestamps = light_stats_at + light_stats;
+        let bounce1 = light_stats_at + light_stats;
+        let bounce_stats_at = bounce1 + size(readback.aovs && bounce_stats.is_some(), 8);
+        let timestamps = bounce_stats_at + bounce_stats.unwrap_or(0);
         ReadbackLayout {
             pixels,
             rgba8,
@@ -304,6 +337,8 @@ impl ReadbackLayout {
             counters,
             overflow,
             light_stats: light_stats_at,
+            bounce1,
+            bounce_stats: bounce_stats_at,
             timestamps,
             total: timestamps + PassTimer::resolved_bytes(passes),
         }
@@ -388,6 +423,22 @@ impl<'g> Renderer<'g> {
             )));
         }
         check_image_fits(gpu, options.width, options.height)?;
+        crate::secondary::check_bounces(options.bounces)?;
+        let pixels = options.width * options.height;
+        let bounces = match options.bounces {
+            0 => None,
+            n => {
+                let chosen = match options.secondary {
+                    Secondary::Auto => Secondary::for_adapter(&gpu.adapter_info),
+                    chosen => chosen,
+                };
+                let tracer = match chosen {
+                    Secondary::Ec => SecondaryTracer::Ec,
+                    _ => SecondaryTracer::Ivw,
+                };
+                Some(Bounces::new(gpu, pixels, n, tracer, pixels, 1)?)
+            }
+        };
         let grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
@@ -399,7 +450,7 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
-        let passes = graph::frame_passes(0);
+        let passes = graph::frame_passes(&graph::FrameShape::default());
         Ok(Renderer {
             gpu,
             readback: Readback::ALL,
@@ -411,6 +462,13 @@ impl<'g> Renderer<'g> {
             timer_passes: passes.len(),
             passes,
             grid,
+            uniform_grid: crate::uniform_grid::UniformGrid::new(
+                gpu,
+                crate::uniform_grid::Resolution::default(),
+                1,
+                1 << 12,
+            )?,
+            bounces,
             options,
             uploaded: None,
             vertex_stamps: Vec::new(),
@@ -430,6 +488,12 @@ impl<'g> Renderer<'g> {
     /// The shadow stages (their buffers hold the last light's state after a frame).
     pub fn shadows(&self) -> &Shadows {
         &self.shadows
+    }
+
+    /// The bounce stages (`None` with `bounces = 0`); their lists hold the last frame's
+    /// rays ([`Bounces::read_list`]).
+    pub fn bounces(&self) -> Option<&Bounces> {
+        self.bounces.as_ref()
     }
 
     /// Forgets the uploaded geometry and materials, so the next frame uploads them again
@@ -462,6 +526,7 @@ impl<'g> Renderer<'g> {
             normals: self.shading.normals(),
             heat: self.grid.triangles_tested(),
             shadow_mask: self.shadows.shadow_mask(),
+            bounce1: self.bounces.as_ref().map(Bounces::bounce1_buffer),
         }
     }
 
@@ -560,10 +625,11 @@ impl<'g> Renderer<'g> {
                 (pending.time, pending.camera, pending.start, pending.redone);
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
-            let (frame, overflow, light_overflow) = self.read_frame(pending)?;
+            let (frame, overflow, light_overflow, secondary) = self.read_frame(pending)?;
             let grew_camera_grid = self.grid.grow_for(gpu, overflow)?;
             let grew_light_grid = self.shadows.grow_for(gpu, light_overflow)?;
-            if !(grew_camera_grid || grew_light_grid) {
+            let grew_bounces = self.grow_bounces(secondary)?;
+            if !(grew_camera_grid || grew_light_grid || grew_bounces) {
                 return Ok(frame);
             }
             // Each growth at least covers what the frame asked for, so a frame needs one
@@ -611,6 +677,7 @@ impl<'g> Renderer<'g> {
             };
             self.grid.grow_for(gpu, wanted)?;
             self.shadows.reserve(gpu, triangles)?;
+            self.reserve_uniform_grid(triangles)?;
             self.uploaded = Some(key);
             self.vertex_stamps = scene.vertex_stamps().to_vec();
         } else if self.vertex_stamps != scene.vertex_stamps() {
@@ -643,6 +710,7 @@ impl<'g> Renderer<'g> {
             .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
         let projection = GpuProjection::Pinhole(projection);
         self.grid.set_projection(gpu, &projection)?;
+        self.shading.set_bounces(self.options.bounces);
         self.shading.upload_frame(
             gpu,
             &projection.uniform(),
@@ -659,7 +727,15 @@ impl<'g> Renderer<'g> {
             })
             .collect();
         self.shadows.upload_lights(gpu, &lights)?;
-        self.passes = graph::frame_passes(self.shadows.light_count());
+        let light_count = self.shadows.light_count();
+        if let Some(bounces) = &mut self.bounces {
+            bounces.reserve_lights(gpu, light_count)?;
+            bounces.upload_frame(gpu, light_count);
+        }
+        self.passes = graph::frame_passes(&graph::FrameShape {
+            lights: light_count,
+            bounces: self.options.bounces,
+        });
         if self.passes.len() > self.timer_passes {
             self.timer = PassTimer::new(gpu, self.passes.len() as u32);
             self.timer_passes = self.passes.len();
@@ -701,7 +777,7 @@ impl<'g> Renderer<'g> {
             (
                 self.shadows.stats_buffer(),
                 layout.light_stats,
-                layout.timestamps,
+                layout.bounce1,
             ),
         ];
         debug_assert!(copies[..5]
@@ -712,6 +788,9 @@ impl<'g> Renderer<'g> {
             if to > from {
                 encoder.copy_buffer_to_buffer(source, 0, &readback, from, to - from);
             }
+        }
+        if let Some(bounces) = &self.bounces {
+            self.copy_bounce_outputs(bounces, &mut encoder, &readback, layout);
         }
         let submission = gpu.submit(encoder)?;
         Ok(PendingFrame {
@@ -778,6 +857,11 @@ impl<'g> Renderer<'g> {
                 self.shadows.shadow_mask(),
                 &self.setup,
             ),
+            PassKind::UniformGridBuild => self.uniform_grid.record(gpu, pass, &self.setup),
+            PassKind::BounceSpawn(_)
+            | PassKind::BounceTrace(_)
+            | PassKind::BounceShadows(_)
+            | PassKind::BounceShade(_) => self.record_bounce(kind, pass),
         }
     }
 
@@ -787,6 +871,7 @@ impl<'g> Renderer<'g> {
             self.readback,
             u64::from(self.shadows.mask_words()),
             self.shadows.stats_bytes(),
+            self.bounces.as_ref().map(|b| b.stats_bytes() + 8),
             self.passes.len(),
         )
     }
@@ -794,7 +879,7 @@ impl<'g> Renderer<'g> {
     fn read_frame(
         &mut self,
         pending: PendingFrame,
-    ) -> GpuResult<(Frame, GridOverflow, GridOverflow)> {
+    ) -> GpuResult<(Frame, GridOverflow, GridOverflow, Option<SecondaryReadback>)> {
         let PendingFrame {
             time,
             readback,
@@ -815,6 +900,8 @@ impl<'g> Renderer<'g> {
             counters,
             overflow,
             light_words,
+            bounce1,
+            bounce_words,
             ticks,
         ) = self.gpu.read_mapped_after(
             &readback,
@@ -851,6 +938,14 @@ impl<'g> Renderer<'g> {
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
                         layout.light_stats,
+                        layout.bounce1,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, [u32; 2]>(bytes(
+                        layout.bounce1,
+                        layout.bounce_stats,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.bounce_stats,
                         layout.timestamps,
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u64>(bytes(layout.timestamps, layout.total)),
@@ -859,6 +954,15 @@ impl<'g> Renderer<'g> {
         )?;
         self.spare_readbacks.push((layout, readback));
         let (light_overflow, light_stats) = Shadows::parse_stats(&light_words);
+        let secondary = self.bounces.as_ref().map(|bounces| {
+            let words = bounce_words.len();
+            let (stats_words, overflow_words) = bounce_words.split_at(words.saturating_sub(2));
+            SecondaryReadback {
+                stats: bounces
+                    .parse_stats(stats_words, overflow_words.get(1).copied().unwrap_or(0)),
+                grid_needed: overflow_words.first().copied().unwrap_or(0),
+            }
+        });
         let pixels = hits.len();
         let shadow = (0..pixels)
             .map(|p| {
@@ -888,6 +992,17 @@ impl<'g> Renderer<'g> {
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
             lights: light_stats,
+            secondary: self.bounces.as_ref().map(|b| {
+                match b.tracer() {
+                    SecondaryTracer::Ivw => "ivw",
+                    SecondaryTracer::Ec => "ec",
+                }
+                .to_string()
+            }),
+            bounce_rays: secondary
+                .as_ref()
+                .map(|s| s.stats.rays.clone())
+                .unwrap_or_default(),
         };
         let overflow = GridOverflow {
             pairs: overflow[0],
@@ -906,9 +1021,115 @@ impl<'g> Renderer<'g> {
                 barycentric: hits.iter().map(|h| [h.u, h.v]).collect(),
                 shadow,
                 light_mask,
+                bounce1_prim: bounce1.iter().map(|b| b[0]).collect(),
+                bounce1_depth: bounce1.iter().map(|b| f32::from_bits(b[1])).collect(),
             },
             stats,
         };
-        Ok((frame, overflow, light_overflow))
+        Ok((frame, overflow, light_overflow, secondary))
     }
+
+    /// Sizes the uniform grid for `triangles` (eight candidates a triangle to start), as
+    /// an overflow would, so a big scene's first frame is not redone.
+    fn reserve_uniform_grid(&mut self, triangles: u32) -> GpuResult<()> {
+        let gpu = self.gpu;
+        let mut changed = self.uniform_grid.reserve_triangles(gpu, triangles)?;
+        let wanted = triangles.saturating_mul(8);
+        if wanted > self.uniform_grid.pair_capacity() {
+            self.uniform_grid.grow_for(gpu, wanted)?;
+            changed = true;
+        }
+        if let (true, Some(bounces)) = (changed, &mut self.bounces) {
+            bounces.fit_grid(gpu, &self.uniform_grid)?;
+        }
+        Ok(())
+    }
+
+    /// Grows what a frame's secondary rays overflowed; whether it must be redone.
+    fn grow_bounces(&mut self, secondary: Option<SecondaryReadback>) -> GpuResult<bool> {
+        let (Some(secondary), Some(bounces)) = (secondary, &mut self.bounces) else {
+            return Ok(false);
+        };
+        let gpu = self.gpu;
+        let mut grew = false;
+        if secondary.grid_needed > 0 {
+            self.uniform_grid.grow_for(gpu, secondary.grid_needed)?;
+            grew = true;
+        }
+        grew |= bounces.grow_for(gpu, &self.uniform_grid, &secondary.stats)?;
+        if grew {
+            bounces.fit_grid(gpu, &self.uniform_grid)?;
+        }
+        Ok(grew)
+    }
+
+    fn record_bounce(&self, kind: PassKind, pass: &mut wgpu::ComputePass<'_>) -> GpuResult<()> {
+        let gpu = self.gpu;
+        let Some(bounces) = &self.bounces else {
+            return Err(GpuError::InvalidArgument(format!(
+                "{kind:?} recorded by a renderer made with bounces = 0"
+            )));
+        };
+        let inputs = BounceInputs {
+            shading: &self.shading,
+            setup: &self.setup,
+            primary_hits: self.grid.hits(),
+            grid: &self.uniform_grid,
+        };
+        match kind {
+            PassKind::BounceSpawn(b) => bounces.record_spawn(gpu, pass, b, inputs),
+            PassKind::BounceTrace(b) => bounces.record_trace(gpu, pass, b, inputs),
+            PassKind::BounceShadows(b) => {
+                bounces.record_shadows(gpu, pass, b, self.shadows.light_count(), inputs)
+            }
+            PassKind::BounceShade(b) => bounces.record_shade(gpu, pass, b, inputs),
+            _ => Ok(()),
+        }
+    }
+
+    /// Copies the bounce1 AOV and the bounce counters (then the uniform grid's and EC's
+    /// overflow words) into the frame's readback.
+    fn copy_bounce_outputs(
+        &self,
+        bounces: &Bounces,
+        encoder: &mut wgpu::CommandEncoder,
+        readback: &wgpu::Buffer,
+        layout: ReadbackLayout,
+    ) {
+        if layout.bounce_stats > layout.bounce1 {
+            encoder.copy_buffer_to_buffer(
+                bounces.bounce1_buffer(),
+                0,
+                readback,
+                layout.bounce1,
+                layout.bounce_stats - layout.bounce1,
+            );
+        }
+        let stats = bounces.stats_bytes();
+        encoder.copy_buffer_to_buffer(
+            bounces.stats_buffer(),
+            0,
+            readback,
+            layout.bounce_stats,
+            stats,
+        );
+        let overflow_at = layout.bounce_stats + stats;
+        encoder.copy_buffer_to_buffer(
+            self.uniform_grid.overflow_buffer(),
+            0,
+            readback,
+            overflow_at,
+            4,
+        );
+        if let Some(ec) = bounces.ec_overflow_buffer() {
+            encoder.copy_buffer_to_buffer(ec, 0, readback, overflow_at + 4, 4);
+        }
+    }
+}
+
+/// What a frame's secondary rays report for growth: the bounce counters and the candidates
+/// the uniform grid needed beyond its capacity.
+struct SecondaryReadback {
+    stats: crate::secondary::BounceStats,
+    grid_needed: u32,
 }

@@ -21,6 +21,10 @@ crate::gpu_struct! {
         pub material_count: u32,
         pub texture_count: u32,
         pub vertex_count: u32,
+        pub bounces: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
     }
 }
 
@@ -116,6 +120,38 @@ impl Shading {
         self.counts.material_count = gpu_list.len() as u32;
         self.counts.texture_count = infos.len() as u32;
         Ok(())
+    }
+
+    /// Sets how many bounces later frames trace: hits shallower than that are shaded with
+    /// their local term weighted by what their mirror and transmission leave
+    /// (`shaders/shared/surface.wgsl`).
+    pub fn set_bounces(&mut self, bounces: u32) {
+        self.counts.bounces = bounces;
+    }
+
+    /// The parameter uniform (`ShadeParams`) of the last upload.
+    pub fn params(&self) -> &wgpu::Buffer {
+        &self.params
+    }
+
+    /// The frame's camera uniform.
+    pub fn camera(&self) -> &wgpu::Buffer {
+        &self.camera
+    }
+
+    /// The materials (`GpuMaterial` per material).
+    pub fn materials(&self) -> &wgpu::Buffer {
+        &self.materials
+    }
+
+    /// The frame's lights (`GpuLight`, scaled).
+    pub fn lights(&self) -> &wgpu::Buffer {
+        &self.lights
+    }
+
+    /// The textures' `TextureInfo` and their packed texels.
+    pub fn textures(&self) -> (&wgpu::Buffer, &wgpu::Buffer) {
+        (&self.textures, &self.texels)
     }
 
     /// Uploads the frame's camera (the primary grid's) and lights.

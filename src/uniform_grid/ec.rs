@@ -135,6 +135,11 @@ impl EcTracer {
             .1
     }
 
+    /// (cell, ray) pairs a batch may hold.
+    pub fn pair_capacity(&self) -> u32 {
+        self.pair_capacity
+    }
+
     /// Whether this tracer fits `rays` rays on `grid`.
     pub fn fits(&self, grid: &UniformGrid, rays: u32) -> bool {
         rays <= self.ray_capacity && grid.max_cells() == self.max_cells

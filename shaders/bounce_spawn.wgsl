@@ -1,0 +1,131 @@
+// Spawning one bounce's secondary rays: each live hit of the parent list gets its children
+// (`children_of`: reflection, then refraction), counted, exclusively scanned and written in
+// parent order, so the rays of a pixel stay contiguous and the list is the same whatever the
+// scheduling. A list that would exceed the capacity records the count it needed and holds no
+// rays (the renderer grows and redoes the frame). The first bounce's parents are the primary
+// rays, one per pixel (`primary_paths`).
+
+#import "shared/bounce.wgsl"
+
+@group(0) @binding(0) var<uniform> params: ShadeParams;
+@group(0) @binding(1) var<uniform> camera: GpuCamera;
+@group(0) @binding(2) var<uniform> bounce: BounceParams;
+@group(0) @binding(3) var<storage, read> triangles: array<Triangle>;
+@group(0) @binding(4) var<storage, read> rest_vertices: array<DeformVertex>;
+@group(0) @binding(5) var<storage, read> normals: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> materials: array<GpuMaterial>;
+@group(0) @binding(8) var<storage, read> textures: array<TextureInfo>;
+@group(0) @binding(9) var<storage, read> texels: array<u32>;
+@group(0) @binding(10) var<storage, read> parent_rays: array<Ray>;
+@group(0) @binding(11) var<storage, read> parent_paths: array<PathInfo>;
+@group(0) @binding(12) var<storage, read> parent_hits: array<RayHit>;
+@group(0) @binding(13) var<storage, read> parent_count: array<u32>;
+@group(0) @binding(14) var<storage, read_write> child_counts: array<u32>;
+@group(0) @binding(15) var<storage, read> child_offsets: array<u32>;
+@group(0) @binding(16) var<storage, read_write> child_rays: array<Ray>;
+@group(0) @binding(17) var<storage, read_write> child_paths: array<PathInfo>;
+@group(0) @binding(18) var<storage, read_write> child_count: array<u32>;
+@group(0) @binding(19) var<storage, read_write> stats: array<atomic<u32>>;
+// Per pixel: the first secondary ray's triangle and distance (bitcast), written by the first
+// bounce's accumulation.
+@group(0) @binding(20) var<storage, read_write> bounce1_out: array<vec2<u32>>;
+
+fn element(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
+    return linear_workgroup_id(wid, nwg) * BOUNCE_GROUP_SIZE + lid;
+}
+
+// The primary rays as the first parent list (weight 1, in pixel order); clears the frame's
+// statistics and the bounce1 AOV.
+@compute @workgroup_size(BOUNCE_GROUP_SIZE)
+fn primary_paths(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let p = element(wid, nwg, lid);
+    if p == 0u {
+        child_count[0] = bounce.pixel_count;
+        for (var k = 0u; k < arrayLength(&stats); k++) {
+            atomicStore(&stats[k], 0u);
+        }
+    }
+    if p >= bounce.pixel_count {
+        return;
+    }
+    let direction = pixel_ray(camera, p % camera.width, p / camera.width);
+    child_rays[p] = Ray(camera.eye, 0.0, direction, f32_infinity());
+    child_paths[p] = PathInfo(vec3<f32>(1.0), p);
+    bounce1_out[p] = vec2<u32>(NO_TRIANGLE, bitcast<u32>(f32_infinity()));
+}
+
+fn parent_children(i: u32) -> Children {
+    let ray = parent_rays[i];
+    let d = unit3(ray.direction);
+    return children_of(d, parent_paths[i].weight, surface_at(parent_hits[i], d));
+}
+
+@compute @workgroup_size(BOUNCE_GROUP_SIZE)
+fn count_children(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = bounce.contraction_guard;
+    let i = element(wid, nwg, lid);
+    if i == 0u {
+        child_count[0] = 0u;
+    }
+    if i >= parent_count[0] {
+        return;
+    }
+    child_counts[i] = parent_children(i).count;
+}
+
+@compute @workgroup_size(BOUNCE_GROUP_SIZE)
+fn emit_children(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = bounce.contraction_guard;
+    let i = element(wid, nwg, lid);
+    let parents = parent_count[0];
+    if i >= parents {
+        return;
+    }
+    let last = parents - 1u;
+    // u32 wrap-around cannot hide an overflow: at most two children a parent.
+    let total = child_offsets[last] + child_counts[last];
+    if total > bounce.capacity {
+        if i == last {
+            atomicMax(&stats[STAT_NEEDED], total);
+        }
+        return;
+    }
+    if i == last {
+        child_count[0] = total;
+        atomicStore(&stats[STAT_RAYS + bounce.depth - 1u], total);
+    }
+    let c = parent_children(i);
+    let first = child_offsets[i];
+    let pixel = parent_paths[i].pixel;
+    for (var k = 0u; k < c.count; k++) {
+        child_rays[first + k] = c.rays[k];
+        child_paths[first + k] = PathInfo(c.weights[k], pixel);
+    }
+}
+
+// Rays past the list's count get an empty interval, so a tracer given the whole capacity
+// finds nothing there.
+@compute @workgroup_size(BOUNCE_GROUP_SIZE)
+fn clear_tail(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let i = element(wid, nwg, lid);
+    if i < bounce.capacity && i >= child_count[0] {
+        child_rays[i] = empty_ray();
+    }
+}
