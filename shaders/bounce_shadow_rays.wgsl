@@ -4,8 +4,8 @@
 // light)` for 2^-16 < t < 1, which is the primary shadow ray's interval run backwards; traced
 // any-hit with single-sided triangles culled from behind, it is occluded exactly by what
 // occludes the primary shadow ray (single-sided triangles only from their light-facing
-// side). Other entries get an empty ray. `note_walks_left` keeps the most rays a trace left
-// walking, for the renderer's redo.
+// side); the others get an empty ray. Their count, rays * lights, is the trace's.
+// `note_walks_left` keeps the most rays a trace left walking, for the renderer's redo.
 
 #import "shared/bounce.wgsl"
 
@@ -25,6 +25,8 @@
 @group(0) @binding(13) var<storage, read_write> shadow_rays: array<Ray>;
 @group(0) @binding(14) var<storage, read> walks_left: array<u32>;
 @group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>>;
+// rays * lights: the shadow rays' count for the tracer.
+@group(0) @binding(16) var<storage, read_write> shadow_count: array<u32>;
 
 // 1 - SHADOW_T_MAX: the primary shadow ray stops this fraction short of the light.
 const SHADOW_T_LIGHT: f32 = 1.52587890625e-5;
@@ -37,13 +39,14 @@ fn spawn_shadow_rays(
 ) {
     contraction_guard = bounce.contraction_guard;
     let i = linear_workgroup_id(wid, nwg) * BOUNCE_GROUP_SIZE + lid;
-    if i >= bounce.capacity {
+    let count = ray_count[0];
+    if i == 0u {
+        shadow_count[0] = count * bounce.light_count;
+    }
+    if i >= count {
         return;
     }
-    var s: Surface;
-    if i < ray_count[0] {
-        s = surface_at(hits[i], unit3(rays[i].direction));
-    }
+    let s = surface_at(hits[i], unit3(rays[i].direction));
     let origin = offset_ray_origin(s.point, s.facing);
     for (var l = 0u; l < bounce.light_count; l++) {
         var ray = empty_ray();

@@ -1079,9 +1079,7 @@ impl<'g> Renderer<'g> {
         match kind {
             PassKind::BounceSpawn(b) => bounces.record_spawn(gpu, pass, b, inputs),
             PassKind::BounceTrace(b) => bounces.record_trace(gpu, pass, b, inputs),
-            PassKind::BounceShadows(b) => {
-                bounces.record_shadows(gpu, pass, b, self.shadows.light_count(), inputs)
-            }
+            PassKind::BounceShadows(b) => bounces.record_shadows(gpu, pass, b, inputs),
             PassKind::BounceShade(b) => bounces.record_shade(gpu, pass, b, inputs),
             _ => Ok(()),
         }

@@ -8,8 +8,8 @@
 //! its radiance (`shaders/bounce_shade.wgsl`).
 //!
 //! Every kernel of a bounce runs over the list's capacity and reads the list's count from
-//! the GPU; rays past the count are empty, so the tracers, given the capacity, find nothing
-//! there. A list that would exceed the capacity, or IVW walks still running after the rounds
+//! the GPU, which IVW takes as its batch's count; for EC, whose count is a CPU number, rays
+//! past the count are emptied and EC is given the capacity. A list that would exceed the capacity, or IVW walks still running after the rounds
 //! recorded, show in [`BounceStats`]; the renderer grows ([`Bounces::grow_for`]) and redoes
 //! the frame. [`cpu`] mirrors the spawning of children.
 //!
@@ -31,7 +31,7 @@ use crate::primitives::Scan;
 use crate::render::Shading;
 use crate::uniform_grid::build::bind_used;
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use crate::uniform_grid::{EcTracer, IvwTracer, UniformGrid};
+use crate::uniform_grid::{EcTracer, IvwTracer, RayBatch, UniformGrid};
 
 /// The most bounces a frame may trace (each may double a pixel's rays).
 pub const MAX_BOUNCES: u32 = 8;
@@ -141,6 +141,7 @@ pub struct Bounces {
     child_counts: wgpu::Buffer,
     child_offsets: wgpu::Buffer,
     shadow_rays: wgpu::Buffer,
+    shadow_count: wgpu::Buffer,
     shadow_hits: wgpu::Buffer,
     ray_radiance: wgpu::Buffer,
     stats: wgpu::Buffer,
@@ -211,6 +212,7 @@ impl Bounces {
             child_counts: per_ray("bounce child counts", 4)?,
             child_offsets: per_ray("bounce child offsets", 4)?,
             shadow_rays: gpu.storage_buffer("bounce shadow rays", 32 * shadow_rays, none)?,
+            shadow_count: gpu.storage_buffer("bounce shadow ray count", 4, none)?,
             shadow_hits: gpu.storage_buffer("bounce shadow hits", 16 * shadow_rays, none)?,
             ray_radiance: per_ray("bounce ray radiance", 16)?,
             stats: gpu.storage_buffer("bounce stats", 4 * STAT_WORDS as u64, none)?,
@@ -366,6 +368,7 @@ impl Bounces {
             ("hits", &self.hits[child]),
             ("ray_count", &self.counts[child]),
             ("shadow_rays", &self.shadow_rays),
+            ("shadow_count", &self.shadow_count),
             ("shadow_hits", &self.shadow_hits),
             ("ray_radiance", &self.ray_radiance),
             ("radiance_out", inputs.shading.radiance()),
@@ -414,7 +417,11 @@ impl Bounces {
             &self.counts[parent],
         )?;
         self.run(gpu, pass, &self.emit_children, &all, self.capacity)?;
-        self.run(gpu, pass, &self.clear_tail, &all, self.capacity)
+        if self.tracer == SecondaryTracer::Ec {
+            // EC is given the whole capacity (its ray count is a CPU number).
+            self.run(gpu, pass, &self.clear_tail, &all, self.capacity)?;
+        }
+        Ok(())
     }
 
     /// Records the closest hits of bounce `depth`'s rays through the uniform grid.
@@ -442,14 +449,17 @@ impl Bounces {
                 query,
             ),
             _ => {
-                self.closest.record(
+                let batch = RayBatch {
+                    rays: &self.rays[child],
+                    ray_count: &self.counts[child],
+                };
+                self.closest.record_batch(
                     gpu,
                     pass,
                     inputs.grid,
                     inputs.setup,
-                    &self.rays[child],
+                    batch,
                     &self.hits[child],
-                    self.capacity,
                     query,
                     self.rounds,
                 )?;
@@ -471,14 +481,13 @@ impl Bounces {
         self.run(gpu, pass, &self.note_walks_left, &all, 1)
     }
 
-    /// Records the shadow rays of bounce `depth`'s hits towards the `lights` lights and
+    /// Records the shadow rays of bounce `depth`'s hits towards the frame's lights and
     /// their any-hit trace through the uniform grid.
     pub fn record_shadows(
         &self,
         gpu: &Gpu,
         pass: &mut wgpu::ComputePass<'_>,
         depth: u32,
-        lights: u32,
         inputs: BounceInputs<'_>,
     ) -> GpuResult<()> {
         let all = self.all_buffers(depth, inputs);
@@ -487,15 +496,17 @@ impl Bounces {
             any_hit: true,
             cull_back_faces: true,
         };
-        let rays = self.capacity * lights;
-        self.any_hit.record(
+        let batch = RayBatch {
+            rays: &self.shadow_rays,
+            ray_count: &self.shadow_count,
+        };
+        self.any_hit.record_batch(
             gpu,
             pass,
             inputs.grid,
             inputs.setup,
-            &self.shadow_rays,
+            batch,
             &self.shadow_hits,
-            rays,
             query,
             self.rounds,
         )?;
