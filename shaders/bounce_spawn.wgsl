@@ -94,21 +94,23 @@ fn emit_children(
     if i >= parents {
         return;
     }
-    let last = parents - 1u;
-    // u32 wrap-around cannot hide an overflow: at most two children a parent.
-    let total = child_offsets[last] + child_counts[last];
-    if total > bounce.capacity {
-        if i == last {
-            atomicMax(&stats[STAT_NEEDED], total);
-        }
-        return;
-    }
-    if i == last {
-        child_count[0] = total;
-        atomicStore(&stats[STAT_RAYS + bounce.depth - 1u], total);
-    }
     let c = parent_children(i);
     let first = child_offsets[i];
+    // No wrap-around: at most two children a parent.
+    let end = first + c.count;
+    // The last parent's end is the list's length (read from the scan, not `child_counts`:
+    // a binding fewer, as devices may allow only 16 storage buffers a stage).
+    if i == parents - 1u {
+        if end > bounce.capacity {
+            atomicMax(&stats[STAT_NEEDED], end);
+        } else {
+            child_count[0] = end;
+            atomicStore(&stats[STAT_RAYS + bounce.depth - 1u], end);
+        }
+    }
+    if end > bounce.capacity {
+        return;
+    }
     let pixel = parent_paths[i].pixel;
     for (var k = 0u; k < c.count; k++) {
         child_rays[first + k] = c.rays[k];
