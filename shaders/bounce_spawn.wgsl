@@ -3,7 +3,7 @@
 // parent order, so the rays of a pixel stay contiguous and the list is the same whatever the
 // scheduling. A list that would exceed the capacity records the count it needed and holds no
 // rays (the renderer grows and redoes the frame). The first bounce's parents are the primary
-// rays, one per pixel (`primary_paths`).
+// rays, one per pixel, rebuilt from the camera (`parent_ray`).
 
 #import "shared/bounce.wgsl"
 
@@ -35,34 +35,43 @@ fn element(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
     return linear_workgroup_id(wid, nwg) * BOUNCE_GROUP_SIZE + lid;
 }
 
-// The primary rays as the first parent list (weight 1, in pixel order); clears the frame's
-// statistics and the bounce1 AOV.
+// Clears the frame's statistics and the bounce1 AOV (before the first bounce).
 @compute @workgroup_size(BOUNCE_GROUP_SIZE)
-fn primary_paths(
+fn begin_frame(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let p = element(wid, nwg, lid);
     if p == 0u {
-        child_count[0] = bounce.pixel_count;
         for (var k = 0u; k < arrayLength(&stats); k++) {
             atomicStore(&stats[k], 0u);
         }
     }
-    if p >= bounce.pixel_count {
-        return;
+    if p < bounce.pixel_count {
+        bounce1_out[p] = vec2<u32>(NO_TRIANGLE, bitcast<u32>(f32_infinity()));
     }
-    let direction = pixel_ray(camera, p % camera.width, p / camera.width);
-    child_rays[p] = Ray(camera.eye, 0.0, direction, f32_infinity());
-    child_paths[p] = PathInfo(vec3<f32>(1.0), p);
-    bounce1_out[p] = vec2<u32>(NO_TRIANGLE, bitcast<u32>(f32_infinity()));
+}
+
+// Parent `i`: the previous bounce's ray `i`, or for the first bounce pixel `i`'s primary
+// ray (weight 1), whose hit is the pixel's.
+fn parent_ray(i: u32) -> Ray {
+    if bounce.depth == 1u {
+        return Ray(camera.eye, 0.0, pixel_ray(camera, i % camera.width, i / camera.width), f32_infinity());
+    }
+    return parent_rays[i];
+}
+
+fn parent_path(i: u32) -> PathInfo {
+    if bounce.depth == 1u {
+        return PathInfo(vec3<f32>(1.0), i);
+    }
+    return parent_paths[i];
 }
 
 fn parent_children(i: u32) -> Children {
-    let ray = parent_rays[i];
-    let d = unit3(ray.direction);
-    return children_of(d, parent_paths[i].weight, surface_at(parent_hits[i], d));
+    let d = unit3(parent_ray(i).direction);
+    return children_of(d, parent_path(i).weight, surface_at(parent_hits[i], d));
 }
 
 @compute @workgroup_size(BOUNCE_GROUP_SIZE)
@@ -111,7 +120,7 @@ fn emit_children(
     if end > bounce.capacity {
         return;
     }
-    let pixel = parent_paths[i].pixel;
+    let pixel = parent_path(i).pixel;
     for (var k = 0u; k < c.count; k++) {
         child_rays[first + k] = c.rays[k];
         child_paths[first + k] = PathInfo(c.weights[k], pixel);

@@ -436,7 +436,8 @@ impl<'g> Renderer<'g> {
                     Secondary::Ec => SecondaryTracer::Ec,
                     _ => SecondaryTracer::Ivw,
                 };
-                Some(Bounces::new(gpu, pixels, n, tracer, pixels, 1)?)
+                let capacity = pixels.min(Bounces::max_capacity(gpu, 1));
+                Some(Bounces::new(gpu, pixels, n, tracer, capacity, 1)?)
             }
         };
         let grid = GpuCameraGrid::new(

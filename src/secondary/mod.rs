@@ -120,7 +120,7 @@ pub struct Bounces {
     lights: u32,
     rounds: u32,
     tracer: SecondaryTracer,
-    primary_paths: Kernel,
+    begin_frame: Kernel,
     count_children: Kernel,
     emit_children: Kernel,
     clear_tail: Kernel,
@@ -138,6 +138,7 @@ pub struct Bounces {
     paths: [wgpu::Buffer; 2],
     hits: [wgpu::Buffer; 2],
     counts: [wgpu::Buffer; 2],
+    pixel_count: wgpu::Buffer,
     child_counts: wgpu::Buffer,
     child_offsets: wgpu::Buffer,
     shadow_rays: wgpu::Buffer,
@@ -150,7 +151,8 @@ pub struct Bounces {
 
 impl Bounces {
     /// Stages for `bounces` (0..=[`MAX_BOUNCES`]) bounces of `pixels` pixels, lists of
-    /// `capacity` rays (at least `pixels`) and shadow rays for `lights` lights.
+    /// `capacity` rays and shadow rays for `lights` lights (a list's shadow rays must fit one
+    /// storage binding: [`Bounces::max_capacity`]).
     pub fn new(
         gpu: &Gpu,
         pixels: u32,
@@ -160,8 +162,10 @@ impl Bounces {
         lights: u32,
     ) -> GpuResult<Self> {
         check_bounces(bounces)?;
-        let capacity = capacity.max(pixels).max(1);
+        let capacity = capacity.max(1);
         let lights = lights.max(1);
+        // The first bounce's parents are the pixels.
+        let parents = u64::from(capacity.max(pixels));
         let shadow_rays = u64::from(capacity) * u64::from(lights);
         let limit = gpu.max_storage_binding();
         if 32 * shadow_rays > limit || shadow_rays > u64::from(u32::MAX) {
@@ -175,6 +179,7 @@ impl Bounces {
         let none = wgpu::BufferUsages::empty();
         let per_ray =
             |label: &str, bytes: u64| gpu.storage_buffer(label, bytes * u64::from(capacity), none);
+        let per_parent = |label: &str| gpu.storage_buffer(label, 4 * parents, none);
         let pair = |label: &str, bytes: u64| -> GpuResult<[wgpu::Buffer; 2]> {
             Ok([per_ray(label, bytes)?, per_ray(label, bytes)?])
         };
@@ -188,7 +193,7 @@ impl Bounces {
             lights,
             rounds: DEFAULT_IVW_ROUNDS,
             tracer,
-            primary_paths: k("bounce_spawn.wgsl", "primary_paths")?,
+            begin_frame: k("bounce_spawn.wgsl", "begin_frame")?,
             count_children: k("bounce_spawn.wgsl", "count_children")?,
             emit_children: k("bounce_spawn.wgsl", "emit_children")?,
             clear_tail: k("bounce_spawn.wgsl", "clear_tail")?,
@@ -197,7 +202,7 @@ impl Bounces {
             shade_rays: k("bounce_shade.wgsl", "shade_rays")?,
             accumulate: k("bounce_shade.wgsl", "accumulate")?,
             resolve_image: k("bounce_shade.wgsl", "resolve_image")?,
-            scan: Scan::exclusive(gpu, capacity)?,
+            scan: Scan::exclusive(gpu, parents as u32)?,
             closest: IvwTracer::new(gpu, capacity, DEFAULT_STEP_BUDGET)?,
             any_hit: IvwTracer::new(gpu, shadow_rays as u32, DEFAULT_STEP_BUDGET)?,
             ec: None,
@@ -209,8 +214,9 @@ impl Bounces {
                 gpu.storage_buffer("bounce ray count", 4, none)?,
                 gpu.storage_buffer("bounce ray count", 4, none)?,
             ],
-            child_counts: per_ray("bounce child counts", 4)?,
-            child_offsets: per_ray("bounce child offsets", 4)?,
+            pixel_count: gpu.upload("bounce pixel count", &[pixels], none)?,
+            child_counts: per_parent("bounce child counts")?,
+            child_offsets: per_parent("bounce child offsets")?,
             shadow_rays: gpu.storage_buffer("bounce shadow rays", 32 * shadow_rays, none)?,
             shadow_count: gpu.storage_buffer("bounce shadow ray count", 4, none)?,
             shadow_hits: gpu.storage_buffer("bounce shadow hits", 16 * shadow_rays, none)?,
@@ -218,6 +224,13 @@ impl Bounces {
             stats: gpu.storage_buffer("bounce stats", 4 * STAT_WORDS as u64, none)?,
             bounce1: gpu.storage_buffer("bounce1 aov", 8 * u64::from(pixels.max(1)), none)?,
         })
+    }
+
+    /// The most rays a list may hold with `lights` lights: its shadow rays (32 bytes each,
+    /// one per light) fill one storage binding.
+    pub fn max_capacity(gpu: &Gpu, lights: u32) -> u32 {
+        (gpu.max_storage_binding() / (32 * u64::from(lights.max(1)))).min(u64::from(u32::MAX))
+            as u32
     }
 
     /// Bounces traced per frame.
@@ -243,7 +256,8 @@ impl Bounces {
     /// Makes room for shadow rays of `lights` lights (reallocates when more than before).
     pub fn reserve_lights(&mut self, gpu: &Gpu, lights: u32) -> GpuResult<()> {
         if lights > self.lights {
-            *self = self.resized(gpu, self.capacity, lights)?;
+            let capacity = self.capacity.min(Self::max_capacity(gpu, lights));
+            *self = self.resized(gpu, capacity, lights)?;
         }
         Ok(())
     }
@@ -300,7 +314,8 @@ impl Bounces {
             grew = true;
         }
         if stats.needed > self.capacity {
-            let capacity = stats.needed.max(self.capacity.saturating_mul(2));
+            let most = Self::max_capacity(gpu, self.lights).max(stats.needed);
+            let capacity = stats.needed.max(self.capacity.saturating_mul(2)).min(most);
             *self = self.resized(gpu, capacity, self.lights)?;
             self.ec = None;
             grew = true;
@@ -357,7 +372,14 @@ impl Bounces {
             ("parent_rays", &self.rays[parent]),
             ("parent_paths", &self.paths[parent]),
             ("parent_hits", parent_hits),
-            ("parent_count", &self.counts[parent]),
+            (
+                "parent_count",
+                if depth == 1 {
+                    &self.pixel_count
+                } else {
+                    &self.counts[parent]
+                },
+            ),
             ("child_counts", &self.child_counts),
             ("child_offsets", &self.child_offsets),
             ("child_rays", &self.rays[child]),
@@ -400,13 +422,15 @@ impl Bounces {
         depth: u32,
         inputs: BounceInputs<'_>,
     ) -> GpuResult<()> {
-        if depth == 1 {
-            // The primary rays fill list 0, the first bounce's parents.
-            let all = self.all_buffers(2, inputs);
-            self.run(gpu, pass, &self.primary_paths, &all, self.pixels)?;
-        }
         let all = self.all_buffers(depth, inputs);
-        let parent = ((depth + 1) % 2) as usize;
+        if depth == 1 {
+            self.run(gpu, pass, &self.begin_frame, &all, self.pixels)?;
+        }
+        let parent_count = if depth == 1 {
+            &self.pixel_count
+        } else {
+            &self.counts[((depth + 1) % 2) as usize]
+        };
         self.run(gpu, pass, &self.count_children, &all, self.capacity)?;
         self.scan.record(
             gpu,
@@ -414,7 +438,7 @@ impl Bounces {
             &self.child_counts,
             None,
             &self.child_offsets,
-            &self.counts[parent],
+            parent_count,
         )?;
         self.run(gpu, pass, &self.emit_children, &all, self.capacity)?;
         if self.tracer == SecondaryTracer::Ec {
