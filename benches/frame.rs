@@ -6,7 +6,10 @@
 //! "shadow reorder" = Algorithm 1, "shadow trace"), and a table after the paper's Fig. 9:
 //! shadow time of one point light moving away from the bunny (the built-in scene without
 //! the shared scenes) along the line to its centroid, for r = 64, 128 and 256, at 256x256
-//! (`GRIDRT_BENCH_FIG9=0` skips it).
+//! (`GRIDRT_BENCH_FIG9=0` skips it). Frames trace one bounce of secondary rays, once with
+//! IVW and once with EC (`GRIDRT_BENCH_SECONDARY=ivw` or `ec` keeps one): the uniform grid
+//! build and the bounce columns ("bounce trace" = the secondary rays' closest hits, "bounce
+//! shadows" = their shadow rays, any-hit by IVW in both) and the secondary rays traced.
 
 /// Table columns: each sums the passes whose names start with it.
 const COLUMNS: &[&str] = &[
@@ -17,6 +20,11 @@ const COLUMNS: &[&str] = &[
     "shadow reorder",
     "shadow trace",
     "shading",
+    "uniform grid build",
+    "bounce spawn",
+    "bounce trace",
+    "bounce shadows",
+    "bounce shade",
 ];
 
 use std::collections::BTreeMap;
@@ -29,9 +37,10 @@ use glam::Vec3;
 use gridrt::render::{FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 use gridrt::shadow::ShadowOptions;
+use gridrt::trace::Secondary;
 use gridrt::Gpu;
 
-type Samples = BTreeMap<(String, u32), Vec<FrameStats>>;
+type Samples = BTreeMap<(String, u32, String), Vec<FrameStats>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
 fn scenes() -> Vec<(String, Scene)> {
@@ -73,17 +82,27 @@ fn bench(c: &mut Criterion) {
     group
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500));
+    let tracers: Vec<Secondary> = match std::env::var("GRIDRT_BENCH_SECONDARY").as_deref() {
+        Ok("ivw") => vec![Secondary::Ivw],
+        Ok("ec") => vec![Secondary::Ec],
+        _ => vec![Secondary::Ivw, Secondary::Ec],
+    };
     for (name, scene) in &scenes {
-        for &size in &sizes {
+        for (&size, &secondary) in sizes
+            .iter()
+            .flat_map(|size| tracers.iter().map(move |t| (size, t)))
+        {
+            let tracer = format!("{secondary:?}").to_lowercase();
             let options = RenderOptions {
                 width: size,
                 height: size,
+                secondary,
                 ..Default::default()
             };
             let mut renderer = Renderer::new(&gpu, options).expect("renderer");
             let frames = scene.frame_count().max(1);
             let mut frame = 0;
-            group.bench_function(format!("{name}/{size}"), |b| {
+            group.bench_function(format!("{name}/{size}/{tracer}"), |b| {
                 b.iter_custom(|iters| {
                     let mut total = Duration::ZERO;
                     for _ in 0..iters {
@@ -97,7 +116,7 @@ fn bench(c: &mut Criterion) {
                         SAMPLES
                             .lock()
                             .unwrap()
-                            .entry((name.clone(), size))
+                            .entry((name.clone(), size, tracer.clone()))
                             .or_default()
                             .push(stats);
                     }
@@ -198,14 +217,14 @@ fn print_table(gpu: &Gpu) {
     println!("\nframes on {}", gpu.describe());
     let passes = COLUMNS;
     println!(
-        "| scene | triangles | size | {} | total ms | fps | pairs | non-empty cells | largest cell | tests/ray |",
+        "| scene | triangles | size | secondary | {} | total ms | fps | pairs | non-empty cells | largest cell | tests/ray | secondary rays |",
         passes.join(" ms | ") + " ms"
     );
     println!(
-        "|---|---:|---:|{}---:|---:|---:|---:|---:|---:|",
+        "|---|---:|---:|---|{}---:|---:|---:|---:|---:|---:|---:|",
         "---:|".repeat(passes.len())
     );
-    for ((name, size), stats) in samples.iter() {
+    for ((name, size, tracer), stats) in samples.iter() {
         let per_pass: Vec<f64> = passes
             .iter()
             .map(|p| {
@@ -233,7 +252,7 @@ fn print_table(gpu: &Gpu) {
                 .collect(),
         );
         println!(
-            "| {name} | {} | {size} | {} | {total:.1} | {:.1} | {} | {} | {} | {tests:.1} |",
+            "| {name} | {} | {size} | {tracer} | {} | {total:.1} | {:.1} | {} | {} | {} | {tests:.1} | {} |",
             last.triangles,
             per_pass
                 .iter()
@@ -244,6 +263,7 @@ fn print_table(gpu: &Gpu) {
             last.pairs,
             last.non_empty_cells,
             last.largest_cell,
+            last.bounce_rays.iter().sum::<u32>(),
         );
     }
 }
