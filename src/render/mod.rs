@@ -109,10 +109,11 @@ pub struct Aovs {
     pub light_mask: Vec<u32>,
     /// Triangle hit by the pixel's first secondary ray (its reflection, or its refraction
     /// when it has no mirror ray), `u32::MAX` for a miss or no secondary ray; empty with
-    /// `bounces = 0`.
+    /// `bounces = 0` or without `Readback::aovs`.
     pub bounce1_prim: Vec<u32>,
     /// Distance along the (unit) direction of the pixel's first secondary ray to its hit,
-    /// `+inf` for a miss or no secondary ray; empty with `bounces = 0`.
+    /// `+inf` for a miss or no secondary ray; empty with `bounces = 0` or without
+    /// `Readback::aovs`.
     pub bounce1_depth: Vec<f32>,
 }
 

@@ -669,3 +669,32 @@ fn a_material_library_named_twice_is_read_once() {
     assert_eq!(twice.materials[glass].name, "glass");
     std::fs::remove_dir_all(&folder).unwrap();
 }
+
+#[test]
+fn mtl_tr_black_mirrors_and_plain_illum_map_as_documented() {
+    let folder = std::env::temp_dir().join(format!("gridrt-mtl-whitted-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).unwrap();
+    let mtl = "newmtl tinted\nKd 1 1 1\nTr 0.4\nNi 1.7\n\
+               newmtl chrome\nKd 0 0 0\nKs 0 0 0\nillum 3\n\
+               newmtl plastic\nKd 0.5 0.5 0.5\nKs 1 1 1\nillum 2\n";
+    std::fs::write(folder.join("whitted.mtl"), mtl).unwrap();
+    let mut obj = String::from("mtllib whitted.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    for name in ["tinted", "chrome", "plastic"] {
+        obj.push_str(&format!("usemtl {name}\nf 1 2 3\n"));
+    }
+    std::fs::write(folder.join("whitted.obj"), obj).unwrap();
+    let scene = Scene::load(folder.join("whitted.obj")).unwrap();
+    let material = |t: usize| &scene.materials[scene.geometry.triangles[t].material as usize];
+    // Tr is 1 - d: 0.4 of the light goes through, refracted with Ni.
+    assert_eq!(material(0).name, "tinted");
+    assert!((material(0).transmission - 0.4).abs() < 1e-6);
+    assert_eq!(material(0).ior, 1.7);
+    // illum 3 with a black Ks is a perfect mirror; illum 2 is no mirror, whatever Ks.
+    assert_eq!(material(1).mirror, [1.0; 3]);
+    assert_eq!(material(1).transmission, 0.0);
+    assert_eq!(
+        (material(2).mirror, material(2).transmission),
+        ([0.0; 3], 0.0)
+    );
+    std::fs::remove_dir_all(&folder).unwrap();
+}

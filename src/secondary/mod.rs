@@ -35,7 +35,7 @@ use crate::uniform_grid::{EcTracer, IvwTracer, RayBatch, UniformGrid};
 
 /// The most bounces a frame may trace (each may double a pixel's rays).
 pub const MAX_BOUNCES: u32 = 8;
-/// IVW rounds recorded per trace at first; a frame that leaves walks running doubles them.
+/// IVW rounds recorded per trace at first; a frame that leaves walks running quadruples them.
 pub const DEFAULT_IVW_ROUNDS: u32 = 4;
 /// The most IVW rounds a trace may record (each takes `DEFAULT_STEP_BUDGET` steps a ray).
 pub const MAX_IVW_ROUNDS: u32 = 1 << 12;
@@ -310,7 +310,8 @@ impl Bounces {
                     "secondary rays still walking after {MAX_IVW_ROUNDS} IVW rounds"
                 )));
             }
-            self.rounds = (self.rounds * 2).min(MAX_IVW_ROUNDS);
+            // Four times as many: a frame is redone at most a few times.
+            self.rounds = (self.rounds * 4).min(MAX_IVW_ROUNDS);
             grew = true;
         }
         if stats.needed > self.capacity {
