@@ -14,6 +14,7 @@ use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 use gridrt::secondary::cpu::{children_of, SurfaceSample};
+use gridrt::secondary::DEFAULT_IVW_ROUNDS;
 use gridrt::trace::Secondary;
 
 fn options(size: u32, bounces: u32) -> RenderOptions {
@@ -145,8 +146,9 @@ fn surface(
 }
 
 /// Checks every pixel's bounce1 AOV against the CPU BVH's trace of the first child the
-/// CPU mirror spawns from the GPU's primary hit; returns the pixels with a secondary ray.
-fn check_first_secondary_rays(name: &str, scene: &Scene, time: f32, size: u32) -> usize {
+/// CPU mirror spawns from the GPU's primary hit; returns the pixels with a secondary ray and
+/// the frame's redos.
+fn check_first_secondary_rays(name: &str, scene: &Scene, time: f32, size: u32) -> (usize, u32) {
     let (frame, _) = render(scene, time, options(size, 1));
     let triangles = scene.world_triangles(time);
     let set = TriangleSet::new(&triangles, &vec![true; triangles.len()]).unwrap();
@@ -197,19 +199,54 @@ fn check_first_secondary_rays(name: &str, scene: &Scene, time: f32, size: u32) -
             panic!("{name}: pixel {x},{y}: {e}");
         }
     }
-    with_rays
+    (with_rays, frame.stats.redone)
 }
 
 #[test]
 fn mirror_reflections_hit_what_the_cpu_bvh_hits() {
-    let with_rays = check_first_secondary_rays("mirror scene", &mirror_scene(), 0.0, 64);
+    let (with_rays, _) = check_first_secondary_rays("mirror scene", &mirror_scene(), 0.0, 64);
     assert!(with_rays > 64 * 64 / 3, "{with_rays} pixels see a mirror");
 }
 
 #[test]
 fn reflections_in_the_builtin_scene_hit_what_the_cpu_bvh_hits() {
-    let with_rays = check_first_secondary_rays("built-in scene", &Scene::builtin(), 1.0, 48);
+    let (with_rays, _) = check_first_secondary_rays("built-in scene", &Scene::builtin(), 1.0, 48);
     assert!(with_rays > 100, "{with_rays} pixels see a mirror or glass");
+}
+
+#[test]
+fn walks_through_a_crowded_cell_get_more_rounds_not_truncated() {
+    // A wide mirror under a tiny dense sphere: the sphere's 32768 triangles share a few
+    // cells of the uniform grid, so reflections passing by test more triangles than the
+    // first rounds allow; the frame is redone with more rounds, and every hit is kept.
+    let scene = toml_scene(
+        "crowded",
+        r#"
+[camera]
+eye = [0, 4, 0.3]
+target = [0, 0, 0]
+up = [0, 0, -1]
+fov_degrees = 12
+
+[[materials]]
+name = "mirror"
+mirror = 1.0
+
+[[objects]]
+plane = { size = [100, 100] }
+material = "mirror"
+
+[[objects]]
+sphere = { radius = 0.08, segments = 128, rings = 128 }
+translate = [0, 0.6, 0]
+"#,
+    );
+    let (with_rays, redone) = check_first_secondary_rays("crowded cell", &scene, 0.0, 32);
+    assert!(with_rays > 500, "{with_rays} pixels see the mirror");
+    assert!(redone > 0, "walks were left over and the frame redone");
+    let (_, renderer) = render(&scene, 0.0, options(32, 1));
+    let rounds = renderer.bounces().unwrap().rounds();
+    assert!(rounds > DEFAULT_IVW_ROUNDS, "{rounds} IVW rounds");
 }
 
 /// Fresnel reflectance of unpolarized light, in f64, from Snell's law.
