@@ -22,7 +22,7 @@
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read> paths: array<PathInfo>;
 @group(0) @binding(12) var<storage, read> hits: array<RayHit>;
-@group(0) @binding(13) var<storage, read> ray_count: array<u32>;
+@group(0) @binding(13) var<storage, read> ray_count: array<u32, 4>;
 @group(0) @binding(14) var<storage, read> shadow_hits: array<RayHit>;
 @group(0) @binding(15) var<storage, read_write> ray_radiance: array<vec4<f32>>;
 @group(0) @binding(16) var<storage, read_write> radiance_out: array<vec4<f32>>;

@@ -21,7 +21,7 @@
 @group(0) @binding(9) var<storage, read> lights: array<GpuLight>;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read> hits: array<RayHit>;
-@group(0) @binding(12) var<storage, read> ray_count: array<u32>;
+@group(0) @binding(12) var<storage, read> ray_count: array<u32, 4>;
 @group(0) @binding(13) var<storage, read_write> shadow_rays: array<Ray>;
 @group(0) @binding(14) var<storage, read> walks_left: array<u32>;
 @group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>>;

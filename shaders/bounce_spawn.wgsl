@@ -20,12 +20,13 @@
 @group(0) @binding(10) var<storage, read> parent_rays: array<Ray>;
 @group(0) @binding(11) var<storage, read> parent_paths: array<PathInfo>;
 @group(0) @binding(12) var<storage, read> parent_hits: array<RayHit>;
-@group(0) @binding(13) var<storage, read> parent_count: array<u32>;
+@group(0) @binding(13) var<storage, read> parent_count: array<u32, 4>;
 @group(0) @binding(14) var<storage, read_write> child_counts: array<u32>;
 @group(0) @binding(15) var<storage, read> child_offsets: array<u32>;
 @group(0) @binding(16) var<storage, read_write> child_rays: array<Ray>;
 @group(0) @binding(17) var<storage, read_write> child_paths: array<PathInfo>;
-@group(0) @binding(18) var<storage, read_write> child_count: array<u32>;
+// Word 0: the list's length; words 1-3: the workgroups of a dispatch over it.
+@group(0) @binding(18) var<storage, read_write> child_count: array<u32, 4>;
 @group(0) @binding(19) var<storage, read_write> stats: array<atomic<u32>>;
 // Per pixel: the first secondary ray's triangle and distance (bitcast), written by the first
 // bounce's accumulation.
@@ -69,6 +70,11 @@ fn parent_path(i: u32) -> PathInfo {
     return parent_paths[i];
 }
 
+fn set_child_count(n: u32) {
+    let groups = fold_dispatch(div_ceil(n, BOUNCE_GROUP_SIZE));
+    child_count = array<u32, 4>(n, groups.x, groups.y, groups.z);
+}
+
 fn parent_children(i: u32) -> Children {
     let d = unit3(parent_ray(i).direction);
     return children_of(d, parent_path(i).weight, surface_at(parent_hits[i], d));
@@ -83,7 +89,7 @@ fn count_children(
     contraction_guard = bounce.contraction_guard;
     let i = element(wid, nwg, lid);
     if i == 0u {
-        child_count[0] = 0u;
+        set_child_count(0u);
     }
     if i >= parent_count[0] {
         return;
@@ -113,7 +119,7 @@ fn emit_children(
         if end > bounce.capacity {
             atomicMax(&stats[STAT_NEEDED], end);
         } else {
-            child_count[0] = end;
+            set_child_count(end);
             atomicStore(&stats[STAT_RAYS + bounce.depth - 1u], end);
         }
     }

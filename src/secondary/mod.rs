@@ -7,9 +7,10 @@
 //! same function as the primary hits and each pixel's run of rays is summed in list order into
 //! its radiance (`shaders/bounce_shade.wgsl`).
 //!
-//! Every kernel of a bounce runs over the list's capacity and reads the list's count from
-//! the GPU, which IVW takes as its batch's count; for EC, whose count is a CPU number, rays
-//! past the count are emptied and EC is given the capacity. A list that would exceed the capacity, or IVW walks still running after the rounds
+//! Every kernel of a bounce is dispatched indirectly over its list, sized on the GPU from the
+//! count the spawning wrote (the first bounce's parents are the pixels), and IVW takes that
+//! count as its batch's; for EC, whose count is a CPU number, rays past the count are
+//! emptied and EC is given the capacity. A list that would exceed the capacity, or IVW walks still running after the rounds
 //! recorded, show in [`BounceStats`]; the renderer grows ([`Bounces::grow_for`]) and redoes
 //! the frame. [`cpu`] mirrors the spawning of children.
 //!
@@ -211,10 +212,10 @@ impl Bounces {
             paths: pair("bounce paths", 16)?,
             hits: pair("bounce hits", 16)?,
             counts: [
-                gpu.storage_buffer("bounce ray count", 4, none)?,
-                gpu.storage_buffer("bounce ray count", 4, none)?,
+                gpu.storage_buffer("bounce ray count", 16, wgpu::BufferUsages::INDIRECT)?,
+                gpu.storage_buffer("bounce ray count", 16, wgpu::BufferUsages::INDIRECT)?,
             ],
-            pixel_count: gpu.upload("bounce pixel count", &[pixels], none)?,
+            pixel_count: gpu.upload("bounce pixel count", &[pixels, 0, 0, 0], none)?,
             child_counts: per_parent("bounce child counts")?,
             child_offsets: per_parent("bounce child offsets")?,
             shadow_rays: gpu.storage_buffer("bounce shadow rays", 32 * shadow_rays, none)?,
@@ -414,6 +415,36 @@ impl Bounces {
         Ok(())
     }
 
+    /// Dispatches `kernel` over the rays of list `list`, sized on the GPU by its count.
+    fn run_over_list(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        kernel: &Kernel,
+        all: &[(&str, &wgpu::Buffer)],
+        list: usize,
+    ) -> GpuResult<()> {
+        let group = bind_used(kernel, gpu, all)?;
+        kernel.dispatch_indirect(pass, &group, &self.counts[list], 4);
+        Ok(())
+    }
+
+    /// Dispatches `kernel` over the parents of bounce `depth`: the pixels for the first.
+    fn run_over_parents(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        kernel: &Kernel,
+        all: &[(&str, &wgpu::Buffer)],
+        depth: u32,
+    ) -> GpuResult<()> {
+        if depth == 1 {
+            self.run(gpu, pass, kernel, all, self.pixels)
+        } else {
+            self.run_over_list(gpu, pass, kernel, all, ((depth + 1) % 2) as usize)
+        }
+    }
+
     /// Records the spawning of bounce `depth`'s rays (1-based) from the previous list (the
     /// primary hits for the first).
     pub fn record_spawn(
@@ -432,7 +463,7 @@ impl Bounces {
         } else {
             &self.counts[((depth + 1) % 2) as usize]
         };
-        self.run(gpu, pass, &self.count_children, &all, self.capacity)?;
+        self.run_over_parents(gpu, pass, &self.count_children, &all, depth)?;
         self.scan.record(
             gpu,
             pass,
@@ -441,7 +472,7 @@ impl Bounces {
             &self.child_offsets,
             parent_count,
         )?;
-        self.run(gpu, pass, &self.emit_children, &all, self.capacity)?;
+        self.run_over_parents(gpu, pass, &self.emit_children, &all, depth)?;
         if self.tracer == SecondaryTracer::Ec {
             // EC is given the whole capacity (its ray count is a CPU number).
             self.run(gpu, pass, &self.clear_tail, &all, self.capacity)?;
@@ -516,7 +547,8 @@ impl Bounces {
         inputs: BounceInputs<'_>,
     ) -> GpuResult<()> {
         let all = self.all_buffers(depth, inputs);
-        self.run(gpu, pass, &self.spawn_shadow_rays, &all, self.capacity)?;
+        let child = (depth % 2) as usize;
+        self.run_over_list(gpu, pass, &self.spawn_shadow_rays, &all, child)?;
         let query = TraceQuery {
             any_hit: true,
             cull_back_faces: true,
@@ -548,8 +580,9 @@ impl Bounces {
         inputs: BounceInputs<'_>,
     ) -> GpuResult<()> {
         let all = self.all_buffers(depth, inputs);
-        self.run(gpu, pass, &self.shade_rays, &all, self.capacity)?;
-        self.run(gpu, pass, &self.accumulate, &all, self.capacity)?;
+        let child = (depth % 2) as usize;
+        self.run_over_list(gpu, pass, &self.shade_rays, &all, child)?;
+        self.run_over_list(gpu, pass, &self.accumulate, &all, child)?;
         if depth == self.bounces {
             self.run(gpu, pass, &self.resolve_image, &all, self.pixels)?;
         }
