@@ -1,6 +1,7 @@
 //! The renderer: per-frame geometry, the camera grid, primary rays, per-light shadow rays
-//! through light grids ([`crate::shadow`]) and shading, recorded as the frame graph's passes
-//! ([`graph`]), returning frames with images, AOVs and statistics.
+//! through light grids ([`crate::shadow`]), shading, and bounces of reflected and refracted
+//! rays through the per-frame uniform grid ([`crate::secondary`]), recorded as the frame
+//! graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
 //!
 //! ```
 //! use gridrt::render::{RenderOptions, Renderer};
