@@ -432,3 +432,46 @@ fn a_frame_whose_pixels_all_miss() {
     assert_eq!(c.frame.stats.lights[0].shadow_rays, 0);
     assert!(c.frame.aovs.shadow.iter().all(|&s| s == 0));
 }
+
+/// A renderer that drew a frame with more lights draws one with fewer: the bits of the
+/// lights the new frame lacks do not survive in its mask, and its shadow counts equal a
+/// fresh renderer's.
+#[test]
+fn fewer_lights_than_the_last_frame_leave_no_stale_bits() {
+    let body = format!("{FLOOR}{BOX}");
+    let two = scene(
+        "two_lights",
+        [0.0, 4.0, 5.0],
+        [0.0, 0.0, 0.0],
+        &format!(
+            "{body}{}{}",
+            point([2.0, 3.0, 1.0]),
+            point([-2.0, 3.0, 1.0])
+        ),
+    );
+    let one = scene(
+        "one_light",
+        [0.0, 4.0, 5.0],
+        [0.0, 0.0, 0.0],
+        &format!("{body}{}", point([2.0, 3.0, 1.0])),
+    );
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+    let before = renderer.render(&two, 0.0).unwrap();
+    assert!(
+        before.aovs.shadow.iter().any(|&n| n == 2),
+        "both lights see some points"
+    );
+    let after = renderer.render(&one, 0.0).unwrap();
+    let fresh = Renderer::new(gpu(), options)
+        .unwrap()
+        .render(&one, 0.0)
+        .unwrap();
+    assert!(after.aovs.shadow.iter().all(|&n| n <= 1));
+    assert!(after.aovs.light_mask.iter().all(|&w| w & !1 == 0));
+    assert_eq!(after.aovs.shadow, fresh.aovs.shadow);
+}

@@ -323,6 +323,12 @@ impl Shadows {
 
     /// Copies light `light`'s parameters into place (before its fit pass).
     pub fn prepare_fit(&self, encoder: &mut wgpu::CommandEncoder, light: u32) {
+        if light == 0 {
+            // Each light's fit rewrites only its own bit: the bits of lights a previous
+            // frame had and this one lacks must not survive in the words still read.
+            let bytes = 4 * u64::from(self.mask_words()) * u64::from(self.width * self.height);
+            encoder.clear_buffer(&self.buffers.shadow_mask, 0, Some(bytes));
+        }
         encoder.copy_buffer_to_buffer(
             &self.buffers.params_all,
             64 * u64::from(light),
