@@ -21,7 +21,7 @@ use criterion::Criterion;
 use glam::Vec3;
 use gridrt::camera_grid::{
     GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
-    GridParams, PinholeProjection, SliceSpacing,
+    GridParams, PinholeProjection, SliceSpacing, TraceVariant,
 };
 use gridrt::reference::TriangleSet;
 use gridrt::timing::PassTimer;
@@ -29,14 +29,20 @@ use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
 const SLICES: u32 = 8;
-/// (tile size, tiles per workgroup side): direct mapping, and indirect mapping with the same
-/// tiles and with the same workgroup size.
-const MAPPINGS: [(u32, u32); 3] = [(8, 1), (8, 2), (4, 2)];
+/// (tile size, tiles per workgroup side, trace variant): direct mapping, and indirect mapping
+/// with the same tiles and with the same workgroup size; the direct mapping also with the
+/// staged trace, for the ratio of the two variants in one run.
+const MAPPINGS: [(u32, u32, TraceVariant); 4] = [
+    (8, 1, TraceVariant::Direct),
+    (8, 1, TraceVariant::Staged),
+    (8, 2, TraceVariant::Direct),
+    (4, 2, TraceVariant::Direct),
+];
 /// Triangles of the brute-force ceiling measurement (every ray tests all of them).
 const BRUTE_FORCE_TRIANGLES: usize = 512;
 
-/// Per (scene, size, tile size, k): build seconds, trace seconds.
-type Samples = BTreeMap<(String, u32, u32, u32), Vec<(f64, f64)>>;
+/// Per (scene, size, tile size, k, variant): build seconds, trace seconds.
+type Samples = BTreeMap<(String, u32, u32, u32, &'static str), Vec<(f64, f64)>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
 struct Scene {
@@ -200,6 +206,7 @@ struct Row {
     size: u32,
     tile_size: u32,
     k: u32,
+    variant: &'static str,
     pairs: u32,
     tests_per_ray: f64,
     hit_fraction: f64,
@@ -226,7 +233,7 @@ fn bench(c: &mut Criterion) {
     for scene in &scenes {
         let triangles = GpuTriangles::upload(&gpu, &scene.set).unwrap();
         for &size in &sizes {
-            for (tile_size, k) in MAPPINGS {
+            for (tile_size, k, variant) in MAPPINGS {
                 let params = GridParams {
                     tile_size,
                     slice_count: SLICES,
@@ -245,6 +252,7 @@ fn bench(c: &mut Criterion) {
                     },
                 )
                 .unwrap();
+                grid.set_trace_variant(&gpu, variant).unwrap();
                 grid.set_projection(&gpu, &projection(scene.view, size))
                     .unwrap();
                 // Warm-up frames until the capacities fit.
@@ -254,8 +262,9 @@ fn bench(c: &mut Criterion) {
                         break;
                     }
                 }
-                let key = (scene.name.clone(), size, tile_size, k);
-                group.bench_function(format!("{}/{size}/s{tile_size}k{k}", scene.name), |b| {
+                let key = (scene.name.clone(), size, tile_size, k, variant.name());
+                let id = format!("{}/{size}/s{tile_size}k{k}/{}", scene.name, variant.name());
+                group.bench_function(id, |b| {
                     b.iter_custom(|iters| {
                         let mut total = 0.0;
                         for _ in 0..iters {
@@ -281,6 +290,7 @@ fn bench(c: &mut Criterion) {
                     size,
                     tile_size,
                     k,
+                    variant: variant.name(),
                     pairs: stats.pairs,
                     tests_per_ray: out
                         .triangles_tested
@@ -319,10 +329,17 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         "brute-force ceiling: {:.1} M ray-triangle tests/s ({ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
         ceiling * 1e-6
     );
-    println!("| scene | triangles | size | tile | k | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | triangles | size | tile | k | trace | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
+    println!("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for row in rows {
-        let Some(s) = samples.get(&(row.scene.clone(), row.size, row.tile_size, row.k)) else {
+        let key = (
+            row.scene.clone(),
+            row.size,
+            row.tile_size,
+            row.k,
+            row.variant,
+        );
+        let Some(s) = samples.get(&key) else {
             continue;
         };
         let build = median(s.iter().map(|x| x.0).collect());
@@ -330,12 +347,13 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         let tests = row.tests_per_ray * f64::from(row.size) * f64::from(row.size);
         let rate = tests / trace;
         println!(
-            "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
             row.scene,
             row.triangles,
             row.size,
             row.tile_size,
             row.k,
+            row.variant,
             build * 1e3,
             trace * 1e3,
             row.pairs,

@@ -189,8 +189,8 @@ fn count_pairs(
     let s0 = slice_of(config, bounds, padded_depth_min(f));
     let s1 = slice_of(config, bounds, padded_depth_max(f));
     spans[id] = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, s0, s1, 0u, 0u);
-    // At most cell_count, which fits u32.
-    let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u) * (s1 - s0 + 1u);
+    // One pair per tile, in the first slice (`stages::emit_pairs`); at most the tile count.
+    let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
     pair_counts[id] = count;
     atomicAdd(&counters[COUNTER_BINNED_TRIANGLES], 1u);
     // A wrapping add means the true total is at least 2^32: the pair indices would not fit.

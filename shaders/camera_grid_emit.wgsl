@@ -1,7 +1,7 @@
 // Camera grid build, emission (CPU model: `stages::emit_pairs`): one invocation per pair finds
 // its triangle by binary search of the pair index in the scanned counts, so a triangle that
 // covers thousands of cells is spread over thousands of invocations. Each triangle's pairs
-// come out in tile row, tile column, slice order, as on the CPU.
+// come out in tile row, tile column order, one per tile in its first slice, as on the CPU.
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
@@ -38,13 +38,10 @@ fn emit_pairs(
     }
     let triangle = lo;
     let span = spans[triangle];
-    let local = pair - pair_offsets[triangle];
-    let slice_count = span.slice1 - span.slice0 + 1u;
+    let tile = pair - pair_offsets[triangle];
     let column_count = span.tile_x1 - span.tile_x0 + 1u;
-    let slice = span.slice0 + local % slice_count;
-    let tile = local / slice_count;
     let tile_x = span.tile_x0 + tile % column_count;
     let tile_y = span.tile_y0 + tile / column_count;
-    pair_keys[pair] = cell_key(config, tile_x, tile_y, slice);
+    pair_keys[pair] = cell_key(config, tile_x, tile_y, span.slice0);
     pair_triangles[pair] = triangle;
 }

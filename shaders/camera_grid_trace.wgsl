@@ -305,8 +305,18 @@ fn trace_work_items(
     if item >= work_item_len[0] {
         return;
     }
-    // The last group whose first item is <= item (a group traced whole shares its
-    // successor's offset). At most 32 steps.
+    let group = work_item_group_of(item);
+    if lid == 0u {
+        work_item_group[item] = group;
+    }
+    let result = trace_item(lid, group, item - group_item_offsets[group]);
+    candidates[item * GROUP_PIXELS + lid] = result.best;
+    candidate_tested[item * GROUP_PIXELS + lid] = result.tested;
+}
+
+// The tile group of work item `item`: the last group whose first item is <= item (a group
+// traced whole shares its successor's offset). At most 32 steps.
+fn work_item_group_of(item: u32) -> u32 {
     var lo = 0u;
     var hi = config.groups_x * config.groups_y;
     while hi - lo > 1u {
@@ -317,11 +327,112 @@ fn trace_work_items(
             hi = mid;
         }
     }
-    let group = lo;
+    return lo;
+}
+
+// The direct variant (`TraceVariant::Direct`): the same runs, tests, order and early exit
+// per ray as `trace_item`, but every invocation reads its own tile's triangles straight from
+// storage, with no workgroup memory and no barrier, so its outputs are bit-identical to the
+// staged variant's. On a cached device (lavapipe) this saves the staging barriers, which
+// cost more than the tests (BENCHMARKS.md).
+fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
+    var best = ray_miss();
+    var tested = 0u;
+    let k = config.tiles_per_group;
+    let tile_size = config.tile_size;
+    let side = k * tile_size;
+    let local_x = lid % side;
+    let local_y = lid / side;
+    let x = (group % config.groups_x) * side + local_x;
+    let y = (group / config.groups_x) * side + local_y;
+    let bounds = slice_bounds;
+    if x >= camera.width || y >= camera.height || bounds.visible == 0u {
+        return TraceResult(best, tested);
+    }
+    // In the image, so inside the grid.
+    let tile_x = x / tile_size;
+    let tile_y = y / tile_size;
+    let tile_range = tile_ranges[tile_y * config.tiles_x + tile_x];
+    let run_begin = part * config.work_item_pairs;
+    if part > 0u && tile_range.y - tile_range.x <= run_begin {
+        return TraceResult(best, tested);
+    }
+    let run_end = run_begin + min(config.work_item_pairs, 0xffffffffu - run_begin);
+    let dir = pixel_ray(camera, x, y);
+    let ray = watertight_ray(camera.eye, dir);
+    let depth_per_t = depth_per_unit_t(camera, dir);
+    let t_min = config.near_clip / depth_per_t;
+    // Positions of the tile's pair list before the current slice.
+    var position = 0u;
+    for (var slice = 0u; slice < config.slices; slice++) {
+        let cell = cell_ranges[cell_key(config, tile_x, tile_y, slice)];
+        let length = cell.y - cell.x;
+        let first = clamp(run_begin, position, position + length);
+        let end = clamp(run_end, position, position + length);
+        for (var q = cell.x + first - position; q < cell.x + end - position; q++) {
+            let triangle = pair_triangles[q];
+            let hit = intersect_triangle(
+                ray,
+                triangle_vertices[3u * triangle].xyz,
+                triangle_vertices[3u * triangle + 1u].xyz,
+                triangle_vertices[3u * triangle + 2u].xyz,
+                t_min,
+                f32_infinity(),
+                (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u,
+            );
+            offer_hit(&best, triangle, hit);
+            tested++;
+        }
+        position += length;
+        let final_hit = best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice;
+        if final_hit || position >= run_end {
+            break;
+        }
+    }
+    return TraceResult(best, tested);
+}
+
+// `trace_tiles` with `trace_item_direct`.
+@compute @workgroup_size(GROUP_PIXELS)
+fn trace_tiles_direct(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = config.contraction_guard;
+    let group = linear_workgroup_id(wid, nwg);
+    if group >= config.groups_x * config.groups_y {
+        return;
+    }
+    let pixel = group_pixel(config, group, lid, camera.width, camera.height);
+    if pixel == NO_PIXEL {
+        return;
+    }
+    var result = TraceResult(ray_miss(), 0u);
+    if group_items[group] == 0u {
+        result = trace_item_direct(lid, group, 0u);
+    }
+    hits[pixel] = result.best;
+    triangles_tested[pixel] = result.tested;
+}
+
+// `trace_work_items` with `trace_item_direct`.
+@compute @workgroup_size(GROUP_PIXELS)
+fn trace_work_items_direct(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = config.contraction_guard;
+    let item = linear_workgroup_id(wid, nwg);
+    if item >= work_item_len[0] {
+        return;
+    }
+    let group = work_item_group_of(item);
     if lid == 0u {
         work_item_group[item] = group;
     }
-    let result = trace_item(lid, group, item - group_item_offsets[group]);
+    let result = trace_item_direct(lid, group, item - group_item_offsets[group]);
     candidates[item * GROUP_PIXELS + lid] = result.best;
     candidate_tested[item * GROUP_PIXELS + lid] = result.tested;
 }

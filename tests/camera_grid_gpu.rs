@@ -11,7 +11,7 @@ use common::*;
 use glam::Vec3;
 use gridrt::camera_grid::{
     CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
-    GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
+    GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput, TraceVariant,
 };
 use gridrt::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -149,6 +149,29 @@ fn check_scene(
     let cpu = CameraGrid::build(*camera, set, params).unwrap();
     let got = grid.read_trace(gpu).unwrap();
     let want = cpu.trace();
+    // The other trace variant on the same grid: the same outputs.
+    let other = match grid.trace_variant() {
+        TraceVariant::Staged => TraceVariant::Direct,
+        TraceVariant::Direct => TraceVariant::Staged,
+    };
+    grid.set_trace_variant(gpu, other).unwrap();
+    gpu_frame(&mut grid, camera, set);
+    let got_other = grid.read_trace(gpu).unwrap();
+    assert_hits_agree(
+        &format!(
+            "{what}, {} against {}",
+            other.name(),
+            grid.trace_variant().name()
+        ),
+        set,
+        |i| pixel_test_ray(camera, NEAR_CLIP, i),
+        &got_other.hits,
+        &got.hits,
+    );
+    assert_eq!(
+        got_other.triangles_tested, got.triangles_tested,
+        "{what}: tests per pixel of the two trace variants"
+    );
     if params.spacing == SliceSpacing::Geometric {
         // WGSL's `log` need not round like Rust's `ln`, so slices (and test counts) may
         // differ; the hits may not.

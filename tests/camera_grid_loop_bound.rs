@@ -15,7 +15,7 @@ use glam::Vec3;
 use gridrt::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
 use gridrt::camera_grid::{
     CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
-    Projection, SliceSpacing, TraceOutput, WORK_ITEM_PAIRS,
+    Projection, SliceSpacing, TraceOutput, TraceVariant, WORK_ITEM_PAIRS,
 };
 use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -98,6 +98,7 @@ fn gpu_trace(
     set: &TriangleSet,
     params: GridParams,
     k: u32,
+    variant: TraceVariant,
 ) -> TraceOutput {
     let gpu = gpu();
     let mut grid = GpuCameraGrid::new(
@@ -112,6 +113,7 @@ fn gpu_trace(
         },
     )
     .unwrap();
+    grid.set_trace_variant(gpu, variant).unwrap();
     let triangles = GpuTriangles::upload(gpu, set).unwrap();
     grid.set_projection(gpu, &(*camera).into()).unwrap();
     for seed in 0.. {
@@ -190,9 +192,9 @@ fn a_dense_model_in_one_tile_matches_the_bvh_in_every_pixel() {
         u64::from(most_tests) > 2 * LOOP_ITERATION_LIMIT,
         "the scene must defeat lavapipe's loop cap: {most_tests} tests"
     );
-    for k in [1, 2] {
-        let got = gpu_trace(&cam, &set, params, k);
-        let what = format!("dense tile, k = {k}");
+    for (k, variant) in [(1, TraceVariant::Direct), (2, TraceVariant::Staged)] {
+        let got = gpu_trace(&cam, &set, params, k, variant);
+        let what = format!("dense tile, k = {k}, {}", variant.name());
         check_against_references(&what, &cam, &set, &got, &want);
         assert!(
             got.hits.iter().all(|h| h.is_hit()),
@@ -206,7 +208,7 @@ fn a_dense_model_in_one_tile_matches_the_bvh_in_every_pixel() {
             .count();
         assert_eq!(specks_hit, 4, "{what}");
         // Same frame, same bits (the resolve is order-independent).
-        let again = gpu_trace(&cam, &set, params, k);
+        let again = gpu_trace(&cam, &set, params, k, variant);
         assert!(
             again.hits == got.hits && again.triangles_tested == got.triangles_tested,
             "{what}: not deterministic"
@@ -224,14 +226,16 @@ fn runs_of_a_crowded_tile_keep_the_hit_of_the_nearest_run_and_count_every_run() 
         let params = params(8, slices);
         let cpu = CameraGrid::build(cam, &set, params).unwrap();
         let want = cpu.trace();
-        let got = gpu_trace(&cam, &set, params, k);
-        check_against_references(
-            &format!("{slices} slices, k = {k}"),
-            &cam,
-            &set,
-            &got,
-            &want,
-        );
+        for variant in [TraceVariant::Staged, TraceVariant::Direct] {
+            let got = gpu_trace(&cam, &set, params, k, variant);
+            check_against_references(
+                &format!("{slices} slices, k = {k}, {}", variant.name()),
+                &cam,
+                &set,
+                &got,
+                &want,
+            );
+        }
         // With one slice the early exit cannot act: the tile's rays test every pair of every run.
         if slices == 1 {
             let tile_pairs = cpu.cell_ranges()[cpu.dims().cell_key(1, 1, 0) as usize];

@@ -285,7 +285,11 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
         let stats = c.frame.stats.lights[0];
         assert!(stats.shadow_rays > 1500, "{stats:?}");
         assert_eq!(stats.chunks, stats.shadow_rays.div_ceil(r), "{stats:?}");
-        assert_eq!(stats.non_empty_light_cells, 8, "one tile, eight slices");
+        // One tile of eight slices (a triangle is listed in its first slice only).
+        assert!(
+            (1..=8).contains(&stats.non_empty_light_cells),
+            "one tile: {stats:?}"
+        );
     }
 }
 

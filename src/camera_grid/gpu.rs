@@ -352,6 +352,43 @@ pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
 /// same tests per ray.
 pub const DEFAULT_SLICE_COUNT: u32 = 8;
 
+/// How the tile tracer reads a cell's triangles; both give bit-identical outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TraceVariant {
+    /// The workgroup loads each slice's triangles into workgroup memory in batches between
+    /// barriers and every ray tests them there (the paper's tracer, for uncached memory).
+    Staged,
+    /// Every ray reads its tile's triangles straight from storage: no workgroup memory, no
+    /// barrier (the paper measured staging only ~5% faster on a cached GPU).
+    Direct,
+}
+
+impl TraceVariant {
+    /// The variant for `adapter`. Every adapter wgpu reaches caches storage reads, and on
+    /// lavapipe, where a barrier costs ~1.3 us per workgroup, the direct variant traced
+    /// several times faster (BENCHMARKS.md); no uncached device is at hand to measure the
+    /// other case, so direct everywhere until a measurement says otherwise.
+    pub fn for_adapter(_adapter: &wgpu::AdapterInfo) -> TraceVariant {
+        TraceVariant::Direct
+    }
+
+    /// The trace kernels' entry points: (whole tile groups, work items).
+    fn entry_points(self) -> (&'static str, &'static str) {
+        match self {
+            TraceVariant::Staged => ("trace_tiles", "trace_work_items"),
+            TraceVariant::Direct => ("trace_tiles_direct", "trace_work_items_direct"),
+        }
+    }
+
+    /// Its name in `gridrt info` and `--stats`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TraceVariant::Staged => "staged",
+            TraceVariant::Direct => "direct",
+        }
+    }
+}
+
 impl GpuGridConfig {
     /// The measured defaults (uniform slices) for a `width x height` image, with room for
     /// `triangle_capacity` triangles and four pairs per triangle to start with.
@@ -485,6 +522,7 @@ struct FrameBindings {
 /// A perspective grid built and traced on the GPU every frame.
 pub struct GpuCameraGrid {
     config: GpuGridConfig,
+    trace_variant: TraceVariant,
     dims: GridDims,
     key_bits: u32,
     groups: [u32; 2],
@@ -534,6 +572,8 @@ impl GpuCameraGrid {
         let groups = [config.width.div_ceil(side), config.height.div_ceil(side)];
         let trace_constants = [("GROUP_PIXELS", f64::from(side * side))];
         let trace = "camera_grid_trace.wgsl";
+        let trace_variant = TraceVariant::for_adapter(&gpu.adapter_info);
+        let (tiles_entry, items_entry) = trace_variant.entry_points();
         let resolve = "camera_grid_resolve.wgsl";
         let work_items = "camera_grid_work_items.wgsl";
         let group_count = groups[0] * groups[1];
@@ -552,8 +592,8 @@ impl GpuCameraGrid {
             cell_stats: kernel(cells, "cell_stats")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
-            trace_tiles: Kernel::new(gpu, trace, "trace_tiles", &trace_constants)?,
-            trace_work_items: Kernel::new(gpu, trace, "trace_work_items", &trace_constants)?,
+            trace_tiles: Kernel::new(gpu, trace, tiles_entry, &trace_constants)?,
+            trace_work_items: Kernel::new(gpu, trace, items_entry, &trace_constants)?,
             resolve_depth: Kernel::new(gpu, resolve, "resolve_depth", &trace_constants)?,
             resolve_triangle: Kernel::new(gpu, resolve, "resolve_triangle", &trace_constants)?,
             resolve_barycentrics: Kernel::new(
@@ -568,6 +608,7 @@ impl GpuCameraGrid {
         let pixels = u64::from(config.width) * u64::from(config.height);
         let mut grid = GpuCameraGrid {
             config,
+            trace_variant,
             dims,
             key_bits,
             groups,
@@ -651,6 +692,27 @@ impl GpuCameraGrid {
     /// Tile and slice counts.
     pub fn dims(&self) -> GridDims {
         self.dims
+    }
+
+    /// The tracer's variant ([`TraceVariant::for_adapter`] unless set).
+    pub fn trace_variant(&self) -> TraceVariant {
+        self.trace_variant
+    }
+
+    /// Traces the next frames with `variant` (compiles its kernels if it is another).
+    pub fn set_trace_variant(&mut self, gpu: &Gpu, variant: TraceVariant) -> GpuResult<()> {
+        if variant == self.trace_variant {
+            return Ok(());
+        }
+        let side = self.config.tiles_per_group * self.config.params.tile_size;
+        let constants = [("GROUP_PIXELS", f64::from(side * side))];
+        let (tiles, items) = variant.entry_points();
+        let trace = "camera_grid_trace.wgsl";
+        self.kernels.trace_tiles = Kernel::new(gpu, trace, tiles, &constants)?;
+        self.kernels.trace_work_items = Kernel::new(gpu, trace, items, &constants)?;
+        self.trace_variant = variant;
+        self.bindings = None;
+        Ok(())
     }
 
     /// Key bits the pair sort sorts on: `ceil(log2(cell_count))`.

@@ -1,8 +1,9 @@
 //! CPU model of the per-frame perspective (camera-space) grid.
 //!
 //! The screen is cut into `tile_size`² pixel tiles and each tile's view
-//! frustum into depth slices; every cell lists the triangles that may be seen
-//! in it. This module is the exact algorithm the GPU runs, as plain loops,
+//! frustum into depth slices; every tile lists the triangles that may be seen
+//! in it, each in the first slice it reaches there (so a ray tests it once; see
+//! [`stages::emit_pairs`]). This module is the exact algorithm the GPU runs, as plain loops,
 //! so GPU build buffers and traced images can be compared against it:
 //!
 //! 1. **bin** (per triangle): skip never-hit triangles, cull back faces of
@@ -23,8 +24,8 @@
 //! [`gpu`] runs the same stages as WGSL kernels every frame ([`GpuCameraGrid`]), and its
 //! hits, pairs and cells are bit-identical to this model's.
 //!
-//! Conservativeness: a triangle is placed in every cell that can contain a
-//! point of it a pixel ray may hit. Screen rectangles are widened by
+//! Conservativeness: a triangle is placed in every tile that can contain a
+//! point of it a pixel ray may hit, in a slice no later than any such point. Screen rectangles are widened by
 //! `0.01 + 1e-5·|x|` pixels and depth ranges by a relative `1e-4`, far more
 //! than the f32 rounding of projection and intersection, before tile and
 //! slice indices are taken with `floor`. (Pixel centres sit half a pixel
@@ -41,6 +42,7 @@ pub mod stages;
 
 pub use gpu::{
     GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
+    TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,

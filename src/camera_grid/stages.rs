@@ -74,9 +74,13 @@ impl CellSpan {
 
     /// Number of cells covered (fits u32 because the grid's cell count does).
     pub fn cell_count(&self) -> u32 {
-        (self.tile_x[1] - self.tile_x[0] + 1)
-            * (self.tile_y[1] - self.tile_y[0] + 1)
-            * (self.slice[1] - self.slice[0] + 1)
+        self.tile_count() * (self.slice[1] - self.slice[0] + 1)
+    }
+
+    /// Number of tiles covered: the triangle's pairs, one per tile, in its first slice there
+    /// (see [`emit_pairs`]).
+    pub fn tile_count(&self) -> u32 {
+        (self.tile_x[1] - self.tile_x[0] + 1) * (self.tile_y[1] - self.tile_y[0] + 1)
     }
 }
 
@@ -100,11 +104,12 @@ pub struct CellRange {
     pub end: u32,
 }
 
-/// Stage 1: number of pairs each triangle emits (0 for culled triangles).
+/// Stage 1: number of pairs each triangle emits, one per tile of its span (0 for culled
+/// triangles).
 pub(crate) fn count_pairs(spans: &[Option<CellSpan>]) -> Vec<u32> {
     spans
         .iter()
-        .map(|span| span.map_or(0, |s| s.cell_count()))
+        .map(|span| span.map_or(0, |s| s.tile_count()))
         .collect()
 }
 
@@ -123,8 +128,13 @@ pub(crate) fn exclusive_scan(counts: &[u32]) -> Result<(Vec<u32>, u32), CameraGr
     Ok((offsets, total as u32))
 }
 
-/// Stage 3: every triangle writes its pairs from its offset on, looping
-/// tile row, tile column, slice (so its pairs come out in key order).
+/// Stage 3: every triangle writes its pairs from its offset on, looping tile row, tile
+/// column (so its pairs come out in key order), one pair per tile, in the first slice of its
+/// span. A ray never leaves its tile's column of cells and walks it front to back, so a
+/// triangle reaching several slices of a tile is tested once, in its first one: a hit found
+/// there but lying in a later slice is kept and is not final until that slice has been
+/// searched, so every nearer triangle (listed in a slice no later than its nearest depth) is
+/// still tested first. Listing it in every slice tested it once per slice instead.
 pub(crate) fn emit_pairs(
     spans: &[Option<CellSpan>],
     offsets: &[u32],
@@ -137,13 +147,11 @@ pub(crate) fn emit_pairs(
         let mut slot = offsets[triangle] as usize;
         for tile_y in span.tile_y[0]..=span.tile_y[1] {
             for tile_x in span.tile_x[0]..=span.tile_x[1] {
-                for slice in span.slice[0]..=span.slice[1] {
-                    pairs[slot] = CellPair {
-                        key: dims.cell_key(tile_x, tile_y, slice),
-                        triangle: triangle as u32,
-                    };
-                    slot += 1;
-                }
+                pairs[slot] = CellPair {
+                    key: dims.cell_key(tile_x, tile_y, span.slice[0]),
+                    triangle: triangle as u32,
+                };
+                slot += 1;
             }
         }
     }
@@ -237,21 +245,22 @@ mod tests {
             }),
         ];
         let counts = count_pairs(&spans);
-        assert_eq!(counts, [4, 0, 2]);
+        // One pair per tile, in the span's first slice.
+        assert_eq!(counts, [2, 0, 2]);
         let (offsets, total) = exclusive_scan(&counts).unwrap();
-        assert_eq!((offsets.as_slice(), total), ([0, 4, 4].as_slice(), 6));
+        assert_eq!((offsets.as_slice(), total), ([0, 2, 2].as_slice(), 4));
         let mut pairs = emit_pairs(&spans, &offsets, total, DIMS);
         let keys: Vec<u32> = pairs.iter().map(|p| p.key).collect();
-        assert_eq!(keys, [6, 7, 10, 11, 7, 19]);
+        assert_eq!(keys, [6, 10, 7, 19]);
         sort_pairs(&mut pairs, DIMS.cell_count());
         let sorted: Vec<(u32, u32)> = pairs.iter().map(|p| (p.key, p.triangle)).collect();
-        assert_eq!(sorted, [(6, 0), (7, 0), (7, 2), (10, 0), (11, 0), (19, 2)]);
+        assert_eq!(sorted, [(6, 0), (7, 2), (10, 0), (19, 2)]);
         let ranges = find_cell_ranges(&pairs, DIMS.cell_count());
-        assert_eq!(ranges[7], CellRange { start: 1, end: 3 });
-        assert_eq!(ranges[19], CellRange { start: 5, end: 6 });
+        assert_eq!(ranges[7], CellRange { start: 1, end: 2 });
+        assert_eq!(ranges[19], CellRange { start: 3, end: 4 });
         assert_eq!(ranges[0], CellRange { start: 0, end: 0 });
         let non_empty = ranges.iter().filter(|r| r.end > r.start).count();
-        assert_eq!(non_empty, 5);
+        assert_eq!(non_empty, 4);
     }
 
     #[test]

@@ -88,7 +88,7 @@ fn assert_ranges_consistent<P: Projection>(grid: &CameraGrid<P>) {
     }
     assert_eq!(covered as usize, pairs.len());
     assert_eq!(grid.stats().pairs as usize, pairs.len());
-    // Each triangle's pairs are exactly the cells of its span.
+    // Each triangle's pairs are exactly the tiles of its span, in its first slice.
     let dims = grid.dims();
     let mut pairs_per_triangle = vec![0u32; grid.spans().len()];
     for pair in pairs {
@@ -103,12 +103,12 @@ fn assert_ranges_consistent<P: Projection>(grid: &CameraGrid<P>) {
         assert!(
             inside(tile_x, span.tile_x())
                 && inside(tile_y, span.tile_y())
-                && inside(slice, span.slice())
+                && slice == span.slice()[0]
         );
         pairs_per_triangle[pair.triangle as usize] += 1;
     }
     for (span, count) in grid.spans().iter().zip(pairs_per_triangle) {
-        assert_eq!(span.map_or(0, |s| s.cell_count()), count);
+        assert_eq!(span.map_or(0, |s| s.tile_count()), count);
     }
 }
 
