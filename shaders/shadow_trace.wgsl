@@ -155,6 +155,54 @@ fn trace_shadows(
     }
 }
 
+// The direct variant (`TraceVariant::Direct`): the same dispatch, but every invocation walks
+// its own ray's part of the tile's triangles straight from storage, with no workgroup memory
+// and no barrier, and stops at its first occluder. A ray needs only the cells up to the slice
+// of its own origin (a triangle listed in a later slice starts beyond it), which the
+// workgroup's farthest ray bounds, so it tests a subset of what `trace_shadows` gives it; the
+// part ranges start at the same pair (the tile's first non-empty cell), so every occluder is
+// in one of the ray's parts. Same mask bits.
+@compute @workgroup_size(CHUNK)
+fn trace_shadows_direct(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = params.contraction_guard;
+    let chunk = linear_workgroup_id(wid, nwg);
+    let part = wid.z;
+    let chunks = trace_info[INFO_CHUNKS];
+    if chunk >= chunks || part >= trace_info[INFO_RANGES] {
+        return;
+    }
+    let first = chunk_starts[chunk];
+    let end = select(trace_info[INFO_RAYS], chunk_starts[chunk + 1u], chunk + 1u < chunks);
+    let i = first + lid;
+    let bounds = slice_bounds;
+    if i >= end || bounds.visible == 0u {
+        return;
+    }
+    let pixel = tile_rays[i];
+    let origin = rays[pixel].xyz;
+    let to_light = params.light_position - origin;
+    let last = slice_of(config, bounds, sqrt(dot3(to_light, to_light)));
+    let tile = tile_span(tile_keys[first], last);
+    let start = tile.x + min(part * TRIANGLE_RANGE, tile.y - tile.x);
+    let stop = min(start + TRIANGLE_RANGE, tile.y);
+    let ray = watertight_ray(origin, to_light);
+    for (var q = start; q < stop; q++) {
+        let triangle = pair_triangles[q];
+        let single_sided = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
+        let p0 = triangle_vertices[3u * triangle].xyz;
+        let p1 = triangle_vertices[3u * triangle + 1u].xyz;
+        let p2 = triangle_vertices[3u * triangle + 2u].xyz;
+        if shadow_hit(ray, p0, p1, p2, single_sided) {
+            atomicAnd(&shadow_mask[params.mask_offset + pixel], ~params.mask_bit);
+            return;
+        }
+    }
+}
+
 // After the light's trace: its row of counters (shadow rays, light-grid pairs, non-empty
 // light-grid cells, chunks launched) and the largest overflow words of the frame's lights.
 @compute @workgroup_size(1)

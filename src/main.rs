@@ -613,6 +613,13 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
+    // What a render on this adapter uses unless told otherwise.
+    let grid_defaults = serde_json::json!({
+        "tile_size": gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE,
+        "tiles_per_group": gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP,
+        "slices": gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT,
+        "trace_variant": gridrt::camera_grid::TraceVariant::for_adapter(&gpu.adapter_info).name(),
+    });
     if json {
         let i = &gpu.adapter_info;
         let value = serde_json::json!({
@@ -626,6 +633,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
                 "device": i.device,
             },
             "timestamp_queries": gpu.supports_timestamps(),
+            "camera_grid_defaults": grid_defaults,
             "limits": {
                 "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
                 "max_buffer_size": l.max_buffer_size,
@@ -639,6 +647,13 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
         return Ok(());
     }
     println!("adapter: {}", gpu.describe());
+    println!(
+        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} slices, {trace} trace",
+        tile = grid_defaults["tile_size"],
+        k = grid_defaults["tiles_per_group"],
+        slices = grid_defaults["slices"],
+        trace = grid_defaults["trace_variant"].as_str().unwrap_or_default(),
+    );
     println!(
         "timestamp queries: {}",
         if gpu.supports_timestamps() {

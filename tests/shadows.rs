@@ -12,7 +12,7 @@ mod common;
 
 use common::gpu;
 use glam::{DVec3, Vec3};
-use gridrt::camera_grid::Projection;
+use gridrt::camera_grid::{Projection, TraceVariant};
 use gridrt::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
 use gridrt::reference::{Bvh, TriangleSet};
 use gridrt::render::{Frame, RenderOptions, Renderer};
@@ -118,7 +118,39 @@ fn reach_tie(corners: [Vec3; 3], u: f32, v: f32, light: &GpuLight) -> bool {
 
 /// Renders `scene` and compares every pixel's and light's visibility with the reference.
 fn check(name: &str, scene: &Scene, shadows: ShadowOptions) -> Checked {
+    check_frame(name, scene, render(scene, shadows))
+}
+
+/// `check`, and both trace variants (shadow and primary) give the same hits and shadow mask.
+fn check_variants(name: &str, scene: &Scene, shadows: ShadowOptions) -> Checked {
     let frame = render(scene, shadows);
+    for variant in [TraceVariant::Staged, TraceVariant::Direct] {
+        let other = Renderer::new(
+            gpu(),
+            RenderOptions {
+                width: SIZE,
+                height: SIZE,
+                shadows: ShadowOptions {
+                    trace_variant: Some(variant),
+                    ..shadows
+                },
+                trace_variant: Some(variant),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+        .render(scene, 0.0)
+        .unwrap();
+        assert!(
+            other.aovs.shadow == frame.aovs.shadow && other.aovs.prim == frame.aovs.prim,
+            "{name}: the {} trace variant gives another image",
+            variant.name()
+        );
+    }
+    check_frame(name, scene, frame)
+}
+
+fn check_frame(name: &str, scene: &Scene, frame: Frame) -> Checked {
     let triangles = scene.world_triangles(0.0);
     let double_sided: Vec<bool> = scene
         .geometry
@@ -201,9 +233,10 @@ fn default_check(name: &str, scene: &Scene) -> Checked {
 #[test]
 fn light_outside_the_scene_casts_shadows_of_box_and_ball() {
     let body = format!("{FLOOR}{BOX}{BALL}{}", point([6.0, 9.0, 5.0]));
-    let c = default_check(
+    let c = check_variants(
         "outside",
         &scene("outside", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body),
+        ShadowOptions::default(),
     );
     assert!(
         c.lit > 1000 && c.shadowed > 20,
@@ -281,7 +314,7 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
             chunk_rays: r,
             ..Default::default()
         };
-        let c = check("crowded", &s, options);
+        let c = check_variants("crowded", &s, options);
         let stats = c.frame.stats.lights[0];
         assert!(stats.shadow_rays > 1500, "{stats:?}");
         assert_eq!(stats.chunks, stats.shadow_rays.div_ceil(r), "{stats:?}");

@@ -27,7 +27,7 @@ use crate::camera_grid::gpu::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow, DEFAULT_SLICE_COUNT,
     DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
 };
-use crate::camera_grid::{GridParams, SliceSpacing};
+use crate::camera_grid::{GridParams, SliceSpacing, TraceVariant};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -56,6 +56,9 @@ pub struct RenderOptions {
     pub camera: Option<Camera>,
     /// Light grids and the shadow-ray chunk size r.
     pub shadows: ShadowOptions,
+    /// How the primary trace reads the camera grid's triangles; `None`: the adapter's choice
+    /// ([`TraceVariant::for_adapter`]).
+    pub trace_variant: Option<TraceVariant>,
 }
 
 impl Default for RenderOptions {
@@ -74,6 +77,7 @@ impl Default for RenderOptions {
             shading: ShadingOptions::default(),
             camera: None,
             shadows: ShadowOptions::default(),
+            trace_variant: None,
         }
     }
 }
@@ -136,6 +140,8 @@ pub struct FrameStats {
     pub redone: u32,
     /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
     pub lights: Vec<LightStats>,
+    /// The primary trace's variant ([`TraceVariant::name`]: "staged" or "direct").
+    pub trace_variant: &'static str,
 }
 
 /// One rendered frame.
@@ -388,7 +394,7 @@ impl<'g> Renderer<'g> {
             )));
         }
         check_image_fits(gpu, options.width, options.height)?;
-        let grid = GpuCameraGrid::new(
+        let mut grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
                 width: options.width,
@@ -399,6 +405,9 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
+        if let Some(variant) = options.trace_variant {
+            grid.set_trace_variant(gpu, variant)?;
+        }
         let passes = graph::frame_passes(0);
         Ok(Renderer {
             gpu,
@@ -888,6 +897,7 @@ impl<'g> Renderer<'g> {
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
             lights: light_stats,
+            trace_variant: self.grid.trace_variant().name(),
         };
         let overflow = GridOverflow {
             pairs: overflow[0],

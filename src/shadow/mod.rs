@@ -23,7 +23,9 @@ pub mod light_grid_fit;
 pub mod shadow_reorder;
 pub mod shadow_trace;
 
-use crate::camera_grid::gpu::{GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow};
+use crate::camera_grid::gpu::{
+    GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, TraceVariant,
+};
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
@@ -62,6 +64,9 @@ pub struct ShadowOptions {
     pub tile_size: u32,
     /// Light-grid depth slices.
     pub slice_count: u32,
+    /// How the shadow trace reads the light grid's triangles; `None`: the adapter's choice
+    /// ([`TraceVariant::for_adapter`]).
+    pub trace_variant: Option<TraceVariant>,
 }
 
 impl Default for ShadowOptions {
@@ -71,6 +76,7 @@ impl Default for ShadowOptions {
             light_grid_size: [0, 0],
             tile_size: 8,
             slice_count: 8,
+            trace_variant: None,
         }
     }
 }
@@ -225,7 +231,13 @@ impl Shadows {
             light_grid,
             fit: light_grid_fit::LightGridFit::new(gpu)?,
             reorder: shadow_reorder::ShadowReorder::new(gpu, options.chunk_rays)?,
-            trace: shadow_trace::ShadowTrace::new(gpu, options.chunk_rays)?,
+            trace: shadow_trace::ShadowTrace::new(
+                gpu,
+                options.chunk_rays,
+                options
+                    .trace_variant
+                    .unwrap_or_else(|| TraceVariant::for_adapter(&gpu.adapter_info)),
+            )?,
             buffers,
             light_capacity: 0,
             light_count: 0,

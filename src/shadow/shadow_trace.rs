@@ -1,9 +1,10 @@
 //! The shadow trace (`shaders/shadow_trace.wgsl`): one workgroup per chunk and triangle
-//! range, any-hit against the light grid tile's triangles; its CPU model is
+//! range, any-hit against the light grid tile's triangles, staged through workgroup memory
+//! or read directly ([`TraceVariant`]); its CPU model is
 //! [`crate::reference::shadow::light_visible`].
 
 use super::{ShadowBuffers, ShadowInputs};
-use crate::camera_grid::gpu::GpuCameraGrid;
+use crate::camera_grid::gpu::{GpuCameraGrid, TraceVariant};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -19,15 +20,14 @@ pub(crate) struct ShadowTrace {
 }
 
 impl ShadowTrace {
-    pub(crate) fn new(gpu: &Gpu, chunk_rays: u32) -> GpuResult<Self> {
+    pub(crate) fn new(gpu: &Gpu, chunk_rays: u32, variant: TraceVariant) -> GpuResult<Self> {
         let shader = "shadow_trace.wgsl";
+        let entry = match variant {
+            TraceVariant::Staged => "trace_shadows",
+            TraceVariant::Direct => "trace_shadows_direct",
+        };
         Ok(ShadowTrace {
-            trace_shadows: Kernel::new(
-                gpu,
-                shader,
-                "trace_shadows",
-                &[("CHUNK", f64::from(chunk_rays))],
-            )?,
+            trace_shadows: Kernel::new(gpu, shader, entry, &[("CHUNK", f64::from(chunk_rays))])?,
             finish_light: Kernel::new(gpu, shader, "finish_light", &[])?,
             bind_groups: BindGroupCache::new(),
         })
