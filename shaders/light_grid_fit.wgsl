@@ -17,6 +17,11 @@
 #import "shared/shadow_ray.wgsl"
 
 const GROUP_SIZE: u32 = 256u;
+// Pixels (rays) per invocation of `generate_rays` and `bound_rays`, striped: a workgroup
+// covers GROUP_SIZE * ITEMS consecutive ones. Each invocation reduces its own items first, so
+// the shared atomic words take ITEMS times fewer atomics (on lavapipe ~8 contended atomics
+// per ray cost more than the rest of the fit).
+const ITEMS: u32 = 16u;
 
 // Words of `fit_atomics`.
 const SUM_X: u32 = 0u;
@@ -78,10 +83,25 @@ fn generate_rays(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = params.contraction_guard;
-    let pixel = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if pixel >= camera.width * camera.height {
-        return;
+    let first = linear_workgroup_id(wid, nwg) * GROUP_SIZE * ITEMS + lid;
+    var sum = vec3<i32>(0);
+    for (var item = 0u; item < ITEMS; item++) {
+        let pixel = first + item * GROUP_SIZE;
+        if pixel < camera.width * camera.height {
+            sum += generate_ray(pixel);
+        }
     }
+    if any(sum != vec3<i32>(0)) {
+        for (var i = 0u; i < 3u; i++) {
+            atomicAdd(&fit_atomics[SUM_X + i], bitcast<u32>(sum[i]));
+        }
+    }
+}
+
+// One pixel's shadow ray, mask bit and `wanted` flag; returns the ray direction's fixed-point
+// summand (0 without a ray).
+fn generate_ray(pixel: u32) -> vec3<i32> {
+    var summand = vec3<i32>(0);
     let hit = hits[pixel];
     var want = false;
     if hit.triangle != NO_TRIANGLE {
@@ -100,16 +120,15 @@ fn generate_rays(
             rays[pixel] = vec4<f32>(origin, 0.0);
             let q = origin - params.light_position;
             let direction = q / sqrt(dot3(q, q));
-            for (var i = 0u; i < 3u; i++) {
-                // Two's complement sums wrap like i32 sums; |sum| < 2^30 by the scale.
-                let fixed = i32(round(direction[i] * params.direction_scale));
-                atomicAdd(&fit_atomics[SUM_X + i], bitcast<u32>(fixed));
-            }
+            // Two's complement sums wrap like i32 sums (in any order); |sum| < 2^30 by the
+            // scale.
+            summand = vec3<i32>(round(direction * params.direction_scale));
         }
     }
     wanted[pixel] = select(0u, 1u, want);
     let word = params.mask_offset + pixel;
     shadow_mask[word] = select(shadow_mask[word] & ~params.mask_bit, shadow_mask[word] | params.mask_bit, want);
+    return summand;
 }
 
 // The light grid's axes: forward along the mean ray direction (any axis when the rays
@@ -136,10 +155,15 @@ fn fit_frame() {
     let up = cross3(right, forward);
     let window = vec4<f32>(-PI, PI, -HALF_PI, HALF_PI);
     light_camera = GpuCamera(params.light_position, PROJECTION_SPHERICAL, forward, 0.0, right, params.light_grid_width, up, params.light_grid_height, window, f32_infinity(), 0u, 0u, 0u);
+    // Per ray (words 0..3, also the reorder's) and per ITEMS rays (`bound_rays`, words 6..9).
     let args = fold_dispatch(div_ceil(count, GROUP_SIZE));
     dispatch_args[0] = args.x;
     dispatch_args[1] = args.y;
     dispatch_args[2] = args.z;
+    let item_args = fold_dispatch(div_ceil(count, GROUP_SIZE * ITEMS));
+    dispatch_args[6] = item_args.x;
+    dispatch_args[7] = item_args.y;
+    dispatch_args[8] = item_args.z;
 }
 
 @compute @workgroup_size(GROUP_SIZE)
@@ -149,19 +173,33 @@ fn bound_rays(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = params.contraction_guard;
-    let i = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if i >= ray_count[0] {
+    let first = linear_workgroup_id(wid, nwg) * GROUP_SIZE * ITEMS + lid;
+    let count = ray_count[0];
+    if first >= count {
         return;
     }
     let frame = light_camera;
-    let q = rays[ray_pixels[i]].xyz - params.light_position;
-    let angles = spherical_angles(frame, q);
-    atomicMin(&fit_atomics[AZIMUTH_MIN], ordered_bits(angles.x));
-    atomicMax(&fit_atomics[AZIMUTH_MAX], ordered_bits(angles.x));
-    atomicMin(&fit_atomics[ELEVATION_MIN], ordered_bits(angles.y));
-    atomicMax(&fit_atomics[ELEVATION_MAX], ordered_bits(angles.y));
-    // Distances are positive: their bits order like them.
-    atomicMax(&fit_atomics[DISTANCE_MAX], bitcast<u32>(sqrt(dot3(q, q))));
+    // Ordered bits of azimuth min, max, elevation min, max; distance bits.
+    var lo = vec2<u32>(0xffffffffu);
+    var hi = vec2<u32>(0u);
+    var distance = 0u;
+    for (var item = 0u; item < ITEMS; item++) {
+        let i = first + item * GROUP_SIZE;
+        if i < count {
+            let q = rays[ray_pixels[i]].xyz - params.light_position;
+            let angles = spherical_angles(frame, q);
+            let bits = vec2<u32>(ordered_bits(angles.x), ordered_bits(angles.y));
+            lo = min(lo, bits);
+            hi = max(hi, bits);
+            // Distances are positive: their bits order like them.
+            distance = max(distance, bitcast<u32>(sqrt(dot3(q, q))));
+        }
+    }
+    atomicMin(&fit_atomics[AZIMUTH_MIN], lo.x);
+    atomicMax(&fit_atomics[AZIMUTH_MAX], hi.x);
+    atomicMin(&fit_atomics[ELEVATION_MIN], lo.y);
+    atomicMax(&fit_atomics[ELEVATION_MAX], hi.y);
+    atomicMax(&fit_atomics[DISTANCE_MAX], distance);
 }
 
 fn padded_range(lo: f32, hi: f32, limit: f32) -> vec2<f32> {

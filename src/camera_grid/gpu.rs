@@ -15,7 +15,8 @@
 //!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
 //! 7. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
-//!    reduces per pixel.
+//!    reduces per pixel; each staged through workgroup memory or reading storage directly
+//!    (`*_direct`, no barrier), by [`TraceVariant`], with bit-identical outputs.
 //!
 //! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
@@ -90,7 +91,8 @@ const TRACE_BATCH: u64 = 64;
 ///   exit per batch.
 ///
 /// Total: `33 + (S + 1) + 2·S·(T + 1) + S + N·(ceil(B/G)·(T + 1) + 3) + C`; with the default
-/// 8x8 tiles, one per workgroup and 8 slices, 4538.
+/// 8x8 tiles, one per workgroup and 8 slices, 4538. The direct variant runs at most
+/// `33 + (S + 1) + S + C` (search, slices, one exit per slice's test loop, tests), less.
 pub fn trace_loop_bound(tile_size: u32, tiles_per_group: u32, slices: u32) -> u64 {
     let tiles = u64::from(tiles_per_group).pow(2);
     let invocations = (u64::from(tiles_per_group) * u64::from(tile_size))

@@ -9,6 +9,11 @@ use crate::kernel::{BindGroupCache, Kernel};
 
 /// Invocations of the per-pixel and per-ray kernels (`GROUP_SIZE` in the shader).
 const GROUP_SIZE: u32 = 256;
+/// Pixels per invocation of `generate_rays` (`ITEMS` in the shader).
+const ITEMS: u32 = 16;
+/// Byte offset of `bound_rays`' indirect dispatch arguments (written by `fit_frame`; words
+/// 0..3 are the per-ray ones, 3..6 the trace's).
+const BOUND_DISPATCH: u64 = 24;
 
 /// The fitting kernels.
 pub(crate) struct LightGridFit {
@@ -102,7 +107,7 @@ impl LightGridFit {
             |groups| {
                 self.begin_light.dispatch(pass, &groups[0], 1);
                 self.generate_rays
-                    .dispatch(pass, &groups[1], pixels.div_ceil(GROUP_SIZE));
+                    .dispatch(pass, &groups[1], pixels.div_ceil(GROUP_SIZE * ITEMS));
                 // The pixels that cast a ray, in order: the rays' dense indices.
                 b.ray_compaction.record(
                     gpu,
@@ -113,8 +118,12 @@ impl LightGridFit {
                     &b.ray_count,
                 )?;
                 self.fit_frame.dispatch(pass, &groups[2], 1);
-                self.bound_rays
-                    .dispatch_indirect(pass, &groups[3], &b.dispatch_args, 0);
+                self.bound_rays.dispatch_indirect(
+                    pass,
+                    &groups[3],
+                    &b.dispatch_args,
+                    BOUND_DISPATCH,
+                );
                 self.fit_light.dispatch(pass, &groups[4], 1);
                 Ok(())
             },

@@ -207,7 +207,7 @@ impl Shadows {
             pixel_count: gpu.upload("shadow pixel count", &[pixels], none)?,
             fit_atomics: gpu.storage_buffer("light fit atomics", 32, none)?,
             light_camera: gpu.upload("light camera", &[GpuCamera::default()], none)?,
-            dispatch_args: gpu.storage_buffer("shadow dispatch", 24, indirect)?,
+            dispatch_args: gpu.storage_buffer("shadow dispatch", 36, indirect)?,
             tile_keys: gpu.storage_buffer("shadow tile keys", 4 * n, none)?,
             tile_rays: gpu.storage_buffer("shadow tile rays", 4 * n, none)?,
             tile_heads: gpu.storage_buffer("shadow tile heads", 4 * n, none)?,
