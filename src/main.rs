@@ -633,6 +633,13 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
     let primitives = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
+    // What a render on this adapter uses unless told otherwise.
+    let grid_defaults = serde_json::json!({
+        "tile_size": gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE,
+        "tiles_per_group": gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP,
+        "slices": gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT,
+        "trace_variant": gridrt::camera_grid::TraceVariant::for_adapter(&gpu.adapter_info).name(),
+    });
     if json {
         let i = &gpu.adapter_info;
         let value = serde_json::json!({
@@ -654,6 +661,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
                 "workgroup_size": primitives.workgroup_size,
                 "sort_items": primitives.sort_items,
             },
+            "camera_grid_defaults": grid_defaults,
             "limits": {
                 "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
                 "max_buffer_size": l.max_buffer_size,
@@ -667,6 +675,13 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
         return Ok(());
     }
     println!("adapter: {}", gpu.describe());
+    println!(
+        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} slices, {trace} trace",
+        tile = grid_defaults["tile_size"],
+        k = grid_defaults["tiles_per_group"],
+        slices = grid_defaults["slices"],
+        trace = grid_defaults["trace_variant"].as_str().unwrap_or_default(),
+    );
     println!(
         "timestamp queries: {}",
         if gpu.supports_timestamps() {

@@ -28,7 +28,7 @@ use crate::camera_grid::gpu::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow, DEFAULT_SLICE_COUNT,
     DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
 };
-use crate::camera_grid::{GridParams, SliceSpacing};
+use crate::camera_grid::{GridParams, SliceSpacing, TraceVariant};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -64,6 +64,9 @@ pub struct RenderOptions {
     pub bounces: u32,
     /// The tracer of the secondary rays' closest hits over the uniform grid.
     pub secondary: Secondary,
+    /// How the primary trace reads the camera grid's triangles; `None`: the adapter's choice
+    /// ([`TraceVariant::for_adapter`]).
+    pub trace_variant: Option<TraceVariant>,
 }
 
 impl Default for RenderOptions {
@@ -84,6 +87,7 @@ impl Default for RenderOptions {
             shadows: ShadowOptions::default(),
             bounces: 1,
             secondary: Secondary::Auto,
+            trace_variant: None,
         }
     }
 }
@@ -158,6 +162,8 @@ pub struct FrameStats {
     pub secondary: Option<String>,
     /// Secondary rays traced per bounce.
     pub bounce_rays: Vec<u32>,
+    /// The primary trace's variant ([`TraceVariant::name`]: "staged" or "direct").
+    pub trace_variant: &'static str,
 }
 
 /// One rendered frame.
@@ -442,7 +448,7 @@ impl<'g> Renderer<'g> {
                 Some(Bounces::new(gpu, pixels, n, tracer, capacity, 1)?)
             }
         };
-        let grid = GpuCameraGrid::new(
+        let mut grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
                 width: options.width,
@@ -453,6 +459,9 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
+        if let Some(variant) = options.trace_variant {
+            grid.set_trace_variant(gpu, variant)?;
+        }
         let passes = graph::frame_passes(&graph::FrameShape::default());
         Ok(Renderer {
             gpu,
@@ -1006,6 +1015,7 @@ impl<'g> Renderer<'g> {
                 .as_ref()
                 .map(|s| s.stats.rays.clone())
                 .unwrap_or_default(),
+            trace_variant: self.grid.trace_variant().name(),
         };
         let overflow = GridOverflow {
             pairs: overflow[0],
