@@ -64,31 +64,25 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
-    /// An image whose per-pixel buffers do not fit one storage binding of the device.
+    /// Something only an untiled frame has, asked of a renderer whose frames are tiled.
     #[error(
-        "a {width}x{height} image needs {bytes_per_pixel} bytes a pixel in one buffer (hits, \
-         radiance, normals), {needed} bytes, but one storage binding holds at most {limit} bytes \
-         on this device: the largest image has {max_pixels} pixels, such as {suggested_width}x\
-         {suggested_height} at this aspect ratio (a device with a larger \
-         max_storage_buffer_binding_size, shown by `gridrt info`, renders larger ones)"
+        "{what} needs an untiled frame, but {width}x{height} frames are rendered in {tiles} \
+         tiles of {tile_width}x{tile_height} (one storage binding of this device, or \
+         RenderOptions::max_tile_pixels, holds no more): use the frame read back to the CPU"
     )]
-    ImageTooLarge {
-        /// Requested width.
+    TiledFrame {
+        /// What was asked for.
+        what: &'static str,
+        /// Frame width.
         width: u32,
-        /// Requested height.
+        /// Frame height.
         height: u32,
-        /// Bytes a pixel of the largest per-pixel buffer.
-        bytes_per_pixel: u64,
-        /// Bytes that buffer would need.
-        needed: u64,
-        /// The device's largest storage binding, bytes.
-        limit: u64,
-        /// The most pixels an image may have on this device.
-        max_pixels: u64,
-        /// A width that fits, at the requested aspect ratio.
-        suggested_width: u32,
-        /// The matching height.
-        suggested_height: u32,
+        /// Tiles per frame.
+        tiles: u32,
+        /// Width of a tile.
+        tile_width: u32,
+        /// Height of a tile.
+        tile_height: u32,
     },
     /// A scene whose per-triangle or per-vertex buffers do not fit one storage binding.
     #[error(

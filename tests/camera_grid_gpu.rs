@@ -204,6 +204,38 @@ fn random_soups_match_the_cpu_model_and_the_bvh() {
     }
 }
 
+#[test]
+fn sub_windows_match_the_cpu_model_and_the_whole_image() {
+    use gridrt::camera_grid::Projection;
+    let set = random_soup(4, 600, 0.25);
+    let whole = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 64, 48);
+    let whole_trace = check_scene("whole", &whole, &set, uniform_params(), 1);
+    // Inside the image, at its corner, and reaching past its right and bottom edges.
+    for (x0, y0, width, height) in [(24, 16, 29, 21), (0, 0, 16, 8), (40, 30, 32, 32)] {
+        let window = whole.sub_window(x0, y0, width, height).unwrap();
+        let what = format!("sub-window {width}x{height} at ({x0}, {y0})");
+        let got = check_scene(&what, &window, &set, uniform_params(), 1);
+        assert_matches_bvh(&what, &got, &window, &set);
+        for y in 0..height.min(48 - y0) {
+            for x in 0..width.min(64 - x0) {
+                assert_eq!(
+                    window.pixel_ray(x, y).to_array().map(f32::to_bits),
+                    whole.pixel_ray(x0 + x, y0 + y).to_array().map(f32::to_bits),
+                    "{what}: ray of pixel ({x}, {y})"
+                );
+                let (i, j) = ((y * width + x) as usize, ((y0 + y) * 64 + x0 + x) as usize);
+                assert_hits_agree(
+                    &what,
+                    &set,
+                    |_| pixel_test_ray(&whole, NEAR_CLIP, j),
+                    &got.hits[i..=i],
+                    &whole_trace.hits[j..=j],
+                );
+            }
+        }
+    }
+}
+
 fn uniform_params() -> GridParams {
     params(8, 16, SliceSpacing::Uniform)
 }

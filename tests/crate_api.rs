@@ -272,9 +272,13 @@ fn frames_stay_on_the_gpu_unless_asked_for() {
         "counters still come back"
     );
     let pixels = (SIZE * SIZE) as usize;
-    let on_gpu: Vec<u32> = gpu().read_buffer(renderer.outputs().rgba8, pixels).unwrap();
+    let on_gpu: Vec<u32> = gpu()
+        .read_buffer(renderer.outputs().unwrap().rgba8, pixels)
+        .unwrap();
     assert_eq!(bytemuck::cast_slice::<u32, u8>(&on_gpu), &full.rgba8[..]);
-    let hits: Vec<[u32; 4]> = gpu().read_buffer(renderer.outputs().hits, pixels).unwrap();
+    let hits: Vec<[u32; 4]> = gpu()
+        .read_buffer(renderer.outputs().unwrap().hits, pixels)
+        .unwrap();
     let prim: Vec<u32> = hits.iter().map(|h| h[1]).collect();
     assert_eq!(prim, full.aovs.prim);
 
@@ -451,7 +455,7 @@ fn a_device_the_caller_made_is_adopted_or_refused_with_the_missing_limit() {
 }
 
 #[test]
-fn images_and_scenes_beyond_one_binding_fail_naming_the_largest_that_fits() {
+fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that_fits() {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
@@ -477,27 +481,49 @@ fn images_and_scenes_beyond_one_binding_fail_naming_the_largest_that_fits() {
         height,
         ..Default::default()
     };
-    let error = Renderer::new(&small, sized(512, 256))
-        .err()
-        .expect("too large");
-    match &error {
-        gridrt::GpuError::ImageTooLarge {
-            max_pixels,
-            suggested_width,
-            suggested_height,
-            ..
-        } => {
-            assert_eq!(*max_pixels, 65536);
-            assert_eq!((*suggested_width, *suggested_height), (362, 181));
-        }
-        other => panic!("{other}"),
+    // 131072 pixels: two tiles of 512x128, stitched into the frame the test device renders.
+    let scene = scene_with(sheet(16, 0.0));
+    let mut renderer = Renderer::new(&small, sized(512, 256)).unwrap();
+    assert_eq!(renderer.tile_count(), 2);
+    let tiled = renderer.render(&scene, 2.0).unwrap();
+    let whole = Renderer::new(gpu(), sized(512, 256))
+        .unwrap()
+        .render(&scene, 2.0)
+        .unwrap();
+    assert!(tiled.aovs.prim.iter().any(|&p| p != u32::MAX));
+    assert_eq!(tiled.aovs.prim, whole.aovs.prim);
+    assert_eq!(tiled.aovs.shadow, whole.aovs.shadow);
+    if common::hits::bit_exact_adapter() {
+        assert!(tiled.rgba8 == whole.rgba8, "image");
     }
-    assert!(error
-        .to_string()
-        .contains("the largest image has 65536 pixels"));
-    // What the message suggests renders.
-    let mut renderer = Renderer::new(&small, sized(362, 181)).unwrap();
-    renderer.render(&scene_with(sheet(4, 0.0)), 0.0).unwrap();
+    // Only the last tile is left on the GPU: what needs the whole frame there is refused.
+    let error = renderer.outputs().err().expect("tiled");
+    assert!(
+        error.to_string().contains("in 2 tiles of 512x128"),
+        "{error}"
+    );
+    let texture = small.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d {
+            width: 512,
+            height: 256,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut encoder = small.encoder("tiled copy");
+    let error = renderer
+        .copy_image_to_texture(&mut encoder, &texture)
+        .expect_err("tiled");
+    assert!(
+        matches!(error, gridrt::GpuError::TiledFrame { .. }),
+        "{error}"
+    );
 
     let mut renderer = Renderer::new(&small, sized(32, 32)).unwrap();
     let error = renderer

@@ -79,7 +79,7 @@ fn builtin_scene_matches_its_snapshot() {
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
     use common::hits::{check_hit, pixel_test_ray};
-    use gridrt::reference::{Bvh, RayHit, TriangleSet};
+    use gridrt::reference::{Bvh, RayHit};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
@@ -90,19 +90,7 @@ fn primary_hits_match_the_cpu_reference_tracer() {
         .unwrap();
     // The CPU side deforms on the CPU, so corners can differ in the last bit from the GPU's;
     // hits on either side of a shared edge may then go either way (a tie).
-    let triangles = scene.world_triangles(time);
-    let geometry = scene.geometry_at(time);
-    let double_sided: Vec<bool> = geometry
-        .triangles
-        .iter()
-        .map(|t| {
-            scene
-                .materials
-                .get(t.material as usize)
-                .is_none_or(|m| m.double_sided)
-        })
-        .collect();
-    let set = TriangleSet::new(&triangles, &double_sided).unwrap();
+    let set = triangle_set(&scene, time);
     let bvh = Bvh::build(&set);
     let camera = scene.frame_inputs(time).camera.with_resolution(size, size);
     let projection = camera.projection().unwrap();
@@ -133,6 +121,123 @@ fn primary_hits_match_the_cpu_reference_tracer() {
             }
         }
     }
+}
+
+/// The scene's triangles at `time`, deformed on the CPU, with their materials' sidedness.
+fn triangle_set(scene: &Scene, time: f32) -> gridrt::reference::TriangleSet {
+    let triangles = scene.world_triangles(time);
+    let geometry = scene.geometry_at(time);
+    let double_sided: Vec<bool> = geometry
+        .triangles
+        .iter()
+        .map(|t| {
+            scene
+                .materials
+                .get(t.material as usize)
+                .map_or(true, |m| m.double_sided)
+        })
+        .collect();
+    gridrt::reference::TriangleSet::new(&triangles, &double_sided).unwrap()
+}
+
+/// Asserts that a tiled frame equals the untiled one: bit for bit on a bit-exact adapter
+/// (all but `heat`, which counts the tests of each tile's own grid), elsewhere every hit by
+/// the hit rule (`common::hits`).
+fn assert_tiled_frame_equals(
+    what: &str,
+    scene: &Scene,
+    options: &RenderOptions,
+    tiled: &gridrt::render::Frame,
+    whole: &gridrt::render::Frame,
+) {
+    use common::hits::{bit_exact_adapter, check_hit, pixel_test_ray};
+    use gridrt::reference::RayHit;
+    assert_eq!((tiled.width, tiled.height), (whole.width, whole.height));
+    let (a, b) = (&tiled.aovs, &whole.aovs);
+    assert_eq!(a.heat.len(), b.heat.len(), "{what}: heat pixels");
+    if bit_exact_adapter() {
+        let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert!(tiled.rgba8 == whole.rgba8, "{what}: image");
+        assert!(
+            bits(&tiled.linear) == bits(&whole.linear),
+            "{what}: radiance"
+        );
+        let depth = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert!(depth(&a.depth) == depth(&b.depth), "{what}: depth");
+        assert!(a.prim == b.prim, "{what}: triangles");
+        assert!(a.normal == b.normal, "{what}: normals");
+        assert!(a.barycentric == b.barycentric, "{what}: barycentrics");
+        assert!(a.light_mask == b.light_mask, "{what}: shadow mask");
+        assert!(a.shadow == b.shadow, "{what}: shadow");
+        return;
+    }
+    let set = triangle_set(scene, tiled.stats.time);
+    let camera = options
+        .camera
+        .unwrap_or(scene.frame_inputs(tiled.stats.time).camera)
+        .with_resolution(options.width, options.height);
+    let projection = camera.projection().unwrap();
+    let hit = |aovs: &gridrt::render::Aovs, i: usize| RayHit {
+        t: aovs.depth[i],
+        triangle: aovs.prim[i],
+        u: aovs.barycentric[i][0],
+        v: aovs.barycentric[i][1],
+    };
+    for i in 0..a.prim.len() {
+        let ray = pixel_test_ray(&projection, options.grid.near_clip, i);
+        if let Err(e) = check_hit(&set, &ray, &hit(a, i), &hit(b, i)) {
+            panic!("{what}: pixel {i}: {e}");
+        }
+    }
+}
+
+#[test]
+fn tiled_frames_equal_the_untiled_frame() {
+    let scene = Scene::builtin();
+    // 75x53 in tiles of at most 700 pixels: edge tiles reach past the image on both sides.
+    let whole_options = RenderOptions {
+        width: 75,
+        height: 53,
+        ..Default::default()
+    };
+    let tiled_options = RenderOptions {
+        max_tile_pixels: Some(700),
+        ..whole_options.clone()
+    };
+    let mut whole = Renderer::new(gpu(), whole_options.clone()).unwrap();
+    let mut tiled = Renderer::new(gpu(), tiled_options).unwrap();
+    assert_eq!(whole.tile_count(), 1);
+    assert!(tiled.tile_count() >= 6, "{} tiles", tiled.tile_count());
+    // Mid-fracture (fragments everywhere) and two frames in flight at once.
+    let (first, second) = (
+        tiled.submit(&scene, 3.5).unwrap(),
+        tiled.submit(&scene, 1.0).unwrap(),
+    );
+    let first = tiled.finish(&scene, first).unwrap();
+    let second = tiled.finish(&scene, second).unwrap();
+    for (time, frame) in [(3.5, first), (1.0, second)] {
+        let reference = whole.render(&scene, time).unwrap();
+        assert!(reference.aovs.prim.iter().any(|&p| p != u32::MAX));
+        assert!(
+            reference.aovs.shadow.iter().any(|&s| s > 0),
+            "lights see the scene"
+        );
+        let what = format!("t = {time}");
+        assert_tiled_frame_equals(&what, &scene, &whole_options, &frame, &reference);
+        assert_eq!(frame.stats.triangles, reference.stats.triangles);
+        // Edge tiles' pixels past the image cast shadow rays too.
+        let rays =
+            |f: &gridrt::render::Frame| f.stats.lights.iter().map(|l| l.shadow_rays).sum::<u32>();
+        assert!(rays(&frame) >= rays(&reference), "{what}: shadow rays");
+    }
+    let error = tiled
+        .outputs()
+        .err()
+        .expect("tiled frames have no GPU outputs");
+    assert!(
+        matches!(error, gridrt::GpuError::TiledFrame { .. }),
+        "{error}"
+    );
 }
 
 fn gridrt() -> Command {

@@ -21,7 +21,9 @@ struct GpuCamera {
     width: u32,
     up: vec3<f32>,
     height: u32,
-    // Spherical window, radians: azimuth min, max, elevation min, max.
+    // Spherical window, radians: azimuth min, max, elevation min, max. Pinhole: the
+    // sub-window's place in the whole image and that image's size, pixels: x0, y0, W, H
+    // (0, 0, width, height for a whole image; integers below 2^24, exact in f32).
     window: vec4<f32>,
     // Spherical: triangles whose nearest point is farther get no footprint.
     depth_limit: f32,
@@ -52,10 +54,11 @@ fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     if camera.projection_kind == PROJECTION_SPHERICAL {
         return spherical_pixel_ray(camera, x, y);
     }
-    let w = f32(camera.width);
-    let h = f32(camera.height);
-    let sx = (2.0 * (f32(x) + 0.5) / w - 1.0) * camera.tan_half_fov_y * w / h;
-    let sy = (1.0 - 2.0 * (f32(y) + 0.5) / h) * camera.tan_half_fov_y;
+    // The whole image's pixel (x0 + x, y0 + y): the sums are exact.
+    let w = camera.window.z;
+    let h = camera.window.w;
+    let sx = (2.0 * (f32(x) + camera.window.x + 0.5) / w - 1.0) * camera.tan_half_fov_y * w / h;
+    let sy = (1.0 - 2.0 * (f32(y) + camera.window.y + 0.5) / h) * camera.tan_half_fov_y;
     return unit3(mul3(camera.right, sx) + mul3(camera.up, sy) + camera.forward);
 }
 
@@ -156,12 +159,14 @@ fn camera_space(camera: GpuCamera, p: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(dot3(q, camera.right), dot3(q, camera.up), dot3(q, camera.forward));
 }
 
+// The whole image's screen point, less the sub-window's corner (products guarded so the
+// subtraction does not fuse with them).
 fn screen_of_camera_point(camera: GpuCamera, c: vec3<f32>) -> vec2<f32> {
-    let w = f32(camera.width);
-    let h = f32(camera.height);
+    let w = camera.window.z;
+    let h = camera.window.w;
     let half_width = camera.tan_half_fov_y * w / h;
-    let x = (c.x / c.z / half_width + 1.0) * 0.5 * w;
-    let y = (1.0 - c.y / c.z / camera.tan_half_fov_y) * 0.5 * h;
+    let x = mul((c.x / c.z / half_width + 1.0) * 0.5, w) - camera.window.x;
+    let y = mul((1.0 - c.y / c.z / camera.tan_half_fov_y) * 0.5, h) - camera.window.y;
     return vec2<f32>(x, y);
 }
 

@@ -114,7 +114,8 @@ crate::gpu_struct! {
         pub width: u32,
         pub up: [f32; 3],
         pub height: u32,
-        /// Spherical window (radians): azimuth min, max, elevation min, max.
+        /// Spherical window (radians): azimuth min, max, elevation min, max. Pinhole: the
+        /// sub-window's corner in the whole image and that image's size, pixels (x0, y0, W, H).
         pub window: [f32; 4],
         /// Spherical: triangles nearer than this are binned (+inf for pinhole cameras).
         pub depth_limit: f32,
@@ -218,7 +219,10 @@ impl GpuProjection {
                 width,
                 up: p.up().to_array(),
                 height,
-                window: [0.0; 4],
+                window: {
+                    let ((x0, y0), (w, h)) = (p.window_offset(), p.image_size());
+                    [x0, y0, w, h].map(|v| v as f32)
+                },
                 depth_limit: f32::INFINITY,
                 ..Default::default()
             },

@@ -26,6 +26,18 @@ pub enum ProjectionError {
     /// The eye is not a finite point.
     #[error("eye position is not finite")]
     NonFiniteEye,
+    /// A pinhole sub-window whose pixel coordinates f32 cannot hold exactly.
+    #[error("sub-window at ({x}, {y}) of {width}x{height} pixels reaches past pixel 2^24")]
+    SubWindowTooFar {
+        /// Left column in the whole image.
+        x: u32,
+        /// Top row in the whole image.
+        y: u32,
+        /// Window width in pixels.
+        width: u32,
+        /// Window height in pixels.
+        height: u32,
+    },
     /// forward, right and up are not unit length and mutually perpendicular.
     #[error("forward, right and up must be orthonormal")]
     NonOrthonormalBasis,
@@ -126,6 +138,11 @@ fn unit(v: Vec3) -> Vec3 {
 /// Pixel `(x, y)`'s ray: `sx = (2(x+0.5)/W - 1)·tan(fov/2)·W/H`,
 /// `sy = (1 - 2(y+0.5)/H)·tan(fov/2)`, `dir = normalize(sx·right + sy·up + forward)`;
 /// depth of a point is `dot(p - eye, forward)`.
+///
+/// A sub-window ([`PinholeProjection::sub_window`]) images only the pixels `[x0, x0 + w) x
+/// [y0, y0 + h)` of that `W` x `H` image: its pixel `(x, y)` gets the ray of image pixel
+/// `(x0 + x, y0 + y)`, bit for bit, and its screen coordinates are the image's minus
+/// `(x0, y0)` (tiles of one camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PinholeProjection {
     eye: Vec3,
@@ -135,7 +152,12 @@ pub struct PinholeProjection {
     tan_half_fov_y: f32,
     width: u32,
     height: u32,
+    /// `(x0, y0, W, H)`: where this image lies in the whole image, and that image's size.
+    window: [u32; 4],
 }
+
+/// Pixel coordinates up to this are exact in f32 (so a sub-window's rays are the image's).
+const EXACT_PIXEL_LIMIT: u64 = 1 << 24;
 
 impl PinholeProjection {
     /// A camera at `eye` with orthonormal `forward`, `right`, `up` axes.
@@ -163,7 +185,50 @@ impl PinholeProjection {
             tan_half_fov_y,
             width,
             height,
+            window: [0, 0, width, height],
         })
+    }
+
+    /// The same camera imaging only the `width` x `height` pixels whose top left pixel is
+    /// `(x, y)` of its whole image (see the type's docs); the window may reach past the
+    /// image's right and bottom edges (those pixels get the rays the image's formula gives
+    /// them). `(x, y)` count from the whole image's corner also for a sub-window's window.
+    pub fn sub_window(
+        &self,
+        x: u32,
+        y: u32,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, ProjectionError> {
+        check_image(width, height, self.eye)?;
+        let (image_width, image_height) = self.image_size();
+        let too_far = u64::from(x) + u64::from(width) > EXACT_PIXEL_LIMIT
+            || u64::from(y) + u64::from(height) > EXACT_PIXEL_LIMIT;
+        if too_far {
+            return Err(ProjectionError::SubWindowTooFar {
+                x,
+                y,
+                width,
+                height,
+            });
+        }
+        Ok(PinholeProjection {
+            width,
+            height,
+            window: [x, y, image_width, image_height],
+            ..*self
+        })
+    }
+
+    /// `(x0, y0)`: the whole image's pixel that is this image's pixel `(0, 0)`.
+    pub fn window_offset(&self) -> (u32, u32) {
+        (self.window[0], self.window[1])
+    }
+
+    /// `(W, H)`: the size of the whole image this one is a window of (its own size when
+    /// it is whole).
+    pub fn image_size(&self) -> (u32, u32) {
+        (self.window[2], self.window[3])
     }
 
     /// A camera at `eye` looking at `target`, `up_hint` roughly up, vertical
@@ -213,10 +278,10 @@ impl PinholeProjection {
 
     /// Screen position of camera-space `c` with `c.z > 0`: inverse of `pixel_ray`.
     fn screen_of_camera_point(&self, c: Vec3) -> (f32, f32) {
-        let (w, h) = (self.width as f32, self.height as f32);
+        let [x0, y0, w, h] = self.window.map(|v| v as f32);
         let half_width = self.tan_half_fov_y * w / h;
-        let x = (c.x / c.z / half_width + 1.0) * 0.5 * w;
-        let y = (1.0 - c.y / c.z / self.tan_half_fov_y) * 0.5 * h;
+        let x = (c.x / c.z / half_width + 1.0) * 0.5 * w - x0;
+        let y = (1.0 - c.y / c.z / self.tan_half_fov_y) * 0.5 * h - y0;
         (x, y)
     }
 }
@@ -270,9 +335,10 @@ impl Projection for PinholeProjection {
     }
 
     fn pixel_ray(&self, x: u32, y: u32) -> Vec3 {
-        let (w, h) = (self.width as f32, self.height as f32);
-        let sx = (2.0 * (x as f32 + 0.5) / w - 1.0) * self.tan_half_fov_y * w / h;
-        let sy = (1.0 - 2.0 * (y as f32 + 0.5) / h) * self.tan_half_fov_y;
+        // x0 + x is below 2^24 (`sub_window`), so the sum is exact: the whole image's ray.
+        let [x0, y0, w, h] = self.window.map(|v| v as f32);
+        let sx = (2.0 * (x as f32 + x0 + 0.5) / w - 1.0) * self.tan_half_fov_y * w / h;
+        let sy = (1.0 - 2.0 * (y as f32 + y0 + 0.5) / h) * self.tan_half_fov_y;
         unit(self.right * sx + self.up * sy + self.forward)
     }
 

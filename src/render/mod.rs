@@ -18,6 +18,7 @@
 
 pub mod graph;
 mod shading;
+mod tiles;
 
 use std::time::Instant;
 
@@ -56,6 +57,11 @@ pub struct RenderOptions {
     pub camera: Option<Camera>,
     /// Light grids and the shadow-ray chunk size r.
     pub shadows: ShadowOptions,
+    /// The most pixels traced at once; a larger frame is rendered in tiles of one camera and
+    /// stitched (module `tiles`: the pixels equal the untiled frame's; `heat` and the grid
+    /// counters come from the tiles' own grids). `None`: as many as one storage binding of
+    /// the device holds (16 bytes a pixel).
+    pub max_tile_pixels: Option<u64>,
 }
 
 impl Default for RenderOptions {
@@ -74,6 +80,7 @@ impl Default for RenderOptions {
             shading: ShadingOptions::default(),
             camera: None,
             shadows: ShadowOptions::default(),
+            max_tile_pixels: None,
         }
     }
 }
@@ -216,6 +223,8 @@ pub struct FrameOutputs<'a> {
 /// [`Renderer::finish`]. Several may be in flight at once.
 pub struct PendingFrame {
     time: f32,
+    /// Which tile of the frame this is (0 when untiled).
+    tile: u32,
     camera: Option<Camera>,
     readback: wgpu::Buffer,
     layout: ReadbackLayout,
@@ -245,6 +254,8 @@ pub struct Renderer<'g> {
     timer: PassTimer,
     /// Passes the timer has room for.
     timer_passes: usize,
+    /// The frame's tiles (one when it fits a storage binding).
+    tiles: tiles::TilePlan,
     readback: Readback,
     /// Readback buffers of finished frames, reused by later ones.
     spare_readbacks: Vec<(ReadbackLayout, wgpu::Buffer)>,
@@ -317,38 +328,16 @@ const LARGEST_TRIANGLE_BYTES: u64 = 48;
 /// Bytes a vertex of the rest-vertex buffer.
 const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;
 
-/// Fails with the largest size the device allows when a `width` x `height` frame's per-pixel
-/// buffers would exceed one storage binding.
-fn check_image_fits(gpu: &Gpu, width: u32, height: u32) -> GpuResult<()> {
-    let limit = gpu.max_storage_binding();
-    let pixels = u64::from(width) * u64::from(height);
-    let needed = pixels * LARGEST_PIXEL_BYTES;
-    if needed <= limit {
-        return Ok(());
-    }
-    let max_pixels = limit / LARGEST_PIXEL_BYTES;
-    let scale = (max_pixels as f64 / pixels as f64).sqrt();
-    let (mut w, mut h) = (
-        ((f64::from(width) * scale) as u32).max(1),
-        ((f64::from(height) * scale) as u32).max(1),
-    );
-    while u64::from(w) * u64::from(h) > max_pixels {
-        if w >= h {
-            w -= 1;
-        } else {
-            h -= 1;
-        }
-    }
-    Err(GpuError::ImageTooLarge {
-        width,
-        height,
-        bytes_per_pixel: LARGEST_PIXEL_BYTES,
-        needed,
-        limit,
-        max_pixels,
-        suggested_width: w,
-        suggested_height: h,
-    })
+/// The `pass_ms` entry of a frame timed on the CPU (no timestamp queries).
+const CPU_TIMED_FRAME: &str = "frame";
+
+/// The most pixels a tile may have on `gpu`: its largest per-pixel buffer in one storage
+/// binding, and its readback (all outputs, 64 bytes a pixel) in one buffer.
+fn device_tile_pixels(gpu: &Gpu) -> u64 {
+    const READBACK_PIXEL_BYTES: u64 = 64;
+    (gpu.max_storage_binding() / LARGEST_PIXEL_BYTES)
+        .min(gpu.limits.max_buffer_size / READBACK_PIXEL_BYTES)
+        .max(1)
 }
 
 /// Fails, naming the counts, when a scene's per-triangle or per-vertex buffers would exceed
@@ -387,12 +376,22 @@ impl<'g> Renderer<'g> {
                 options.width, options.height
             )));
         }
-        check_image_fits(gpu, options.width, options.height)?;
+        let max_tile_pixels = options
+            .max_tile_pixels
+            .unwrap_or(u64::MAX)
+            .min(device_tile_pixels(gpu));
+        let tiles = tiles::TilePlan::new(
+            options.width,
+            options.height,
+            max_tile_pixels,
+            options.grid.tile_size * options.tiles_per_group,
+        )?;
+        let (width, height) = tiles.tile_size();
         let grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
-                width: options.width,
-                height: options.height,
+                width,
+                height,
                 params: options.grid,
                 tiles_per_group: options.tiles_per_group,
                 triangle_capacity: 1 << 12,
@@ -405,10 +404,11 @@ impl<'g> Renderer<'g> {
             readback: Readback::ALL,
             spare_readbacks: Vec::new(),
             setup: FrameSetup::new(gpu)?,
-            shadows: Shadows::new(gpu, options.width, options.height, options.shadows, 1 << 12)?,
-            shading: Shading::new(gpu, options.width, options.height)?,
+            shadows: Shadows::new(gpu, width, height, options.shadows, 1 << 12)?,
+            shading: Shading::new(gpu, width, height)?,
             timer: PassTimer::new(gpu, passes.len() as u32),
             timer_passes: passes.len(),
+            tiles,
             passes,
             grid,
             options,
@@ -453,27 +453,55 @@ impl<'g> Renderer<'g> {
         self.readback
     }
 
-    /// The GPU buffers holding the outputs of the last frame that ran.
-    pub fn outputs(&self) -> FrameOutputs<'_> {
-        FrameOutputs {
+    /// How many tiles each frame is rendered in (1: the frame fits one storage binding;
+    /// see [`RenderOptions::max_tile_pixels`]).
+    pub fn tile_count(&self) -> u32 {
+        self.tiles.count()
+    }
+
+    /// Fails with [`GpuError::TiledFrame`] when frames are rendered in tiles: their outputs
+    /// exist whole only on the CPU.
+    fn check_untiled(&self, what: &'static str) -> GpuResult<()> {
+        if self.tiles.count() == 1 {
+            return Ok(());
+        }
+        let (tile_width, tile_height) = self.tiles.tile_size();
+        Err(GpuError::TiledFrame {
+            what,
+            width: self.options.width,
+            height: self.options.height,
+            tiles: self.tiles.count(),
+            tile_width,
+            tile_height,
+        })
+    }
+
+    /// The GPU buffers holding the outputs of the last frame that ran; frames rendered in
+    /// tiles have none ([`GpuError::TiledFrame`]: only the last tile's outputs are left on
+    /// the GPU; read tiled frames back instead).
+    pub fn outputs(&self) -> GpuResult<FrameOutputs<'_>> {
+        self.check_untiled("Renderer::outputs")?;
+        Ok(FrameOutputs {
             rgba8: self.shading.rgba8(),
             radiance: self.shading.radiance(),
             hits: self.grid.hits(),
             normals: self.shading.normals(),
             heat: self.grid.triangles_tested(),
             shadow_mask: self.shadows.shadow_mask(),
-        }
+        })
     }
 
     /// Records a copy of the last frame's 8-bit sRGB image into the caller's `texture`
     /// (`Rgba8Unorm` or `Rgba8UnormSrgb`, `COPY_DST` usage, at least the frame's size) at its
     /// origin, for programs that draw with it; no CPU readback. Submit `encoder` after
-    /// [`Renderer::finish`] (or `render`) returned the frame.
+    /// [`Renderer::finish`] (or `render`) returned the frame. Frames rendered in tiles fail
+    /// with [`GpuError::TiledFrame`] (upload their `rgba8` instead).
     pub fn copy_image_to_texture(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         texture: &wgpu::Texture,
     ) -> GpuResult<()> {
+        self.check_untiled("Renderer::copy_image_to_texture")?;
         let (width, height) = (self.options.width, self.options.height);
         let format_ok = matches!(
             texture.format(),
@@ -545,19 +573,47 @@ impl<'g> Renderer<'g> {
     pub fn submit(&mut self, scene: &Scene, time: f32) -> GpuResult<PendingFrame> {
         let start = Instant::now();
         let camera = self.options.camera;
-        self.submit_with(scene, time, camera, start, 0)
+        self.submit_with(scene, time, camera, start, 0, 0)
     }
 
     /// Waits for a submitted frame and reads back what [`Renderer::set_readback`] asked for.
     /// An overflowed frame grows the buffers and is redone here (uploading its inputs again,
     /// so frames submitted after it are unaffected), hence `scene` must be the one it was
-    /// submitted with, unchanged since.
+    /// submitted with, unchanged since. A frame in tiles renders its other tiles here, each
+    /// submitted before the one ahead of it is read back.
     pub fn finish(&mut self, scene: &Scene, pending: PendingFrame) -> GpuResult<Frame> {
+        let tiles = self.tiles;
+        let mut pending = pending;
+        let mut frame = None;
+        for tile in 0..tiles.count() {
+            let next = if tile + 1 < tiles.count() {
+                let (time, camera, start) = (pending.time, pending.camera, pending.start);
+                Some(self.submit_with(scene, time, camera, start, 0, tile + 1)?)
+            } else {
+                None
+            };
+            let part = self.finish_tile(scene, pending)?;
+            frame = Some(tiles.stitch(frame, tile, part));
+            match next {
+                Some(next) => pending = next,
+                None => break,
+            }
+        }
+        frame.ok_or_else(|| GpuError::InvalidArgument("a frame has no tiles".into()))
+    }
+
+    /// Reads one tile of a frame (the whole frame when untiled) back, redoing it after growth.
+    fn finish_tile(&mut self, scene: &Scene, pending: PendingFrame) -> GpuResult<Frame> {
         let gpu = self.gpu;
         let mut pending = pending;
         loop {
-            let (time, camera, start, redone) =
-                (pending.time, pending.camera, pending.start, pending.redone);
+            let (time, camera, start, redone, tile) = (
+                pending.time,
+                pending.camera,
+                pending.start,
+                pending.redone,
+                pending.tile,
+            );
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
             let (frame, overflow, light_overflow) = self.read_frame(pending)?;
@@ -573,7 +629,7 @@ impl<'g> Renderer<'g> {
                     "frame at t = {time}: buffers still overflow after {MAX_FRAME_REDOS} regrowths"
                 )));
             }
-            pending = self.submit_with(scene, time, camera, start, redone + 1)?;
+            pending = self.submit_with(scene, time, camera, start, redone + 1, tile)?;
         }
     }
 
@@ -584,6 +640,7 @@ impl<'g> Renderer<'g> {
         camera: Option<Camera>,
         start: Instant,
         redone: u32,
+        tile: u32,
     ) -> GpuResult<PendingFrame> {
         let gpu = self.gpu;
         let key = (scene.identity(), scene.geometry_key(time));
@@ -641,7 +698,7 @@ impl<'g> Renderer<'g> {
         let projection = frame_camera
             .projection()
             .map_err(|e| GpuError::InvalidArgument(format!("camera: {e}")))?;
-        let projection = GpuProjection::Pinhole(projection);
+        let projection = GpuProjection::Pinhole(self.tiles.projection(&projection, tile)?);
         self.grid.set_projection(gpu, &projection)?;
         self.shading.upload_frame(
             gpu,
@@ -716,6 +773,7 @@ impl<'g> Renderer<'g> {
         let submission = gpu.submit(encoder)?;
         Ok(PendingFrame {
             time,
+            tile,
             camera,
             readback,
             layout,
@@ -782,8 +840,9 @@ impl<'g> Renderer<'g> {
     }
 
     fn readback_layout(&self) -> ReadbackLayout {
+        let (width, height) = self.tiles.tile_size();
         ReadbackLayout::new(
-            u64::from(self.options.width) * u64::from(self.options.height),
+            u64::from(width) * u64::from(height),
             self.readback,
             u64::from(self.shadows.mask_words()),
             self.shadows.stats_bytes(),
@@ -874,7 +933,7 @@ impl<'g> Renderer<'g> {
         let pass_ms = if self.timer.is_gpu_timed() {
             PassTimer::milliseconds(self.gpu, timed_passes, &ticks)
         } else {
-            vec![("frame".to_string(), wall_ms)]
+            vec![(CPU_TIMED_FRAME.to_string(), wall_ms)]
         };
         let stats = FrameStats {
             time,
@@ -893,9 +952,10 @@ impl<'g> Renderer<'g> {
             pairs: overflow[0],
             triangles: overflow[1],
         };
+        let (width, height) = self.tiles.tile_size();
         let frame = Frame {
-            width: self.options.width,
-            height: self.options.height,
+            width,
+            height,
             rgba8,
             linear,
             aovs: Aovs {
