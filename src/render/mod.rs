@@ -579,25 +579,24 @@ impl<'g> Renderer<'g> {
     /// Waits for a submitted frame and reads back what [`Renderer::set_readback`] asked for.
     /// An overflowed frame grows the buffers and is redone here (uploading its inputs again,
     /// so frames submitted after it are unaffected), hence `scene` must be the one it was
-    /// submitted with, unchanged since. A frame in tiles renders its other tiles here, each
-    /// submitted before the one ahead of it is read back.
+    /// submitted with, unchanged since. A frame in tiles renders its other tiles here: the
+    /// second after the first is read back (whose growth then serves the rest), each later
+    /// one submitted before the one ahead of it is read back.
     pub fn finish(&mut self, scene: &Scene, pending: PendingFrame) -> GpuResult<Frame> {
         let tiles = self.tiles;
-        let mut pending = pending;
+        let (time, camera, start) = (pending.time, pending.camera, pending.start);
+        let mut pending = Some(pending);
         let mut frame = None;
         for tile in 0..tiles.count() {
-            let next = if tile + 1 < tiles.count() {
-                let (time, camera, start) = (pending.time, pending.camera, pending.start);
-                Some(self.submit_with(scene, time, camera, start, 0, tile + 1)?)
-            } else {
-                None
+            let current = match pending.take() {
+                Some(current) => current,
+                None => self.submit_with(scene, time, camera, start, 0, tile)?,
             };
-            let part = self.finish_tile(scene, pending)?;
-            frame = Some(tiles.stitch(frame, tile, part));
-            match next {
-                Some(next) => pending = next,
-                None => break,
+            if tile > 0 && tile + 1 < tiles.count() {
+                pending = Some(self.submit_with(scene, time, camera, start, 0, tile + 1)?);
             }
+            let part = self.finish_tile(scene, current)?;
+            frame = Some(tiles.stitch(frame, tile, part));
         }
         frame.ok_or_else(|| GpuError::InvalidArgument("a frame has no tiles".into()))
     }
