@@ -118,7 +118,9 @@ impl Aovs {
     }
 }
 
-/// What one frame cost and what its stages counted.
+/// What one frame cost and what its stages counted. A frame in tiles sums its tiles' pass
+/// times and counters (the largest cell is the largest of any tile's grid); pixels past the
+/// image in edge tiles count in the grid and light counters, not in `triangles_tested`.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct FrameStats {
     /// Scene time of the frame, seconds.
@@ -384,7 +386,10 @@ impl<'g> Renderer<'g> {
             options.width,
             options.height,
             max_tile_pixels,
-            options.grid.tile_size * options.tiles_per_group,
+            options
+                .grid
+                .tile_size
+                .saturating_mul(options.tiles_per_group),
         )?;
         let (width, height) = tiles.tile_size();
         let grid = GpuCameraGrid::new(

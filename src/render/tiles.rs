@@ -52,7 +52,7 @@ impl TilePlan {
         } else {
             1
         };
-        let round_up = |v: u32| v.div_ceil(align) * align;
+        let round_up = |v: u32| v.div_ceil(align).saturating_mul(align);
         let mut best: Option<(u64, u32, TilePlan)> = None;
         // Tile widths from the whole width down, one per column count that changes it.
         let mut columns = 1;
