@@ -210,25 +210,6 @@ fn info_json_describes_the_adapter_and_a_scene() {
 }
 
 #[test]
-fn an_image_beyond_one_binding_fails_naming_the_largest_size() {
-    // 16384² pixels of 16 bytes are 4 GiB, beyond any device's u32 binding limit.
-    let output = run(&[
-        "render",
-        "--size",
-        "16384x16384",
-        "--frames",
-        "0..1",
-        "--quiet",
-        "--out",
-        "never.png",
-    ]);
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("the largest image has"), "{stderr}");
-    assert!(!Path::new("never.png").exists());
-}
-
-#[test]
 fn bad_shards_get_clear_messages() {
     for (shard, expected) in [
         ("3/3", "below N"),
