@@ -12,7 +12,8 @@ struct EcParams {
     ray_count: u32,
     // 0: closest t, 1: lowest id at that t, 2: any hit.
     mode: u32,
-    cull_back_faces: u32,
+    // The face of single-sided triangles the test ignores (CULL_*).
+    culled_face: u32,
     contraction_guard: u32,
     pair_capacity: u32,
     _pad0: u32,

@@ -12,7 +12,8 @@
 struct EcParams {
     ray_count: u32,
     mode: u32,
-    cull_back_faces: u32,
+    // The face of single-sided triangles the test ignores (CULL_*).
+    culled_face: u32,
     contraction_guard: u32,
     pair_capacity: u32,
     _pad0: u32,
@@ -86,7 +87,7 @@ fn trace_items(
         ray = rays[r];
     }
     let wray = watertight_ray(ray.origin, ray.direction);
-    let cull = params.cull_back_faces != 0u;
+    let cull = params.culled_face;
     var best = ray_miss();
     var target_key = 0u;
     if params.mode == 1u && has_ray {
@@ -109,8 +110,8 @@ fn trace_items(
         if has_ray {
             for (var j = 0u; j < n; j++) {
                 let corners = staged_corners[j];
-                let cull_back = cull && (staged_flags[j] & TRIANGLE_DOUBLE_SIDED) == 0u;
-                let hit = intersect_triangle(wray, corners[0], corners[1], corners[2], ray.t_min, ray.t_max, cull_back);
+                let face = select(cull, CULL_NEITHER, (staged_flags[j] & TRIANGLE_DOUBLE_SIDED) != 0u);
+                let hit = intersect_triangle_culled(wray, corners[0], corners[1], corners[2], ray.t_min, ray.t_max, face);
                 if params.mode == 1u && (hit.w == 0.0 || ordered_key(hit.x) != target_key) {
                     continue;
                 }
@@ -142,7 +143,7 @@ fn resolve_hits(
     var best = ray_miss();
     if triangle != NO_TRIANGLE {
         let ray = rays[r];
-        let hit = test_triangle(triangle, watertight_ray(ray.origin, ray.direction), ray, params.cull_back_faces != 0u);
+        let hit = test_triangle(triangle, watertight_ray(ray.origin, ray.direction), ray, params.culled_face);
         offer_hit(&best, triangle, hit);
     }
     hits[r] = best;

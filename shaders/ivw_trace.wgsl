@@ -14,7 +14,8 @@ struct IvwParams {
     ray_count: u32,
     budget: u32,
     any_hit: u32,
-    cull_back_faces: u32,
+    // The face of single-sided triangles the test ignores (CULL_*).
+    culled_face: u32,
     contraction_guard: u32,
     _pad0: u32,
     _pad1: u32,
@@ -99,7 +100,7 @@ fn walk(
     let r = active_in[i];
     let ray = rays[r];
     var s = states[r];
-    let cull = params.cull_back_faces != 0u;
+    let cull = params.culled_face;
     let wray = watertight_ray(ray.origin, ray.direction);
     let t_end = clip_to_grid(grid, ray).y;
     var end = cell_ranges[linear_cell(grid, s.cell)].y;

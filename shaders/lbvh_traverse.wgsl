@@ -27,8 +27,9 @@ struct TraceParams {
     // 0: every ray; r > 0: the rays left pending by round r - 1.
     round: u32,
     ray_capacity: u32,
-    // 1: single-sided triangles are not hit from behind (closest hit only).
-    cull_back_faces: u32,
+    // The face of single-sided triangles the test ignores (CULL_*): back faces for primary
+    // rays, front faces for shadow rays towards a light.
+    culled_face: u32,
     contraction_guard: u32,
 }
 
@@ -191,8 +192,8 @@ fn traverse(ray_id: u32, resume: bool, any_hit: bool, best: RayHit) -> Traversal
                 let triangle = current.left;
                 let flags = triangle_flags[triangle];
                 if (flags & TRIANGLE_VALID) != 0u {
-                    let cull = !any_hit && params.cull_back_faces != 0u && (flags & TRIANGLE_DOUBLE_SIDED) == 0u;
-                    let hit = intersect_triangle(tested, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, cull);
+                    let cull = select(params.culled_face, CULL_NEITHER, (flags & TRIANGLE_DOUBLE_SIDED) != 0u);
+                    let hit = intersect_triangle_culled(tested, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, cull);
                     if any_hit && hit.w != 0.0 {
                         return Traversal(best_hit, true, false);
                     }

@@ -107,9 +107,30 @@ struct RenderArgs {
           value_parser = clap::value_parser!(u32)
               .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
+    /// What primary and shadow rays are traced through: the perspective grids (camera and
+    /// light grids), the per-frame uniform grid (IVW) or the per-frame LBVH.
+    #[arg(long, value_enum, default_value = "grids")]
+    accel: AccelArg,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum AccelArg {
+    Grids,
+    Uniform,
+    Bvh,
+}
+
+impl From<AccelArg> for gridrt::render::Accel {
+    fn from(arg: AccelArg) -> Self {
+        match arg {
+            AccelArg::Grids => gridrt::render::Accel::Grids,
+            AccelArg::Uniform => gridrt::render::Accel::Uniform,
+            AccelArg::Bvh => gridrt::render::Accel::Bvh,
+        }
+    }
 }
 
 /// A tracing workgroup holds at most 256 invocations, one per pixel of its tiles: tile size
@@ -351,6 +372,7 @@ fn render(args: RenderArgs) -> Result<(), String> {
         width,
         height,
         tiles_per_group: args.tiles_per_group,
+        accel: args.accel.into(),
         ..Default::default()
     };
     options.grid.tile_size = args.tile_size;
@@ -466,6 +488,7 @@ fn stats_line(
             "tile_size": args.tile_size,
             "slices": args.slices,
             "tiles_per_group": args.tiles_per_group,
+            "accel": gridrt::render::Accel::from(args.accel),
             "exposure": args.exposure,
             "light_scale": args.light_scale,
             "eye": vec3(args.eye),

@@ -369,6 +369,7 @@ impl<'g> Tracer<'g> {
         let query = TraceQuery {
             any_hit,
             cull_back_faces: self.options.cull_back_faces,
+            cull_front_faces: false,
         };
         match self.secondary {
             Secondary::Ec => self.trace_ec(rays, count, hits, query),

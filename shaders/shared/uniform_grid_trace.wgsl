@@ -45,8 +45,9 @@ fn cell_exits(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>) -> vec3<f32> {
 
 // The ray test of the uniform-grid tracers (watertight; `wray` is
 // `watertight_ray(ray.origin, ray.direction)`); invalid triangles never hit (their corners
-// are zero), single-sided ones are culled from behind when `cull` is set.
-fn test_triangle(triangle: u32, wray: WatertightRay, ray: Ray, cull: bool) -> vec4<f32> {
-    let cull_back = cull && (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
-    return intersect_triangle(wray, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, cull_back);
+// are zero), single-sided ones ignore their `culled` face (CULL_*: back faces for rays from
+// the camera, front faces for shadow rays towards a light).
+fn test_triangle(triangle: u32, wray: WatertightRay, ray: Ray, culled: u32) -> vec4<f32> {
+    let face = select(culled, CULL_NEITHER, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+    return intersect_triangle_culled(wray, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, face);
 }

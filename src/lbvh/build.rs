@@ -257,7 +257,14 @@ impl LbvhBuild {
     /// doubling), clears the overflow word and returns `true`; the caller redoes the frame.
     pub fn grow_if_overflowed(&mut self, gpu: &Gpu) -> GpuResult<bool> {
         let needed = self.read_overflow(gpu)?;
-        if needed == 0 {
+        self.grow_for(gpu, needed)
+    }
+
+    /// Grows the capacity to `needed` triangles (at least doubling) when it holds fewer,
+    /// clearing the overflow word, and returns `true`; `needed` is the overflow word a frame
+    /// read back, or a scene's triangle count to reserve for.
+    pub fn grow_for(&mut self, gpu: &Gpu, needed: u32) -> GpuResult<bool> {
+        if needed <= self.storage.capacity {
             return Ok(false);
         }
         // Nodes: 2 * 32 bytes per triangle, the largest per-triangle buffer.

@@ -25,8 +25,9 @@ crate::gpu_struct! {
         /// 0: every ray; `r > 0`: the rays round `r - 1` left pending.
         pub round: u32,
         pub ray_capacity: u32,
-        /// 1: single-sided triangles are not hit from behind (closest hit).
-        pub cull_back_faces: u32,
+        /// The face of single-sided triangles the test ignores: 0 neither, 1 back, 2 front
+        /// (`CULL_*` of `shared/intersect.wgsl`).
+        pub culled_face: u32,
         /// Always 0: an opaque zero that keeps drivers from fusing multiply-adds.
         pub contraction_guard: u32,
     }
@@ -41,11 +42,21 @@ pub struct RayBatch<'a> {
     pub ray_count: &'a wgpu::Buffer,
 }
 
-/// Which query a call records.
+/// Which query a call records: closest or any hit, and the faces of single-sided triangles
+/// it ignores.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Query {
-    Closest(CullMode),
-    Any,
+struct Query {
+    any_hit: bool,
+    cull: CullMode,
+}
+
+/// `culled_face` of [`TraceParams`] and the index of the per-round uniform for `cull`.
+fn culled_face(cull: CullMode) -> usize {
+    match cull {
+        CullMode::None => 0,
+        CullMode::SingleSidedBackFaces => 1,
+        CullMode::SingleSidedFrontFaces => 2,
+    }
 }
 
 /// Buffers sized by the ray capacity.
@@ -78,14 +89,14 @@ pub struct LbvhTracer {
     prepare_round: Kernel,
     closest_hit: Kernel,
     any_hit: Kernel,
-    /// Per round, the parameters without and with back-face culling.
-    round_params: Vec<[wgpu::Buffer; 2]>,
+    /// Per round, the parameters for each [`culled_face`].
+    round_params: Vec<[wgpu::Buffer; 3]>,
     dispatch_args: wgpu::Buffer,
     overflow: wgpu::Buffer,
     trace_counts: wgpu::Buffer,
     storage: RayStorage,
-    /// Bind groups of closest hit without culling, with culling, and any hit.
-    bind_groups: [BindGroupCache; 3],
+    /// Bind groups of closest hit, then any hit, for each [`culled_face`].
+    bind_groups: [BindGroupCache; 6],
 }
 
 impl LbvhTracer {
@@ -116,11 +127,7 @@ impl LbvhTracer {
             overflow: gpu.storage_buffer("lbvh trace overflow", 4, counts)?,
             trace_counts: gpu.storage_buffer("lbvh trace counts", 12, counts)?,
             storage: RayStorage::new(gpu, ray_capacity)?,
-            bind_groups: [
-                BindGroupCache::new(),
-                BindGroupCache::new(),
-                BindGroupCache::new(),
-            ],
+            bind_groups: std::array::from_fn(|_| BindGroupCache::new()),
         })
     }
 
@@ -135,8 +142,8 @@ impl LbvhTracer {
         nodes.div_ceil(self.steps_per_round)
     }
 
-    /// Records the closest hit of every ray into [`LbvhTracer::hits`], culling single-sided
-    /// back faces as `cull` says.
+    /// Records the closest hit of every ray into [`LbvhTracer::hits`], culling the faces of
+    /// single-sided triangles `cull` names.
     pub fn record_closest_hit(
         &mut self,
         gpu: &Gpu,
@@ -146,7 +153,11 @@ impl LbvhTracer {
         rays: RayBatch<'_>,
         cull: CullMode,
     ) -> GpuResult<()> {
-        self.record(gpu, pass, bvh, triangles, rays, Query::Closest(cull))
+        let query = Query {
+            any_hit: false,
+            cull,
+        };
+        self.record(gpu, pass, bvh, triangles, rays, query)
     }
 
     /// Records whether each ray hits anything (from either side) into
@@ -159,7 +170,26 @@ impl LbvhTracer {
         triangles: GridInputs<'_>,
         rays: RayBatch<'_>,
     ) -> GpuResult<()> {
-        self.record(gpu, pass, bvh, triangles, rays, Query::Any)
+        self.record_any_hit_culled(gpu, pass, bvh, triangles, rays, CullMode::None)
+    }
+
+    /// Records whether each ray hits anything into [`LbvhTracer::occluded`], ignoring the
+    /// faces of single-sided triangles `cull` names (shadow rays towards a light:
+    /// [`CullMode::SingleSidedFrontFaces`], as `reference::shadow::light_visible`).
+    pub fn record_any_hit_culled(
+        &mut self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        bvh: &LbvhBuild,
+        triangles: GridInputs<'_>,
+        rays: RayBatch<'_>,
+        cull: CullMode,
+    ) -> GpuResult<()> {
+        let query = Query {
+            any_hit: true,
+            cull,
+        };
+        self.record(gpu, pass, bvh, triangles, rays, query)
     }
 
     fn record(
@@ -173,17 +203,8 @@ impl LbvhTracer {
     ) -> GpuResult<()> {
         let rounds = self.rounds_for(bvh);
         self.reserve_rounds(gpu, rounds)?;
-        let (cache, cull) = match query {
-            Query::Closest(CullMode::None) => (0, 0),
-            Query::Closest(CullMode::SingleSidedBackFaces) => (1, 1),
-            Query::Closest(CullMode::SingleSidedFrontFaces) => {
-                return Err(GpuError::InvalidArgument(
-                    "the LBVH's closest hit culls no faces or single-sided back faces, not front faces"
-                        .into(),
-                ))
-            }
-            Query::Any => (2, 0),
-        };
+        let cull = culled_face(query.cull);
+        let cache = 3 * usize::from(query.any_hit) + cull;
         let key = [
             rays.rays,
             rays.ray_count,
@@ -200,9 +221,10 @@ impl LbvhTracer {
             &key,
             || this.make_bind_groups(gpu, bvh, triangles, rays, query, cull, rounds),
             |groups| {
-                let trace = match query {
-                    Query::Closest(_) => &this.closest_hit,
-                    Query::Any => &this.any_hit,
+                let trace = if query.any_hit {
+                    &this.any_hit
+                } else {
+                    &this.closest_hit
                 };
                 this.prepare_trace.dispatch(pass, &groups[0], 1);
                 trace.dispatch_indirect(pass, &groups[1], &this.dispatch_args, 0);
@@ -227,18 +249,18 @@ impl LbvhTracer {
         }
         let capacity = self.storage.capacity;
         for round in self.round_params.len() as u32..rounds {
-            let uniform = |cull_back_faces| {
+            let uniform = |culled_face| {
                 gpu.uniform(
                     "lbvh trace round",
                     &TraceParams {
                         round,
                         ray_capacity: capacity,
-                        cull_back_faces,
+                        culled_face,
                         contraction_guard: 0,
                     },
                 )
             };
-            self.round_params.push([uniform(0), uniform(1)]);
+            self.round_params.push([uniform(0), uniform(1), uniform(2)]);
         }
         self.dispatch_args = gpu.storage_buffer(
             "lbvh trace dispatch",
@@ -296,15 +318,12 @@ impl LbvhTracer {
                 ("pending", &s.pending),
                 ("trace_state", &s.trace_state),
             ];
-            groups.push(match query {
-                Query::Closest(_) => {
-                    buffers.push(("hits", &s.hits));
-                    self.closest_hit.bind(gpu, &buffers)?
-                }
-                Query::Any => {
-                    buffers.push(("occluded", &s.occluded));
-                    self.any_hit.bind(gpu, &buffers)?
-                }
+            groups.push(if query.any_hit {
+                buffers.push(("occluded", &s.occluded));
+                self.any_hit.bind(gpu, &buffers)?
+            } else {
+                buffers.push(("hits", &s.hits));
+                self.closest_hit.bind(gpu, &buffers)?
             });
         }
         Ok(groups)
@@ -348,11 +367,7 @@ impl LbvhTracer {
         self.round_params.clear();
         self.reserve_rounds(gpu, rounds)?;
         gpu.queue.write_buffer(&self.overflow, 0, &[0; 4]);
-        self.bind_groups = [
-            BindGroupCache::new(),
-            BindGroupCache::new(),
-            BindGroupCache::new(),
-        ];
+        self.bind_groups = std::array::from_fn(|_| BindGroupCache::new());
         Ok(true)
     }
 

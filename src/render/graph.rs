@@ -6,9 +6,22 @@
 //!
 //! Today: triangle setup, the camera grid and primary rays, then per light its light-grid
 //! fit, build, shadow-ray reorder and shadow trace, then shading, which reads the shadow mask.
+//! With another [`Accel`], the uniform grid or the LBVH is built instead of the camera grid,
+//! and each light's shadow rays are traced through it instead of a light grid.
 //! A new stage (the uniform grid and its bounces) is a new [`PassKind`], its entries here and
 //! its recording arm in `Renderer::record_pass`; what a pass produces for the CPU is listed
 //! once in the renderer's readback outputs.
+
+use super::Accel;
+
+/// What a frame is made of: [`frame_passes`] decides its passes from it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameShape {
+    /// Lights of the frame (each casts shadow rays).
+    pub lights: u32,
+    /// What primary and shadow rays are traced through.
+    pub accel: Accel,
+}
 
 /// What a pass does; per-light passes carry the light's index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,6 +40,20 @@ pub enum PassKind {
     ShadowReorder(u32),
     /// Any-hit of the light's shadow rays through its grid.
     ShadowTrace(u32),
+    /// The per-frame uniform grid build.
+    UniformGridBuild,
+    /// The per-frame LBVH build.
+    LbvhBuild,
+    /// Primary rays through the uniform grid (IVW).
+    UniformPrimaryTrace,
+    /// Primary rays through the LBVH.
+    LbvhPrimaryTrace,
+    /// A light's shadow rays alone, for tracers other than its light grid.
+    ShadowRays(u32),
+    /// Any-hit of the light's shadow rays through the uniform grid (IVW).
+    UniformShadowTrace(u32),
+    /// Any-hit of the light's shadow rays through the LBVH.
+    LbvhShadowTrace(u32),
     /// Shading of the primary hits under the visible lights.
     Shading,
 }
@@ -67,97 +94,82 @@ pub const FRAME_INPUTS: &[&str] = &[
     "lights",
 ];
 
-/// The passes of a frame with `lights` lights, in execution order.
-pub fn frame_passes(lights: u32) -> Vec<Pass> {
-    let mut passes = vec![
-        pass(
-            PassKind::TriangleSetup,
-            "triangle setup".into(),
+/// The passes of a frame of `shape`, in execution order.
+pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
+    let lights = shape.lights;
+    let mut passes = vec![pass(
+        PassKind::TriangleSetup,
+        "triangle setup".into(),
+        &[
+            "rest vertices",
+            "morph deltas",
+            "triangles",
+            "materials",
+            "palette",
+            "morph weights",
+        ],
+        &[
+            "world vertices",
+            "world normals",
+            "triangle vertices",
+            "triangle flags",
+            "triangle bounds",
+            "triangle count",
+            "scene bounds",
+        ],
+    )];
+    if shape.accel == Accel::Uniform {
+        passes.push(pass(
+            PassKind::UniformGridBuild,
+            "uniform grid build".into(),
             &[
-                "rest vertices",
-                "morph deltas",
-                "triangles",
-                "materials",
-                "palette",
-                "morph weights",
-            ],
-            &[
-                "world vertices",
-                "world normals",
                 "triangle vertices",
                 "triangle flags",
-                "triangle bounds",
                 "triangle count",
                 "scene bounds",
             ],
-        ),
-        pass(
-            PassKind::CameraGridBuild,
-            "camera grid build".into(),
-            &[
-                "camera",
-                "triangle vertices",
-                "triangle flags",
-                "triangle count",
-            ],
-            &["camera grid"],
-        ),
-        pass(
-            PassKind::PrimaryTrace,
+            &["uniform grid"],
+        ));
+    }
+    let primary = ["camera", "triangle vertices", "triangle flags"];
+    let primary_writes = ["primary hits", "triangles tested"];
+    match shape.accel {
+        Accel::Grids => passes.extend(camera_grid_passes()),
+        Accel::Uniform => passes.push(pass(
+            PassKind::UniformPrimaryTrace,
             "primary trace".into(),
-            &[
-                "camera",
-                "camera grid",
-                "triangle vertices",
-                "triangle flags",
-            ],
-            &["primary hits", "triangles tested"],
-        ),
-    ];
+            &[&primary[..], &["uniform grid"]].concat(),
+            &primary_writes[..1],
+        )),
+        Accel::Bvh => {
+            passes.push(pass(
+                PassKind::LbvhBuild,
+                "lbvh build".into(),
+                &["triangle vertices", "triangle flags", "triangle count"],
+                &["lbvh"],
+            ));
+            passes.push(pass(
+                PassKind::LbvhPrimaryTrace,
+                "primary trace".into(),
+                &[&primary[..], &["lbvh"]].concat(),
+                &primary_writes[..1],
+            ));
+        }
+    }
     for light in 0..lights {
-        let rays = format!("shadow rays {light}");
-        let grid = format!("light grid {light}");
-        let chunks = format!("shadow chunks {light}");
-        let named =
-            |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
-        passes.push(Pass {
-            kind: PassKind::LightGridFit(light),
-            name: format!("light grid fit {light}"),
-            reads: named(&["camera", "lights", "primary hits", "triangle vertices"]),
-            writes: vec![rays.clone(), "shadow mask".into()],
-        });
-        passes.push(Pass {
-            kind: PassKind::LightGridBuild(light),
-            name: format!("light grid build {light}"),
-            reads: [
-                rays.as_str(),
-                "triangle vertices",
-                "triangle flags",
-                "triangle count",
-            ]
-            .map(String::from)
-            .to_vec(),
-            writes: vec![grid.clone()],
-        });
-        passes.push(Pass {
-            kind: PassKind::ShadowReorder(light),
-            name: format!("shadow reorder {light}"),
-            reads: vec![rays.clone(), grid.clone()],
-            writes: vec![chunks.clone()],
-        });
-        passes.push(Pass {
-            kind: PassKind::ShadowTrace(light),
-            name: format!("shadow trace {light}"),
-            reads: vec![
-                rays,
-                grid,
-                chunks,
-                "triangle vertices".into(),
-                "triangle flags".into(),
-                "shadow mask".into(),
-            ],
-            writes: vec!["shadow mask".into(), format!("light stats {light}")],
-        });
+        match shape.accel {
+            Accel::Grids => passes.extend(light_grid_passes(light)),
+            Accel::Uniform => passes.extend(object_space_shadow_passes(
+                light,
+                PassKind::UniformShadowTrace(light),
+                "uniform grid",
+            )),
+            Accel::Bvh => passes.extend(object_space_shadow_passes(
+                light,
+                PassKind::LbvhShadowTrace(light),
+                "lbvh",
+            )),
+        }
     }
     let mut shading_reads = vec![
         "camera",
@@ -180,6 +192,109 @@ pub fn frame_passes(lights: u32) -> Vec<Pass> {
         &["radiance", "image", "normal aov"],
     ));
     passes
+}
+
+/// A light's shadow rays and their any-hit `trace` through the frame's `structure`.
+fn object_space_shadow_passes(light: u32, trace: PassKind, structure: &str) -> [Pass; 2] {
+    let rays = format!("shadow rays {light}");
+    [
+        Pass {
+            kind: PassKind::ShadowRays(light),
+            name: rays.clone(),
+            reads: ["camera", "lights", "primary hits", "triangle vertices"]
+                .map(String::from)
+                .to_vec(),
+            writes: vec![rays.clone(), "shadow mask".into()],
+        },
+        Pass {
+            kind: trace,
+            name: format!("shadow trace {light}"),
+            reads: [
+                rays.as_str(),
+                structure,
+                "triangle vertices",
+                "triangle flags",
+                "shadow mask",
+            ]
+            .map(String::from)
+            .to_vec(),
+            writes: vec!["shadow mask".into(), format!("light stats {light}")],
+        },
+    ]
+}
+
+/// The camera grid's build and primary trace.
+fn camera_grid_passes() -> [Pass; 2] {
+    [
+        pass(
+            PassKind::CameraGridBuild,
+            "camera grid build".into(),
+            &[
+                "camera",
+                "triangle vertices",
+                "triangle flags",
+                "triangle count",
+            ],
+            &["camera grid"],
+        ),
+        pass(
+            PassKind::PrimaryTrace,
+            "primary trace".into(),
+            &[
+                "camera",
+                "camera grid",
+                "triangle vertices",
+                "triangle flags",
+            ],
+            &["primary hits", "triangles tested"],
+        ),
+    ]
+}
+
+/// A light's light-grid fit, build, shadow reorder and shadow trace.
+fn light_grid_passes(light: u32) -> [Pass; 4] {
+    let rays = format!("shadow rays {light}");
+    let grid = format!("light grid {light}");
+    let chunks = format!("shadow chunks {light}");
+    let named = |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
+    [
+        Pass {
+            kind: PassKind::LightGridFit(light),
+            name: format!("light grid fit {light}"),
+            reads: named(&["camera", "lights", "primary hits", "triangle vertices"]),
+            writes: vec![rays.clone(), "shadow mask".into()],
+        },
+        Pass {
+            kind: PassKind::LightGridBuild(light),
+            name: format!("light grid build {light}"),
+            reads: named(&[
+                rays.as_str(),
+                "triangle vertices",
+                "triangle flags",
+                "triangle count",
+            ]),
+            writes: vec![grid.clone()],
+        },
+        Pass {
+            kind: PassKind::ShadowReorder(light),
+            name: format!("shadow reorder {light}"),
+            reads: vec![rays.clone(), grid.clone()],
+            writes: vec![chunks.clone()],
+        },
+        Pass {
+            kind: PassKind::ShadowTrace(light),
+            name: format!("shadow trace {light}"),
+            reads: vec![
+                rays,
+                grid,
+                chunks,
+                "triangle vertices".into(),
+                "triangle flags".into(),
+                "shadow mask".into(),
+            ],
+            writes: vec!["shadow mask".into(), format!("light stats {light}")],
+        },
+    ]
 }
 
 /// Checks that every pass reads only frame inputs or what an earlier pass wrote, and that
@@ -205,16 +320,36 @@ pub fn validate(inputs: &[&str], passes: &[Pass]) -> Result<(), String> {
 mod tests {
     use super::*;
 
+    fn shape(lights: u32, accel: Accel) -> FrameShape {
+        FrameShape { lights, accel }
+    }
+
+    fn kinds(shape: &FrameShape) -> Vec<PassKind> {
+        frame_passes(shape).iter().map(|p| p.kind).collect()
+    }
+
     #[test]
-    fn the_frame_graph_is_well_ordered_for_any_light_count() {
-        for lights in [0, 1, 2, 17] {
-            let passes = frame_passes(lights);
-            validate(FRAME_INPUTS, &passes).unwrap();
-            assert_eq!(passes.len(), 4 + 4 * lights as usize);
+    fn the_frame_graph_is_well_ordered_for_any_light_count_and_accelerator() {
+        for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+            // Passes before the lights, and per light.
+            let (fixed, per_light) = match accel {
+                Accel::Grids => (4, 4),
+                Accel::Uniform | Accel::Bvh => (4, 2),
+            };
+            for lights in [0, 1, 2, 17] {
+                let passes = frame_passes(&shape(lights, accel));
+                validate(FRAME_INPUTS, &passes).unwrap();
+                assert_eq!(passes.len(), fixed + per_light * lights as usize);
+                // The stages keep their names whatever traces them.
+                assert!(passes.iter().any(|p| p.name == "primary trace"));
+                for light in 0..lights {
+                    let name = format!("shadow trace {light}");
+                    assert!(passes.iter().any(|p| p.name == name), "{accel:?}: {name}");
+                }
+            }
         }
-        let kinds: Vec<PassKind> = frame_passes(1).iter().map(|p| p.kind).collect();
         assert_eq!(
-            kinds[3..],
+            kinds(&shape(1, Accel::Grids))[3..],
             [
                 PassKind::LightGridFit(0),
                 PassKind::LightGridBuild(0),
@@ -223,24 +358,73 @@ mod tests {
                 PassKind::Shading
             ]
         );
+        assert_eq!(
+            kinds(&shape(2, Accel::Uniform)),
+            [
+                PassKind::TriangleSetup,
+                PassKind::UniformGridBuild,
+                PassKind::UniformPrimaryTrace,
+                PassKind::ShadowRays(0),
+                PassKind::UniformShadowTrace(0),
+                PassKind::ShadowRays(1),
+                PassKind::UniformShadowTrace(1),
+                PassKind::Shading
+            ]
+        );
+        assert_eq!(
+            kinds(&shape(1, Accel::Bvh)),
+            [
+                PassKind::TriangleSetup,
+                PassKind::LbvhBuild,
+                PassKind::LbvhPrimaryTrace,
+                PassKind::ShadowRays(0),
+                PassKind::LbvhShadowTrace(0),
+                PassKind::Shading
+            ]
+        );
+        // Only the grids' frame builds grids in image or light space.
+        for accel in [Accel::Uniform, Accel::Bvh] {
+            assert!(!kinds(&shape(3, accel)).iter().any(|k| matches!(
+                k,
+                PassKind::CameraGridBuild
+                    | PassKind::PrimaryTrace
+                    | PassKind::LightGridFit(_)
+                    | PassKind::LightGridBuild(_)
+                    | PassKind::ShadowReorder(_)
+                    | PassKind::ShadowTrace(_)
+            )));
+        }
     }
 
     #[test]
     fn misordered_or_duplicated_passes_are_rejected() {
-        let mut passes = frame_passes(2);
+        let mut passes = frame_passes(&shape(2, Accel::Grids));
         passes.swap(0, 1);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("camera grid build"));
-        let mut passes = frame_passes(1);
+        let mut passes = frame_passes(&shape(1, Accel::Grids));
         passes.swap(4, 5);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("shadow reorder 0"));
-        let passes = frame_passes(0);
+        let passes = frame_passes(&shape(0, Accel::Grids));
         let twice = [passes[0].clone(), passes[0].clone()];
         assert!(validate(FRAME_INPUTS, &twice)
             .unwrap_err()
             .contains("twice"));
+        // The object-space traces need their structure built first.
+        for accel in [Accel::Uniform, Accel::Bvh] {
+            let mut passes = frame_passes(&shape(1, accel));
+            passes.swap(1, 2);
+            assert!(validate(FRAME_INPUTS, &passes)
+                .unwrap_err()
+                .contains("primary trace"));
+            let mut passes = frame_passes(&shape(1, accel));
+            passes.swap(3, 4);
+            assert!(validate(FRAME_INPUTS, &passes)
+                .unwrap_err()
+                .contains("shadow trace 0"));
+        }
     }
 }

@@ -16,6 +16,7 @@
 //! # }
 //! ```
 
+mod accel;
 pub mod graph;
 mod shading;
 
@@ -56,6 +57,22 @@ pub struct RenderOptions {
     pub camera: Option<Camera>,
     /// Light grids and the shadow-ray chunk size r.
     pub shadows: ShadowOptions,
+    /// What primary and shadow rays are traced through.
+    pub accel: Accel,
+}
+
+/// What primary and shadow rays are traced through (`gridrt render --accel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Accel {
+    /// The paper's perspective grids: the camera grid and per-light light grids.
+    #[default]
+    Grids,
+    /// The per-frame uniform grid in object space, walked by IVW (the paper's Table 1
+    /// baseline).
+    Uniform,
+    /// The per-frame LBVH.
+    Bvh,
 }
 
 impl Default for RenderOptions {
@@ -74,6 +91,7 @@ impl Default for RenderOptions {
             shading: ShadingOptions::default(),
             camera: None,
             shadows: ShadowOptions::default(),
+            accel: Accel::Grids,
         }
     }
 }
@@ -136,6 +154,12 @@ pub struct FrameStats {
     pub redone: u32,
     /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
     pub lights: Vec<LightStats>,
+    /// What primary and shadow rays were traced through.
+    pub accel: Accel,
+    /// (cell, triangle) pairs of the uniform grid (`Accel::Uniform`; else 0).
+    pub uniform_grid_pairs: u32,
+    /// Cells of the uniform grid (`Accel::Uniform`; else 0).
+    pub uniform_grid_cells: u32,
 }
 
 /// One rendered frame.
@@ -240,6 +264,10 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shadows: Shadows,
     shading: Shading,
+    /// The per-frame uniform grid in object space.
+    uniform_grid: crate::uniform_grid::UniformGrid,
+    /// The object-space tracers of `--accel uniform|bvh` (`None` for the grids).
+    object_space: Option<accel::ObjectSpace>,
     /// The passes of the last frame submitted, from [`graph::frame_passes`].
     passes: Vec<graph::Pass>,
     timer: PassTimer,
@@ -267,18 +295,21 @@ struct ReadbackLayout {
     counters: u64,
     overflow: u64,
     light_stats: u64,
+    accel_status: u64,
     timestamps: u64,
     total: u64,
 }
 
 impl ReadbackLayout {
     /// The layout for `pixels`, the outputs asked for, `mask_words` shadow-mask words a
-    /// pixel, `light_stats` bytes of light counters and `passes` timed passes.
+    /// pixel, `light_stats` bytes of light counters, `accel_status` bytes of the
+    /// object-space tracers' status and `passes` timed passes.
     fn new(
         pixels: u64,
         readback: Readback,
         mask_words: u64,
         light_stats: u64,
+        accel_status: u64,
         passes: usize,
     ) -> Self {
         let size =
@@ -292,7 +323,8 @@ impl ReadbackLayout {
         let counters = shadow_mask + size(readback.aovs, 4 * mask_words);
         let overflow = counters + 16;
         let light_stats_at = overflow + 8;
-        let timestamps = light_stats_at + light_stats;
+        let accel_status_at = light_stats_at + light_stats;
+        let timestamps = accel_status_at + accel_status;
         ReadbackLayout {
             pixels,
             rgba8,
@@ -304,6 +336,7 @@ impl ReadbackLayout {
             counters,
             overflow,
             light_stats: light_stats_at,
+            accel_status: accel_status_at,
             timestamps,
             total: timestamps + PassTimer::resolved_bytes(passes),
         }
@@ -399,7 +432,12 @@ impl<'g> Renderer<'g> {
                 pair_capacity: 1 << 16,
             },
         )?;
-        let passes = graph::frame_passes(0);
+        let passes = graph::frame_passes(&graph::FrameShape {
+            lights: 0,
+            accel: options.accel,
+        });
+        let object_space =
+            accel::ObjectSpace::new(gpu, options.accel, options.width * options.height)?;
         Ok(Renderer {
             gpu,
             readback: Readback::ALL,
@@ -407,6 +445,13 @@ impl<'g> Renderer<'g> {
             setup: FrameSetup::new(gpu)?,
             shadows: Shadows::new(gpu, options.width, options.height, options.shadows, 1 << 12)?,
             shading: Shading::new(gpu, options.width, options.height)?,
+            uniform_grid: crate::uniform_grid::UniformGrid::new(
+                gpu,
+                crate::uniform_grid::Resolution::default(),
+                1 << 12,
+                1 << 16,
+            )?,
+            object_space,
             timer: PassTimer::new(gpu, passes.len() as u32),
             timer_passes: passes.len(),
             passes,
@@ -560,10 +605,16 @@ impl<'g> Renderer<'g> {
                 (pending.time, pending.camera, pending.start, pending.redone);
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
-            let (frame, overflow, light_overflow) = self.read_frame(pending)?;
+            let (frame, overflow, light_overflow, accel_status) = self.read_frame(pending)?;
             let grew_camera_grid = self.grid.grow_for(gpu, overflow)?;
             let grew_light_grid = self.shadows.grow_for(gpu, light_overflow)?;
-            if !(grew_camera_grid || grew_light_grid) {
+            let grew_accel = match &mut self.object_space {
+                Some(object_space) => {
+                    object_space.grow_for(gpu, &accel_status, &mut self.uniform_grid)?
+                }
+                None => false,
+            };
+            if !(grew_camera_grid || grew_light_grid || grew_accel) {
                 return Ok(frame);
             }
             // Each growth at least covers what the frame asked for, so a frame needs one
@@ -611,6 +662,10 @@ impl<'g> Renderer<'g> {
             };
             self.grid.grow_for(gpu, wanted)?;
             self.shadows.reserve(gpu, triangles)?;
+            self.uniform_grid.reserve_triangles(gpu, triangles)?;
+            if let Some(object_space) = &mut self.object_space {
+                object_space.reserve(gpu, triangles)?;
+            }
             self.uploaded = Some(key);
             self.vertex_stamps = scene.vertex_stamps().to_vec();
         } else if self.vertex_stamps != scene.vertex_stamps() {
@@ -659,7 +714,10 @@ impl<'g> Renderer<'g> {
             })
             .collect();
         self.shadows.upload_lights(gpu, &lights)?;
-        self.passes = graph::frame_passes(self.shadows.light_count());
+        self.passes = graph::frame_passes(&graph::FrameShape {
+            lights: self.shadows.light_count(),
+            accel: self.options.accel,
+        });
         if self.passes.len() > self.timer_passes {
             self.timer = PassTimer::new(gpu, self.passes.len() as u32);
             self.timer_passes = self.passes.len();
@@ -669,6 +727,9 @@ impl<'g> Renderer<'g> {
         let mut encoder = gpu.encoder("frame");
         // A frame that failed while recording may have left passes in the timer.
         self.timer.reset();
+        if let Some(object_space) = &self.object_space {
+            object_space.begin_frame(&mut encoder);
+        }
         let passes = std::mem::take(&mut self.passes);
         let recorded = passes.iter().try_for_each(|pass| {
             self.prepare_pass(pass.kind, &mut encoder);
@@ -680,6 +741,14 @@ impl<'g> Renderer<'g> {
         let timed_passes = self
             .timer
             .resolve_to(&mut encoder, &readback, layout.timestamps);
+        if let Some(object_space) = &self.object_space {
+            object_space.record_status(
+                &mut encoder,
+                &self.uniform_grid,
+                &readback,
+                layout.accel_status,
+            );
+        }
         let pixels = layout.pixels;
         let copies = [
             (self.shading.rgba8(), layout.rgba8, layout.radiance),
@@ -701,7 +770,7 @@ impl<'g> Renderer<'g> {
             (
                 self.shadows.stats_buffer(),
                 layout.light_stats,
-                layout.timestamps,
+                layout.accel_status,
             ),
         ];
         debug_assert!(copies[..5]
@@ -744,7 +813,9 @@ impl<'g> Renderer<'g> {
     /// buffers, filled on the GPU).
     fn prepare_pass(&self, kind: PassKind, encoder: &mut wgpu::CommandEncoder) {
         match kind {
-            PassKind::LightGridFit(light) => self.shadows.prepare_fit(encoder, light),
+            PassKind::LightGridFit(light) | PassKind::ShadowRays(light) => {
+                self.shadows.prepare_fit(encoder, light)
+            }
             PassKind::LightGridBuild(_) => self.shadows.prepare_build(encoder),
             _ => {}
         }
@@ -771,6 +842,31 @@ impl<'g> Renderer<'g> {
             PassKind::LightGridBuild(_) => self.shadows.record_build(gpu, pass, shadow_inputs),
             PassKind::ShadowReorder(_) => self.shadows.record_reorder(gpu, pass),
             PassKind::ShadowTrace(_) => self.shadows.record_trace(gpu, pass, shadow_inputs),
+            PassKind::UniformGridBuild => self.uniform_grid.record(gpu, pass, &self.setup),
+            PassKind::LbvhBuild => self.object_space()?.record_build(gpu, pass, triangles),
+            PassKind::UniformPrimaryTrace | PassKind::LbvhPrimaryTrace => {
+                let object_space = self.object_space.as_mut().ok_or_else(no_object_space)?;
+                object_space.record_primary(
+                    gpu,
+                    pass,
+                    &self.grid,
+                    &self.uniform_grid,
+                    &self.setup,
+                    triangles,
+                )
+            }
+            PassKind::ShadowRays(_) => self.shadows.record_rays(gpu, pass, shadow_inputs),
+            PassKind::UniformShadowTrace(_) | PassKind::LbvhShadowTrace(_) => {
+                let object_space = self.object_space.as_mut().ok_or_else(no_object_space)?;
+                object_space.record_shadow(
+                    gpu,
+                    pass,
+                    &self.shadows,
+                    &self.uniform_grid,
+                    &self.setup,
+                    triangles,
+                )
+            }
             PassKind::Shading => self.shading.record(
                 gpu,
                 pass,
@@ -787,14 +883,23 @@ impl<'g> Renderer<'g> {
             self.readback,
             u64::from(self.shadows.mask_words()),
             self.shadows.stats_bytes(),
+            if self.object_space.is_some() {
+                accel::STATUS_BYTES
+            } else {
+                0
+            },
             self.passes.len(),
         )
+    }
+
+    fn object_space(&self) -> GpuResult<&accel::ObjectSpace> {
+        self.object_space.as_ref().ok_or_else(no_object_space)
     }
 
     fn read_frame(
         &mut self,
         pending: PendingFrame,
-    ) -> GpuResult<(Frame, GridOverflow, GridOverflow)> {
+    ) -> GpuResult<(Frame, GridOverflow, GridOverflow, Vec<u32>)> {
         let PendingFrame {
             time,
             readback,
@@ -815,6 +920,7 @@ impl<'g> Renderer<'g> {
             counters,
             overflow,
             light_words,
+            accel_status,
             ticks,
         ) = self.gpu.read_mapped_after(
             &readback,
@@ -851,6 +957,10 @@ impl<'g> Renderer<'g> {
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
                         layout.light_stats,
+                        layout.accel_status,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.accel_status,
                         layout.timestamps,
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u64>(bytes(layout.timestamps, layout.total)),
@@ -870,6 +980,7 @@ impl<'g> Renderer<'g> {
                     .sum()
             })
             .collect();
+        let counts = accel::ObjectSpace::counts(&accel_status);
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         let pass_ms = if self.timer.is_gpu_timed() {
             PassTimer::milliseconds(self.gpu, timed_passes, &ticks)
@@ -888,6 +999,9 @@ impl<'g> Renderer<'g> {
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
             lights: light_stats,
+            accel: self.options.accel,
+            uniform_grid_pairs: counts.uniform_grid_pairs,
+            uniform_grid_cells: counts.uniform_grid_cells,
         };
         let overflow = GridOverflow {
             pairs: overflow[0],
@@ -909,6 +1023,14 @@ impl<'g> Renderer<'g> {
             },
             stats,
         };
-        Ok((frame, overflow, light_overflow))
+        Ok((frame, overflow, light_overflow, accel_status))
     }
+}
+
+fn no_object_space() -> GpuError {
+    GpuError::InvalidArgument(
+        "the frame graph asked for an object-space pass, but the renderer traces through the \
+         perspective grids"
+            .into(),
+    )
 }

@@ -33,6 +33,8 @@ impl LightGridFit {
         })
     }
 
+    /// Records the light's shadow rays and their compaction, then, when `fit_grid`, the
+    /// light grid's projection fitted to them.
     pub(crate) fn record(
         &self,
         gpu: &Gpu,
@@ -40,6 +42,7 @@ impl LightGridFit {
         b: &ShadowBuffers,
         inputs: ShadowInputs<'_>,
         pixels: u32,
+        fit_grid: bool,
     ) -> GpuResult<()> {
         let key = [
             inputs.camera,
@@ -112,6 +115,9 @@ impl LightGridFit {
                     &b.ray_pixels,
                     &b.ray_count,
                 )?;
+                if !fit_grid {
+                    return Ok(());
+                }
                 self.fit_frame.dispatch(pass, &groups[2], 1);
                 self.bound_rays
                     .dispatch_indirect(pass, &groups[3], &b.dispatch_args, 0);

@@ -339,8 +339,46 @@ impl Shadows {
         pass: &mut wgpu::ComputePass<'_>,
         inputs: ShadowInputs<'_>,
     ) -> GpuResult<()> {
+        let pixels = self.width * self.height;
         self.fit
-            .record(gpu, pass, &self.buffers, inputs, self.width * self.height)
+            .record(gpu, pass, &self.buffers, inputs, pixels, true)
+    }
+
+    /// Records the light's shadow rays alone, for tracers other than the light grid: the
+    /// light's mask bit set where it reaches the point, the origins
+    /// ([`Shadows::ray_origins`]) and the compacted pixels and count
+    /// ([`Shadows::ray_pixels`], [`Shadows::ray_count`]).
+    pub fn record_rays(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: ShadowInputs<'_>,
+    ) -> GpuResult<()> {
+        let pixels = self.width * self.height;
+        self.fit
+            .record(gpu, pass, &self.buffers, inputs, pixels, false)
+    }
+
+    /// The light's parameters (`ShadowParams` uniform), copied in by
+    /// [`Shadows::prepare_fit`].
+    pub fn light_params(&self) -> &wgpu::Buffer {
+        &self.buffers.params
+    }
+
+    /// Per pixel, the light's shadow-ray origin (`vec4<f32>`, valid for the pixels listed in
+    /// [`Shadows::ray_pixels`]).
+    pub fn ray_origins(&self) -> &wgpu::Buffer {
+        &self.buffers.rays
+    }
+
+    /// The pixels that cast a shadow ray for the light, in increasing order.
+    pub fn ray_pixels(&self) -> &wgpu::Buffer {
+        &self.buffers.ray_pixels
+    }
+
+    /// Word 0: the light's shadow rays.
+    pub fn ray_count(&self) -> &wgpu::Buffer {
+        &self.buffers.ray_count
     }
 
     /// Copies the fitted projection into the light grid's camera (before its build).

@@ -321,6 +321,11 @@ impl UniformGrid {
         &self.pair_triangles
     }
 
+    /// One u32: the (cell, triangle) pairs of the last build (after the overlap test).
+    pub fn pairs_buffer(&self) -> &wgpu::Buffer {
+        &self.valid_pairs
+    }
+
     /// Reads the last build's grid and counts (a readback: for statistics and tests).
     pub fn read_stats(&self, gpu: &Gpu) -> GpuResult<UniformGridStats> {
         let info: Vec<UniformGridInfo> = gpu.read_buffer(&self.info, 1)?;

@@ -22,7 +22,8 @@ crate::gpu_struct! {
     pub struct EcParams {
         pub ray_count: u32,
         pub mode: u32,
-        pub cull_back_faces: u32,
+        /// The face of single-sided triangles the test ignores ([`TraceQuery::culled_face`]).
+        pub culled_face: u32,
         pub contraction_guard: u32,
         pub pair_capacity: u32,
         pub _pad0: u32,
@@ -194,7 +195,7 @@ impl EcTracer {
             let params = EcParams {
                 ray_count,
                 mode,
-                cull_back_faces: u32::from(query.cull_back_faces),
+                culled_face: query.culled_face(),
                 contraction_guard: 0,
                 pair_capacity: self.pair_capacity,
                 ..Default::default()

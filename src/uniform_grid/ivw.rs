@@ -24,7 +24,8 @@ crate::gpu_struct! {
         pub ray_count: u32,
         pub budget: u32,
         pub any_hit: u32,
-        pub cull_back_faces: u32,
+        /// The face of single-sided triangles the test ignores ([`TraceQuery::culled_face`]).
+        pub culled_face: u32,
         pub contraction_guard: u32,
         pub _pad0: u32,
         pub _pad1: u32,
@@ -40,6 +41,22 @@ pub struct TraceQuery {
     /// Single-sided triangles (`triangle_flags` without `TRIANGLE_DOUBLE_SIDED`) are not
     /// hit from behind.
     pub cull_back_faces: bool,
+    /// Single-sided triangles are not hit from the front: shadow rays towards a light
+    /// (`CullMode::SingleSidedFrontFaces`, as `reference::shadow::light_visible`). Takes
+    /// precedence over `cull_back_faces`.
+    pub cull_front_faces: bool,
+}
+
+impl TraceQuery {
+    /// The face of single-sided triangles the test ignores, as `CULL_*` of
+    /// `shaders/shared/intersect.wgsl`: 0 neither, 1 back, 2 front.
+    pub fn culled_face(self) -> u32 {
+        if self.cull_front_faces {
+            2
+        } else {
+            u32::from(self.cull_back_faces)
+        }
+    }
 }
 
 /// The IVW tracer's kernels and per-ray buffers, for up to `ray_capacity` rays a batch.
@@ -132,7 +149,7 @@ impl IvwTracer {
             ray_count,
             budget: self.budget,
             any_hit: u32::from(query.any_hit),
-            cull_back_faces: u32::from(query.cull_back_faces),
+            culled_face: query.culled_face(),
             ..Default::default()
         };
         gpu.queue
