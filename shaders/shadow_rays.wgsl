@@ -3,8 +3,7 @@
 // `generate_rays` and the compaction of the pixels that cast one) and the shading.
 // `make_shadow_rays` writes the light's i-th shadow ray as a batch ray, as
 // `reference::shadow` defines it: from the offset origin towards the light,
-// origin + t (light - origin) for 0 < t < SHADOW_T_MAX; entries past the ray count get an
-// empty interval, so a tracer may walk the whole buffer. After the any-hit trace,
+// origin + t (light - origin) for 0 < t < SHADOW_T_MAX. After the any-hit trace,
 // `apply_occluding_hits` (a hit of the uniform grid's walk) or `apply_occluded_flags` (the
 // LBVH's flags) clears the light's mask bit of each occluded pixel and records the light's
 // counters; after a walk, the rays it left unfinished are folded into the frame's status (the
@@ -51,11 +50,7 @@ fn make_shadow_rays(
 ) {
     contraction_guard = params.contraction_guard;
     let i = ray_index(lid, wid, nwg);
-    if i >= arrayLength(&batch_rays) {
-        return;
-    }
     if i >= ray_count[0] {
-        batch_rays[i] = Ray(vec3<f32>(0.0), 1.0, vec3<f32>(0.0), 0.0);
         return;
     }
     let origin = origins[ray_pixels[i]].xyz;

@@ -19,11 +19,11 @@ use crate::camera_grid::gpu::{GpuCameraGrid, GridInputs};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
-use crate::lbvh::{LbvhBuild, LbvhTracer, RayBatch};
+use crate::lbvh::{LbvhBuild, LbvhTracer};
 use crate::reference::CullMode;
 use crate::shadow::Shadows;
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use crate::uniform_grid::{IvwTracer, UniformGrid};
+use crate::uniform_grid::{IvwTracer, RayBatch, UniformGrid};
 use primary_rays::PrimaryRays;
 use shadow_rays::{Occlusion, ShadowRays};
 
@@ -69,17 +69,15 @@ enum Tracers {
     /// IVW over the renderer's uniform grid; one tracer per ray kind, since a tracer's
     /// parameters are written when it is recorded.
     Uniform {
-        primary: IvwTracer,
-        shadow: IvwTracer,
+        primary: Box<IvwTracer>,
+        shadow: Box<IvwTracer>,
         /// The shadow walk's any hits, per ray.
         shadow_hits: wgpu::Buffer,
     },
     /// The LBVH, rebuilt every frame, and its traversal.
     Bvh {
-        build: LbvhBuild,
-        tracer: LbvhTracer,
-        /// Word 0: the pixels (the primary batch's count).
-        pixel_count: wgpu::Buffer,
+        build: Box<LbvhBuild>,
+        tracer: Box<LbvhTracer>,
     },
 }
 
@@ -90,6 +88,8 @@ pub(crate) struct ObjectSpace {
     shadow_rays: ShadowRays,
     /// The batch being traced: the primary rays, then each light's shadow rays.
     rays: wgpu::Buffer,
+    /// Word 0: the pixels (the primary batch's count).
+    pixel_count: wgpu::Buffer,
     tracers: Tracers,
     walk_rounds: u32,
     /// [`STATUS_WORDS`] words, cleared at the start of each frame.
@@ -104,14 +104,13 @@ impl ObjectSpace {
         let tracers = match accel {
             Accel::Grids => return Ok(None),
             Accel::Uniform => Tracers::Uniform {
-                primary: IvwTracer::new(gpu, pixels, DEFAULT_STEP_BUDGET)?,
-                shadow: IvwTracer::new(gpu, pixels, DEFAULT_STEP_BUDGET)?,
+                primary: Box::new(IvwTracer::new(gpu, pixels, DEFAULT_STEP_BUDGET)?),
+                shadow: Box::new(IvwTracer::new(gpu, pixels, DEFAULT_STEP_BUDGET)?),
                 shadow_hits: gpu.storage_buffer("shadow walk hits", 16 * n, none)?,
             },
             Accel::Bvh => Tracers::Bvh {
-                build: LbvhBuild::new(gpu, 1 << 12)?,
-                tracer: LbvhTracer::new(gpu, pixels)?,
-                pixel_count: gpu.upload("primary ray count", &[pixels], none)?,
+                build: Box::new(LbvhBuild::new(gpu, 1 << 12)?),
+                tracer: Box::new(LbvhTracer::new(gpu, pixels)?),
             },
         };
         Ok(Some(ObjectSpace {
@@ -119,6 +118,7 @@ impl ObjectSpace {
             primary_rays: PrimaryRays::new(gpu)?,
             shadow_rays: ShadowRays::new(gpu)?,
             rays: gpu.storage_buffer("accel rays", 32 * n, none)?,
+            pixel_count: gpu.upload("primary ray count", &[pixels], none)?,
             tracers,
             walk_rounds: FIRST_WALK_ROUNDS,
             status: gpu.storage_buffer("accel status", STATUS_BYTES, none)?,
@@ -166,6 +166,10 @@ impl ObjectSpace {
         let pixels = self.pixels;
         self.primary_rays
             .record_generate(gpu, pass, camera_grid, &self.rays, pixels)?;
+        let batch = RayBatch {
+            rays: &self.rays,
+            ray_count: &self.pixel_count,
+        };
         match &mut self.tracers {
             Tracers::Uniform { primary, .. } => {
                 let query = TraceQuery {
@@ -173,27 +177,18 @@ impl ObjectSpace {
                     cull_back_faces: true,
                     cull_front_faces: false,
                 };
-                primary.record(
+                primary.record_batch(
                     gpu,
                     pass,
                     uniform_grid,
                     setup,
-                    &self.rays,
+                    batch,
                     camera_grid.hits(),
-                    pixels,
                     query,
                     self.walk_rounds,
                 )
             }
-            Tracers::Bvh {
-                build,
-                tracer,
-                pixel_count,
-            } => {
-                let batch = RayBatch {
-                    rays: &self.rays,
-                    ray_count: pixel_count,
-                };
+            Tracers::Bvh { build, tracer } => {
                 let cull = CullMode::SingleSidedBackFaces;
                 tracer.record_closest_hit(gpu, pass, build, triangles, batch, cull)?;
                 self.primary_rays
@@ -217,6 +212,10 @@ impl ObjectSpace {
         let pixels = self.pixels;
         self.shadow_rays
             .record_make(gpu, pass, shadows, &self.rays, pixels)?;
+        let batch = RayBatch {
+            rays: &self.rays,
+            ray_count: shadows.ray_count(),
+        };
         let occlusion = match &mut self.tracers {
             Tracers::Uniform {
                 shadow,
@@ -229,14 +228,13 @@ impl ObjectSpace {
                     cull_front_faces: true,
                 };
                 let rounds = self.walk_rounds;
-                shadow.record(
+                shadow.record_batch(
                     gpu,
                     pass,
                     uniform_grid,
                     setup,
-                    &self.rays,
+                    batch,
                     shadow_hits,
-                    pixels,
                     query,
                     rounds,
                 )?;
@@ -245,11 +243,7 @@ impl ObjectSpace {
                     walks_left: shadow.remaining(rounds),
                 }
             }
-            Tracers::Bvh { build, tracer, .. } => {
-                let batch = RayBatch {
-                    rays: &self.rays,
-                    ray_count: shadows.ray_count(),
-                };
+            Tracers::Bvh { build, tracer } => {
                 let cull = CullMode::SingleSidedFrontFaces;
                 tracer.record_any_hit_culled(gpu, pass, build, triangles, batch, cull)?;
                 Occlusion::Flags(tracer.occluded())

@@ -46,8 +46,8 @@ impl ShadowRays {
         })
     }
 
-    /// Records the current light's shadow rays into `rays` (`array<Ray>` of `pixels`
-    /// entries; those past the light's ray count are empty).
+    /// Records the current light's shadow rays into the first [`Shadows::ray_count`]
+    /// entries of `rays` (`array<Ray>` of `pixels` entries).
     pub(crate) fn record_make(
         &self,
         gpu: &Gpu,
