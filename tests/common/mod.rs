@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod hits;
+pub mod shadows;
 
 use std::sync::OnceLock;
 
