@@ -6,7 +6,11 @@
 //! "shadow reorder" = Algorithm 1, "shadow trace"), and a table after the paper's Fig. 9:
 //! shadow time of one point light moving away from the bunny (the built-in scene without
 //! the shared scenes) along the line to its centroid, for r = 64, 128 and 256, at 256x256
-//! (`GRIDRT_BENCH_FIG9=0` skips it).
+//! (`GRIDRT_BENCH_FIG9=0` skips it). Last, `--accel uniform` and `bvh` against the
+//! perspective grids for primary + shadow rays on the same frames of every scene at
+//! 1024x1024 (`GRIDRT_BENCH_ACCEL_SIZE` overrides, 0 skips; `GRIDRT_BENCH_ACCEL_FRAMES`
+//! frames after a warm-up, default 3), with the ratio to the grids and the counters that
+//! explain it.
 
 /// Table columns: each sums the passes whose names start with it.
 const COLUMNS: &[&str] = &[
@@ -26,7 +30,7 @@ use std::time::Duration;
 
 use criterion::Criterion;
 use glam::Vec3;
-use gridrt::render::{FrameStats, RenderOptions, Renderer};
+use gridrt::render::{Accel, FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 use gridrt::shadow::ShadowOptions;
 use gridrt::Gpu;
@@ -114,6 +118,120 @@ fn bench(c: &mut Criterion) {
             .find(|(name, _)| name.starts_with("bunny"))
             .unwrap_or(&scenes[0]);
         print_light_distance_table(&gpu, &model.0, &model.1);
+    }
+    let accel_size = env_number("GRIDRT_BENCH_ACCEL_SIZE", 1024);
+    if accel_size > 0 {
+        let frames = env_number("GRIDRT_BENCH_ACCEL_FRAMES", 3).max(1);
+        print_accel_table(&gpu, &scenes, accel_size, frames);
+    }
+}
+
+fn env_number(name: &str, default: u32) -> u32 {
+    std::env::var(name)
+        .map(|s| s.trim().parse().expect("an integer"))
+        .unwrap_or(default)
+}
+
+/// Stage columns of the accelerator table: each sums the passes whose names start with one
+/// of its prefixes (the passes of all three accelerators).
+const ACCEL_STAGES: &[(&str, &[&str])] = &[
+    (
+        "builds",
+        &[
+            "camera grid build",
+            "light grid build",
+            "uniform grid build",
+            "lbvh build",
+        ],
+    ),
+    ("primary trace", &["primary trace"]),
+    (
+        "shadow rays",
+        &["light grid fit", "shadow reorder", "shadow rays"],
+    ),
+    ("shadow trace", &["shadow trace"]),
+];
+
+/// The paper's Table 1 comparison: each accelerator on the same frames of each scene, per
+/// stage, with its time over the grids' (builds included, and traces alone).
+fn print_accel_table(gpu: &Gpu, scenes: &[(String, Scene)], size: u32, frames: u32) {
+    println!(
+        "\nprimary + shadow rays per accelerator ({size}x{size}, median of {frames} frames) on {}",
+        gpu.describe()
+    );
+    println!(
+        "| scene | triangles | accel | {} ms | total ms | x grids | traces x grids | pairs | cells | tests/ray | shadow rays |",
+        ACCEL_STAGES.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(" ms | ")
+    );
+    println!(
+        "|---|---:|---|{}---:|---:|---:|---:|---:|---:|---:|",
+        "---:|".repeat(ACCEL_STAGES.len())
+    );
+    for (name, scene) in scenes {
+        let mut grids: Option<(f64, f64)> = None;
+        for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+            let options = RenderOptions {
+                width: size,
+                height: size,
+                accel,
+                ..Default::default()
+            };
+            let mut renderer = Renderer::new(gpu, options).expect("renderer");
+            let count = scene.frame_count().max(1);
+            let time = |k: u32| scene.frame_time(k as usize % count);
+            // The warm-up sizes the buffers (and the walks' rounds).
+            renderer.render(scene, time(0)).expect("frame");
+            let samples: Vec<FrameStats> = (0..frames)
+                .map(|k| renderer.render(scene, time(k)).expect("frame").stats)
+                .collect();
+            let stage = |prefixes: &[&str]| {
+                median(
+                    samples
+                        .iter()
+                        .map(|s| prefixes.iter().map(|p| pass_sum(s, p)).sum())
+                        .collect(),
+                )
+            };
+            let per_stage: Vec<f64> = ACCEL_STAGES.iter().map(|(_, p)| stage(p)).collect();
+            let total: f64 = per_stage.iter().sum();
+            let traces = per_stage[1] + per_stage[3];
+            let (grid_total, grid_traces) = *grids.get_or_insert((total, traces));
+            let last = samples.last().expect("one sample at least");
+            let (pairs, cells) = match accel {
+                Accel::Grids => (
+                    u64::from(last.pairs)
+                        + last
+                            .lights
+                            .iter()
+                            .map(|l| u64::from(l.light_grid_pairs))
+                            .sum::<u64>(),
+                    u64::from(last.non_empty_cells)
+                        + last
+                            .lights
+                            .iter()
+                            .map(|l| u64::from(l.non_empty_light_cells))
+                            .sum::<u64>(),
+                ),
+                Accel::Uniform => (
+                    u64::from(last.uniform_grid_pairs),
+                    u64::from(last.uniform_grid_cells),
+                ),
+                Accel::Bvh => (0, 0),
+            };
+            let tests = last.triangles_tested as f64 / f64::from(size * size);
+            println!(
+                "| {name} | {} | {accel:?} | {} | {total:.1} | {:.2} | {:.2} | {pairs} | {cells} | {tests:.1} | {} |",
+                last.triangles,
+                per_stage
+                    .iter()
+                    .map(|ms| format!("{ms:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                total / grid_total,
+                traces / grid_traces,
+                last.lights.iter().map(|l| l.shadow_rays).sum::<u32>(),
+            );
+        }
     }
 }
 
