@@ -287,3 +287,38 @@ fn overflowing_uniform_grid_and_long_walks_redo_the_frame_with_the_same_result()
         "the fan fills part of the view"
     );
 }
+
+#[test]
+fn the_command_line_selects_the_accelerator_and_reports_it() {
+    let dir = std::env::temp_dir().join(format!("gridrt_accel_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut images = Vec::new();
+    for accel in ["grids", "uniform", "bvh"] {
+        let out = dir.join(format!("{accel}.png"));
+        let stats = dir.join(format!("{accel}.jsonl"));
+        let status = std::process::Command::new(env!("CARGO_BIN_EXE_gridrt"))
+            .args(["render", "--frames", "1..2", "--size", "40x24", "--quiet"])
+            .args(["--accel", accel, "--out", out.to_str().unwrap()])
+            .args(["--stats", stats.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(status.success(), "--accel {accel}");
+        let line: serde_json::Value =
+            serde_json::from_str(std::fs::read_to_string(&stats).unwrap().trim()).unwrap();
+        assert_eq!(line["options"]["accel"], accel);
+        assert_eq!(line["stats"]["accel"], accel);
+        images.push(std::fs::read(&out).unwrap());
+    }
+    // The built-in scene's frame has no ties at this size: the same image every way.
+    assert!(images.iter().all(|image| image == &images[0]));
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_gridrt"))
+        .args(["render", "--accel", "kd-tree", "--dry-run"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let message = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        message.contains("--accel") && message.contains("uniform"),
+        "{message}"
+    );
+}
