@@ -1,6 +1,7 @@
 //! The renderer: per-frame geometry, the camera grid, primary rays, per-light shadow rays
 //! through light grids ([`crate::shadow`]) and shading, recorded as the frame graph's passes
-//! ([`graph`]), returning frames with images, AOVs and statistics.
+//! ([`graph`]), returning frames with images, AOVs and statistics. [`RenderOptions::accel`]
+//! traces primary and shadow rays through the per-frame uniform grid or LBVH instead.
 //!
 //! ```
 //! use gridrt::render::{RenderOptions, Renderer};
