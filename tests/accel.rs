@@ -185,7 +185,7 @@ fn shadows_of_single_and_double_sided_occluders_and_a_spot_match_with_every_acce
     // floor, lit from both sides: the single-sided quad occludes only the light on its front.
     let body = "[camera]\neye = [0, 3, 6]\ntarget = [0, 0.6, 0]\nfov_degrees = 60\n\
         [[materials]]\nname = \"two\"\ndouble_sided = true\n\
-        [[materials]]\nname = \"one\"\n\
+        [[materials]]\nname = \"one\"\ndouble_sided = false\n\
         [[objects]]\nplane = { size = [8, 8], subdivisions = 4 }\nmaterial = \"one\"\n\
         [[objects]]\nbox = { size = [0.8, 0.8, 0.8] }\ntranslate = [1.6, 0.4, 0.8]\nmaterial = \"one\"\n\
         [[objects]]\nplane = { size = [1.6, 1.6] }\nrotate = [90, 0, 0]\ntranslate = [-1, 1.2, 0]\nmaterial = \"one\"\n\
