@@ -181,8 +181,9 @@ fn the_builtin_scene_mid_fracture_matches_with_every_accelerator() {
 
 #[test]
 fn shadows_of_single_and_double_sided_occluders_and_a_spot_match_with_every_accelerator() {
-    // A single-sided quad (front towards +z) and a double-sided one above a single-sided
-    // floor, lit from both sides: the single-sided quad occludes only the light on its front.
+    // Two single-sided quads facing opposite ways along z and a double-sided one above a
+    // single-sided floor, lit from both sides: a single-sided quad occludes only the light on
+    // its front, and the camera sees one of them from behind, through it.
     let body = "[camera]\neye = [0, 3, 6]\ntarget = [0, 0.6, 0]\nfov_degrees = 60\n\
         [[materials]]\nname = \"two\"\ndouble_sided = true\n\
         [[materials]]\nname = \"one\"\ndouble_sided = false\n\
@@ -190,6 +191,7 @@ fn shadows_of_single_and_double_sided_occluders_and_a_spot_match_with_every_acce
         [[objects]]\nbox = { size = [0.8, 0.8, 0.8] }\ntranslate = [1.6, 0.4, 0.8]\nmaterial = \"one\"\n\
         [[objects]]\nplane = { size = [1.6, 1.6] }\nrotate = [90, 0, 0]\ntranslate = [-1, 1.2, 0]\nmaterial = \"one\"\n\
         [[objects]]\nplane = { size = [1.6, 1.6] }\nrotate = [90, 0, 0]\ntranslate = [1, 1.2, -1]\nmaterial = \"two\"\n\
+        [[objects]]\nplane = { size = [1.2, 1.2] }\nrotate = [-90, 0, 0]\ntranslate = [0.3, 0.9, 1.8]\nmaterial = \"one\"\n\
         [[lights]]\nkind = \"point\"\nposition = [0.2, 2.2, -3]\nintensity = 10\n\
         [[lights]]\nkind = \"point\"\nposition = [-0.2, 2.2, 3]\nintensity = 10\n\
         [[lights]]\nkind = \"spot\"\nposition = [0.5, 4, 1]\ndirection = [-0.3, -1, -0.2]\n\
