@@ -111,6 +111,15 @@ struct RenderArgs {
     /// light grids), the per-frame uniform grid (IVW) or the per-frame LBVH.
     #[arg(long, value_enum, default_value = "grids")]
     accel: AccelArg,
+    /// Bounces of secondary rays (mirror reflection, refraction) through the per-frame
+    /// uniform grid, 0 to 8; 0 traces none.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32).range(0..=gridrt::secondary::MAX_BOUNCES as i64))]
+    bounces: u32,
+    /// The tracer of the secondary rays over the uniform grid (`auto`: chosen per adapter;
+    /// `--stats` reports the choice).
+    #[arg(long, value_enum, default_value = "auto")]
+    secondary: SecondaryArg,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -225,6 +234,16 @@ enum SecondaryArg {
     Ivw,
     Ec,
     Auto,
+}
+
+impl From<SecondaryArg> for gridrt::trace::Secondary {
+    fn from(arg: SecondaryArg) -> Self {
+        match arg {
+            SecondaryArg::Ivw => Self::Ivw,
+            SecondaryArg::Ec => Self::Ec,
+            SecondaryArg::Auto => Self::Auto,
+        }
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -379,6 +398,8 @@ fn render(args: RenderArgs) -> Result<(), String> {
     options.grid.slice_count = args.slices;
     options.shading.exposure = args.exposure;
     options.shading.light_scale = args.light_scale;
+    options.bounces = args.bounces;
+    options.secondary = args.secondary.into();
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let mut renderer = Renderer::new(&gpu, options).map_err(|e| e.to_string())?;
     let mut stats_file = match &args.stats {
@@ -497,6 +518,8 @@ fn stats_line(
             "fov": args.fov,
             "shard": [shard.index, shard.count],
             "pipelined": !args.no_pipeline,
+            "bounces": args.bounces,
+            "secondary": format!("{:?}", gridrt::trace::Secondary::from(args.secondary)).to_lowercase(),
         },
         "stats": stats,
     })
@@ -549,7 +572,7 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
 }
 
 fn trace(args: TraceArgs) -> Result<(), String> {
-    use gridrt::trace::{Secondary, Tracer, TracerOptions};
+    use gridrt::trace::{Tracer, TracerOptions};
     use gridrt::uniform_grid::Resolution;
     let scene = load_scene(args.scene.as_deref())?;
     for warning in &scene.warnings {
@@ -564,11 +587,7 @@ fn trace(args: TraceArgs) -> Result<(), String> {
             Some(n) => Resolution::Fixed(n),
             None => Resolution::Density(args.density),
         },
-        secondary: match args.secondary {
-            SecondaryArg::Ivw => Secondary::Ivw,
-            SecondaryArg::Ec => Secondary::Ec,
-            SecondaryArg::Auto => Secondary::Auto,
-        },
+        secondary: args.secondary.into(),
         ..Default::default()
     };
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
@@ -636,6 +655,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
+    let primitives = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
     if json {
         let i = &gpu.adapter_info;
         let value = serde_json::json!({
@@ -649,6 +669,14 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
                 "device": i.device,
             },
             "timestamp_queries": gpu.supports_timestamps(),
+            "subgroups": gpu.supports_subgroups(),
+            "primitives": {
+                "scan_kernels": primitives.scan_kernels.name(),
+                "chunk_items": primitives.chunk_items,
+                "subgroup_items": primitives.subgroup_items,
+                "workgroup_size": primitives.workgroup_size,
+                "sort_items": primitives.sort_items,
+            },
             "limits": {
                 "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
                 "max_buffer_size": l.max_buffer_size,
@@ -690,6 +718,26 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     println!(
         "max workgroups per dimension: {}",
         l.max_compute_workgroups_per_dimension
+    );
+    println!(
+        "subgroups: {}",
+        if gpu.supports_subgroups() {
+            "yes"
+        } else {
+            "no"
+        }
+    );
+    let items = match primitives.scan_kernels {
+        gridrt::primitives::ScanKernels::Chunked => primitives.chunk_items,
+        gridrt::primitives::ScanKernels::Subgroup => primitives.subgroup_items,
+    };
+    println!(
+        "primitives: {} scans, {items} elements per invocation, {} invocations per workgroup; \
+         compaction {} elements per invocation; radix sort {} pairs per invocation",
+        primitives.scan_kernels.name(),
+        primitives.workgroup_size,
+        primitives.chunk_items,
+        primitives.sort_items
     );
     Ok(())
 }

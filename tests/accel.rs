@@ -226,10 +226,11 @@ fn frames_are_bit_identical_across_runs_for_every_accelerator() {
     }
 }
 
-/// `count` thin triangles fanned around the point (0, 1, 0), all crossing it, above a floor
-/// a hundred units wide: the uniform grid's cells are far larger than the fan, so a few
-/// cells hold every fan triangle and a walk through them needs more than the first rounds.
-fn hedgehog(count: usize) -> String {
+/// `count` thin triangles of `radius` fanned around the point (0, 1, 0), all crossing it,
+/// above a floor a hundred units wide: the few cells around the point hold every fan
+/// triangle, so a walk through them needs more than the first rounds; long ones (radius 4)
+/// span more cells than the grid's first candidates per triangle.
+fn hedgehog(count: usize, radius: f32) -> String {
     let mut obj =
         String::from("v -50 0 -50\nv 50 0 -50\nv 50 0 50\nv -50 0 50\nf 1 3 2\nf 1 4 3\n");
     for i in 0..count {
@@ -238,10 +239,10 @@ fn hedgehog(count: usize) -> String {
         let z = 0.2 * (i as f32 / count as f32 - 0.5);
         obj += &format!(
             "v {} {} {z}\nv {} {} {z}\nv {} {} {}\n",
-            0.5 * c,
-            1.0 + 0.5 * s,
-            -0.5 * c,
-            1.0 - 0.5 * s,
+            radius * c,
+            1.0 + radius * s,
+            -radius * c,
+            1.0 - radius * s,
             0.01 * s,
             1.0 - 0.01 * c,
             z + 0.01,
@@ -252,29 +253,28 @@ fn hedgehog(count: usize) -> String {
     obj
 }
 
-#[test]
-fn overflowing_uniform_grid_and_long_walks_redo_the_frame_with_the_same_result() {
-    let obj = temp_file("hedgehog.obj", &hedgehog(20_000));
+fn hedgehog_scene(radius: f32) -> Scene {
+    let obj = temp_file(&format!("hedgehog_{radius}.obj"), &hedgehog(20_000, radius));
     let toml = format!(
         "[camera]\neye = [0.3, 1.2, 4]\ntarget = [0, 1, 0]\nfov_degrees = 40\n\
          [[objects]]\nmesh = {:?}\n\
          [[lights]]\nkind = \"point\"\nposition = [2, 4, 3]\nintensity = 10\n",
         obj.to_str().unwrap()
     );
-    let scene = load("hedgehog", &toml);
+    let scene = load(&format!("hedgehog_{radius}"), &toml);
     assert_eq!(scene.triangle_count(), 20_002);
-    // The grid's first candidates (1 << 16) overflow, and then the walks through the fan's
-    // cells (20000 tests each) outlast the first rounds.
+    scene
+}
+
+#[test]
+fn long_walks_redo_the_frame_with_the_same_result() {
+    let scene = hedgehog_scene(0.5);
+    // The walks through the fan's cells (20000 tests each) outlast the first rounds.
     let mut renderer = Renderer::new(gpu(), options(Accel::Uniform)).unwrap();
     let first = renderer.render(&scene, 0.0).unwrap();
-    assert!(first.stats.redone >= 2, "{:?}", first.stats);
-    assert!(
-        first.stats.uniform_grid_pairs > 1 << 16,
-        "{:?}",
-        first.stats
-    );
+    assert!(first.stats.redone >= 1, "{:?}", first.stats);
     let again = renderer.render(&scene, 0.0).unwrap();
-    assert_eq!(again.stats.redone, 0, "grown once, for good");
+    assert_eq!(again.stats.redone, 0, "more rounds, for good");
     assert_eq!(first.rgba8, again.rgba8);
     let frames = check_accels("hedgehog", &scene, 0.0, false);
     assert_eq!(frames[1].0.rgba8, first.rgba8);
@@ -287,6 +287,31 @@ fn overflowing_uniform_grid_and_long_walks_redo_the_frame_with_the_same_result()
             .count()
             > 200,
         "the fan fills part of the view"
+    );
+}
+
+#[test]
+fn an_overflowing_uniform_grid_grows_and_redoes_the_frame_with_the_grids_hits() {
+    let scene = hedgehog_scene(4.0);
+    // The grid's first candidates (eight a triangle) overflow, then the walks' rounds.
+    let mut renderer = Renderer::new(gpu(), options(Accel::Uniform)).unwrap();
+    let first = renderer.render(&scene, 0.0).unwrap();
+    assert!(first.stats.redone >= 2, "{:?}", first.stats);
+    assert!(
+        first.stats.uniform_grid_pairs > 8 * first.stats.triangles,
+        "{:?}",
+        first.stats
+    );
+    let again = renderer.render(&scene, 0.0).unwrap();
+    assert_eq!(again.stats.redone, 0, "grown once, for good");
+    assert_eq!(first.rgba8, again.rgba8);
+    let grids = render(&scene, 0.0, Accel::Grids);
+    let same = (0..first.aovs.prim.len())
+        .filter(|&i| first.aovs.prim[i] == grids.aovs.prim[i])
+        .count();
+    assert!(
+        same * 100 >= 98 * first.aovs.prim.len(),
+        "{same} pixels agree"
     );
 }
 

@@ -14,15 +14,6 @@
 
 use super::Accel;
 
-/// What a frame is made of: [`frame_passes`] decides its passes from it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct FrameShape {
-    /// Lights of the frame (each casts shadow rays).
-    pub lights: u32,
-    /// What primary and shadow rays are traced through.
-    pub accel: Accel,
-}
-
 /// What a pass does; per-light passes carry the light's index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PassKind {
@@ -40,8 +31,6 @@ pub enum PassKind {
     ShadowReorder(u32),
     /// Any-hit of the light's shadow rays through its grid.
     ShadowTrace(u32),
-    /// The per-frame uniform grid build.
-    UniformGridBuild,
     /// The per-frame LBVH build.
     LbvhBuild,
     /// Primary rays through the uniform grid (IVW).
@@ -56,6 +45,28 @@ pub enum PassKind {
     LbvhShadowTrace(u32),
     /// Shading of the primary hits under the visible lights.
     Shading,
+    /// The per-frame uniform grid over the frame's triangles (secondary rays and
+    /// `Accel::Uniform`).
+    UniformGridBuild,
+    /// The secondary rays of a bounce (1-based): children of the previous bounce's hits.
+    BounceSpawn(u32),
+    /// Closest hits of a bounce's rays through the uniform grid.
+    BounceTrace(u32),
+    /// Shadow rays of a bounce's hits, any-hit through the uniform grid.
+    BounceShadows(u32),
+    /// Shading of a bounce's hits, summed into their pixels (the image after the last).
+    BounceShade(u32),
+}
+
+/// What decides a frame's passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameShape {
+    /// Lights of the frame (each gets its shadow passes).
+    pub lights: u32,
+    /// Bounces of secondary rays (0: none).
+    pub bounces: u32,
+    /// What primary and shadow rays are traced through.
+    pub accel: Accel,
 }
 
 /// One pass of the frame and what it does with the frame's named resources.
@@ -118,7 +129,7 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
             "scene bounds",
         ],
     )];
-    if shape.accel == Accel::Uniform {
+    if shape.bounces > 0 || shape.accel == Accel::Uniform {
         passes.push(pass(
             PassKind::UniformGridBuild,
             "uniform grid build".into(),
@@ -191,6 +202,92 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
         &shading_reads,
         &["radiance", "image", "normal aov"],
     ));
+    passes.extend(bounce_passes(shape));
+    passes
+}
+
+/// The passes of the secondary rays, after the primary shading: per bounce its rays, their
+/// closest hits, their shadow rays (with lights) and their shading into the radiance.
+fn bounce_passes(shape: &FrameShape) -> Vec<Pass> {
+    let mut passes = Vec::new();
+    let surface = [
+        "triangles",
+        "rest vertices",
+        "world normals",
+        "triangle vertices",
+        "materials",
+        "textures",
+    ];
+    let named = |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
+    for bounce in 1..=shape.bounces {
+        let parents = if bounce == 1 {
+            "primary hits".to_string()
+        } else {
+            format!("bounce hits {}", bounce - 1)
+        };
+        let rays = format!("bounce rays {bounce}");
+        let hits = format!("bounce hits {bounce}");
+        let mut reads = named(&surface);
+        reads.extend([parents, "camera".into()]);
+        if bounce > 1 {
+            reads.push(format!("bounce rays {}", bounce - 1));
+        }
+        passes.push(Pass {
+            kind: PassKind::BounceSpawn(bounce),
+            name: format!("bounce spawn {bounce}"),
+            reads,
+            writes: vec![rays.clone()],
+        });
+        passes.push(Pass {
+            kind: PassKind::BounceTrace(bounce),
+            name: format!("bounce trace {bounce}"),
+            reads: vec![
+                rays.clone(),
+                "uniform grid".into(),
+                "triangle vertices".into(),
+                "triangle flags".into(),
+            ],
+            writes: vec![hits.clone()],
+        });
+        let mut shade_reads = named(&surface);
+        shade_reads.extend([
+            rays.clone(),
+            hits.clone(),
+            "lights".into(),
+            "radiance".into(),
+        ]);
+        if shape.lights > 0 {
+            let shadows = format!("bounce shadows {bounce}");
+            let mut reads = named(&surface);
+            reads.extend([
+                rays,
+                hits,
+                "lights".into(),
+                "uniform grid".into(),
+                "triangle flags".into(),
+            ]);
+            passes.push(Pass {
+                kind: PassKind::BounceShadows(bounce),
+                name: format!("bounce shadows {bounce}"),
+                reads,
+                writes: vec![shadows.clone()],
+            });
+            shade_reads.push(shadows);
+        }
+        let mut writes = vec!["radiance".to_string()];
+        if bounce == 1 {
+            writes.push("bounce1 aov".into());
+        }
+        if bounce == shape.bounces {
+            writes.push("image".into());
+        }
+        passes.push(Pass {
+            kind: PassKind::BounceShade(bounce),
+            name: format!("bounce shade {bounce}"),
+            reads: shade_reads,
+            writes,
+        });
+    }
     passes
 }
 
@@ -321,7 +418,11 @@ mod tests {
     use super::*;
 
     fn shape(lights: u32, accel: Accel) -> FrameShape {
-        FrameShape { lights, accel }
+        FrameShape {
+            lights,
+            accel,
+            bounces: 0,
+        }
     }
 
     fn kinds(shape: &FrameShape) -> Vec<PassKind> {
@@ -393,6 +494,27 @@ mod tests {
                     | PassKind::ShadowReorder(_)
                     | PassKind::ShadowTrace(_)
             )));
+        }
+    }
+
+    #[test]
+    fn bounces_add_the_uniform_grid_and_four_passes_each() {
+        for (lights, bounces) in [(0, 1), (1, 1), (2, 3), (1, 8)] {
+            let shape = FrameShape {
+                lights,
+                bounces,
+                ..Default::default()
+            };
+            let passes = frame_passes(&shape);
+            validate(FRAME_INPUTS, &passes).unwrap();
+            let per_bounce = 3 + u32::from(lights > 0);
+            assert_eq!(
+                passes.len() as u32,
+                5 + 4 * lights + per_bounce * bounces,
+                "{shape:?}"
+            );
+            assert_eq!(passes[1].kind, PassKind::UniformGridBuild);
+            assert_eq!(passes.last().unwrap().kind, PassKind::BounceShade(bounces));
         }
     }
 

@@ -297,8 +297,12 @@ impl ObjectSpace {
     ) -> GpuResult<bool> {
         let word = |index: usize| status.get(index).copied().unwrap_or(0);
         let mut redo = false;
-        if word(UNIFORM_GRID_OVERFLOW) != 0 {
-            uniform_grid.grow_for(gpu, word(UNIFORM_GRID_OVERFLOW))?;
+        let grid_needed = word(UNIFORM_GRID_OVERFLOW);
+        if grid_needed != 0 {
+            // The bounces may have grown the shared grid for this frame already.
+            if grid_needed > uniform_grid.pair_capacity() {
+                uniform_grid.grow_for(gpu, grid_needed)?;
+            }
             redo = true;
         }
         if let Tracers::Bvh { build, .. } = &mut self.tracers {
