@@ -538,6 +538,7 @@ fn uniform_grid_times(
         let query = TraceQuery {
             any_hit,
             cull_back_faces,
+            cull_front_faces: false,
         };
         let ms = time_gpu(gpu, config.samples, 1, |encoder, timer| {
             let mut pass = timer.begin_pass(encoder, "ivw").unwrap();
@@ -596,6 +597,7 @@ fn ec_trace(
     let query = TraceQuery {
         any_hit: false,
         cull_back_faces: true,
+        cull_front_faces: false,
     };
     let mut total = 0.0;
     let mut hits = Vec::with_capacity(rays.len());

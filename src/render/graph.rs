@@ -6,9 +6,13 @@
 //!
 //! Today: triangle setup, the camera grid and primary rays, then per light its light-grid
 //! fit, build, shadow-ray reorder and shadow trace, then shading, which reads the shadow mask.
+//! With another [`Accel`], the uniform grid or the LBVH is built instead of the camera grid,
+//! and each light's shadow rays are traced through it instead of a light grid.
 //! A new stage (the uniform grid and its bounces) is a new [`PassKind`], its entries here and
 //! its recording arm in `Renderer::record_pass`; what a pass produces for the CPU is listed
 //! once in the renderer's readback outputs.
+
+use super::Accel;
 
 /// What a pass does; per-light passes carry the light's index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,9 +31,22 @@ pub enum PassKind {
     ShadowReorder(u32),
     /// Any-hit of the light's shadow rays through its grid.
     ShadowTrace(u32),
+    /// The per-frame LBVH build.
+    LbvhBuild,
+    /// Primary rays through the uniform grid (IVW).
+    UniformPrimaryTrace,
+    /// Primary rays through the LBVH.
+    LbvhPrimaryTrace,
+    /// A light's shadow rays alone, for tracers other than its light grid.
+    ShadowRays(u32),
+    /// Any-hit of the light's shadow rays through the uniform grid (IVW).
+    UniformShadowTrace(u32),
+    /// Any-hit of the light's shadow rays through the LBVH.
+    LbvhShadowTrace(u32),
     /// Shading of the primary hits under the visible lights.
     Shading,
-    /// The per-frame uniform grid over the frame's triangles (secondary rays).
+    /// The per-frame uniform grid over the frame's triangles (secondary rays and
+    /// `Accel::Uniform`).
     UniformGridBuild,
     /// The secondary rays of a bounce (1-based): children of the previous bounce's hits.
     BounceSpawn(u32),
@@ -48,6 +65,8 @@ pub struct FrameShape {
     pub lights: u32,
     /// Bounces of secondary rays (0: none).
     pub bounces: u32,
+    /// What primary and shadow rays are traced through.
+    pub accel: Accel,
 }
 
 /// One pass of the frame and what it does with the frame's named resources.
@@ -110,7 +129,7 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
             "scene bounds",
         ],
     )];
-    if shape.bounces > 0 {
+    if shape.bounces > 0 || shape.accel == Accel::Uniform {
         passes.push(pass(
             PassKind::UniformGridBuild,
             "uniform grid build".into(),
@@ -123,74 +142,45 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
             &["uniform grid"],
         ));
     }
-    passes.extend([
-        pass(
-            PassKind::CameraGridBuild,
-            "camera grid build".into(),
-            &[
-                "camera",
-                "triangle vertices",
-                "triangle flags",
-                "triangle count",
-            ],
-            &["camera grid"],
-        ),
-        pass(
-            PassKind::PrimaryTrace,
+    let primary = ["camera", "triangle vertices", "triangle flags"];
+    let primary_writes = ["primary hits", "triangles tested"];
+    match shape.accel {
+        Accel::Grids => passes.extend(camera_grid_passes()),
+        Accel::Uniform => passes.push(pass(
+            PassKind::UniformPrimaryTrace,
             "primary trace".into(),
-            &[
-                "camera",
-                "camera grid",
-                "triangle vertices",
-                "triangle flags",
-            ],
-            &["primary hits", "triangles tested"],
-        ),
-    ]);
+            &[&primary[..], &["uniform grid"]].concat(),
+            &primary_writes[..1],
+        )),
+        Accel::Bvh => {
+            passes.push(pass(
+                PassKind::LbvhBuild,
+                "lbvh build".into(),
+                &["triangle vertices", "triangle flags", "triangle count"],
+                &["lbvh"],
+            ));
+            passes.push(pass(
+                PassKind::LbvhPrimaryTrace,
+                "primary trace".into(),
+                &[&primary[..], &["lbvh"]].concat(),
+                &primary_writes[..1],
+            ));
+        }
+    }
     for light in 0..lights {
-        let rays = format!("shadow rays {light}");
-        let grid = format!("light grid {light}");
-        let chunks = format!("shadow chunks {light}");
-        let named =
-            |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
-        passes.push(Pass {
-            kind: PassKind::LightGridFit(light),
-            name: format!("light grid fit {light}"),
-            reads: named(&["camera", "lights", "primary hits", "triangle vertices"]),
-            writes: vec![rays.clone(), "shadow mask".into()],
-        });
-        passes.push(Pass {
-            kind: PassKind::LightGridBuild(light),
-            name: format!("light grid build {light}"),
-            reads: [
-                rays.as_str(),
-                "triangle vertices",
-                "triangle flags",
-                "triangle count",
-            ]
-            .map(String::from)
-            .to_vec(),
-            writes: vec![grid.clone()],
-        });
-        passes.push(Pass {
-            kind: PassKind::ShadowReorder(light),
-            name: format!("shadow reorder {light}"),
-            reads: vec![rays.clone(), grid.clone()],
-            writes: vec![chunks.clone()],
-        });
-        passes.push(Pass {
-            kind: PassKind::ShadowTrace(light),
-            name: format!("shadow trace {light}"),
-            reads: vec![
-                rays,
-                grid,
-                chunks,
-                "triangle vertices".into(),
-                "triangle flags".into(),
-                "shadow mask".into(),
-            ],
-            writes: vec!["shadow mask".into(), format!("light stats {light}")],
-        });
+        match shape.accel {
+            Accel::Grids => passes.extend(light_grid_passes(light)),
+            Accel::Uniform => passes.extend(object_space_shadow_passes(
+                light,
+                PassKind::UniformShadowTrace(light),
+                "uniform grid",
+            )),
+            Accel::Bvh => passes.extend(object_space_shadow_passes(
+                light,
+                PassKind::LbvhShadowTrace(light),
+                "lbvh",
+            )),
+        }
     }
     let mut shading_reads = vec![
         "camera",
@@ -301,6 +291,109 @@ fn bounce_passes(shape: &FrameShape) -> Vec<Pass> {
     passes
 }
 
+/// A light's shadow rays and their any-hit `trace` through the frame's `structure`.
+fn object_space_shadow_passes(light: u32, trace: PassKind, structure: &str) -> [Pass; 2] {
+    let rays = format!("shadow rays {light}");
+    [
+        Pass {
+            kind: PassKind::ShadowRays(light),
+            name: rays.clone(),
+            reads: ["camera", "lights", "primary hits", "triangle vertices"]
+                .map(String::from)
+                .to_vec(),
+            writes: vec![rays.clone(), "shadow mask".into()],
+        },
+        Pass {
+            kind: trace,
+            name: format!("shadow trace {light}"),
+            reads: [
+                rays.as_str(),
+                structure,
+                "triangle vertices",
+                "triangle flags",
+                "shadow mask",
+            ]
+            .map(String::from)
+            .to_vec(),
+            writes: vec!["shadow mask".into(), format!("light stats {light}")],
+        },
+    ]
+}
+
+/// The camera grid's build and primary trace.
+fn camera_grid_passes() -> [Pass; 2] {
+    [
+        pass(
+            PassKind::CameraGridBuild,
+            "camera grid build".into(),
+            &[
+                "camera",
+                "triangle vertices",
+                "triangle flags",
+                "triangle count",
+            ],
+            &["camera grid"],
+        ),
+        pass(
+            PassKind::PrimaryTrace,
+            "primary trace".into(),
+            &[
+                "camera",
+                "camera grid",
+                "triangle vertices",
+                "triangle flags",
+            ],
+            &["primary hits", "triangles tested"],
+        ),
+    ]
+}
+
+/// A light's light-grid fit, build, shadow reorder and shadow trace.
+fn light_grid_passes(light: u32) -> [Pass; 4] {
+    let rays = format!("shadow rays {light}");
+    let grid = format!("light grid {light}");
+    let chunks = format!("shadow chunks {light}");
+    let named = |names: &[&str]| -> Vec<String> { names.iter().map(|s| s.to_string()).collect() };
+    [
+        Pass {
+            kind: PassKind::LightGridFit(light),
+            name: format!("light grid fit {light}"),
+            reads: named(&["camera", "lights", "primary hits", "triangle vertices"]),
+            writes: vec![rays.clone(), "shadow mask".into()],
+        },
+        Pass {
+            kind: PassKind::LightGridBuild(light),
+            name: format!("light grid build {light}"),
+            reads: named(&[
+                rays.as_str(),
+                "triangle vertices",
+                "triangle flags",
+                "triangle count",
+            ]),
+            writes: vec![grid.clone()],
+        },
+        Pass {
+            kind: PassKind::ShadowReorder(light),
+            name: format!("shadow reorder {light}"),
+            reads: vec![rays.clone(), grid.clone()],
+            writes: vec![chunks.clone()],
+        },
+        Pass {
+            kind: PassKind::ShadowTrace(light),
+            name: format!("shadow trace {light}"),
+            reads: vec![
+                rays,
+                grid,
+                chunks,
+                "triangle vertices".into(),
+                "triangle flags".into(),
+                "shadow mask".into(),
+            ],
+            writes: vec!["shadow mask".into(), format!("light stats {light}")],
+        },
+    ]
+}
+
 /// Checks that every pass reads only frame inputs or what an earlier pass wrote, and that
 /// names are unique; returns the first problem.
 pub fn validate(inputs: &[&str], passes: &[Pass]) -> Result<(), String> {
@@ -324,16 +417,40 @@ pub fn validate(inputs: &[&str], passes: &[Pass]) -> Result<(), String> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_frame_graph_is_well_ordered_for_any_light_count() {
-        for lights in [0, 1, 2, 17] {
-            let passes = frame_passes(&lit(lights));
-            validate(FRAME_INPUTS, &passes).unwrap();
-            assert_eq!(passes.len(), 4 + 4 * lights as usize);
+    fn shape(lights: u32, accel: Accel) -> FrameShape {
+        FrameShape {
+            lights,
+            accel,
+            bounces: 0,
         }
-        let kinds: Vec<PassKind> = frame_passes(&lit(1)).iter().map(|p| p.kind).collect();
+    }
+
+    fn kinds(shape: &FrameShape) -> Vec<PassKind> {
+        frame_passes(shape).iter().map(|p| p.kind).collect()
+    }
+
+    #[test]
+    fn the_frame_graph_is_well_ordered_for_any_light_count_and_accelerator() {
+        for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+            // Passes before the lights, and per light.
+            let (fixed, per_light) = match accel {
+                Accel::Grids => (4, 4),
+                Accel::Uniform | Accel::Bvh => (4, 2),
+            };
+            for lights in [0, 1, 2, 17] {
+                let passes = frame_passes(&shape(lights, accel));
+                validate(FRAME_INPUTS, &passes).unwrap();
+                assert_eq!(passes.len(), fixed + per_light * lights as usize);
+                // The stages keep their names whatever traces them.
+                assert!(passes.iter().any(|p| p.name == "primary trace"));
+                for light in 0..lights {
+                    let name = format!("shadow trace {light}");
+                    assert!(passes.iter().any(|p| p.name == name), "{accel:?}: {name}");
+                }
+            }
+        }
         assert_eq!(
-            kinds[3..],
+            kinds(&shape(1, Accel::Grids))[3..],
             [
                 PassKind::LightGridFit(0),
                 PassKind::LightGridBuild(0),
@@ -342,16 +459,52 @@ mod tests {
                 PassKind::Shading
             ]
         );
-    }
-
-    fn lit(lights: u32) -> FrameShape {
-        FrameShape { lights, bounces: 0 }
+        assert_eq!(
+            kinds(&shape(2, Accel::Uniform)),
+            [
+                PassKind::TriangleSetup,
+                PassKind::UniformGridBuild,
+                PassKind::UniformPrimaryTrace,
+                PassKind::ShadowRays(0),
+                PassKind::UniformShadowTrace(0),
+                PassKind::ShadowRays(1),
+                PassKind::UniformShadowTrace(1),
+                PassKind::Shading
+            ]
+        );
+        assert_eq!(
+            kinds(&shape(1, Accel::Bvh)),
+            [
+                PassKind::TriangleSetup,
+                PassKind::LbvhBuild,
+                PassKind::LbvhPrimaryTrace,
+                PassKind::ShadowRays(0),
+                PassKind::LbvhShadowTrace(0),
+                PassKind::Shading
+            ]
+        );
+        // Only the grids' frame builds grids in image or light space.
+        for accel in [Accel::Uniform, Accel::Bvh] {
+            assert!(!kinds(&shape(3, accel)).iter().any(|k| matches!(
+                k,
+                PassKind::CameraGridBuild
+                    | PassKind::PrimaryTrace
+                    | PassKind::LightGridFit(_)
+                    | PassKind::LightGridBuild(_)
+                    | PassKind::ShadowReorder(_)
+                    | PassKind::ShadowTrace(_)
+            )));
+        }
     }
 
     #[test]
     fn bounces_add_the_uniform_grid_and_four_passes_each() {
         for (lights, bounces) in [(0, 1), (1, 1), (2, 3), (1, 8)] {
-            let shape = FrameShape { lights, bounces };
+            let shape = FrameShape {
+                lights,
+                bounces,
+                ..Default::default()
+            };
             let passes = frame_passes(&shape);
             validate(FRAME_INPUTS, &passes).unwrap();
             let per_bounce = 3 + u32::from(lights > 0);
@@ -367,20 +520,33 @@ mod tests {
 
     #[test]
     fn misordered_or_duplicated_passes_are_rejected() {
-        let mut passes = frame_passes(&lit(2));
+        let mut passes = frame_passes(&shape(2, Accel::Grids));
         passes.swap(0, 1);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("camera grid build"));
-        let mut passes = frame_passes(&lit(1));
+        let mut passes = frame_passes(&shape(1, Accel::Grids));
         passes.swap(4, 5);
         assert!(validate(FRAME_INPUTS, &passes)
             .unwrap_err()
             .contains("shadow reorder 0"));
-        let passes = frame_passes(&lit(0));
+        let passes = frame_passes(&shape(0, Accel::Grids));
         let twice = [passes[0].clone(), passes[0].clone()];
         assert!(validate(FRAME_INPUTS, &twice)
             .unwrap_err()
             .contains("twice"));
+        // The object-space traces need their structure built first.
+        for accel in [Accel::Uniform, Accel::Bvh] {
+            let mut passes = frame_passes(&shape(1, accel));
+            passes.swap(1, 2);
+            assert!(validate(FRAME_INPUTS, &passes)
+                .unwrap_err()
+                .contains("primary trace"));
+            let mut passes = frame_passes(&shape(1, accel));
+            passes.swap(3, 4);
+            assert!(validate(FRAME_INPUTS, &passes)
+                .unwrap_err()
+                .contains("shadow trace 0"));
+        }
     }
 }

@@ -2,6 +2,8 @@
 //! through light grids ([`crate::shadow`]), shading, and bounces of reflected and refracted
 //! rays through the per-frame uniform grid ([`crate::secondary`]), recorded as the frame
 //! graph's passes ([`graph`]), returning frames with images, AOVs and statistics.
+//! [`RenderOptions::accel`] traces primary and shadow rays through the per-frame uniform
+//! grid or LBVH instead of the camera and light grids.
 //!
 //! ```
 //! use gridrt::render::{RenderOptions, Renderer};
@@ -17,6 +19,7 @@
 //! # }
 //! ```
 
+mod accel;
 pub mod graph;
 mod shading;
 mod tiles;
@@ -73,6 +76,22 @@ pub struct RenderOptions {
     /// counters come from the tiles' own grids). `None`: as many as one storage binding of
     /// the device holds (16 bytes a pixel).
     pub max_tile_pixels: Option<u64>,
+    /// What primary and shadow rays are traced through.
+    pub accel: Accel,
+}
+
+/// What primary and shadow rays are traced through (`gridrt render --accel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Accel {
+    /// The paper's perspective grids: the camera grid and per-light light grids.
+    #[default]
+    Grids,
+    /// The per-frame uniform grid in object space, walked by IVW (the paper's Table 1
+    /// baseline).
+    Uniform,
+    /// The per-frame LBVH.
+    Bvh,
 }
 
 impl Default for RenderOptions {
@@ -91,6 +110,7 @@ impl Default for RenderOptions {
             shading: ShadingOptions::default(),
             camera: None,
             shadows: ShadowOptions::default(),
+            accel: Accel::Grids,
             bounces: 1,
             secondary: Secondary::Auto,
             trace_variant: None,
@@ -167,6 +187,12 @@ pub struct FrameStats {
     pub redone: u32,
     /// Per light: shadow rays, light-grid pairs, non-empty light cells, chunks launched.
     pub lights: Vec<LightStats>,
+    /// What primary and shadow rays were traced through.
+    pub accel: Accel,
+    /// (cell, triangle) pairs of the uniform grid (`Accel::Uniform`; else 0).
+    pub uniform_grid_pairs: u32,
+    /// Cells of the uniform grid (`Accel::Uniform`; else 0).
+    pub uniform_grid_cells: u32,
     /// The tracer of the secondary rays (`"ivw"` or `"ec"`; `None` with no bounces).
     pub secondary: Option<String>,
     /// Secondary rays traced per bounce.
@@ -282,10 +308,12 @@ pub struct Renderer<'g> {
     grid: GpuCameraGrid,
     shadows: Shadows,
     shading: Shading,
-    /// The per-frame uniform grid of the secondary rays.
+    /// The per-frame uniform grid (secondary rays, and `--accel uniform`).
     uniform_grid: crate::uniform_grid::UniformGrid,
     /// The bounce stages (`None` with `bounces = 0`).
     bounces: Option<Bounces>,
+    /// The object-space tracers of `--accel uniform|bvh` (`None` for the grids).
+    object_space: Option<accel::ObjectSpace>,
     /// The passes of the last frame submitted, from [`graph::frame_passes`].
     passes: Vec<graph::Pass>,
     timer: PassTimer,
@@ -317,6 +345,7 @@ struct ReadbackLayout {
     light_stats: u64,
     bounce1: u64,
     bounce_stats: u64,
+    accel_status: u64,
     timestamps: u64,
     total: u64,
 }
@@ -324,13 +353,15 @@ struct ReadbackLayout {
 impl ReadbackLayout {
     /// The layout for `pixels`, the outputs asked for, `mask_words` shadow-mask words a
     /// pixel, `light_stats` bytes of light counters, whether bounces are traced (bounce1 AOV
-    /// and `bounce_stats` bytes of their counters) and `passes` timed passes.
+    /// and `bounce_stats` bytes of their counters), `accel_status` bytes of the object-space
+    /// tracers' status and `passes` timed passes.
     fn new(
         pixels: u64,
         readback: Readback,
         mask_words: u64,
         light_stats: u64,
         bounce_stats: Option<u64>,
+        accel_status: u64,
         passes: usize,
     ) -> Self {
         let size =
@@ -346,7 +377,8 @@ impl ReadbackLayout {
         let light_stats_at = overflow + 8;
         let bounce1 = light_stats_at + light_stats;
         let bounce_stats_at = bounce1 + size(readback.aovs && bounce_stats.is_some(), 8);
-        let timestamps = bounce_stats_at + bounce_stats.unwrap_or(0);
+        let accel_status_at = bounce_stats_at + bounce_stats.unwrap_or(0);
+        let timestamps = accel_status_at + accel_status;
         ReadbackLayout {
             pixels,
             rgba8,
@@ -360,6 +392,7 @@ impl ReadbackLayout {
             light_stats: light_stats_at,
             bounce1,
             bounce_stats: bounce_stats_at,
+            accel_status: accel_status_at,
             timestamps,
             total: timestamps + PassTimer::resolved_bytes(passes),
         }
@@ -466,7 +499,11 @@ impl<'g> Renderer<'g> {
         if let Some(variant) = options.trace_variant {
             grid.set_trace_variant(gpu, variant)?;
         }
-        let passes = graph::frame_passes(&graph::FrameShape::default());
+        let passes = graph::frame_passes(&graph::FrameShape {
+            accel: options.accel,
+            ..Default::default()
+        });
+        let object_space = accel::ObjectSpace::new(gpu, options.accel, width * height)?;
         Ok(Renderer {
             gpu,
             readback: Readback::ALL,
@@ -474,6 +511,7 @@ impl<'g> Renderer<'g> {
             setup: FrameSetup::new(gpu)?,
             shadows: Shadows::new(gpu, width, height, options.shadows, 1 << 12)?,
             shading: Shading::new(gpu, width, height)?,
+            object_space,
             timer: PassTimer::new(gpu, passes.len() as u32),
             timer_passes: passes.len(),
             tiles,
@@ -697,11 +735,20 @@ impl<'g> Renderer<'g> {
             );
             // The overflow words come back with the frame; an overflowed frame is dropped,
             // the capacities grow and the frame is redone.
-            let (frame, overflow, light_overflow, secondary) = self.read_frame(pending)?;
+            let (frame, overflow, light_overflow, secondary, accel_status) =
+                self.read_frame(pending)?;
             let grew_camera_grid = self.grid.grow_for(gpu, overflow)?;
             let grew_light_grid = self.shadows.grow_for(gpu, light_overflow)?;
+            // The bounces grow a uniform grid that overflowed first (and refit to it); the
+            // object-space tracers then only grow what is still short.
             let grew_bounces = self.grow_bounces(secondary)?;
-            if !(grew_camera_grid || grew_light_grid || grew_bounces) {
+            let grew_accel = match &mut self.object_space {
+                Some(object_space) => {
+                    object_space.grow_for(gpu, &accel_status, &mut self.uniform_grid)?
+                }
+                None => false,
+            };
+            if !(grew_camera_grid || grew_light_grid || grew_bounces || grew_accel) {
                 return Ok(frame);
             }
             // Each growth at least covers what the frame asked for, so a frame needs one
@@ -751,6 +798,9 @@ impl<'g> Renderer<'g> {
             self.grid.grow_for(gpu, wanted)?;
             self.shadows.reserve(gpu, triangles)?;
             self.reserve_uniform_grid(triangles)?;
+            if let Some(object_space) = &mut self.object_space {
+                object_space.reserve(gpu, triangles)?;
+            }
             self.uploaded = Some(key);
             self.vertex_stamps = scene.vertex_stamps().to_vec();
         } else if self.vertex_stamps != scene.vertex_stamps() {
@@ -808,6 +858,7 @@ impl<'g> Renderer<'g> {
         self.passes = graph::frame_passes(&graph::FrameShape {
             lights: light_count,
             bounces: self.options.bounces,
+            accel: self.options.accel,
         });
         if self.passes.len() > self.timer_passes {
             self.timer = PassTimer::new(gpu, self.passes.len() as u32);
@@ -818,6 +869,9 @@ impl<'g> Renderer<'g> {
         let mut encoder = gpu.encoder("frame");
         // A frame that failed while recording may have left passes in the timer.
         self.timer.reset();
+        if let Some(object_space) = &self.object_space {
+            object_space.begin_frame(&mut encoder);
+        }
         let passes = std::mem::take(&mut self.passes);
         let recorded = passes.iter().try_for_each(|pass| {
             self.prepare_pass(pass.kind, &mut encoder);
@@ -829,6 +883,14 @@ impl<'g> Renderer<'g> {
         let timed_passes = self
             .timer
             .resolve_to(&mut encoder, &readback, layout.timestamps);
+        if let Some(object_space) = &self.object_space {
+            object_space.record_status(
+                &mut encoder,
+                &self.uniform_grid,
+                &readback,
+                layout.accel_status,
+            );
+        }
         let pixels = layout.pixels;
         let copies = [
             (self.shading.rgba8(), layout.rgba8, layout.radiance),
@@ -897,7 +959,9 @@ impl<'g> Renderer<'g> {
     /// buffers, filled on the GPU).
     fn prepare_pass(&self, kind: PassKind, encoder: &mut wgpu::CommandEncoder) {
         match kind {
-            PassKind::LightGridFit(light) => self.shadows.prepare_fit(encoder, light),
+            PassKind::LightGridFit(light) | PassKind::ShadowRays(light) => {
+                self.shadows.prepare_fit(encoder, light)
+            }
             PassKind::LightGridBuild(_) => self.shadows.prepare_build(encoder),
             _ => {}
         }
@@ -924,6 +988,30 @@ impl<'g> Renderer<'g> {
             PassKind::LightGridBuild(_) => self.shadows.record_build(gpu, pass, shadow_inputs),
             PassKind::ShadowReorder(_) => self.shadows.record_reorder(gpu, pass),
             PassKind::ShadowTrace(_) => self.shadows.record_trace(gpu, pass, shadow_inputs),
+            PassKind::LbvhBuild => self.object_space()?.record_build(gpu, pass, triangles),
+            PassKind::UniformPrimaryTrace | PassKind::LbvhPrimaryTrace => {
+                let object_space = self.object_space.as_mut().ok_or_else(no_object_space)?;
+                object_space.record_primary(
+                    gpu,
+                    pass,
+                    &self.grid,
+                    &self.uniform_grid,
+                    &self.setup,
+                    triangles,
+                )
+            }
+            PassKind::ShadowRays(_) => self.shadows.record_rays(gpu, pass, shadow_inputs),
+            PassKind::UniformShadowTrace(_) | PassKind::LbvhShadowTrace(_) => {
+                let object_space = self.object_space.as_mut().ok_or_else(no_object_space)?;
+                object_space.record_shadow(
+                    gpu,
+                    pass,
+                    &self.shadows,
+                    &self.uniform_grid,
+                    &self.setup,
+                    triangles,
+                )
+            }
             PassKind::Shading => self.shading.record(
                 gpu,
                 pass,
@@ -947,14 +1035,20 @@ impl<'g> Renderer<'g> {
             u64::from(self.shadows.mask_words()),
             self.shadows.stats_bytes(),
             self.bounces.as_ref().map(|b| b.stats_bytes() + 8),
+            if self.object_space.is_some() {
+                accel::STATUS_BYTES
+            } else {
+                0
+            },
             self.passes.len(),
         )
     }
 
-    fn read_frame(
-        &mut self,
-        pending: PendingFrame,
-    ) -> GpuResult<(Frame, GridOverflow, GridOverflow, Option<SecondaryReadback>)> {
+    fn object_space(&self) -> GpuResult<&accel::ObjectSpace> {
+        self.object_space.as_ref().ok_or_else(no_object_space)
+    }
+
+    fn read_frame(&mut self, pending: PendingFrame) -> GpuResult<FrameReadback> {
         let PendingFrame {
             time,
             readback,
@@ -977,6 +1071,7 @@ impl<'g> Renderer<'g> {
             light_words,
             bounce1,
             bounce_words,
+            accel_status,
             ticks,
         ) = self.gpu.read_mapped_after(
             &readback,
@@ -1021,6 +1116,10 @@ impl<'g> Renderer<'g> {
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
                         layout.bounce_stats,
+                        layout.accel_status,
+                    )),
+                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
+                        layout.accel_status,
                         layout.timestamps,
                     )),
                     bytemuck::pod_collect_to_vec::<u8, u64>(bytes(layout.timestamps, layout.total)),
@@ -1049,6 +1148,7 @@ impl<'g> Renderer<'g> {
                     .sum()
             })
             .collect();
+        let counts = accel::ObjectSpace::counts(&accel_status);
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         let pass_ms = if self.timer.is_gpu_timed() {
             PassTimer::milliseconds(self.gpu, timed_passes, &ticks)
@@ -1067,6 +1167,9 @@ impl<'g> Renderer<'g> {
             triangles_tested: heat.iter().map(|&h| u64::from(h)).sum(),
             redone,
             lights: light_stats,
+            accel: self.options.accel,
+            uniform_grid_pairs: counts.uniform_grid_pairs,
+            uniform_grid_cells: counts.uniform_grid_cells,
             secondary: self.bounces.as_ref().map(|b| {
                 match b.tracer() {
                     SecondaryTracer::Ivw => "ivw",
@@ -1103,7 +1206,7 @@ impl<'g> Renderer<'g> {
             },
             stats,
         };
-        Ok((frame, overflow, light_overflow, secondary))
+        Ok((frame, overflow, light_overflow, secondary, accel_status))
     }
 
     /// Sizes the uniform grid for `triangles` (eight candidates a triangle to start), as
@@ -1202,9 +1305,27 @@ impl<'g> Renderer<'g> {
     }
 }
 
+/// A frame read back, with what decides its growth: the camera grid's and the light grids'
+/// overflow, the secondary rays' report and the object-space tracers' status words.
+type FrameReadback = (
+    Frame,
+    GridOverflow,
+    GridOverflow,
+    Option<SecondaryReadback>,
+    Vec<u32>,
+);
+
 /// What a frame's secondary rays report for growth: the bounce counters and the candidates
 /// the uniform grid needed beyond its capacity.
 struct SecondaryReadback {
     stats: crate::secondary::BounceStats,
     grid_needed: u32,
+}
+
+fn no_object_space() -> GpuError {
+    GpuError::InvalidArgument(
+        "the frame graph asked for an object-space pass, but the renderer traces through the \
+         perspective grids"
+            .into(),
+    )
 }

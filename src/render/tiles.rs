@@ -153,6 +153,7 @@ impl TilePlan {
                 lights: vec![Default::default(); part.stats.lights.len()],
                 secondary: part.stats.secondary.clone(),
                 trace_variant: part.stats.trace_variant,
+                accel: part.stats.accel,
                 ..Default::default()
             },
         });
@@ -220,6 +221,9 @@ fn add_stats(frame: &mut FrameStats, tile: &FrameStats) {
     frame.non_empty_cells += tile.non_empty_cells;
     frame.largest_cell = frame.largest_cell.max(tile.largest_cell);
     frame.redone += tile.redone;
+    // Each tile rebuilds the same object-space grid.
+    frame.uniform_grid_pairs = tile.uniform_grid_pairs;
+    frame.uniform_grid_cells = tile.uniform_grid_cells;
     if frame.bounce_rays.len() < tile.bounce_rays.len() {
         frame.bounce_rays.resize(tile.bounce_rays.len(), 0);
     }

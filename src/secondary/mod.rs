@@ -492,6 +492,7 @@ impl Bounces {
         let query = TraceQuery {
             any_hit: false,
             cull_back_faces: false,
+            cull_front_faces: false,
         };
         match (self.tracer, &self.ec) {
             (SecondaryTracer::Ec, Some(ec)) => ec.record(
@@ -552,6 +553,7 @@ impl Bounces {
         let query = TraceQuery {
             any_hit: true,
             cull_back_faces: true,
+            cull_front_faces: false,
         };
         let batch = RayBatch {
             rays: &self.shadow_rays,
