@@ -26,9 +26,9 @@ use std::time::Duration;
 
 use criterion::Criterion;
 use glam::Vec3;
+use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
-use gridrt::shadow::ShadowOptions;
 use gridrt::Gpu;
 
 type Samples = BTreeMap<(String, u32), Vec<FrameStats>>;

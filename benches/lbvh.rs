@@ -13,14 +13,14 @@ use std::time::Instant;
 
 use common::{load_obj, scenes_root, sphere_field};
 use glam::Vec3;
-use gridrt::camera_grid::{
+use gridrt::internals::camera_grid::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection, Projection,
 };
-use gridrt::lbvh::{LbvhBuild, LbvhStage, LbvhTracer};
-use gridrt::reference::{CullMode, TriangleSet};
-use gridrt::timing::PassTimer;
-use gridrt::uniform_grid::Ray;
-use gridrt::uniform_grid::RayBatch;
+use gridrt::internals::lbvh::{LbvhBuild, LbvhStage, LbvhTracer};
+use gridrt::internals::reference::{CullMode, TriangleSet};
+use gridrt::internals::timing::PassTimer;
+use gridrt::internals::uniform_grid::Ray;
+use gridrt::internals::uniform_grid::RayBatch;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;

@@ -19,12 +19,12 @@ use std::time::{Duration, Instant};
 use common::{load_obj, scenes_root, sphere_field};
 use criterion::Criterion;
 use glam::Vec3;
-use gridrt::camera_grid::{
+use gridrt::internals::camera_grid::{
     GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
     GridParams, PinholeProjection, SliceSpacing,
 };
-use gridrt::reference::TriangleSet;
-use gridrt::timing::PassTimer;
+use gridrt::internals::reference::TriangleSet;
+use gridrt::internals::timing::PassTimer;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;

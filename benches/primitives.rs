@@ -11,9 +11,9 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
-use gridrt::kernel::Kernel;
-use gridrt::primitives::{Compaction, RadixSort, Scan};
-use gridrt::timing::PassTimer;
+use gridrt::internals::kernel::Kernel;
+use gridrt::internals::primitives::{Compaction, RadixSort, Scan};
+use gridrt::internals::timing::PassTimer;
 use gridrt::Gpu;
 
 /// Median seconds per (operation, size), filled by the measurements.

@@ -9,9 +9,9 @@
 use std::time::Instant;
 
 use glam::Vec3;
+use gridrt::internals::uniform_grid::{Ray, Resolution};
 use gridrt::scene::Scene;
 use gridrt::trace::{Secondary, Tracer, TracerOptions};
-use gridrt::uniform_grid::{Ray, Resolution};
 use rand::{Rng, SeedableRng};
 
 fn reflection_rays(triangles: &[[Vec3; 3]], count: usize) -> Vec<Ray> {

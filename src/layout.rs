@@ -1,6 +1,6 @@
 //! GPU-visible structs, declared once in Rust and checked against the WGSL.
 //!
-//! [`gpu_struct!`] declares a `#[repr(C)]` Pod struct and records its field names and offsets;
+//! [`gpu_struct!`](crate::gpu_struct) declares a `#[repr(C)]` Pod struct and records its field names and offsets;
 //! a test walks every shader with naga and requires each WGSL struct of the same name to have
 //! the same members at the same offsets and the same size.
 

@@ -19,6 +19,8 @@
 //!   [`render::Readback`] chooses what is copied back to the CPU, and
 //!   [`render::Renderer::outputs`] / [`render::Renderer::copy_image_to_texture`] use the frame
 //!   on the GPU.
+//! - **Any batch of rays** ([`trace`]): [`trace::Tracer`] traces closest hits or any-hit
+//!   flags of rays from a slice or a GPU buffer through the per-frame uniform grid.
 //! - **Files** ([`export`]): PNG, EXR and AOV EXR writers, and [`export::export_frames`], the
 //!   pipelined animation exporter behind `gridrt render` (with [`export::Shard`] for render
 //!   farms).
@@ -53,15 +55,14 @@
 //! ```
 //!
 //! # Internals
-//! The layers the renderer stands on stay public for tests, benchmarks and new stages: WGSL
-//! shaders composed from `shaders/` ([`shader`]), kernels whose binding layouts are reflected
-//! from the WGSL ([`kernel`]), GPU structs declared once ([`layout`]), pass timing
-//! ([`timing`]), the data-parallel [`primitives`] every grid build stands on, per-frame
-//! deformation and triangle setup ([`frame_setup`]), the camera grid ([`camera_grid`]) and
-//! the CPU oracle ([`reference`]).
+//! Everything else lives under [`internals`]: the layers the renderer and the tracer stand
+//! on (shader composition, reflected kernels, GPU structs, timing, the data-parallel
+//! primitives, triangle setup, the four accelerators and the CPU oracle), public for tests,
+//! benchmarks and new stages but not part of the stable surface.
 //!
 //! ```
-//! use gridrt::{primitives::Scan, Gpu};
+//! use gridrt::Gpu;
+//! use gridrt::internals::primitives::Scan;
 //! # fn main() -> Result<(), gridrt::GpuError> {
 //! let gpu = Gpu::new()?;
 //! let input = gpu.upload("input", &[3u32, 1, 4, 1, 5], wgpu::BufferUsages::empty())?;
@@ -79,23 +80,19 @@
 //! # }
 //! ```
 
-pub mod camera_grid;
-pub mod error;
+mod error;
 pub mod export;
-pub mod frame_setup;
-pub mod gpu;
-pub mod kernel;
-pub mod layout;
-pub mod lbvh;
-pub mod primitives;
-pub mod reference;
+pub mod internals;
 pub mod render;
 pub mod scene;
-pub mod shader;
-pub mod shadow;
-pub mod timing;
 pub mod trace;
-pub mod uniform_grid;
 
 pub use error::{GpuError, GpuResult};
 pub use gpu::Gpu;
+
+// The internals keep their crate-root paths inside the crate.
+#[allow(unused_imports)]
+use internals::{
+    camera_grid, frame_setup, gpu, kernel, layout, lbvh, primitives, reference, shader, shadow,
+    timing, uniform_grid,
+};

@@ -94,18 +94,18 @@ struct RenderArgs {
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     exposure: f32,
     /// Camera-grid tile size in pixels (1 to 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_TILE_SIZE as i64))]
     tile_size: u32,
     /// Camera-grid depth slices (1 to 1024).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
     /// tile size x k at most 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32)
-              .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
+              .range(1..=gridrt::render::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
     /// Hide the progress bar.
     #[arg(long)]
@@ -189,7 +189,7 @@ struct TraceArgs {
     #[arg(long, default_value_t = 0.0)]
     time: f32,
     /// Uniform grid cells per triangle (lambda).
-    #[arg(long, default_value_t = gridrt::uniform_grid::DEFAULT_DENSITY)]
+    #[arg(long, default_value_t = gridrt::trace::DEFAULT_DENSITY)]
     density: f32,
     /// A fixed N^3 grid instead of the density.
     #[arg(long)]
@@ -496,7 +496,7 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
 }
 
 /// The rays of a RAYS file, or an error naming the file and the first bad ray.
-fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
+fn read_rays(path: &Path) -> Result<Vec<gridrt::trace::Ray>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     if bytes.len() % 32 != 0 {
         return Err(format!(
@@ -506,14 +506,14 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
             bytes.len() / 32
         ));
     }
-    let rays: Vec<gridrt::uniform_grid::Ray> = bytes
+    let rays: Vec<gridrt::trace::Ray> = bytes
         .chunks_exact(32)
         .map(|chunk| {
             let mut words = [0f32; 8];
             for (w, b) in words.iter_mut().zip(chunk.chunks_exact(4)) {
                 *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             }
-            gridrt::uniform_grid::Ray {
+            gridrt::trace::Ray {
                 origin: [words[0], words[1], words[2]],
                 t_min: words[3],
                 direction: [words[4], words[5], words[6]],
@@ -526,8 +526,8 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
 }
 
 fn trace(args: TraceArgs) -> Result<(), String> {
+    use gridrt::trace::Resolution;
     use gridrt::trace::{Secondary, Tracer, TracerOptions};
-    use gridrt::uniform_grid::Resolution;
     let scene = load_scene(args.scene.as_deref())?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");

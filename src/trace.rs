@@ -3,8 +3,7 @@
 //!
 //! ```
 //! use glam::Vec3;
-//! use gridrt::trace::{Tracer, TracerOptions};
-//! use gridrt::uniform_grid::Ray;
+//! use gridrt::trace::{Ray, Tracer, TracerOptions};
 //! # fn main() -> Result<(), gridrt::GpuError> {
 //! let gpu = gridrt::Gpu::new()?;
 //! let mut tracer = Tracer::new(&gpu, TracerOptions::default())?;
@@ -25,12 +24,13 @@ use glam::{Mat4, Vec3};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
-use crate::reference::RayHit;
+pub use crate::reference::RayHit;
 use crate::scene::{Camera, DeformVertex, FrameInputs, Geometry, Material, Scene, Triangle};
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use crate::uniform_grid::{
-    EcTracer, IvwTracer, Ray, RayBatch, Resolution, UniformGrid, UniformGridStats,
-};
+use crate::uniform_grid::{EcTracer, IvwTracer, RayBatch, UniformGrid};
+/// The ray record, the grid's resolution rule and its default density, and the grid's
+/// counters, as the tracer takes and reports them.
+pub use crate::uniform_grid::{Ray, Resolution, UniformGridStats, DEFAULT_DENSITY};
 
 /// Rays traced per GPU batch; longer slices are split.
 pub const BATCH_RAYS: u32 = 1 << 20;

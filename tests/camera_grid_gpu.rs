@@ -9,11 +9,11 @@ mod common;
 use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, pixel_test_ray};
 use common::*;
 use glam::Vec3;
-use gridrt::camera_grid::{
+use gridrt::internals::camera_grid::{
     CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
     GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
 };
-use gridrt::reference::{Bvh, RayHit, TriangleSet};
+use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
 use rand::Rng;
 
@@ -141,7 +141,7 @@ fn check_scene(
     params: GridParams,
     tiles_per_group: u32,
 ) -> TraceOutput {
-    use gridrt::camera_grid::Projection;
+    use gridrt::internals::camera_grid::Projection;
     let gpu = gpu();
     let (width, height) = (camera.width(), camera.height());
     let mut grid = grid_for(width, height, params, tiles_per_group);
@@ -210,7 +210,7 @@ fn uniform_params() -> GridParams {
 
 #[test]
 fn closed_mesh_from_outside_and_inside() {
-    let sphere = gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 3);
+    let sphere = gridrt::internals::reference::shapes::icosphere(Vec3::ZERO, 1.0, 3);
     let outside = camera(Vec3::new(0.4, 0.8, 3.0), Vec3::ZERO, 64, 64);
     let set = set_of(&sphere, false);
     let got = check_scene("sphere outside", &outside, &set, uniform_params(), 2);
@@ -526,7 +526,7 @@ fn an_overflowed_frame_reports_what_it_needed() {
 
 #[test]
 fn invalid_triangles_are_not_binned() {
-    let mut triangles = gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 1);
+    let mut triangles = gridrt::internals::reference::shapes::icosphere(Vec3::ZERO, 1.0, 1);
     triangles[3] = [Vec3::splat(f32::NAN); 3];
     triangles[7] = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
     let set = set_of(&triangles, false);
@@ -616,7 +616,7 @@ fn one_grid_serves_changing_scenes_and_cameras() {
     let sets = [
         random_soup(61, 400, 0.2),
         set_of(
-            &gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
+            &gridrt::internals::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
             false,
         ),
     ];
@@ -643,7 +643,7 @@ fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
     // 261 x 257 tiles of 4x4 pixels, one per workgroup: 67077 workgroups, which fold into
     // 33539 x 2 = 67078, so one workgroup of the fold is spare and must do nothing.
     let set = set_of(
-        &gridrt::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
+        &gridrt::internals::reference::shapes::icosphere(Vec3::ZERO, 1.0, 2),
         false,
     );
     let cam = camera(Vec3::new(0.3, 0.2, 2.5), Vec3::ZERO, 1044, 1028);
@@ -663,7 +663,7 @@ fn a_trace_of_more_than_65535_workgroups_folds_into_2d() {
 
 #[test]
 fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
-    use gridrt::camera_grid::SphericalProjection;
+    use gridrt::internals::camera_grid::SphericalProjection;
     let gpu = gpu();
     let set = random_soup(14, 1500, 0.2);
     // A light inside the soup sees it all around; one outside sees a small patch; a window

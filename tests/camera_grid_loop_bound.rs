@@ -12,12 +12,12 @@ mod common;
 use common::hits::{assert_hits_agree, bit_exact_adapter, TestRay};
 use common::*;
 use glam::Vec3;
-use gridrt::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
-use gridrt::camera_grid::{
+use gridrt::internals::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
+use gridrt::internals::camera_grid::{
     CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
     Projection, SliceSpacing, TraceOutput, WORK_ITEM_PAIRS,
 };
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::GpuError;
 use rand::Rng;
 

@@ -4,7 +4,7 @@ mod common;
 
 use common::gpu;
 use glam::Vec3;
-use gridrt::frame_setup::{cpu, FrameSetup};
+use gridrt::internals::frame_setup::{cpu, FrameSetup};
 use gridrt::scene::{deform_vertices, Scene};
 
 fn close(a: f32, b: f32, tolerance: f32) -> bool {

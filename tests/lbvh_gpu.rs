@@ -7,11 +7,11 @@ mod common;
 use common::hits::{assert_hits_agree, bit_exact_adapter, check_hit, TestRay};
 use common::*;
 use glam::Vec3;
-use gridrt::camera_grid::GpuTriangles;
-use gridrt::lbvh::{cpu, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT};
-use gridrt::reference::shapes::{icosphere, subdivided_cube, torus};
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
-use gridrt::uniform_grid::Ray;
+use gridrt::internals::camera_grid::GpuTriangles;
+use gridrt::internals::lbvh::{cpu, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT};
+use gridrt::internals::reference::shapes::{icosphere, subdivided_cube, torus};
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::uniform_grid::Ray;
 use rand::Rng;
 
 fn set_of(triangles: &[[Vec3; 3]]) -> TriangleSet {
@@ -143,7 +143,7 @@ fn trace(
     let none = wgpu::BufferUsages::empty();
     let ray_buffer = gpu.upload("rays", rays, none).unwrap();
     let count = gpu.upload("ray count", &[rays.len() as u32], none).unwrap();
-    let batch = gridrt::uniform_grid::RayBatch {
+    let batch = gridrt::internals::uniform_grid::RayBatch {
         rays: &ray_buffer,
         ray_count: &count,
     };

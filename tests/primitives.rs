@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
+use gridrt::internals::primitives::{cpu, Compaction, RadixSort, Scan};
 
 /// Lengths from the brief: empty, tiny, around one workgroup of 256, 65,537 and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];

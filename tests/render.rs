@@ -79,7 +79,7 @@ fn builtin_scene_matches_its_snapshot() {
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
     use common::hits::{check_hit, pixel_test_ray};
-    use gridrt::reference::{Bvh, RayHit, TriangleSet};
+    use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.

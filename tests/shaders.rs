@@ -1,7 +1,7 @@
 //! Every shader composes and validates with naga, and every GPU struct declared in Rust has
 //! the same layout as its WGSL twin. Needs no GPU.
 
-use gridrt::{kernel, layout, shader};
+use gridrt::internals::{kernel, layout, shader};
 
 #[test]
 fn every_stage_shader_validates_with_naga() {
@@ -87,7 +87,7 @@ fn imports_are_resolved_once_and_bad_imports_are_errors() {
 
 #[test]
 fn fold_dispatch_covers_every_workgroup() {
-    use gridrt::gpu::{fold_dispatch, MAX_WORKGROUPS_PER_DIMENSION as MAX};
+    use gridrt::internals::gpu::{fold_dispatch, MAX_WORKGROUPS_PER_DIMENSION as MAX};
     for n in [
         0,
         1,

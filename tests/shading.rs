@@ -5,9 +5,9 @@ mod common;
 
 use common::gpu;
 use glam::Vec3;
-use gridrt::camera_grid::gpu::GpuProjection;
-use gridrt::frame_setup::FrameSetup;
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::camera_grid::gpu::GpuProjection;
+use gridrt::internals::frame_setup::FrameSetup;
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::render::{Shading, ShadingOptions};
 use gridrt::scene::Scene;
 

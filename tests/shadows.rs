@@ -1,5 +1,5 @@
 //! Shadow rays through the light grids against the CPU BVH's any-hit
-//! (`gridrt::reference::shadow`): per pixel and light, the GPU's shadow-mask bit must equal
+//! (`gridrt::internals::reference::shadow`): per pixel and light, the GPU's shadow-mask bit must equal
 //! the reference's "the light reaches the point and nothing occludes it".
 //!
 //! Tolerance rule: a pixel may differ only when it is a tie, verified in f64 from the
@@ -12,12 +12,12 @@ mod common;
 
 use common::gpu;
 use glam::{DVec3, Vec3};
-use gridrt::camera_grid::Projection;
-use gridrt::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
-use gridrt::reference::{Bvh, TriangleSet};
+use gridrt::internals::camera_grid::Projection;
+use gridrt::internals::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
+use gridrt::internals::reference::{Bvh, TriangleSet};
+use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::{GpuLight, Scene};
-use gridrt::shadow::ShadowOptions;
 
 const SIZE: u32 = 64;
 const TIE: f64 = 1.0 / 65536.0;
@@ -291,7 +291,7 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
 
 #[test]
 fn algorithm_1_chunks_match_the_cpu_model() {
-    use gridrt::shadow::shadow_reorder::chunk_starts;
+    use gridrt::internals::shadow::shadow_reorder::chunk_starts;
     let body = format!("{FLOOR}{BOX}{BALL}{}", point([2.0, 5.0, 3.0]));
     let s = scene("chunks", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body);
     let options = RenderOptions {

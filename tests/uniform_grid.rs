@@ -6,9 +6,9 @@ mod common;
 
 use common::{gpu, rng};
 use glam::Vec3;
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::uniform_grid::{cpu, Ray, Resolution, UniformGridParams, MAX_AXIS_CELLS};
 use gridrt::trace::{Secondary, Tracer, TracerOptions};
-use gridrt::uniform_grid::{cpu, Ray, Resolution, UniformGridParams, MAX_AXIS_CELLS};
 use rand::Rng;
 
 fn random_point(r: &mut impl Rng, lo: Vec3, hi: Vec3) -> Vec3 {
@@ -708,8 +708,8 @@ fn rays_on_cell_planes_edges_and_corners() {
 /// and a ray buffer larger than the tracer's capacity is refused.
 #[test]
 fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
-    use gridrt::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-    use gridrt::uniform_grid::{IvwTracer, RayBatch};
+    use gridrt::internals::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
+    use gridrt::internals::uniform_grid::{IvwTracer, RayBatch};
     let gpu = gpu();
     let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
     let triangles = soup(70, 600, lo, hi, 0.2);

@@ -10,12 +10,12 @@ mod common;
 use common::hits::{assert_hits_agree, pixel_test_ray, TestRay};
 use common::*;
 use glam::Vec3;
-use gridrt::camera_grid::{
+use gridrt::internals::camera_grid::{
     CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
     SliceSpacing,
 };
-use gridrt::reference::shapes::{icosphere, subdivided_cube, torus};
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::reference::shapes::{icosphere, subdivided_cube, torus};
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use rand::Rng;
 use std::collections::HashMap;
 

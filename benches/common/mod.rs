@@ -57,7 +57,9 @@ pub fn sphere_field() -> Vec<[Vec3; 3]> {
     for i in 0..8 {
         for j in 0..8 {
             let centre = Vec3::new(i as f32 - 3.5, 0.0, j as f32 - 3.5) * 1.2;
-            tris.extend(gridrt::reference::shapes::icosphere(centre, 0.5, 3));
+            tris.extend(gridrt::internals::reference::shapes::icosphere(
+                centre, 0.5, 3,
+            ));
         }
     }
     tris

@@ -9,9 +9,9 @@ use super::{CullMode, RayHit, TriangleSet, WatertightRay};
 use glam::Vec3;
 
 /// SAH bins per axis.
-const BIN_COUNT: usize = 16;
+pub const BIN_COUNT: usize = 16;
 /// Most triangles a leaf may hold.
-const MAX_LEAF_SIZE: usize = 4;
+pub const MAX_LEAF_SIZE: usize = 4;
 /// Relative widening of the ray's box interval. The slab test's `t` and the
 /// triangle test's `t` round differently: without it, a ray through a shared
 /// edge of a flat (zero-thickness box) mesh can prune the neighbour that wins

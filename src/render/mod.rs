@@ -24,15 +24,21 @@ use std::time::Instant;
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
 
 use crate::camera_grid::gpu::{
-    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow, DEFAULT_SLICE_COUNT,
-    DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
+    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow,
 };
-use crate::camera_grid::{GridParams, SliceSpacing};
+/// The camera grid's defaults and bounds, as [`RenderOptions`] takes them.
+pub use crate::camera_grid::gpu::{
+    DEFAULT_SLICE_COUNT, DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE, MAX_TILES_PER_GROUP,
+};
+/// The camera grid's parameters ([`RenderOptions::grid`]).
+pub use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
 use crate::scene::{Camera, GeometryKey, GpuLight, Scene};
-use crate::shadow::{LightStats, ShadowInputs, ShadowOptions, Shadows};
+/// Light-grid options ([`RenderOptions::shadows`]) and per-light counters ([`FrameStats::lights`]).
+pub use crate::shadow::{LightStats, ShadowOptions};
+use crate::shadow::{ShadowInputs, Shadows};
 use crate::timing::PassTimer;
 use graph::PassKind;
 

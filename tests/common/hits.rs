@@ -11,8 +11,8 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use gridrt::camera_grid::Projection;
-use gridrt::reference::{CullMode, CulledFace, RayHit, TriangleSet};
+use gridrt::internals::camera_grid::Projection;
+use gridrt::internals::reference::{CullMode, CulledFace, RayHit, TriangleSet};
 
 /// `t` of the same triangle may differ by this many ulps between adapters (division and
 /// square root need not be correctly rounded on GPUs: 2.5 ulp each in WebGPU).

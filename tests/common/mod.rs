@@ -82,7 +82,11 @@ pub fn first_mismatch(a: &[u32], b: &[u32]) -> Option<(usize, u32, u32)> {
 
 /// `count` random triangles of about `size` around the unit cube, every other one
 /// double-sided (seeded, so failures reproduce).
-pub fn random_soup(seed: u64, count: usize, size: f32) -> gridrt::reference::TriangleSet {
+pub fn random_soup(
+    seed: u64,
+    count: usize,
+    size: f32,
+) -> gridrt::internals::reference::TriangleSet {
     let mut r = rng(seed);
     let mut point = |scale: f32| {
         glam::Vec3::new(
@@ -98,5 +102,5 @@ pub fn random_soup(seed: u64, count: usize, size: f32) -> gridrt::reference::Tri
         })
         .collect();
     let flags: Vec<bool> = (0..count).map(|i| i % 2 == 0).collect();
-    gridrt::reference::TriangleSet::new(&triangles, &flags).unwrap()
+    gridrt::internals::reference::TriangleSet::new(&triangles, &flags).unwrap()
 }
