@@ -38,9 +38,9 @@ use std::time::Duration;
 
 use criterion::Criterion;
 use glam::Vec3;
+use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Accel, FrameStats, RenderOptions, Renderer};
 use gridrt::scene::Scene;
-use gridrt::shadow::ShadowOptions;
 use gridrt::trace::Secondary;
 use gridrt::Gpu;
 

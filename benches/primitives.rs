@@ -17,9 +17,9 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
-use gridrt::kernel::Kernel;
-use gridrt::primitives::{Compaction, PrimitiveConfig, RadixSort, Scan, ScanKernels};
-use gridrt::timing::PassTimer;
+use gridrt::internals::kernel::Kernel;
+use gridrt::internals::primitives::{Compaction, PrimitiveConfig, RadixSort, Scan, ScanKernels};
+use gridrt::internals::timing::PassTimer;
 use gridrt::Gpu;
 
 /// Samples per (operation, size): seconds, and for each baseline the baseline's time over

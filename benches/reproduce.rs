@@ -41,21 +41,21 @@ use common::report::{log_log_slope, median, ms, ratio, today, Table};
 use common::scenes_root;
 use common::walk::{Walk, Walker};
 use glam::Vec3;
-use gridrt::camera_grid::{GridInputs, Projection};
-use gridrt::lbvh::cpu::CpuLbvh;
-use gridrt::lbvh::{LbvhBuild, LbvhTracer};
-use gridrt::reference::shadow::{
+use gridrt::internals::camera_grid::{GridInputs, Projection};
+use gridrt::internals::lbvh::cpu::CpuLbvh;
+use gridrt::internals::lbvh::{LbvhBuild, LbvhTracer};
+use gridrt::internals::reference::shadow::{
     offset_ray_origin, shadow_ray, surface_point, unit_normal, SHADOW_T_MAX,
 };
-use gridrt::reference::{CullMode, RayHit};
+use gridrt::internals::reference::{CullMode, RayHit};
+use gridrt::internals::shadow::ShadowOptions;
+use gridrt::internals::timing::PassTimer;
+use gridrt::internals::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
+use gridrt::internals::uniform_grid::RayBatch;
+use gridrt::internals::uniform_grid::{EcTracer, IvwTracer, Ray};
 use gridrt::render::{Frame, FrameStats, Readback, RenderOptions, Renderer};
 use gridrt::scene::{GpuLight, Scene};
-use gridrt::shadow::ShadowOptions;
-use gridrt::timing::PassTimer;
 use gridrt::trace::{Secondary, Tracer, TracerOptions, EC_BATCH_RAYS};
-use gridrt::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-use gridrt::uniform_grid::RayBatch;
-use gridrt::uniform_grid::{EcTracer, IvwTracer, Ray};
 use gridrt::Gpu;
 use plotters::prelude::*;
 

@@ -94,18 +94,18 @@ struct RenderArgs {
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = parse_scale)]
     exposure: f32,
     /// Camera-grid tile size in pixels (1 to 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_TILE_SIZE, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_TILE_SIZE as i64))]
     tile_size: u32,
     /// Camera-grid depth slices (1 to 1024).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
     /// tile size x k at most 16).
-    #[arg(long, default_value_t = gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32)
-              .range(1..=gridrt::camera_grid::gpu::MAX_TILES_PER_GROUP as i64))]
+              .range(1..=gridrt::render::MAX_TILES_PER_GROUP as i64))]
     tiles_per_group: u32,
     /// What primary and shadow rays are traced through: the perspective grids (camera and
     /// light grids), the per-frame uniform grid (IVW) or the per-frame LBVH.
@@ -114,7 +114,7 @@ struct RenderArgs {
     /// Bounces of secondary rays (mirror reflection, refraction) through the per-frame
     /// uniform grid, 0 to 8; 0 traces none.
     #[arg(long, default_value_t = 1, allow_hyphen_values = true,
-          value_parser = clap::value_parser!(u32).range(0..=gridrt::secondary::MAX_BOUNCES as i64))]
+          value_parser = clap::value_parser!(u32).range(0..=gridrt::render::MAX_BOUNCES as i64))]
     bounces: u32,
     /// The tracer of the secondary rays over the uniform grid (`auto`: chosen per adapter;
     /// `--stats` reports the choice).
@@ -219,7 +219,7 @@ struct TraceArgs {
     #[arg(long, default_value_t = 0.0)]
     time: f32,
     /// Uniform grid cells per triangle (lambda).
-    #[arg(long, default_value_t = gridrt::uniform_grid::DEFAULT_DENSITY)]
+    #[arg(long, default_value_t = gridrt::trace::DEFAULT_DENSITY)]
     density: f32,
     /// A fixed N^3 grid instead of the density.
     #[arg(long)]
@@ -542,7 +542,7 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
 }
 
 /// The rays of a RAYS file, or an error naming the file and the first bad ray.
-fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
+fn read_rays(path: &Path) -> Result<Vec<gridrt::trace::Ray>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     if bytes.len() % 32 != 0 {
         return Err(format!(
@@ -552,14 +552,14 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
             bytes.len() / 32
         ));
     }
-    let rays: Vec<gridrt::uniform_grid::Ray> = bytes
+    let rays: Vec<gridrt::trace::Ray> = bytes
         .chunks_exact(32)
         .map(|chunk| {
             let mut words = [0f32; 8];
             for (w, b) in words.iter_mut().zip(chunk.chunks_exact(4)) {
                 *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             }
-            gridrt::uniform_grid::Ray {
+            gridrt::trace::Ray {
                 origin: [words[0], words[1], words[2]],
                 t_min: words[3],
                 direction: [words[4], words[5], words[6]],
@@ -572,8 +572,7 @@ fn read_rays(path: &Path) -> Result<Vec<gridrt::uniform_grid::Ray>, String> {
 }
 
 fn trace(args: TraceArgs) -> Result<(), String> {
-    use gridrt::trace::{Tracer, TracerOptions};
-    use gridrt::uniform_grid::Resolution;
+    use gridrt::trace::{Resolution, Tracer, TracerOptions};
     let scene = load_scene(args.scene.as_deref())?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
@@ -655,13 +654,13 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     let gpu = gridrt::Gpu::new().map_err(|e| e.to_string())?;
     let l = &gpu.limits;
-    let primitives = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
+    let primitives = gridrt::internals::primitives::PrimitiveConfig::for_gpu(&gpu);
     // What a render on this adapter uses unless told otherwise.
     let grid_defaults = serde_json::json!({
-        "tile_size": gridrt::camera_grid::gpu::DEFAULT_TILE_SIZE,
-        "tiles_per_group": gridrt::camera_grid::gpu::DEFAULT_TILES_PER_GROUP,
-        "slices": gridrt::camera_grid::gpu::DEFAULT_SLICE_COUNT,
-        "trace_variant": gridrt::camera_grid::TraceVariant::for_adapter(&gpu.adapter_info).name(),
+        "tile_size": gridrt::render::DEFAULT_TILE_SIZE,
+        "tiles_per_group": gridrt::render::DEFAULT_TILES_PER_GROUP,
+        "slices": gridrt::render::DEFAULT_SLICE_COUNT,
+        "trace_variant": gridrt::render::TraceVariant::for_adapter(&gpu.adapter_info).name(),
     });
     if json {
         let i = &gpu.adapter_info;
@@ -743,8 +742,8 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
         }
     );
     let items = match primitives.scan_kernels {
-        gridrt::primitives::ScanKernels::Chunked => primitives.chunk_items,
-        gridrt::primitives::ScanKernels::Subgroup => primitives.subgroup_items,
+        gridrt::internals::primitives::ScanKernels::Chunked => primitives.chunk_items,
+        gridrt::internals::primitives::ScanKernels::Subgroup => primitives.subgroup_items,
     };
     println!(
         "primitives: {} scans, {items} elements per invocation, {} invocations per workgroup; \

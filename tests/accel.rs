@@ -11,7 +11,7 @@ mod common;
 use common::gpu;
 use common::hits::{bit_exact_adapter, check_hit, hit_bits, pixel_test_ray};
 use common::shadows::{check_shadows, ShadowCounts};
-use gridrt::reference::{Bvh, RayHit, TriangleSet};
+use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::render::{Accel, Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 

@@ -7,9 +7,9 @@
 mod walk;
 
 use glam::Vec3;
-use gridrt::lbvh::cpu as lbvh_cpu;
-use gridrt::reference::{brute_force, CullMode, TriangleSet};
-use gridrt::uniform_grid::{cpu as grid_cpu, Ray, UniformGridParams, MAX_AXIS_CELLS};
+use gridrt::internals::lbvh::cpu as lbvh_cpu;
+use gridrt::internals::reference::{brute_force, CullMode, TriangleSet};
+use gridrt::internals::uniform_grid::{cpu as grid_cpu, Ray, UniformGridParams, MAX_AXIS_CELLS};
 use rand::{Rng, SeedableRng};
 use walk::Walker;
 

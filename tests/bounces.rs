@@ -8,13 +8,13 @@ mod common;
 use common::gpu;
 use common::hits::{check_hit, TestRay};
 use glam::{DVec3, Vec3};
-use gridrt::camera_grid::Projection;
-use gridrt::reference::shadow::{surface_point, unit_normal};
-use gridrt::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::camera_grid::Projection;
+use gridrt::internals::reference::shadow::{surface_point, unit_normal};
+use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
+use gridrt::internals::secondary::cpu::{children_of, SurfaceSample};
+use gridrt::internals::secondary::DEFAULT_IVW_ROUNDS;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
-use gridrt::secondary::cpu::{children_of, SurfaceSample};
-use gridrt::secondary::DEFAULT_IVW_ROUNDS;
 use gridrt::trace::Secondary;
 
 fn options(size: u32, bounces: u32) -> RenderOptions {
@@ -267,7 +267,7 @@ fn refraction_through_a_glass_sphere_matches_the_closed_form() {
     let bounces = renderer.bounces().unwrap();
     let first = bounces.read_list(gpu(), 1).unwrap();
     let second = bounces.read_list(gpu(), 2).unwrap();
-    let run = |list: &gridrt::secondary::BounceList, pixel: u32| -> Vec<usize> {
+    let run = |list: &gridrt::internals::secondary::BounceList, pixel: u32| -> Vec<usize> {
         (0..list.paths.len())
             .filter(|&i| list.paths[i].pixel == pixel)
             .collect()

@@ -202,7 +202,7 @@ fn info_json_describes_the_adapter_and_a_scene() {
     assert!(json["timestamp_queries"].is_boolean());
     // The primitives' shapes for this adapter class, as the library picks them.
     let gpu = gridrt::Gpu::new().unwrap();
-    let config = gridrt::primitives::PrimitiveConfig::for_gpu(&gpu);
+    let config = gridrt::internals::primitives::PrimitiveConfig::for_gpu(&gpu);
     assert_eq!(json["subgroups"], gpu.supports_subgroups());
     assert_eq!(
         json["primitives"]["scan_kernels"],

@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use gridrt::primitives::{cpu, Compaction, RadixSort, Scan};
+use gridrt::internals::primitives::{cpu, Compaction, RadixSort, Scan};
 
 /// Lengths from the brief: empty, tiny, around one workgroup of 256, 65,537 and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
@@ -463,7 +463,7 @@ fn subgroup_scan_beyond_65535_workgroups() {
 /// subgroup scans only where they have subgroups.
 #[test]
 fn primitive_defaults_follow_the_adapter_class() {
-    use gridrt::primitives::{PrimitiveConfig, ScanKernels};
+    use gridrt::internals::primitives::{PrimitiveConfig, ScanKernels};
     let adapter = |device_type| wgpu::AdapterInfo {
         device_type,
         ..gpu().adapter_info.clone()

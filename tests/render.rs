@@ -91,7 +91,7 @@ fn builtin_scene_matches_its_snapshot() {
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
     use common::hits::{check_hit, pixel_test_ray};
-    use gridrt::reference::{Bvh, RayHit};
+    use gridrt::internals::reference::{Bvh, RayHit};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
@@ -136,7 +136,7 @@ fn primary_hits_match_the_cpu_reference_tracer() {
 }
 
 /// The scene's triangles at `time`, deformed on the CPU, with their materials' sidedness.
-fn triangle_set(scene: &Scene, time: f32) -> gridrt::reference::TriangleSet {
+fn triangle_set(scene: &Scene, time: f32) -> gridrt::internals::reference::TriangleSet {
     let triangles = scene.world_triangles(time);
     let geometry = scene.geometry_at(time);
     let double_sided: Vec<bool> = geometry
@@ -149,7 +149,7 @@ fn triangle_set(scene: &Scene, time: f32) -> gridrt::reference::TriangleSet {
                 .map_or(true, |m| m.double_sided)
         })
         .collect();
-    gridrt::reference::TriangleSet::new(&triangles, &double_sided).unwrap()
+    gridrt::internals::reference::TriangleSet::new(&triangles, &double_sided).unwrap()
 }
 
 /// Asserts that a tiled frame equals the untiled one: bit for bit on a bit-exact adapter
@@ -163,7 +163,7 @@ fn assert_tiled_frame_equals(
     whole: &gridrt::render::Frame,
 ) {
     use common::hits::{bit_exact_adapter, check_hit, pixel_test_ray};
-    use gridrt::reference::RayHit;
+    use gridrt::internals::reference::RayHit;
     assert_eq!((tiled.width, tiled.height), (whole.width, whole.height));
     let (a, b) = (&tiled.aovs, &whole.aovs);
     assert_eq!(a.heat.len(), b.heat.len(), "{what}: heat pixels");

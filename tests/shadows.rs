@@ -1,14 +1,14 @@
 //! Shadow rays through the light grids against the CPU BVH's any-hit
-//! (`gridrt::reference::shadow`), under the tie rule of `common::shadows`.
+//! (`gridrt::internals::reference::shadow`), under the tie rule of `common::shadows`.
 
 mod common;
 
 use common::gpu;
 use common::shadows::{check_shadows, ShadowCounts};
-use gridrt::camera_grid::TraceVariant;
+use gridrt::internals::camera_grid::TraceVariant;
+use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
-use gridrt::shadow::ShadowOptions;
 
 const SIZE: u32 = 64;
 
@@ -208,7 +208,7 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
 
 #[test]
 fn algorithm_1_chunks_match_the_cpu_model() {
-    use gridrt::shadow::shadow_reorder::chunk_starts;
+    use gridrt::internals::shadow::shadow_reorder::chunk_starts;
     let body = format!("{FLOOR}{BOX}{BALL}{}", point([2.0, 5.0, 3.0]));
     let s = scene("chunks", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body);
     let options = RenderOptions {
@@ -380,7 +380,7 @@ fn fewer_lights_than_the_last_frame_leave_no_stale_bits() {
     let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
     let before = renderer.render(&two, 0.0).unwrap();
     assert!(
-        before.aovs.shadow.iter().any(|&n| n == 2),
+        before.aovs.shadow.contains(&2),
         "both lights see some points"
     );
     let after = renderer.render(&one, 0.0).unwrap();

@@ -4,9 +4,9 @@
 //! watertight test and the shared hit rule, so their hits are the GPU tracers'.
 
 use glam::Vec3;
-use gridrt::lbvh::cpu::CpuLbvh;
-use gridrt::reference::{intersect_triangle, CullMode, WatertightRay};
-use gridrt::uniform_grid::{Ray, UniformGridInfo};
+use gridrt::internals::lbvh::cpu::CpuLbvh;
+use gridrt::internals::reference::{intersect_triangle, CullMode, WatertightRay};
+use gridrt::internals::uniform_grid::{Ray, UniformGridInfo};
 
 /// Walks of a uniform grid and an LBVH (the GPU-built ones, read back) ray by ray with the
 /// watertight test, counting what they visit.

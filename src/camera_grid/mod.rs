@@ -3,7 +3,7 @@
 //! The screen is cut into `tile_size`² pixel tiles and each tile's view
 //! frustum into depth slices; every tile lists the triangles that may be seen
 //! in it, each in the first slice it reaches there (so a ray tests it once; see
-//! [`stages::emit_pairs`]). This module is the exact algorithm the GPU runs, as plain loops,
+//! `stages::emit_pairs`). This module is the exact algorithm the GPU runs, as plain loops,
 //! so GPU build buffers and traced images can be compared against it:
 //!
 //! 1. **bin** (per triangle): skip never-hit triangles, cull back faces of

@@ -78,7 +78,7 @@ impl CellSpan {
     }
 
     /// Number of tiles covered: the triangle's pairs, one per tile, in its first slice there
-    /// (see [`emit_pairs`]).
+    /// (see `emit_pairs`).
     pub fn tile_count(&self) -> u32 {
         (self.tile_x[1] - self.tile_x[0] + 1) * (self.tile_y[1] - self.tile_y[0] + 1)
     }

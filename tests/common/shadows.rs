@@ -1,5 +1,5 @@
 //! The shadow mask of a rendered frame against the CPU BVH's any-hit
-//! (`gridrt::reference::shadow`), whatever traced it: per pixel and light, the GPU's mask bit
+//! (`gridrt::internals::reference::shadow`), whatever traced it: per pixel and light, the GPU's mask bit
 //! must equal the reference's "the light reaches the point and nothing occludes it".
 //!
 //! Tolerance rule: a pixel may differ only when it is a tie, verified in f64 from the
@@ -10,9 +10,9 @@
 #![allow(dead_code)]
 
 use glam::{DVec3, Vec3};
-use gridrt::camera_grid::Projection;
-use gridrt::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
-use gridrt::reference::{Bvh, TriangleSet};
+use gridrt::internals::camera_grid::Projection;
+use gridrt::internals::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
+use gridrt::internals::reference::{Bvh, TriangleSet};
 use gridrt::render::Frame;
 use gridrt::scene::{GpuLight, Scene};
 
