@@ -19,7 +19,8 @@
 
 // Rays per workgroup.
 const TRACE_GROUP_SIZE: u32 = 64u;
-override STEPS_PER_ROUND: u32 = 32768u;
+// lavapipe charges about two of its 65535 loop iterations per node (`lbvh::STEPS_PER_ROUND`).
+override STEPS_PER_ROUND: u32 = 16384u;
 
 // One ray (`lbvh::Ray`).
 

@@ -305,14 +305,10 @@ fn an_overflowing_uniform_grid_grows_and_redoes_the_frame_with_the_grids_hits() 
     let again = renderer.render(&scene, 0.0).unwrap();
     assert_eq!(again.stats.redone, 0, "grown once, for good");
     assert_eq!(first.rgba8, again.rgba8);
-    let grids = render(&scene, 0.0, Accel::Grids);
-    let same = (0..first.aovs.prim.len())
-        .filter(|&i| first.aovs.prim[i] == grids.aovs.prim[i])
-        .count();
-    assert!(
-        same * 100 >= 98 * first.aovs.prim.len(),
-        "{same} pixels agree"
-    );
+    // Every accelerator against the CPU BVH and the grids' frame; the LBVH's walks through
+    // nearly every box use full rounds (tests/lbvh_gpu.rs's hedgehog).
+    let frames = check_accels("long hedgehog", &scene, 0.0, false);
+    assert_eq!(frames[1].0.rgba8, first.rgba8);
 }
 
 #[test]

@@ -8,7 +8,7 @@ use common::hits::{assert_hits_agree, bit_exact_adapter, check_hit, TestRay};
 use common::*;
 use glam::Vec3;
 use gridrt::internals::camera_grid::GpuTriangles;
-use gridrt::internals::lbvh::{cpu, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT};
+use gridrt::internals::lbvh::{cpu, LbvhBuild, LbvhTracer, MAX_TREE_HEIGHT, STEPS_PER_ROUND};
 use gridrt::internals::reference::shapes::{icosphere, subdivided_cube, torus};
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::internals::uniform_grid::Ray;
@@ -228,7 +228,7 @@ fn random_soups_match_the_mirror_and_the_cpu_bvh() {
             &set,
             &built,
             &random_rays(seed, 3000, Vec3::ZERO, 1.0),
-            32768,
+            STEPS_PER_ROUND,
         );
         assert!(
             hits.iter().filter(|h| h.is_hit()).count() > 300,
@@ -255,7 +255,7 @@ fn closed_meshes_match_the_cpu_bvh_from_outside_and_inside() {
             t_max: f32::INFINITY,
             ..*r
         }));
-        let hits = check_trace(name, &set, &built, &rays, 32768);
+        let hits = check_trace(name, &set, &built, &rays, STEPS_PER_ROUND);
         // The torus's centre lies in its hole.
         if name != "torus" {
             assert!(
@@ -316,7 +316,7 @@ fn degenerate_inputs_match_the_mirror_and_the_cpu_bvh() {
             &set,
             &built,
             &random_rays(10, 1000, Vec3::splat(0.3), 1.0),
-            32768,
+            STEPS_PER_ROUND,
         );
         assert!(
             hits.iter()
@@ -332,7 +332,7 @@ fn continuation_rounds_give_the_hits_of_one_round() {
     let set = random_soup(11, 400, 0.2);
     let built = check_tree("soup", &set);
     let rays = random_rays(12, 1500, Vec3::ZERO, 1.0);
-    let one_round = check_trace("one round", &set, &built, &rays, 32768);
+    let one_round = check_trace("one round", &set, &built, &rays, STEPS_PER_ROUND);
     let many_rounds = check_trace("three steps a round", &set, &built, &rays, 3);
     let bits = |h: &[RayHit]| h.iter().map(common::hits::hit_bits).collect::<Vec<_>>();
     assert_eq!(
@@ -360,7 +360,7 @@ fn capacities_overflow_and_grow() {
     assert!(!bvh.grow_if_overflowed(gpu).unwrap());
     let rays = random_rays(14, 300, Vec3::ZERO, 1.0);
     // A tracer for 16 rays grows to 300 inside `check_trace`'s loop.
-    check_trace("grown", &set, &(bvh, triangles), &rays, 32768);
+    check_trace("grown", &set, &(bvh, triangles), &rays, STEPS_PER_ROUND);
 }
 
 #[test]
@@ -423,9 +423,64 @@ fn the_shared_dragon_matches_the_mirror_and_the_cpu_bvh() {
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     );
     let rays = random_rays(15, 4000, (lo + hi) * 0.5, (hi - lo).max_element() * 0.5);
-    let hits = check_trace("dragon", &set, &built, &rays, 32768);
+    let hits = check_trace("dragon", &set, &built, &rays, STEPS_PER_ROUND);
     assert!(
         hits.iter().filter(|h| h.is_hit()).count() > 400,
         "dragon: hits"
     );
+}
+
+/// `count` slivers 2 * `radius` long through one point (tests/accel.rs's hedgehog) over a
+/// ground square: every ray near the centre enters nearly every box of the tree.
+fn hedgehog(count: usize, radius: f32) -> Vec<[Vec3; 3]> {
+    let mut tris = vec![
+        [
+            Vec3::new(-50.0, 0.0, -50.0),
+            Vec3::new(50.0, 0.0, 50.0),
+            Vec3::new(50.0, 0.0, -50.0),
+        ],
+        [
+            Vec3::new(-50.0, 0.0, -50.0),
+            Vec3::new(-50.0, 0.0, 50.0),
+            Vec3::new(50.0, 0.0, 50.0),
+        ],
+    ];
+    for i in 0..count {
+        let a = i as f32 * std::f32::consts::PI / count as f32;
+        let (s, c) = a.sin_cos();
+        let z = 0.2 * (i as f32 / count as f32 - 0.5);
+        tris.push([
+            Vec3::new(radius * c, 1.0 + radius * s, z),
+            Vec3::new(-radius * c, 1.0 - radius * s, z),
+            Vec3::new(0.01 * s, 1.0 - 0.01 * c, z + 0.01),
+        ]);
+    }
+    tris
+}
+
+#[test]
+fn walks_through_every_box_of_a_hedgehog_match_the_cpu_bvh() {
+    // Rays towards the centre visit nearly all 40003 nodes: full rounds of the most steps a
+    // round allows. With 32768 steps lavapipe's loop limit cut the walks short (misses).
+    let set = set_of(&hedgehog(20_000, 4.0));
+    let built = check_tree("hedgehog", &set);
+    let eye = Vec3::new(0.3, 1.2, 4.0);
+    let side = 24;
+    let rays: Vec<Ray> = (0..side * side)
+        .map(|i| {
+            let p = Vec3::new(
+                ((i % side) as f32 + 0.5) / side as f32 * 3.0 - 1.5,
+                ((i / side) as f32 + 0.5) / side as f32 * 3.0 - 0.5,
+                0.0,
+            );
+            Ray {
+                origin: eye.to_array(),
+                t_min: 0.0,
+                direction: (p - eye).to_array(),
+                t_max: f32::INFINITY,
+            }
+        })
+        .collect();
+    let hits = check_trace("hedgehog", &set, &built, &rays, STEPS_PER_ROUND);
+    assert!(hits.iter().all(|h| h.is_hit()), "the ground lies behind");
 }

@@ -2,7 +2,7 @@
 //! (`lbvh_traverse.wgsl`).
 //!
 //! Rounds: an invocation visits at most `steps_per_round` nodes (lavapipe runs at most 65535
-//! loop iterations per invocation); a ray that needs more saves its state and continues in
+//! loop iterations per invocation, about two per node here; see [`STEPS_PER_ROUND`]); a ray that needs more saves its state and continues in
 //! the next round, whose dispatch is sized on the GPU from the rays left pending. A
 //! depth-first walk visits each of the `2n - 1` nodes at most once, so
 //! `ceil((2 * capacity - 1) / steps_per_round)` rounds, all recorded, finish every ray of a
@@ -16,9 +16,11 @@ use crate::kernel::{BindGroupCache, Kernel};
 use crate::reference::{CullMode, RayHit};
 use crate::uniform_grid::RayBatch;
 
-/// Nodes one invocation visits per round by default (`STEPS_PER_ROUND`): with the climb that
-/// rebuilds a resumed stack (at most 64 steps) well inside lavapipe's 65535 iterations.
-pub const STEPS_PER_ROUND: u32 = 32768;
+/// Nodes one invocation visits per round by default (`STEPS_PER_ROUND`). lavapipe charges
+/// each trip of the walk's loop about two of its 65535 iterations (measured: 32700 steps a
+/// round finish, 32767 do not, and the ray silently misses), so 16384 steps, with the climb
+/// that rebuilds a resumed stack (at most 64 steps), stay inside it with a margin.
+pub const STEPS_PER_ROUND: u32 = 16384;
 
 crate::gpu_struct! {
     /// Per-round parameters of `shaders/lbvh_traverse.wgsl`.
