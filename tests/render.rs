@@ -167,6 +167,11 @@ fn assert_tiled_frame_equals(
     assert_eq!((tiled.width, tiled.height), (whole.width, whole.height));
     let (a, b) = (&tiled.aovs, &whole.aovs);
     assert_eq!(a.heat.len(), b.heat.len(), "{what}: heat pixels");
+    assert_eq!(
+        a.bounce1_prim.len(),
+        b.bounce1_prim.len(),
+        "{what}: bounce1 pixels"
+    );
     if bit_exact_adapter() {
         let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|f| f.to_bits()).collect::<Vec<_>>();
         assert!(tiled.rgba8 == whole.rgba8, "{what}: image");
@@ -181,6 +186,12 @@ fn assert_tiled_frame_equals(
         assert!(a.barycentric == b.barycentric, "{what}: barycentrics");
         assert!(a.light_mask == b.light_mask, "{what}: shadow mask");
         assert!(a.shadow == b.shadow, "{what}: shadow");
+        assert!(a.bounce1_prim == b.bounce1_prim, "{what}: bounce1.prim");
+        let bounce_depth = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert!(
+            bounce_depth(&a.bounce1_depth) == bounce_depth(&b.bounce1_depth),
+            "{what}: bounce1.depth"
+        );
         return;
     }
     let set = triangle_set(scene, tiled.stats.time);
@@ -250,6 +261,45 @@ fn tiled_frames_equal_the_untiled_frame() {
         matches!(error, gridrt::GpuError::TiledFrame { .. }),
         "{error}"
     );
+}
+
+/// The object-space accelerators render tiled frames too: each tile's primary rays come from
+/// its sub-window of the one camera, and the frame equals the untiled one.
+#[test]
+fn tiled_frames_equal_the_untiled_frame_under_every_accel() {
+    use gridrt::render::Accel;
+    let scene = Scene::builtin();
+    for accel in [Accel::Uniform, Accel::Bvh] {
+        let whole_options = RenderOptions {
+            width: 48,
+            height: 40,
+            accel,
+            ..Default::default()
+        };
+        let mut tiled = Renderer::new(
+            gpu(),
+            RenderOptions {
+                max_tile_pixels: Some(600),
+                ..whole_options.clone()
+            },
+        )
+        .unwrap();
+        assert!(tiled.tile_count() >= 3, "{} tiles", tiled.tile_count());
+        let frame = tiled.render(&scene, 3.5).unwrap();
+        let reference = Renderer::new(gpu(), whole_options.clone())
+            .unwrap()
+            .render(&scene, 3.5)
+            .unwrap();
+        assert_eq!(frame.stats.accel, accel);
+        assert!(reference.aovs.prim.iter().any(|&p| p != u32::MAX));
+        assert_tiled_frame_equals(
+            &format!("{accel:?}"),
+            &scene,
+            &whole_options,
+            &frame,
+            &reference,
+        );
+    }
 }
 
 fn gridrt() -> Command {
