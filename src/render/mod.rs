@@ -407,6 +407,12 @@ impl ReadbackLayout {
     }
 }
 
+/// The section `from..to` of a mapped readback as `T`s (sections are 4-byte aligned, not
+/// necessarily `T`-aligned, hence a copy).
+fn section<T: bytemuck::Pod>(view: &[u8], from: u64, to: u64) -> Vec<T> {
+    bytemuck::pod_collect_to_vec(&view[from as usize..to as usize])
+}
+
 /// Bytes a pixel of the largest per-pixel buffer (hits, radiance and normals: 16 each).
 const LARGEST_PIXEL_BYTES: u64 = 16;
 /// Bytes a triangle of the largest per-triangle buffer (corners: 3 x vec4).
@@ -1086,51 +1092,20 @@ impl<'g> Renderer<'g> {
             Some(submission),
             "reading the frame back",
             |view| {
-                let bytes = |from: u64, to: u64| &view[from as usize..to as usize];
                 (
-                    bytes(layout.rgba8, layout.radiance).to_vec(),
-                    bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                        layout.radiance,
-                        layout.hits,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, crate::reference::RayHit>(bytes(
-                        layout.hits,
-                        layout.heat,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(layout.heat, layout.normals)),
-                    bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(bytes(
-                        layout.normals,
-                        layout.shadow_mask,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.shadow_mask,
-                        layout.counters,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.counters,
-                        layout.overflow,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.overflow,
-                        layout.light_stats,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.light_stats,
-                        layout.bounce1,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, [u32; 2]>(bytes(
-                        layout.bounce1,
-                        layout.bounce_stats,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.bounce_stats,
-                        layout.accel_status,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u32>(bytes(
-                        layout.accel_status,
-                        layout.timestamps,
-                    )),
-                    bytemuck::pod_collect_to_vec::<u8, u64>(bytes(layout.timestamps, layout.total)),
+                    section::<u8>(view, layout.rgba8, layout.radiance),
+                    section::<[f32; 4]>(view, layout.radiance, layout.hits),
+                    section::<crate::reference::RayHit>(view, layout.hits, layout.heat),
+                    section::<u32>(view, layout.heat, layout.normals),
+                    section::<[f32; 4]>(view, layout.normals, layout.shadow_mask),
+                    section::<u32>(view, layout.shadow_mask, layout.counters),
+                    section::<u32>(view, layout.counters, layout.overflow),
+                    section::<u32>(view, layout.overflow, layout.light_stats),
+                    section::<u32>(view, layout.light_stats, layout.bounce1),
+                    section::<[u32; 2]>(view, layout.bounce1, layout.bounce_stats),
+                    section::<u32>(view, layout.bounce_stats, layout.accel_status),
+                    section::<u32>(view, layout.accel_status, layout.timestamps),
+                    section::<u64>(view, layout.timestamps, layout.total),
                 )
             },
         )?;
