@@ -1,7 +1,8 @@
 // Camera grid build, per-triangle stages (CPU model: `camera_grid::CameraGrid::build`):
 // `begin_frame` checks the triangle count and resets the frame's counters, `bin_triangles`
 // culls, clips and bounds each triangle and reduces the depth extent with atomics,
-// `finish_depth_extent` turns the extent into the slice layout, `count_pairs` takes each
+// `finish_depth_extent` turns the extent into the slice layout (adaptive slices: then
+// `histogram_depths` and `place_slices` place the boundaries), `count_pairs` takes each
 // triangle's cell span and pair count, and (after the scan of the counts) `prepare_pairs`
 // checks the pair total against capacity and sizes the per-pair dispatches.
 
@@ -9,6 +10,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/slices.wgsl"
 
 // Rounding margins of the CPU model (`camera_grid` module docs).
 const PIXEL_PAD: f32 = 0.01;
@@ -39,6 +41,9 @@ const PAIR_TOTAL_WRAPPED: u32 = 3u;
 @group(0) @binding(13) var<storage, read_write> pair_counts: array<u32>;
 // Word 0: pairs to emit, sort and scan for cell ranges (0 after an overflow).
 @group(0) @binding(14) var<storage, read_write> pair_len: array<u32>;
+// Adaptive slices: the depth histogram (`DEPTH_BINS` words) and the `slices + 1` boundaries.
+@group(0) @binding(15) var<storage, read_write> depth_histogram: array<atomic<u32>>;
+@group(0) @binding(16) var<storage, read_write> slice_boundaries: array<f32>;
 
 fn write_dispatch(offset: u32, workgroups: u32) {
     let args = fold_dispatch(workgroups);
@@ -132,23 +137,95 @@ fn bin_triangles(
 }
 
 // `depth_extent` + `SliceLayout::new`: near clamped to near_clip; the scale is computed once
-// here, so binning and tracing slice with the same value.
+// here, so binning and tracing slice with the same value. Adaptive slices: the histogram's
+// bin step, and the histogram cleared for `histogram_depths`.
 @compute @workgroup_size(1)
 fn finish_depth_extent() {
+    if config.spacing == SPACING_ADAPTIVE {
+        for (var bin = 0u; bin < DEPTH_BINS; bin++) {
+            atomicStore(&depth_histogram[bin], 0u);
+        }
+    }
     let max_bits = atomicLoad(&build_atomics[DEPTH_MAX_BITS]);
     if max_bits == 0u {
-        slice_bounds = SliceBounds(0.0, 0.0, 0.0, 0u);
+        slice_bounds = SliceBounds(0.0, 0.0, 0.0, 0u, 0u, 0u, 0u, 0u);
         return;
     }
     let near = max(bitcast<f32>(atomicLoad(&build_atomics[DEPTH_MIN_BITS])), config.near_clip);
     let far = bitcast<f32>(max_bits);
-    var scale: f32;
+    var scale = 0.0;
+    var step = 0u;
     if config.spacing == SPACING_UNIFORM {
         scale = f32(config.slices) / (far - near);
+    } else if config.spacing == SPACING_ADAPTIVE {
+        // `depth_bin_step`.
+        let range = bitcast<u32>(far) - bitcast<u32>(near);
+        step = max(range / DEPTH_BINS + select(0u, 1u, range % DEPTH_BINS != 0u), 1u);
     } else {
         scale = f32(config.slices) / log(far / near);
     }
-    slice_bounds = SliceBounds(near, far, scale, 1u);
+    slice_bounds = SliceBounds(near, far, scale, 1u, step, 0u, 0u, 0u);
+}
+
+// Adaptive slices, `depth_histogram` of the CPU model: each binned triangle adds its pair
+// count (tiles covered) to the bin of its padded nearest depth. Atomic adds commute, so the
+// histogram is the same whatever the order.
+@compute @workgroup_size(GROUP_SIZE)
+fn histogram_depths(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = config.contraction_guard;
+    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if id >= triangle_len[0] {
+        return;
+    }
+    let f = footprints[id];
+    let bounds = slice_bounds;
+    if f.binned == 0u || bounds.visible == 0u {
+        return;
+    }
+    let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
+    let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
+    let pairs = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
+    let bin = depth_bin(padded_depth_min(f), bounds.near, bounds.depth_bin_step);
+    atomicAdd(&depth_histogram[bin], pairs);
+}
+
+// Adaptive slices, `adaptive_boundaries` of the CPU model: bins front to back into the
+// current slice until it holds its share of what is left, then the next bin edge closes it.
+// One invocation, DEPTH_BINS + slices + 1 loop steps (at most 2049 for 1024 slices).
+@compute @workgroup_size(1)
+fn place_slices() {
+    let bounds = slice_bounds;
+    if bounds.visible == 0u {
+        return;
+    }
+    let slices = config.slices;
+    let near_bits = bitcast<u32>(bounds.near);
+    let far_bits = bitcast<u32>(bounds.far);
+    var remaining = 0u;
+    for (var bin = 0u; bin < DEPTH_BINS; bin++) {
+        remaining += atomicLoad(&depth_histogram[bin]);
+    }
+    slice_boundaries[0] = bounds.near;
+    for (var k = 1u; k <= slices; k++) {
+        slice_boundaries[k] = bounds.far;
+    }
+    var taken = 0u;
+    var closed = 0u;
+    for (var bin = 0u; bin + 1u < DEPTH_BINS; bin++) {
+        taken += atomicLoad(&depth_histogram[bin]);
+        let left = slices - closed;
+        let share = remaining / left + select(0u, 1u, remaining % left != 0u);
+        if closed + 1u < slices && taken > 0u && taken >= share {
+            closed += 1u;
+            slice_boundaries[closed] = bitcast<f32>(min(near_bits + (bin + 1u) * bounds.depth_bin_step, far_bits));
+            remaining -= taken;
+            taken = 0u;
+        }
+    }
 }
 
 fn pixel_pad(v: f32) -> f32 {
@@ -186,8 +263,8 @@ fn count_pairs(
     }
     let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
     let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    let s0 = slice_of(config, bounds, padded_depth_min(f));
-    let s1 = slice_of(config, bounds, padded_depth_max(f));
+    let s0 = slice_of(padded_depth_min(f));
+    let s1 = slice_of(padded_depth_max(f));
     spans[id] = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, s0, s1, 0u, 0u);
     // One pair per tile, in the first slice (`stages::emit_pairs`); at most the tile count.
     let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);

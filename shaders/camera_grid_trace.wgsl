@@ -4,7 +4,7 @@
 // triangles at once). Slice by slice, front to back, the workgroup loads the triangles of its
 // tiles' cells in that slice into workgroup memory in batches, and every ray tests the
 // entries of its own tile's cell. A ray's hit is final once `slice_of(depth)` is at most the
-// slice just searched; cells of tiles whose rays are all final are not loaded, and the
+// slice just searched (`slice_ends_at_or_before`); cells of tiles whose rays are all final are not loaded, and the
 // workgroup stops when all its rays are final. No workgroup waits on another.
 //
 // Work items bound every invocation's loop trips (lavapipe ends loops silently after 65535):
@@ -20,6 +20,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/slices.wgsl"
 
 // (tiles_per_group * tile_size)^2, at most 256.
 override GROUP_PIXELS: u32 = 64u;
@@ -50,6 +51,8 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(14) var<storage, read_write> candidate_tested: array<u32>;
 // Per work item: its tile group.
 @group(0) @binding(15) var<storage, read_write> work_item_group: array<u32>;
+// Adaptive slices: the depths where slices start (`shared/slices.wgsl`).
+@group(0) @binding(16) var<storage, read> slice_boundaries: array<f32>;
 
 var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
 var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
@@ -254,7 +257,7 @@ fn trace_item(lid: u32, group: u32, part: u32) -> TraceResult {
                 my_position += my_cell.y - my_cell.x;
                 // Final once the hit's slice has been searched: anything at smaller or equal
                 // depth starts in a slice no later than it. Done too once the run is spent.
-                let final_hit = best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice;
+                let final_hit = best.triangle != NO_TRIANGLE && slice_ends_at_or_before(mul(best.t, depth_per_t), slice);
                 if final_hit || my_position >= run_end {
                     done = true;
                     atomicSub(&pending_rays[my_tile], 1u);
@@ -384,7 +387,7 @@ fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
             tested++;
         }
         position += length;
-        let final_hit = best.triangle != NO_TRIANGLE && slice_of(config, bounds, mul(best.t, depth_per_t)) <= slice;
+        let final_hit = best.triangle != NO_TRIANGLE && slice_ends_at_or_before(mul(best.t, depth_per_t), slice);
         if final_hit || position >= run_end {
             break;
         }

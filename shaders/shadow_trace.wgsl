@@ -13,6 +13,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/slices.wgsl"
 #import "shared/shadow_ray.wgsl"
 
 override CHUNK: u32 = 64u;
@@ -45,6 +46,8 @@ const STATS_ROW: u32 = 4u;
 @group(0) @binding(13) var<storage, read> grid_counters: array<u32>;
 @group(0) @binding(14) var<storage, read> grid_overflow: array<u32>;
 @group(0) @binding(15) var<storage, read_write> light_stats: array<u32>;
+// The light grid's adaptive slice boundaries, if any (`shared/slices.wgsl`).
+@group(0) @binding(16) var<storage, read> slice_boundaries: array<f32>;
 
 var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
 var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
@@ -110,7 +113,7 @@ fn trace_shadows(
         let bounds = slice_bounds;
         var span = vec2<u32>(0u, 0u);
         if bounds.visible != 0u {
-            let last = slice_of(config, bounds, bitcast<f32>(atomicLoad(&farthest_bits)));
+            let last = slice_of(bitcast<f32>(atomicLoad(&farthest_bits)));
             let tile = tile_span(tile_keys[first], last);
             let start = tile.x + min(part * TRIANGLE_RANGE, tile.y - tile.x);
             span = vec2<u32>(start, min(start + TRIANGLE_RANGE, tile.y));
@@ -185,7 +188,7 @@ fn trace_shadows_direct(
     let pixel = tile_rays[i];
     let origin = rays[pixel].xyz;
     let to_light = params.light_position - origin;
-    let last = slice_of(config, bounds, sqrt(dot3(to_light, to_light)));
+    let last = slice_of(sqrt(dot3(to_light, to_light)));
     let tile = tile_span(tile_keys[first], last);
     let start = tile.x + min(part * TRIANGLE_RANGE, tile.y - tile.x);
     let stop = min(start + TRIANGLE_RANGE, tile.y);

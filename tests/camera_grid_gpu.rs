@@ -73,6 +73,7 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
             grid.pair_keys(),
             grid.pair_triangles(),
             grid.counters(),
+            grid.slice_boundaries(),
         ]
         .into_iter()
         .enumerate()
@@ -132,8 +133,8 @@ fn assert_matches_bvh(
     );
 }
 
-/// Builds and traces on the GPU and the CPU model; compares hits, and for uniform spacing also
-/// test counts, counters and the pair and cell buffers.
+/// Builds and traces on the GPU and the CPU model; compares hits, and for uniform and adaptive
+/// spacing also test counts, counters, the pair and cell buffers and adaptive boundaries.
 fn check_scene(
     what: &str,
     camera: &PinholeProjection,
@@ -192,6 +193,16 @@ fn check_scene(
     }
     let stats = grid.read_stats(gpu).unwrap();
     assert_eq!(stats, cpu.stats(), "{what}: counters");
+    if let Some(layout) = cpu
+        .slice_layout()
+        .filter(|_| params.spacing == SliceSpacing::Adaptive)
+    {
+        let got = read_u32(grid.slice_boundaries(), params.slice_count as usize + 1);
+        let want: Vec<u32> = layout.boundaries().iter().map(|b| b.to_bits()).collect();
+        if let Some((i, g, w)) = first_mismatch(&got, &want) {
+            panic!("{what}: slice boundary {i}: GPU {g:#x}, CPU {w:#x}");
+        }
+    }
     {
         let n = stats.pairs as usize;
         let keys = read_u32(grid.pair_keys(), n);
@@ -766,6 +777,139 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
             }
             let hits = got.iter().filter(|h| h.is_hit()).count();
             assert!(hits > min_hits, "{light}: {hits} hits");
+        }
+    }
+}
+
+/// A corridor seen from inside: floor, ceiling and walls of `segments` unit squares (two
+/// triangles each) along -z from the eye, with a few pillars, so most triangles crowd far
+/// away and near ones cover many tiles: the view adaptive slices are for.
+fn corridor(segments: u32) -> Vec<[Vec3; 3]> {
+    let mut triangles = Vec::new();
+    let mut quad = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| {
+        triangles.push([a, b, c]);
+        triangles.push([a, c, d]);
+    };
+    for i in 0..segments {
+        let (z0, z1) = (-(i as f32), -(i as f32) - 1.0);
+        for (x0, y0, x1, y1) in [
+            (-1.0, -1.0, 1.0, -1.0),
+            (1.0, 1.0, -1.0, 1.0),
+            (-1.0, 1.0, -1.0, -1.0),
+            (1.0, -1.0, 1.0, 1.0),
+        ] {
+            quad(
+                Vec3::new(x0, y0, z0),
+                Vec3::new(x1, y1, z0),
+                Vec3::new(x1, y1, z1),
+                Vec3::new(x0, y0, z1),
+            );
+        }
+        if i % 5 == 3 {
+            let x = if i % 2 == 0 { -0.5 } else { 0.4 };
+            quad(
+                Vec3::new(x - 0.1, -1.0, z0),
+                Vec3::new(x + 0.1, -1.0, z0),
+                Vec3::new(x + 0.1, 1.0, z0),
+                Vec3::new(x - 0.1, 1.0, z0),
+            );
+        }
+    }
+    triangles
+}
+
+#[test]
+fn adaptive_slices_match_the_cpu_model_and_the_bvh() {
+    let adaptive = |tile, slices| params(tile, slices, SliceSpacing::Adaptive);
+    let hall = set_of(&corridor(40), true);
+    let inside = camera(
+        Vec3::new(0.1, 0.05, -0.2),
+        Vec3::new(0.0, 0.0, -40.0),
+        64,
+        48,
+    );
+    let soup = random_soup(5, 1500, 0.1);
+    let outside = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 72, 40);
+    for (what, cam, set) in [("corridor", &inside, &hall), ("soup", &outside, &soup)] {
+        for (tile, slices, k) in [(8, 8, 1), (8, 32, 1), (4, 5, 2), (8, 1, 1), (2, 64, 1)] {
+            let what = format!("{what}, {tile}x{tile}, {slices} adaptive slices, k={k}");
+            let got = check_scene(&what, cam, set, adaptive(tile, slices), k);
+            assert_matches_bvh(&what, &got, cam, set);
+            assert!(
+                got.hits.iter().filter(|h| h.is_hit()).count() > 100,
+                "{what}: scene is seen"
+            );
+        }
+    }
+    // Bit-identical run to run.
+    let mut grid = grid_for(64, 48, adaptive(8, 8), 1);
+    gpu_frame(&mut grid, &inside, &hall);
+    let first = grid.read_trace(gpu()).unwrap();
+    gpu_frame(&mut grid, &inside, &hall);
+    let second = grid.read_trace(gpu()).unwrap();
+    assert!(
+        first
+            .hits
+            .iter()
+            .map(hit_bits)
+            .eq(second.hits.iter().map(hit_bits)),
+        "two runs: the same bits"
+    );
+    assert_eq!(first.triangles_tested, second.triangles_tested);
+}
+
+#[test]
+fn adaptive_slices_edge_cases() {
+    let adaptive = params(8, 8, SliceSpacing::Adaptive);
+    let eye = Vec3::new(0.0, 0.0, 2.0);
+    let cam = camera(eye, Vec3::ZERO, 40, 32);
+    let quad = |z: f32, x: f32| {
+        [
+            [
+                Vec3::new(x - 0.3, -0.3, z),
+                Vec3::new(x + 0.3, -0.3, z),
+                Vec3::new(x + 0.3, 0.3, z),
+            ],
+            [
+                Vec3::new(x - 0.3, -0.3, z),
+                Vec3::new(x + 0.3, 0.3, z),
+                Vec3::new(x - 0.3, 0.3, z),
+            ],
+        ]
+    };
+    let one = vec![quad(0.0, 0.0)[0]];
+    let same_depth: Vec<[Vec3; 3]> = (0..6)
+        .flat_map(|i| quad(0.0, i as f32 * 0.4 - 1.0))
+        .collect();
+    // Behind the eye: nothing is binned.
+    let behind: Vec<[Vec3; 3]> = quad(3.0, 0.0).to_vec();
+    // Reaching through the near plane (near = the near clip) with one far speck.
+    let mut through = vec![[
+        Vec3::new(-5.0, -0.5, 2.5),
+        Vec3::new(5.0, -0.5, 2.5),
+        Vec3::new(0.0, -0.5, -20.0),
+    ]];
+    through.extend(quad(-30.0, 0.0));
+    let cases: [(&str, Vec<[Vec3; 3]>); 5] = [
+        ("no triangles", Vec::new()),
+        ("one triangle", one),
+        ("all at one depth", same_depth),
+        ("all behind the eye", behind),
+        ("through the near plane", through),
+    ];
+    for (what, triangles) in cases {
+        let set = set_of(&triangles, true);
+        let got = check_scene(what, &cam, &set, adaptive, 1);
+        assert_matches_bvh(what, &got, &cam, &set);
+        let cpu = CameraGrid::build(cam, &set, adaptive).unwrap();
+        match cpu.slice_layout() {
+            None => assert!(got.hits.iter().all(|h| !h.is_hit()), "{what}: nothing seen"),
+            Some(layout) => {
+                let b = layout.boundaries();
+                assert_eq!(b.len(), 9, "{what}");
+                assert!(b.windows(2).all(|w| w[0] <= w[1]), "{what}: {b:?}");
+                assert_eq!((b[0], b[8]), (layout.near(), layout.far()), "{what}");
+            }
         }
     }
 }

@@ -2,8 +2,9 @@
 // CPU model in `camera_grid`: cell key (tile_y * tiles_x + tile_x) * slices + slice, slices
 // between the binned geometry's near and far depth.
 
-// `GridConfig::spacing`: uniform slices; any other value (1) is geometric.
+// `GridConfig::spacing` (`SliceSpacing`): uniform, geometric (1) or adaptive slices.
 const SPACING_UNIFORM: u32 = 0u;
+const SPACING_ADAPTIVE: u32 = 2u;
 
 struct GridConfig {
     tiles_x: u32,
@@ -26,11 +27,16 @@ struct GridConfig {
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.
+// `depth_bin_step`: adaptive slices' histogram bin step (`camera_grid::depth_bin_step`).
 struct SliceBounds {
     near: f32,
     far: f32,
     scale: f32,
     visible: u32,
+    depth_bin_step: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Inclusive tile and slice ranges of one binned triangle (`CellSpan`).
@@ -78,20 +84,4 @@ fn group_pixel(config: GridConfig, group: u32, lid: u32, width: u32, height: u32
 
 fn cell_key(config: GridConfig, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
     return (tile_y * config.tiles_x + tile_x) * config.slices + slice;
-}
-
-// `SliceLayout::slice_of`: the slice holding `depth`, clamped to [0, slices - 1]; binning
-// and the trace's stopping test both call it.
-fn slice_of(config: GridConfig, bounds: SliceBounds, depth: f32) -> u32 {
-    var position: f32;
-    if config.spacing == SPACING_UNIFORM {
-        position = (depth - bounds.near) * bounds.scale;
-    } else {
-        position = log(depth / bounds.near) * bounds.scale;
-    }
-    let last = f32(config.slices - 1u);
-    if position > 0.0 {
-        return u32(floor(min(position, last)));
-    }
-    return 0u;
 }

@@ -5,7 +5,9 @@
 //!
 //! 1. `camera_grid_bin.wgsl`: `begin_frame` (triangle count against capacity, counter reset),
 //!    `bin_triangles` (cull, near clip, footprint, depth extent by atomic min/max on the f32
-//!    bits), `finish_depth_extent` (slice layout), `count_pairs` (cell span and pair count);
+//!    bits), `finish_depth_extent` (slice layout; for [`SliceSpacing::Adaptive`] then
+//!    `histogram_depths`, the depth histogram by atomic adds, and `place_slices`, one
+//!    invocation turning it into boundaries), `count_pairs` (cell span and pair count);
 //! 2. [`Scan`] of the pair counts; `prepare_pairs` (pair total against capacity, dispatch
 //!    sizes);
 //! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts);
@@ -41,7 +43,7 @@
 
 use super::{
     BuildStats, CameraGridError, GridDims, GridParams, PinholeProjection, Projection, SliceSpacing,
-    SphericalProjection, WORK_ITEM_PAIRS,
+    SphericalProjection, DEPTH_BINS, WORK_ITEM_PAIRS,
 };
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
@@ -151,12 +153,16 @@ crate::gpu_struct! {
 
 crate::gpu_struct! {
     /// The frame's slice layout, written on the GPU (`SliceLayout`; `visible` = 0 when
-    /// nothing was binned).
+    /// nothing was binned; `depth_bin_step`: adaptive slices' [`super::depth_bin_step`]).
     pub struct SliceBounds {
         pub near: f32,
         pub far: f32,
         pub scale: f32,
         pub visible: u32,
+        pub depth_bin_step: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
     }
 }
 
@@ -489,6 +495,8 @@ struct Kernels {
     begin_frame: Kernel,
     bin_triangles: Kernel,
     finish_depth_extent: Kernel,
+    histogram_depths: Kernel,
+    place_slices: Kernel,
     count_pairs: Kernel,
     prepare_pairs: Kernel,
     emit_pairs: Kernel,
@@ -510,6 +518,8 @@ struct FrameBindings {
     begin_frame: wgpu::BindGroup,
     bin_triangles: wgpu::BindGroup,
     finish_depth_extent: wgpu::BindGroup,
+    histogram_depths: wgpu::BindGroup,
+    place_slices: wgpu::BindGroup,
     count_pairs: wgpu::BindGroup,
     prepare_pairs: wgpu::BindGroup,
     emit_pairs: wgpu::BindGroup,
@@ -542,6 +552,10 @@ pub struct GpuCameraGrid {
     counters: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
     slice_bounds: wgpu::Buffer,
+    /// Adaptive slices: the depth histogram ([`DEPTH_BINS`] words).
+    depth_histogram: wgpu::Buffer,
+    /// Adaptive slices: the `slices + 1` boundaries (f32).
+    slice_boundaries: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
@@ -590,6 +604,8 @@ impl GpuCameraGrid {
             begin_frame: kernel(bin, "begin_frame")?,
             bin_triangles: kernel(bin, "bin_triangles")?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
+            histogram_depths: kernel(bin, "histogram_depths")?,
+            place_slices: kernel(bin, "place_slices")?,
             count_pairs: kernel(bin, "count_pairs")?,
             prepare_pairs: kernel(bin, "prepare_pairs")?,
             emit_pairs: kernel("camera_grid_emit.wgsl", "emit_pairs")?,
@@ -627,7 +643,21 @@ impl GpuCameraGrid {
             overflow: gpu.storage_buffer("grid overflow", 8, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
             dispatch_args: gpu.storage_buffer("grid dispatch", 36, indirect)?,
-            slice_bounds: gpu.storage_buffer("grid slice bounds", 16, none)?,
+            slice_bounds: gpu.storage_buffer(
+                "grid slice bounds",
+                std::mem::size_of::<SliceBounds>() as u64,
+                none,
+            )?,
+            depth_histogram: gpu.storage_buffer(
+                "grid depth histogram",
+                4 * u64::from(DEPTH_BINS),
+                none,
+            )?,
+            slice_boundaries: gpu.storage_buffer(
+                "grid slice boundaries",
+                4 * (u64::from(dims.slices) + 1),
+                none,
+            )?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
@@ -674,6 +704,7 @@ impl GpuCameraGrid {
             spacing: match p.spacing {
                 SliceSpacing::Uniform => 0,
                 SliceSpacing::Geometric => 1,
+                SliceSpacing::Adaptive => 2,
             },
             near_clip: p.near_clip,
             triangle_capacity: self.triangle_stage.capacity,
@@ -780,6 +811,7 @@ impl GpuCameraGrid {
             ("camera", &self.camera),
             ("config", &self.grid_config),
             ("slice_bounds", &self.slice_bounds),
+            ("slice_boundaries", &self.slice_boundaries),
             ("cell_ranges", &self.cell_ranges),
             ("pair_triangles", &p.triangles),
             ("triangle_vertices", inputs.vertices),
@@ -834,6 +866,26 @@ impl GpuCameraGrid {
                     ("config", &self.grid_config),
                     ("build_atomics", &self.build_atomics),
                     ("slice_bounds", &self.slice_bounds),
+                    ("depth_histogram", &self.depth_histogram),
+                ],
+            )?,
+            histogram_depths: k.histogram_depths.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("footprints", &t.footprints),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("depth_histogram", &self.depth_histogram),
+                ],
+            )?,
+            place_slices: k.place_slices.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("depth_histogram", &self.depth_histogram),
+                    ("slice_boundaries", &self.slice_boundaries),
                 ],
             )?,
             count_pairs: k.count_pairs.bind(
@@ -845,6 +897,7 @@ impl GpuCameraGrid {
                     ("counters", &self.counters),
                     ("footprints", &t.footprints),
                     ("slice_bounds", &self.slice_bounds),
+                    ("slice_boundaries", &self.slice_boundaries),
                     ("spans", &t.spans),
                     ("pair_counts", &t.pair_counts),
                 ],
@@ -944,6 +997,11 @@ impl GpuCameraGrid {
             .dispatch_indirect(pass, &b.bin_triangles, args, 0);
         k.finish_depth_extent
             .dispatch(pass, &b.finish_depth_extent, 1);
+        if self.config.params.spacing == SliceSpacing::Adaptive {
+            k.histogram_depths
+                .dispatch_indirect(pass, &b.histogram_depths, args, 0);
+            k.place_slices.dispatch(pass, &b.place_slices, 1);
+        }
         k.count_pairs
             .dispatch_indirect(pass, &b.count_pairs, args, 0);
         t.scan.record(
@@ -1107,6 +1165,12 @@ impl GpuCameraGrid {
     /// The frame's slice layout (one [`SliceBounds`]).
     pub fn slice_bounds(&self) -> &wgpu::Buffer {
         &self.slice_bounds
+    }
+
+    /// Adaptive slices: the frame's `slices + 1` boundaries (`array<f32>`, as
+    /// [`super::SliceLayout::boundaries`]; not written for analytic spacings).
+    pub fn slice_boundaries(&self) -> &wgpu::Buffer {
+        &self.slice_boundaries
     }
 
     /// Reads the counters of the last frame back (after the frame).

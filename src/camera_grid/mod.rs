@@ -11,8 +11,11 @@
 //!    ([`Projection::footprint`]), cull what is off screen.
 //! 2. **depth extent** (reduction): near and far of the binned footprints,
 //!    near clamped to [`GridParams::near_clip`].
-//! 3. **span** (per triangle): conservative tile rectangle and slice range.
-//! 4. `count_pairs`, `exclusive_scan`, `emit_pairs`, `sort_pairs` (stable,
+//! 3. adaptive slices only ([`SliceSpacing::Adaptive`]): **depth histogram** (per
+//!    triangle: its pair count added to the bin of its nearest depth) and **boundaries**
+//!    (one pass over the bins: running quantiles, [`adaptive_boundaries`]).
+//! 4. **span** (per triangle): conservative tile rectangle and slice range.
+//! 5. `count_pairs`, `exclusive_scan`, `emit_pairs`, `sort_pairs` (stable,
 //!    by key), `find_cell_ranges` (see [`stages`]).
 //!
 //! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
@@ -109,6 +112,77 @@ pub enum SliceSpacing {
     Uniform,
     /// Equal depth ratios ("logarithmic"): boundary `k` at `near·(far/near)^(k/slices)`.
     Geometric,
+    /// From each frame's depth distribution: about equal numbers of (cell, triangle) pairs
+    /// per slice. Every binned triangle adds its pair count (the tiles it covers) to the
+    /// [`DEPTH_BINS`]-bin histogram bin of its padded nearest depth ([`depth_bin`]: bins
+    /// even in the f32 bit pattern, about logarithmic in depth), and the boundaries are bin
+    /// edges at the histogram's running quantiles ([`adaptive_boundaries`]). So an interior
+    /// view with a long depth range gets thin slices where its geometry crowds.
+    Adaptive,
+}
+
+impl SliceSpacing {
+    /// Its name on the command line, in `gridrt info` and in `--stats`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SliceSpacing::Uniform => "uniform",
+            SliceSpacing::Geometric => "geometric",
+            SliceSpacing::Adaptive => "adaptive",
+        }
+    }
+}
+
+/// Bins of the depth histogram of [`SliceSpacing::Adaptive`] (`DEPTH_BINS` in
+/// `shaders/shared/slices.wgsl`): about 1% of depth per bin over a 1:10^4 depth range,
+/// and one pass of at most this many steps turns it into boundaries.
+pub const DEPTH_BINS: u32 = 1024;
+
+/// The histogram bin step of [`SliceSpacing::Adaptive`] over `[near, far]` (`0 < near <=
+/// far`), in units of the f32 bit pattern: the bins cover `near`'s to `far`'s bits.
+pub fn depth_bin_step(near: f32, far: f32) -> u32 {
+    (far.to_bits() - near.to_bits()).div_ceil(DEPTH_BINS).max(1)
+}
+
+/// The histogram bin of `depth` (`(bits(depth) - bits(near)) / step`, clamped to the last
+/// bin; bin 0 at or below `near`, and for NaN). Positive floats order like their bit
+/// patterns, so bins are monotone in depth, and the integer math is exact on every device.
+pub fn depth_bin(depth: f32, near: f32, step: u32) -> u32 {
+    if depth.is_nan() || depth <= near {
+        return 0;
+    }
+    ((depth.to_bits() - near.to_bits()) / step).min(DEPTH_BINS - 1)
+}
+
+/// The depth where histogram bin `bin` starts (at most `far`).
+fn depth_bin_edge(bin: u32, near: f32, far: f32, step: u32) -> f32 {
+    // bin * step <= DEPTH_BINS * step < (far - near bits) + DEPTH_BINS: no overflow.
+    f32::from_bits((near.to_bits() + bin * step).min(far.to_bits()))
+}
+
+/// Adaptive slice boundaries from a [`DEPTH_BINS`]-bin histogram over `[near, far]`:
+/// `count + 1` depths, `near` first, `far` last, non-decreasing. Bins are taken front to
+/// back into the current slice until it holds at least its share of what is left
+/// (`remaining / slices left`, rounded up); then the next bin edge closes it. Slices a
+/// crowded bin leaves unused end at `far`, empty. Integer math (wrapping like the GPU's
+/// atomics), so the GPU computes the same boundaries.
+pub fn adaptive_boundaries(histogram: &[u32], near: f32, far: f32, count: u32) -> Vec<f32> {
+    let step = depth_bin_step(near, far);
+    let mut boundaries = vec![far; count as usize + 1];
+    boundaries[0] = near;
+    let mut remaining = histogram.iter().fold(0u32, |a, &b| a.wrapping_add(b));
+    let mut taken = 0u32;
+    let mut closed = 0u32;
+    // Nothing lies beyond the last bin, so it never closes a slice.
+    for (bin, &weight) in (0..DEPTH_BINS - 1).zip(histogram) {
+        taken = taken.wrapping_add(weight);
+        if closed + 1 < count && taken > 0 && taken >= remaining.div_ceil(count - closed) {
+            closed += 1;
+            boundaries[closed as usize] = depth_bin_edge(bin + 1, near, far, step);
+            remaining = remaining.wrapping_sub(taken);
+            taken = 0;
+        }
+    }
+    boundaries
 }
 
 /// Grid build settings.
@@ -126,21 +200,25 @@ pub struct GridParams {
 }
 
 /// Depth slices between the visible geometry's near and far extent.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SliceLayout {
     near: f32,
     far: f32,
     count: u32,
     spacing: SliceSpacing,
     scale: f32,
+    /// Adaptive only: the `count + 1` boundaries (empty otherwise).
+    boundaries: Vec<f32>,
 }
 
 impl SliceLayout {
-    /// Slices over `[near, far]`, `0 < near < far`.
+    /// Analytic slices over `[near, far]`, `0 < near < far` (adaptive slices: see
+    /// [`SliceLayout::adaptive`]).
     fn new(near: f32, far: f32, count: u32, spacing: SliceSpacing) -> SliceLayout {
         let scale = match spacing {
             SliceSpacing::Uniform => count as f32 / (far - near),
             SliceSpacing::Geometric => count as f32 / (far / near).ln(),
+            SliceSpacing::Adaptive => 0.0,
         };
         SliceLayout {
             near,
@@ -148,7 +226,22 @@ impl SliceLayout {
             count,
             spacing,
             scale,
+            boundaries: Vec::new(),
         }
+    }
+
+    /// Adaptive slices over `[near, far]` from the depth histogram of the binned footprints.
+    fn adaptive(near: f32, far: f32, count: u32, histogram: &[u32]) -> SliceLayout {
+        SliceLayout {
+            boundaries: adaptive_boundaries(histogram, near, far, count),
+            ..SliceLayout::new(near, far, count, SliceSpacing::Adaptive)
+        }
+    }
+
+    /// Adaptive slices: the `count + 1` depths where slices start (the last: where the last
+    /// one ends); empty for analytic spacings.
+    pub fn boundaries(&self) -> &[f32] {
+        &self.boundaries
     }
 
     /// Depth where slice 0 starts.
@@ -171,8 +264,8 @@ impl SliceLayout {
         self.spacing
     }
 
-    /// `count / (far - near)` (uniform) or `count / ln(far / near)`
-    /// (geometric), as computed once here; a GPU uniform must carry this
+    /// `count / (far - near)` (uniform), `count / ln(far / near)`
+    /// (geometric) or 0 (adaptive), as computed once here; a GPU uniform must carry this
     /// value rather than recompute it, to pick the same slices.
     pub fn scale(&self) -> f32 {
         self.scale
@@ -185,6 +278,11 @@ impl SliceLayout {
         let position = match self.spacing {
             SliceSpacing::Uniform => (depth - self.near) * self.scale,
             SliceSpacing::Geometric => (depth / self.near).ln() * self.scale,
+            // The inner boundaries at or below depth (none for NaN).
+            SliceSpacing::Adaptive => {
+                let inner = &self.boundaries[1..self.count as usize];
+                return inner.partition_point(|&b| b <= depth) as u32;
+            }
         };
         let last = (self.count - 1) as f32;
         // NaN takes the else branch (slice 0); clamp before converting, as WGSL must.
@@ -266,8 +364,14 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
         let footprints: Vec<Option<Footprint>> = (0..triangles.len() as u32)
             .map(|id| bin_triangle(&projection, triangles, id, params.near_clip))
             .collect();
-        let slices = depth_extent(&footprints, params.near_clip)
-            .map(|(near, far)| SliceLayout::new(near, far, params.slice_count, params.spacing));
+        let slices = depth_extent(&footprints, params.near_clip).map(|(near, far)| {
+            if params.spacing == SliceSpacing::Adaptive {
+                let histogram = depth_histogram(&footprints, near, far, dims, params.tile_size);
+                SliceLayout::adaptive(near, far, params.slice_count, &histogram)
+            } else {
+                SliceLayout::new(near, far, params.slice_count, params.spacing)
+            }
+        });
         let spans: Vec<Option<CellSpan>> = match &slices {
             Some(layout) => footprints
                 .iter()
@@ -310,8 +414,8 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
     }
 
     /// Depth slicing; `None` when nothing is visible.
-    pub fn slice_layout(&self) -> Option<SliceLayout> {
-        self.slices
+    pub fn slice_layout(&self) -> Option<&SliceLayout> {
+        self.slices.as_ref()
     }
 
     /// Per triangle id, the cells it was binned into (`None`: culled or never hit).
@@ -356,7 +460,7 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
             hits: vec![RayHit::MISS; pixel_count],
             triangles_tested: vec![0; pixel_count],
         };
-        let Some(layout) = self.slices else {
+        let Some(layout) = &self.slices else {
             return output;
         };
         let eye = self.projection.eye();
@@ -491,9 +595,40 @@ fn padded_depth_range(f: &Footprint) -> (f32, f32) {
     )
 }
 
+/// Histogram stage of adaptive slices: per bin of the padded nearest depth, the pairs of
+/// the binned footprints there (their tile counts; wrapping, like the GPU's atomic adds).
+fn depth_histogram(
+    footprints: &[Option<Footprint>],
+    near: f32,
+    far: f32,
+    dims: GridDims,
+    tile_size: u32,
+) -> Vec<u32> {
+    let step = depth_bin_step(near, far);
+    let mut histogram = vec![0u32; DEPTH_BINS as usize];
+    for f in footprints.iter().flatten() {
+        let (tile_x, tile_y) = tile_rect(f, dims, tile_size);
+        let pairs = (tile_x[1] - tile_x[0] + 1) * (tile_y[1] - tile_y[0] + 1);
+        let bin = depth_bin(padded_depth_range(f).0, near, step) as usize;
+        histogram[bin] = histogram[bin].wrapping_add(pairs);
+    }
+    histogram
+}
+
 /// Span stage for one binned triangle: tiles covered by the padded screen
 /// rectangle (clamped to the screen) and slices covered by the padded depth range.
 fn cell_span(f: &Footprint, layout: &SliceLayout, dims: GridDims, tile_size: u32) -> CellSpan {
+    let (tile_x, tile_y) = tile_rect(f, dims, tile_size);
+    let (depth_lo, depth_hi) = padded_depth_range(f);
+    CellSpan {
+        tile_x,
+        tile_y,
+        slice: [layout.slice_of(depth_lo), layout.slice_of(depth_hi)],
+    }
+}
+
+/// First and last tile column and row of the padded screen rectangle, clamped to the screen.
+fn tile_rect(f: &Footprint, dims: GridDims, tile_size: u32) -> ([u32; 2], [u32; 2]) {
     let pad = |v: f32| PIXEL_PAD + PIXEL_PAD_RELATIVE * v.abs();
     let tiles = |lo: f32, hi: f32, limit: f32, tile_count: u32| -> [u32; 2] {
         // Clamp in float before converting, so huge or infinite bounds are safe.
@@ -505,22 +640,20 @@ fn cell_span(f: &Footprint, layout: &SliceLayout, dims: GridDims, tile_size: u32
             ((hi / s).floor() as u32).min(tile_count - 1),
         ]
     };
-    let (depth_lo, depth_hi) = padded_depth_range(f);
-    CellSpan {
-        tile_x: tiles(
+    (
+        tiles(
             f.x_min,
             f.x_max,
             dims.tiles_x as f32 * tile_size as f32,
             dims.tiles_x,
         ),
-        tile_y: tiles(
+        tiles(
             f.y_min,
             f.y_max,
             dims.tiles_y as f32 * tile_size as f32,
             dims.tiles_y,
         ),
-        slice: [layout.slice_of(depth_lo), layout.slice_of(depth_hi)],
-    }
+    )
 }
 
 #[cfg(test)]

@@ -118,6 +118,7 @@ fn random_soups_match_bvh() {
     for (size, spacing) in [
         (300, SliceSpacing::Uniform),
         (2000, SliceSpacing::Geometric),
+        (1000, SliceSpacing::Adaptive),
     ] {
         let set = random_soup(&mut rng, size, 0.3);
         let cam = camera(Vec3::new(0.4, 0.7, 3.5), Vec3::ZERO, 48, 40);
@@ -369,7 +370,11 @@ fn tile_sizes_and_slice_counts_do_not_change_hits() {
     let mut tests_by_slices = Vec::new();
     for tile_size in [1, 4, 8, 16, 64] {
         for slice_count in [1, 3, 16, 64] {
-            for spacing in [SliceSpacing::Uniform, SliceSpacing::Geometric] {
+            for spacing in [
+                SliceSpacing::Uniform,
+                SliceSpacing::Geometric,
+                SliceSpacing::Adaptive,
+            ] {
                 let grid =
                     CameraGrid::build(cam, &set, params(tile_size, slice_count, spacing)).unwrap();
                 let output = grid.trace();
@@ -663,4 +668,133 @@ fn identical_triangles_tie_to_the_smallest_id() {
         .iter()
         .filter(|h| h.is_hit())
         .all(|h| h.triangle == 3));
+}
+
+#[test]
+fn adaptive_boundaries_split_the_histogram_at_running_quantiles() {
+    let (near, far) = (0.5f32, 8.0f32);
+    let step = depth_bin_step(near, far);
+    let edge = |bin: u32| f32::from_bits(near.to_bits() + bin * step);
+    let bins = DEPTH_BINS as usize;
+    // Empty: every boundary but the first at far.
+    let empty = adaptive_boundaries(&vec![0; bins], near, far, 4);
+    assert_eq!(empty, vec![near, far, far, far, far]);
+    // One slice: no inner boundary.
+    assert_eq!(
+        adaptive_boundaries(&vec![7; bins], near, far, 1),
+        vec![near, far]
+    );
+    // Even weights: equal bin counts per slice.
+    let even = adaptive_boundaries(&vec![3; bins], near, far, 4);
+    assert_eq!(even, vec![near, edge(256), edge(512), edge(768), far]);
+    // A crowded bin takes one slice; the rest share what is left.
+    let mut spike = vec![1u32; bins];
+    spike[100] = 10_000;
+    let b = adaptive_boundaries(&spike, near, far, 4);
+    assert_eq!(b[1], edge(101), "{b:?}");
+    assert!(b[2] > b[1] && b[3] > b[2] && b[3] < far, "{b:?}");
+    // All in one bin: one closed slice, the others empty at far.
+    let mut single = vec![0u32; bins];
+    single[10] = 5;
+    assert_eq!(
+        adaptive_boundaries(&single, near, far, 3),
+        vec![near, edge(11), far, far]
+    );
+    // Boundaries never decrease, whatever the weights (also when sums wrap).
+    let mut rng = StdRng::seed_from_u64(5);
+    for _ in 0..50 {
+        let h: Vec<u32> = (0..bins)
+            .map(|_| rng.random_range(0..4) * rng.random::<u32>() / 3)
+            .collect();
+        let count = rng.random_range(1..40);
+        let b = adaptive_boundaries(&h, near, far, count);
+        assert_eq!(
+            (b.len(), b[0], b[count as usize]),
+            (count as usize + 1, near, far)
+        );
+        assert!(b.windows(2).all(|w| w[0] <= w[1]), "{b:?}");
+    }
+}
+
+#[test]
+fn depth_bins_are_monotone_and_match_their_edges() {
+    let (near, far) = (1e-3f32, 400.0f32);
+    let step = depth_bin_step(near, far);
+    assert_eq!(depth_bin(near, near, step), 0);
+    assert_eq!(depth_bin(0.0, near, step), 0);
+    assert_eq!(depth_bin(f32::NAN, near, step), 0);
+    assert_eq!(depth_bin(far, near, step), DEPTH_BINS - 1);
+    assert_eq!(depth_bin(f32::INFINITY, near, step), DEPTH_BINS - 1);
+    let mut last = 0;
+    for i in 0..20_000 {
+        let d = near * (far / near).powf(i as f32 / 20_000.0);
+        let bin = depth_bin(d, near, step);
+        assert!(bin >= last);
+        last = bin;
+        // The edge of a depth's bin is at or below it, the next edge above it.
+        let edge = |b: u32| depth_bin_edge(b, near, far, step);
+        assert!(edge(bin) <= d && (bin + 1 == DEPTH_BINS || d < edge(bin + 1)));
+    }
+    // Same near and far: one bin step, depths beyond far in the last bin.
+    assert_eq!(depth_bin_step(2.0, 2.0), 1);
+    assert_eq!(depth_bin(3.0, 2.0, 1), DEPTH_BINS - 1);
+}
+
+#[test]
+fn adaptive_slices_thin_where_geometry_crowds() {
+    // 300 specks between depth 2 and 3 and one triangle at depth 100: uniform slices put
+    // every speck in the first slice, adaptive ones spread them over all slices.
+    let mut rng = StdRng::seed_from_u64(8);
+    let mut triangles: Vec<[Vec3; 3]> = (0..300)
+        .map(|_| {
+            let c = Vec3::new(
+                rng.random_range(-0.6..0.6),
+                rng.random_range(-0.6..0.6),
+                -rng.random_range(2.0..3.0),
+            );
+            [
+                c,
+                c + Vec3::new(0.3, 0.0, 0.0),
+                c + Vec3::new(0.0, 0.3, 0.0),
+            ]
+        })
+        .collect();
+    triangles.push([
+        Vec3::new(-500.0, -500.0, -100.0),
+        Vec3::new(500.0, -500.0, -100.0),
+        Vec3::new(0.0, 500.0, -100.0),
+    ]);
+    let set = set_of(&triangles, true);
+    let cam = camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), 48, 48);
+    let tests = |spacing| {
+        let grid = CameraGrid::build(cam, &set, params(8, 8, spacing)).unwrap();
+        let (output, hits) = assert_matches_bvh(&grid, &set);
+        assert_eq!(
+            hits,
+            48 * 48,
+            "{spacing:?}: the far triangle fills the view"
+        );
+        let slices: Vec<u32> = grid
+            .spans()
+            .iter()
+            .flatten()
+            .map(|s| s.slice()[0])
+            .collect();
+        let used = (0..8).filter(|s| slices.contains(s)).count();
+        (output.triangles_tested.iter().sum::<u32>(), used)
+    };
+    let (uniform, uniform_slices) = tests(SliceSpacing::Uniform);
+    let (adaptive, adaptive_slices) = tests(SliceSpacing::Adaptive);
+    assert_eq!(
+        uniform_slices, 2,
+        "uniform: the specks' slice and the far one"
+    );
+    assert!(
+        adaptive_slices >= 6,
+        "adaptive: {adaptive_slices} slices used"
+    );
+    assert!(
+        2 * adaptive < uniform,
+        "tests: adaptive {adaptive}, uniform {uniform}"
+    );
 }

@@ -45,6 +45,7 @@ impl ShadowTrace {
         let key = [
             grid.config_buffer(),
             grid.slice_bounds(),
+            grid.slice_boundaries(),
             grid.cell_ranges(),
             grid.pair_triangles(),
             grid.counters(),
@@ -65,6 +66,7 @@ impl ShadowTrace {
                             ("config", grid.config_buffer()),
                             ("params", &b.params),
                             ("slice_bounds", grid.slice_bounds()),
+                            ("slice_boundaries", grid.slice_boundaries()),
                             ("cell_ranges", grid.cell_ranges()),
                             ("pair_triangles", grid.pair_triangles()),
                             ("triangle_vertices", t.vertices),
