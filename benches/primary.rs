@@ -8,7 +8,11 @@
 //! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
 //! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside
 //! the shared folder lacks) and `GRIDRT_BENCH_SCENES=bunny,dragon,dragon-far,sibenik,spheres`
-//! which scenes to run (default all).
+//! which scenes to run (default all; `builtin` is the built-in scene mid-animation).
+//! Slice spacings: every mapping with uniform slices, and the first (8x8 tiles, k = 1,
+//! direct) also with geometric and adaptive ones, paired in the same run;
+//! `GRIDRT_BENCH_SPACINGS=uniform,geometric,adaptive` picks them, `GRIDRT_BENCH_SLICES=4,8,32`
+//! the slice counts (default 8) and `GRIDRT_BENCH_MAPPINGS=1` keeps only the first mapping.
 
 mod common;
 
@@ -25,9 +29,11 @@ use gridrt::internals::camera_grid::{
 };
 use gridrt::internals::reference::TriangleSet;
 use gridrt::internals::timing::PassTimer;
+use gridrt::scene::Scene as RenderScene;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
+/// Default slices per tile (`GRIDRT_BENCH_SLICES`).
 const SLICES: u32 = 8;
 /// (tile size, tiles per workgroup side, trace variant): direct mapping, and indirect mapping
 /// with the same tiles and with the same workgroup size; the direct mapping also with the
@@ -41,15 +47,24 @@ const MAPPINGS: [(u32, u32, TraceVariant); 4] = [
 /// Triangles of the brute-force ceiling measurement (every ray tests all of them).
 const BRUTE_FORCE_TRIANGLES: usize = 512;
 
-/// Per (scene, size, tile size, k, variant): build seconds, trace seconds.
-type Samples = BTreeMap<(String, u32, u32, u32, &'static str), Vec<(f64, f64)>>;
+/// (scene, size, tile size, k, variant, spacing, slices).
+type SampleKey = (String, u32, u32, u32, &'static str, &'static str, u32);
+/// Per [`SampleKey`]: build seconds, trace seconds.
+type Samples = BTreeMap<SampleKey, Vec<(f64, f64)>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
 
 struct Scene {
     name: String,
     set: TriangleSet,
-    /// Eye and target for an image of any size.
-    view: (Vec3, Vec3),
+    /// The camera for an image of `size`².
+    view: View,
+}
+
+enum View {
+    /// Eye and target, 50 degree field of view.
+    LookAt(Vec3, Vec3),
+    /// The built-in scene's own camera.
+    Camera(gridrt::scene::Camera),
 }
 
 fn bounds(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
@@ -101,7 +116,7 @@ fn scenes() -> Vec<Scene> {
         scenes.push(Scene {
             name: format!("{name} {}k", tris.len() / 1000),
             set,
-            view,
+            view: View::LookAt(view.0, view.1),
         });
     }
     if wants("spheres") {
@@ -109,16 +124,81 @@ fn scenes() -> Vec<Scene> {
         scenes.push(Scene {
             name: format!("sphere field {}k", tris.len() / 1000),
             set: TriangleSet::new(&tris, &vec![false; tris.len()]).expect("one flag per triangle"),
-            view: (Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO),
+            view: View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO),
+        });
+    }
+    if wants("builtin") {
+        // Mid-animation: the shattering mesh has spread its triangles through the room.
+        let scene = RenderScene::builtin();
+        let time = scene.frame_time(scene.frame_count() / 2);
+        let tris = scene.world_triangles(time);
+        scenes.push(Scene {
+            name: format!("built-in {}k", tris.len() / 1000),
+            set: TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle"),
+            view: View::Camera(scene.frame_inputs(time).camera),
         });
     }
     scenes
 }
 
-fn projection(view: (Vec3, Vec3), size: u32) -> GpuProjection {
-    PinholeProjection::look_at(view.0, view.1, Vec3::Y, 50f32.to_radians(), size, size)
-        .expect("valid camera")
-        .into()
+fn projection(view: &View, size: u32) -> GpuProjection {
+    match view {
+        View::LookAt(eye, target) => {
+            PinholeProjection::look_at(*eye, *target, Vec3::Y, 50f32.to_radians(), size, size)
+                .expect("valid camera")
+                .into()
+        }
+        View::Camera(camera) => camera
+            .with_resolution(size, size)
+            .projection()
+            .expect("valid camera")
+            .into(),
+    }
+}
+
+/// A comma-separated list from `var`, or `default`.
+fn list<T>(var: &str, default: Vec<T>, parse: impl Fn(&str) -> T) -> Vec<T> {
+    std::env::var(var)
+        .map(|s| s.split(',').map(|x| parse(x.trim())).collect())
+        .unwrap_or(default)
+}
+
+fn spacing_named(name: &str) -> SliceSpacing {
+    [
+        SliceSpacing::Uniform,
+        SliceSpacing::Geometric,
+        SliceSpacing::Adaptive,
+    ]
+    .into_iter()
+    .find(|s| s.name() == name)
+    .unwrap_or_else(|| panic!("unknown slice spacing {name:?}"))
+}
+
+/// The (mapping, spacing) pairs to run: every mapping with uniform slices, the first also
+/// with the other spacings asked for.
+fn configurations() -> Vec<((u32, u32, TraceVariant), SliceSpacing)> {
+    let spacings = list(
+        "GRIDRT_BENCH_SPACINGS",
+        vec![
+            SliceSpacing::Uniform,
+            SliceSpacing::Geometric,
+            SliceSpacing::Adaptive,
+        ],
+        spacing_named,
+    );
+    let mappings = match std::env::var("GRIDRT_BENCH_MAPPINGS").as_deref() {
+        Ok("1") => &MAPPINGS[..1],
+        _ => &MAPPINGS[..],
+    };
+    let mut configs = Vec::new();
+    for (i, &mapping) in mappings.iter().enumerate() {
+        for &spacing in &spacings {
+            if i == 0 || spacing == SliceSpacing::Uniform {
+                configs.push((mapping, spacing));
+            }
+        }
+    }
+    configs
 }
 
 /// One frame's GPU (build, trace) seconds: two timed passes, or two timed submissions.
@@ -176,7 +256,7 @@ fn brute_force_ceiling(gpu: &Gpu, timer: &mut PassTimer, size: u32) -> (f64, f64
     tracer
         .set_projection(
             gpu,
-            &projection((Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO), size),
+            &projection(&View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO), size),
         )
         .unwrap();
     let mut samples = Vec::new();
@@ -207,6 +287,8 @@ struct Row {
     tile_size: u32,
     k: u32,
     variant: &'static str,
+    spacing: &'static str,
+    slices: u32,
     pairs: u32,
     tests_per_ray: f64,
     hit_fraction: f64,
@@ -214,13 +296,12 @@ struct Row {
 
 fn bench(c: &mut Criterion) {
     let gpu = Gpu::new().expect("a GPU adapter");
-    let sizes: Vec<u32> = std::env::var("GRIDRT_BENCH_SIZES")
-        .map(|s| {
-            s.split(',')
-                .map(|x| x.trim().parse().expect("sizes are integers"))
-                .collect()
-        })
-        .unwrap_or_else(|_| vec![256, 1024]);
+    let sizes: Vec<u32> = list("GRIDRT_BENCH_SIZES", vec![256, 1024], |x| {
+        x.parse().expect("sizes are integers")
+    });
+    let slice_counts: Vec<u32> = list("GRIDRT_BENCH_SLICES", vec![SLICES], |x| {
+        x.parse().expect("slice counts are integers")
+    });
     eprintln!("adapter: {}", gpu.describe());
     let mut timer = PassTimer::new(&gpu, 2);
     let mut group = c.benchmark_group("primary");
@@ -233,11 +314,14 @@ fn bench(c: &mut Criterion) {
     for scene in &scenes {
         let triangles = GpuTriangles::upload(&gpu, &scene.set).unwrap();
         for &size in &sizes {
-            for (tile_size, k, variant) in MAPPINGS {
+            for (((tile_size, k, variant), spacing), slices) in configurations()
+                .into_iter()
+                .flat_map(|c| slice_counts.iter().map(move |&s| (c, s)))
+            {
                 let params = GridParams {
                     tile_size,
-                    slice_count: SLICES,
-                    spacing: SliceSpacing::Uniform,
+                    slice_count: slices,
+                    spacing,
                     near_clip: NEAR_CLIP,
                 };
                 let mut grid = GpuCameraGrid::new(
@@ -253,7 +337,7 @@ fn bench(c: &mut Criterion) {
                 )
                 .unwrap();
                 grid.set_trace_variant(&gpu, variant).unwrap();
-                grid.set_projection(&gpu, &projection(scene.view, size))
+                grid.set_projection(&gpu, &projection(&scene.view, size))
                     .unwrap();
                 // Warm-up frames until the capacities fit.
                 loop {
@@ -262,8 +346,21 @@ fn bench(c: &mut Criterion) {
                         break;
                     }
                 }
-                let key = (scene.name.clone(), size, tile_size, k, variant.name());
-                let id = format!("{}/{size}/s{tile_size}k{k}/{}", scene.name, variant.name());
+                let key = (
+                    scene.name.clone(),
+                    size,
+                    tile_size,
+                    k,
+                    variant.name(),
+                    spacing.name(),
+                    slices,
+                );
+                let id = format!(
+                    "{}/{size}/s{tile_size}k{k}/{}/{}{slices}",
+                    scene.name,
+                    variant.name(),
+                    spacing.name()
+                );
                 group.bench_function(id, |b| {
                     b.iter_custom(|iters| {
                         let mut total = 0.0;
@@ -291,6 +388,8 @@ fn bench(c: &mut Criterion) {
                     tile_size,
                     k,
                     variant: variant.name(),
+                    spacing: spacing.name(),
+                    slices,
                     pairs: stats.pairs,
                     tests_per_ray: out
                         .triangles_tested
@@ -317,7 +416,7 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         v[v.len() / 2]
     };
     println!(
-        "\nprimary rays on {} ({} timing); grid: {SLICES} uniform slices",
+        "\nprimary rays on {} ({} timing)",
         gpu.describe(),
         if gpu.supports_timestamps() {
             "timestamp-query"
@@ -329,8 +428,8 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         "brute-force ceiling: {:.1} M ray-triangle tests/s ({ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
         ceiling * 1e-6
     );
-    println!("| scene | triangles | size | tile | k | trace | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
-    println!("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | triangles | size | tile | k | trace | slices | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
+    println!("|---|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|");
     for row in rows {
         let key = (
             row.scene.clone(),
@@ -338,6 +437,8 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
             row.tile_size,
             row.k,
             row.variant,
+            row.spacing,
+            row.slices,
         );
         let Some(s) = samples.get(&key) else {
             continue;
@@ -347,13 +448,15 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         let tests = row.tests_per_ray * f64::from(row.size) * f64::from(row.size);
         let rate = tests / trace;
         println!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
+            "| {} | {} | {} | {} | {} | {} | {} {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
             row.scene,
             row.triangles,
             row.size,
             row.tile_size,
             row.k,
             row.variant,
+            row.slices,
+            row.spacing,
             build * 1e3,
             trace * 1e3,
             row.pairs,

@@ -101,6 +101,11 @@ struct RenderArgs {
     #[arg(long, default_value_t = gridrt::render::DEFAULT_SLICE_COUNT, allow_hyphen_values = true,
           value_parser = clap::value_parser!(u32).range(1..=MAX_SLICES as i64))]
     slices: u32,
+    /// Camera-grid slice boundaries: equal depth steps, equal depth ratios, or from each
+    /// frame's depth distribution (about equal pairs per slice) [default: the adapter's,
+    /// `gridrt info`].
+    #[arg(long, value_enum)]
+    slice_spacing: Option<SpacingArg>,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
     /// tile size x k at most 16).
     #[arg(long, default_value_t = gridrt::render::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
@@ -123,6 +128,29 @@ struct RenderArgs {
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SpacingArg {
+    Uniform,
+    Geometric,
+    Adaptive,
+}
+
+impl From<SpacingArg> for gridrt::render::SliceSpacing {
+    fn from(arg: SpacingArg) -> Self {
+        match arg {
+            SpacingArg::Uniform => Self::Uniform,
+            SpacingArg::Geometric => Self::Geometric,
+            SpacingArg::Adaptive => Self::Adaptive,
+        }
+    }
+}
+
+/// The slice spacing a render uses: `--slice-spacing`, else the default.
+fn slice_spacing(args: &RenderArgs) -> gridrt::render::SliceSpacing {
+    args.slice_spacing
+        .map_or(gridrt::render::DEFAULT_SLICE_SPACING, Into::into)
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -396,6 +424,7 @@ fn render(args: RenderArgs) -> Result<(), String> {
     };
     options.grid.tile_size = args.tile_size;
     options.grid.slice_count = args.slices;
+    options.grid.spacing = slice_spacing(&args);
     options.shading.exposure = args.exposure;
     options.shading.light_scale = args.light_scale;
     options.bounces = args.bounces;
@@ -508,6 +537,7 @@ fn stats_line(
             "aov": args.aov,
             "tile_size": args.tile_size,
             "slices": args.slices,
+            "slice_spacing": slice_spacing(args).name(),
             "tiles_per_group": args.tiles_per_group,
             "accel": gridrt::render::Accel::from(args.accel),
             "exposure": args.exposure,
@@ -660,6 +690,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
         "tile_size": gridrt::render::DEFAULT_TILE_SIZE,
         "tiles_per_group": gridrt::render::DEFAULT_TILES_PER_GROUP,
         "slices": gridrt::render::DEFAULT_SLICE_COUNT,
+        "slice_spacing": gridrt::render::DEFAULT_SLICE_SPACING.name(),
         "trace_variant": gridrt::render::TraceVariant::for_adapter(&gpu.adapter_info).name(),
     });
     if json {
@@ -698,10 +729,11 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     println!("adapter: {}", gpu.describe());
     println!(
-        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} slices, {trace} trace",
+        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} {spacing} slices, {trace} trace",
         tile = grid_defaults["tile_size"],
         k = grid_defaults["tiles_per_group"],
         slices = grid_defaults["slices"],
+        spacing = grid_defaults["slice_spacing"].as_str().unwrap_or_default(),
         trace = grid_defaults["trace_variant"].as_str().unwrap_or_default(),
     );
     println!(

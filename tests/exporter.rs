@@ -210,6 +210,10 @@ fn info_json_describes_the_adapter_and_a_scene() {
     );
     assert_eq!(json["primitives"]["sort_items"], config.sort_items);
     assert_eq!(json["primitives"]["chunk_items"], config.chunk_items);
+    assert_eq!(
+        json["camera_grid_defaults"]["slice_spacing"],
+        gridrt::render::DEFAULT_SLICE_SPACING.name()
+    );
 
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/obj/shapes.obj");
     let output = run(&["info", "--json", scene]);

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use common::gpu;
-use gridrt::render::{RenderOptions, Renderer};
+use gridrt::render::{RenderOptions, Renderer, SliceSpacing};
 use gridrt::scene::Scene;
 
 fn options(size: u32) -> RenderOptions {
@@ -90,13 +90,21 @@ fn builtin_scene_matches_its_snapshot() {
 
 #[test]
 fn primary_hits_match_the_cpu_reference_tracer() {
+    for spacing in [SliceSpacing::Uniform, SliceSpacing::Adaptive] {
+        primary_hits_match_the_cpu_reference_tracer_with(spacing);
+    }
+}
+
+fn primary_hits_match_the_cpu_reference_tracer_with(spacing: SliceSpacing) {
     use common::hits::{check_hit, pixel_test_ray};
     use gridrt::internals::reference::{Bvh, RayHit};
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
     let time = 3.5;
-    let frame = Renderer::new(gpu(), options(size))
+    let mut spaced = options(size);
+    spaced.grid.spacing = spacing;
+    let frame = Renderer::new(gpu(), spaced)
         .unwrap()
         .render(&scene, time)
         .unwrap();
@@ -122,12 +130,12 @@ fn primary_hits_match_the_cpu_reference_tracer() {
                     v: 0.0,
                 };
                 if let Err(e) = check_hit(&set, &ray, &got, &want) {
-                    panic!("pixel {x},{y}: {e}");
+                    panic!("{spacing:?}: pixel {x},{y}: {e}");
                 }
             } else if want.is_hit() {
                 assert!(
                     (depth - want.t).abs() <= 1e-4 * want.t,
-                    "pixel {x},{y}: t {depth} vs CPU {}",
+                    "{spacing:?}: pixel {x},{y}: t {depth} vs CPU {}",
                     want.t
                 );
             }
@@ -337,6 +345,8 @@ fn render_command_exercises_every_flag() {
             "16",
             "--slices",
             "8",
+            "--slice-spacing",
+            "geometric",
             "--tiles-per-group",
             "1",
         ])
@@ -395,6 +405,7 @@ fn render_command_exercises_every_flag() {
     // One bounce by default, its tracer chosen per adapter and reported.
     assert_eq!(lines[0]["options"]["bounces"], 1);
     assert_eq!(lines[0]["options"]["secondary"], "auto");
+    assert_eq!(lines[0]["options"]["slice_spacing"], "geometric");
     assert_eq!(lines[0]["stats"]["secondary"], "ivw");
     assert!(lines[0]["stats"]["bounce_rays"][0].as_u64().unwrap() > 0);
     // The built-in scene has its own lights; the two named ones are added to them.

@@ -24,7 +24,9 @@
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
 //! long invocations. No kernel here loops over a scene-sized range: per-element kernels loop
 //! at most over a triangle's 3 vertices, a binary search (32 steps) or a tile group's 16
-//! tiles, and a trace invocation at most [`trace_loop_bound`] times, whatever the scene,
+//! tiles, the one-invocation kernels of adaptive slices over the [`DEPTH_BINS`] bins and
+//! the slices (at most `2·DEPTH_BINS + slices` steps, 3072 for the command line's 1024
+//! slices), and a trace invocation at most [`trace_loop_bound`] times, whatever the scene,
 //! because it traces one run of at most [`WORK_ITEM_PAIRS`] pairs of its tile;
 //! [`GpuCameraGrid::new`] refuses configurations whose bound exceeds the limit.
 //!
@@ -363,6 +365,12 @@ pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
 /// Default slices per tile: on lavapipe 8 slices traced faster than 16 or 32 at about the
 /// same tests per ray.
 pub const DEFAULT_SLICE_COUNT: u32 = 8;
+/// Default slice spacing, on every adapter: on lavapipe (`benches/primary.rs` at 1024x1024,
+/// BENCHMARKS.md) adaptive slices tested the fewest triangles per ray at 4, 8 and 32 slices
+/// on every scene measured (up to 16% fewer than uniform ones on the Sibenik interior) for
+/// no measurable build cost, and traced the dragon in 0.57x the frame time of uniform
+/// slices, the other scenes within the noise. No GPU was at hand to measure.
+pub const DEFAULT_SLICE_SPACING: SliceSpacing = SliceSpacing::Adaptive;
 
 /// How the tile tracer reads a cell's triangles; both give bit-identical outputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -402,7 +410,7 @@ impl TraceVariant {
 }
 
 impl GpuGridConfig {
-    /// The measured defaults (uniform slices) for a `width x height` image, with room for
+    /// The measured defaults for a `width x height` image, with room for
     /// `triangle_capacity` triangles and four pairs per triangle to start with.
     pub fn new(width: u32, height: u32, near_clip: f32, triangle_capacity: u32) -> Self {
         GpuGridConfig {
@@ -411,7 +419,7 @@ impl GpuGridConfig {
             params: GridParams {
                 tile_size: DEFAULT_TILE_SIZE,
                 slice_count: DEFAULT_SLICE_COUNT,
-                spacing: SliceSpacing::Uniform,
+                spacing: DEFAULT_SLICE_SPACING,
                 near_clip,
             },
             tiles_per_group: DEFAULT_TILES_PER_GROUP,

@@ -33,7 +33,8 @@ use crate::camera_grid::gpu::{
 };
 /// The camera grid's defaults and bounds, as [`RenderOptions`] takes them.
 pub use crate::camera_grid::gpu::{
-    DEFAULT_SLICE_COUNT, DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE, MAX_TILES_PER_GROUP,
+    DEFAULT_SLICE_COUNT, DEFAULT_SLICE_SPACING, DEFAULT_TILES_PER_GROUP, DEFAULT_TILE_SIZE,
+    MAX_TILES_PER_GROUP,
 };
 /// The camera grid's parameters ([`RenderOptions::grid`], [`RenderOptions::trace_variant`]).
 pub use crate::camera_grid::{GridParams, SliceSpacing, TraceVariant};
@@ -111,7 +112,7 @@ impl Default for RenderOptions {
             grid: GridParams {
                 tile_size: DEFAULT_TILE_SIZE,
                 slice_count: DEFAULT_SLICE_COUNT,
-                spacing: SliceSpacing::Uniform,
+                spacing: DEFAULT_SLICE_SPACING,
                 near_clip: 1e-3,
             },
             tiles_per_group: DEFAULT_TILES_PER_GROUP,
