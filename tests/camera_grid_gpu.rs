@@ -74,6 +74,7 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
             grid.pair_triangles(),
             grid.counters(),
             grid.slice_boundaries(),
+            grid.depth_histogram(),
         ]
         .into_iter()
         .enumerate()

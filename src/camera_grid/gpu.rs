@@ -366,10 +366,11 @@ pub const DEFAULT_TILES_PER_GROUP: u32 = 1;
 /// same tests per ray.
 pub const DEFAULT_SLICE_COUNT: u32 = 8;
 /// Default slice spacing, on every adapter: on lavapipe (`benches/primary.rs` at 1024x1024,
-/// BENCHMARKS.md) adaptive slices tested the fewest triangles per ray at 4, 8 and 32 slices
-/// on every scene measured (up to 16% fewer than uniform ones on the Sibenik interior) for
-/// no measurable build cost, and traced the dragon in 0.57x the frame time of uniform
-/// slices, the other scenes within the noise. No GPU was at hand to measure.
+/// BENCHMARKS.md) adaptive slices tested the fewest triangles per ray (or within 0.1 of the
+/// fewest) at 4, 8 and 32 slices on every scene measured, up to 16% fewer than uniform ones
+/// on the Sibenik interior, for no measurable build cost; the dragon's frames took 0.57-0.74x
+/// the time of uniform slices, the other scenes' were within the noise. No GPU was at hand
+/// to measure.
 pub const DEFAULT_SLICE_SPACING: SliceSpacing = SliceSpacing::Adaptive;
 
 /// How the tile tracer reads a cell's triangles; both give bit-identical outputs.
@@ -1173,6 +1174,12 @@ impl GpuCameraGrid {
     /// The frame's slice layout (one [`SliceBounds`]).
     pub fn slice_bounds(&self) -> &wgpu::Buffer {
         &self.slice_bounds
+    }
+
+    /// Adaptive slices: the frame's depth histogram (`array<u32>`, [`DEPTH_BINS`] words:
+    /// per bin, the pairs of the triangles whose padded nearest depth falls in it).
+    pub fn depth_histogram(&self) -> &wgpu::Buffer {
+        &self.depth_histogram
     }
 
     /// Adaptive slices: the frame's `slices + 1` boundaries (`array<f32>`, as
