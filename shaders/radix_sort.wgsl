@@ -1,16 +1,21 @@
 // Stable LSD radix sort of (u32 key, u32 value) pairs on the low `key_bits` of the key, up to
-// 8 bits a pass. The pairs are cut into chunks of ITEMS consecutive pairs, one chunk per
-// invocation. Each pass: `count_digits` histograms every chunk in the invocation's own
-// counters into a digit-major table (digit * chunks + chunk), the exclusive scan primitive
+// 9 bits a pass (the host splits the key bits evenly over the fewest passes: 18 bits in two
+// passes of 9, 32 in four of 8). The pairs are cut into chunks of ITEMS consecutive pairs, one
+// chunk per invocation. Each pass: `count_digits` histograms every chunk in the invocation's
+// own counters into a digit-major table (digit * chunks + chunk), the exclusive scan primitive
 // turns the table into output offsets, and `scatter` walks its chunk in order, writing each
 // pair at its digit's next offset, so equal digits keep their order. No workgroup barrier and
 // no workgroup waits on another; whole chunks are read as vec4 (`shared/chunks.wgsl`). An
-// invocation runs at most 256 + 5 * ITEMS / 4 loop iterations, 20736 at the largest ITEMS
-// (16384), under lavapipe's 65535.
+// invocation runs at most MAX_RADIX + 5 * ITEMS / 4 loop iterations, 20992 at the largest
+// ITEMS (16384), under lavapipe's 65535.
 // CPU mirror: `primitives::cpu::radix_sort_pairs`.
 
 #import "shared/dispatch.wgsl"
 #import "shared/chunks.wgsl"
+
+// Digits of the widest pass (9 bits; `MAX_BITS_PER_PASS` in Rust). Wider digits were slower
+// on lavapipe at 4M pairs (11 bits: 2048 counters per invocation, 2.3x slower a pass).
+const MAX_RADIX: u32 = 512u;
 
 override ITEMS: u32 = 4096u;
 override WORKGROUP_SIZE: u32 = 64u;
@@ -18,7 +23,7 @@ override WORKGROUP_SIZE: u32 = 64u;
 struct SortPass {
     // First key bit of this pass.
     shift: u32,
-    // Key bits this pass sorts on (1..=8).
+    // Key bits this pass sorts on (1..=9).
     bits: u32,
     // Pairs the key and value buffers hold.
     capacity: u32,
@@ -124,7 +129,7 @@ fn count_digits(
     // Function-scope variables start zeroed; llvmpipe keeps this array in per-thread
     // scratch, much cheaper than counting in the table in global memory (8 against 90 ms
     // for 4M keys).
-    var counts: array<u32, 256>;
+    var counts: array<u32, MAX_RADIX>;
     let first = chunk * ITEMS;
     if whole_quad_chunk(first, n, ITEMS) {
         for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
@@ -159,7 +164,7 @@ fn scatter(
         return;
     }
     // This chunk's next output slot per digit, in per-thread scratch as in `count_digits`.
-    var next: array<u32, 256>;
+    var next: array<u32, MAX_RADIX>;
     for (var d = 0u; d < (1u << params.bits); d++) {
         next[d] = offsets[d * chunks + chunk];
     }

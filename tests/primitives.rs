@@ -3,7 +3,9 @@
 mod common;
 
 use common::*;
-use gridrt::internals::primitives::{cpu, Compaction, RadixSort, Scan};
+use gridrt::internals::primitives::{
+    cpu, sort_passes, Compaction, RadixSort, Scan, MAX_BITS_PER_PASS,
+};
 
 /// Lengths from the brief: empty, tiny, around one workgroup of 256, 65,537 and a million.
 const LENGTHS: &[usize] = &[0, 1, 2, 255, 256, 257, 65_537, 1 << 20];
@@ -184,9 +186,10 @@ fn check_sort(sort: &RadixSort, keys: &[u32], seed: u64) {
 
 #[test]
 fn radix_sort_matches_cpu_and_is_stable() {
-    // 0 bits: no pass, the pairs stay as they are; 18: a last pass of 2 bits and an odd pass
-    // count (the copy back to the caller's buffers).
-    for key_bits in [0, 1, 8, 18, 32] {
+    // 0 bits: no pass, the pairs stay as they are; 9: one pass of the widest digit (an odd
+    // pass count: the copy back to the caller's buffers); 18: two of 9; 20: 7, 7 and 6 bits;
+    // 32: four of 8.
+    for key_bits in [0, 1, 8, 9, 18, 20, 32] {
         let sort = RadixSort::new(gpu(), 1 << 20, key_bits).unwrap();
         for (seed, &n) in LENGTHS.iter().enumerate() {
             let seed = seed as u64 + 1000 * key_bits as u64;
@@ -202,6 +205,29 @@ fn radix_sort_matches_cpu_and_is_stable() {
                 check_sort(&sort, &sorted, seed + 3);
                 check_sort(&sort, &vec![0xabcd_1234; n], seed + 4);
             }
+        }
+    }
+}
+
+#[test]
+fn sort_passes_cover_the_key_bits_in_the_fewest_even_passes() {
+    assert!(sort_passes(0, MAX_BITS_PER_PASS).is_empty());
+    assert_eq!(sort_passes(18, 9), vec![(0, 9), (9, 9)]);
+    assert_eq!(sort_passes(18, 8), vec![(0, 6), (6, 6), (12, 6)]);
+    assert_eq!(sort_passes(20, 9), vec![(0, 7), (7, 7), (14, 6)]);
+    assert_eq!(sort_passes(32, 9), vec![(0, 8), (8, 8), (16, 8), (24, 8)]);
+    for max_bits in [8, MAX_BITS_PER_PASS] {
+        for key_bits in 1..=32 {
+            let passes = sort_passes(key_bits, max_bits);
+            assert_eq!(passes.len() as u32, key_bits.div_ceil(max_bits));
+            let mut next = 0;
+            for &(shift, bits) in &passes {
+                assert_eq!(shift, next, "{key_bits} bits: passes are contiguous");
+                assert!((1..=max_bits).contains(&bits));
+                assert!(bits + 1 >= passes[0].1, "{key_bits} bits: even {passes:?}");
+                next += bits;
+            }
+            assert_eq!(next, key_bits);
         }
     }
 }
@@ -235,6 +261,8 @@ fn every_items_per_thread_matches_cpu() {
     }
     let compaction = Compaction::with_items_per_thread(gpu(), n as u32, 1).unwrap();
     check_compaction(&compaction, &flags, 1);
+    // 1 pair per invocation: 9-bit digits would not fit the digit table in one binding, so
+    // the sort falls back to 8-bit passes.
     for items in [1, 3, 16, 1000, 16384] {
         let sort = RadixSort::with_items_per_thread(gpu(), n as u32, 18, items).unwrap();
         check_sort(&sort, &values, items as u64);

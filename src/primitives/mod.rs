@@ -30,7 +30,7 @@ mod radix_sort;
 mod scan;
 
 pub use compact::{CompactParams, Compaction};
-pub use radix_sort::{RadixSort, SortPass};
+pub use radix_sort::{sort_passes, RadixSort, SortPass, MAX_BITS_PER_PASS};
 pub use scan::{Scan, ScanLevel};
 
 mod config;

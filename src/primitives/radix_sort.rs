@@ -8,8 +8,31 @@ use crate::gpu::Gpu;
 use crate::kernel::BindGroupCache;
 use crate::kernel::Kernel;
 
-/// Most key bits sorted per pass (256 digits); `RADIX` in the shader is `1 << BITS_PER_PASS`.
-pub const BITS_PER_PASS: u32 = 8;
+/// Most key bits sorted per pass (512 digits); `MAX_RADIX` in the shader is
+/// `1 << MAX_BITS_PER_PASS`. 9 rather than 8 sorts 18-bit keys in two passes instead of three
+/// (1.3-1.6x faster on lavapipe); 11-bit digits, three passes for 32 bits, were 2x slower at
+/// 4M pairs (BENCHMARKS.md, primitives).
+pub const MAX_BITS_PER_PASS: u32 = 9;
+
+/// The (first key bit, bits) of each pass sorting the low `key_bits` bits with digits of at
+/// most `max_bits` (1..=[`MAX_BITS_PER_PASS`]) bits: the fewest passes, the bits spread evenly
+/// (32 bits: four passes of 8; 20 bits: 7, 7 and 6), since a narrower digit is cheaper to
+/// count and scatter.
+pub fn sort_passes(key_bits: u32, max_bits: u32) -> Vec<(u32, u32)> {
+    let passes = key_bits.div_ceil(max_bits.clamp(1, MAX_BITS_PER_PASS));
+    if passes == 0 {
+        return Vec::new();
+    }
+    let (bits, wider) = (key_bits / passes, key_bits % passes);
+    let mut shift = 0;
+    (0..passes)
+        .map(|pass| {
+            let width = bits + u32::from(pass < wider);
+            shift += width;
+            (shift - width, width)
+        })
+        .collect()
+}
 
 /// Invocations per workgroup of the sort kernels (`WORKGROUP_SIZE` in the shader): small,
 /// because an invocation handles a whole chunk and the cores need several workgroups.
@@ -59,8 +82,8 @@ impl RadixSort {
     }
 
     /// A sort whose invocations each handle `items` (1..=16384) consecutive pairs (the
-    /// shader's `ITEMS`): each invocation keeps its own 256 digit counters, so the digit table
-    /// a pass scans has `256 * len / items` entries.
+    /// shader's `ITEMS`): each invocation keeps its own counter per digit (up to 512), so the
+    /// digit table a pass scans has `(1 << bits) * len / items` entries.
     pub fn with_items_per_thread(
         gpu: &Gpu,
         capacity: u32,
@@ -75,7 +98,15 @@ impl RadixSort {
         }
         check_capacity(gpu, "sort keys", u64::from(capacity))?;
         let chunks = u64::from(capacity.div_ceil(items).max(1));
-        let histogram_len = chunks << BITS_PER_PASS;
+        // The digit table holds a counter per digit and chunk: where 9-bit digits would not
+        // fit one binding (tiny chunks of a huge capacity), passes of 8 bits halve it.
+        let max_bits =
+            if check_capacity(gpu, "sort digit table", chunks << MAX_BITS_PER_PASS).is_ok() {
+                MAX_BITS_PER_PASS
+            } else {
+                MAX_BITS_PER_PASS - 1
+            };
+        let histogram_len = chunks << max_bits;
         check_capacity(gpu, "sort digit table", histogram_len)?;
         let histogram_len = histogram_len as u32;
         let shader = "radix_sort.wgsl";
@@ -83,14 +114,14 @@ impl RadixSort {
             ("ITEMS", f64::from(items)),
             ("WORKGROUP_SIZE", f64::from(SORT_WORKGROUP_SIZE)),
         ];
-        let passes = (0..key_bits.div_ceil(BITS_PER_PASS))
-            .map(|pass| {
-                let shift = pass * BITS_PER_PASS;
+        let passes = sort_passes(key_bits, max_bits)
+            .into_iter()
+            .map(|(shift, bits)| {
                 gpu.uniform(
                     "sort pass",
                     &SortPass {
                         shift,
-                        bits: BITS_PER_PASS.min(key_bits - shift),
+                        bits,
                         capacity,
                         _pad: 0,
                     },
