@@ -10,7 +10,7 @@ use crate::kernel::Kernel;
 
 /// Most key bits sorted per pass (512 digits); `MAX_RADIX` in the shader is
 /// `1 << MAX_BITS_PER_PASS`. 9 rather than 8 sorts 18-bit keys in two passes instead of three
-/// (1.3-1.6x faster on lavapipe); 11-bit digits, three passes for 32 bits, were 2x slower at
+/// (1.3-1.7x faster on lavapipe); 11-bit digits, three passes for 32 bits, were 2x slower at
 /// 4M pairs (BENCHMARKS.md, primitives).
 pub const MAX_BITS_PER_PASS: u32 = 9;
 
