@@ -40,9 +40,6 @@ fn spawn_shadow_rays(
     contraction_guard = bounce.contraction_guard;
     let i = linear_workgroup_id(wid, nwg) * BOUNCE_GROUP_SIZE + lid;
     let count = ray_count[0];
-    if i == 0u {
-        shadow_count[0] = count * bounce.light_count;
-    }
     if i >= count {
         return;
     }
@@ -56,6 +53,13 @@ fn spawn_shadow_rays(
         }
         shadow_rays[i * bounce.light_count + l] = ray;
     }
+}
+
+// The shadow rays' count, in a dispatch of its own: over an empty list the dispatch above
+// runs no workgroup, and the count would stay an earlier frame's.
+@compute @workgroup_size(1)
+fn count_shadow_rays() {
+    shadow_count[0] = ray_count[0] * bounce.light_count;
 }
 
 @compute @workgroup_size(1)

@@ -88,13 +88,18 @@ fn count_children(
 ) {
     contraction_guard = bounce.contraction_guard;
     let i = element(wid, nwg, lid);
-    if i == 0u {
-        set_child_count(0u);
-    }
     if i >= parent_count[0] {
         return;
     }
     child_counts[i] = parent_children(i).count;
+}
+
+// Empties the bounce's list before its parents are counted, in a dispatch of its own: over
+// an empty parent list the dispatches above run no workgroup, and the list would keep the
+// count an earlier frame left in it.
+@compute @workgroup_size(1)
+fn begin_bounce() {
+    set_child_count(0u);
 }
 
 @compute @workgroup_size(BOUNCE_GROUP_SIZE)

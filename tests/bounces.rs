@@ -529,3 +529,57 @@ fn bounces_zero_traces_no_secondary_rays_and_more_than_eight_is_an_error() {
     };
     assert!(e.to_string().contains("at most 8"), "{e}");
 }
+
+#[test]
+fn a_renderer_keeps_no_secondary_rays_of_its_previous_frame() {
+    // Found by tests/fuzz_frames.rs: a bounce's list was emptied by the dispatch over its
+    // parents, which runs no workgroup when there are none, so after the mirror scene's two
+    // bounces a scene without mirrors shaded the mirror scene's second-bounce rays again.
+    let diffuse = toml_scene(
+        "diffuse",
+        r#"
+[camera]
+eye = [0, 3, 6]
+target = [0, 0, 0]
+fov_degrees = 50
+
+[[lights]]
+kind = "point"
+position = [2, 5, 3]
+intensity = 40
+
+[[objects]]
+plane = { size = [8, 8], subdivisions = 4 }
+"#,
+    );
+    for secondary in [Secondary::Ivw, Secondary::Ec] {
+        let options = RenderOptions {
+            secondary,
+            ..options(32, 2)
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        let mirrored = renderer.render(&mirror_scene(), 0.0).unwrap();
+        assert!(
+            mirrored.stats.bounce_rays[1] > 0,
+            "{secondary:?}: the mirror scene has second bounces: {:?}",
+            mirrored.stats.bounce_rays
+        );
+        let used = renderer.render(&diffuse, 0.0).unwrap();
+        let fresh = Renderer::new(gpu(), options)
+            .unwrap()
+            .render(&diffuse, 0.0)
+            .unwrap();
+        assert_eq!(used.stats.bounce_rays, [0, 0], "{secondary:?}");
+        let bits =
+            |f: &Frame| -> Vec<u32> { f.linear.iter().flatten().map(|x| x.to_bits()).collect() };
+        let differing = bits(&used)
+            .iter()
+            .zip(bits(&fresh))
+            .position(|(a, b)| *a != b);
+        assert_eq!(
+            differing, None,
+            "{secondary:?}: first radiance word differing"
+        );
+        assert!(used.rgba8 == fresh.rgba8, "{secondary:?}: image");
+    }
+}

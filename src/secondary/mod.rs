@@ -122,10 +122,12 @@ pub struct Bounces {
     rounds: u32,
     tracer: SecondaryTracer,
     begin_frame: Kernel,
+    begin_bounce: Kernel,
     count_children: Kernel,
     emit_children: Kernel,
     clear_tail: Kernel,
     spawn_shadow_rays: Kernel,
+    count_shadow_rays: Kernel,
     note_walks_left: Kernel,
     shade_rays: Kernel,
     accumulate: Kernel,
@@ -195,10 +197,12 @@ impl Bounces {
             rounds: DEFAULT_IVW_ROUNDS,
             tracer,
             begin_frame: k("bounce_spawn.wgsl", "begin_frame")?,
+            begin_bounce: k("bounce_spawn.wgsl", "begin_bounce")?,
             count_children: k("bounce_spawn.wgsl", "count_children")?,
             emit_children: k("bounce_spawn.wgsl", "emit_children")?,
             clear_tail: k("bounce_spawn.wgsl", "clear_tail")?,
             spawn_shadow_rays: k("bounce_shadow_rays.wgsl", "spawn_shadow_rays")?,
+            count_shadow_rays: k("bounce_shadow_rays.wgsl", "count_shadow_rays")?,
             note_walks_left: k("bounce_shadow_rays.wgsl", "note_walks_left")?,
             shade_rays: k("bounce_shade.wgsl", "shade_rays")?,
             accumulate: k("bounce_shade.wgsl", "accumulate")?,
@@ -463,6 +467,7 @@ impl Bounces {
         } else {
             &self.counts[((depth + 1) % 2) as usize]
         };
+        self.run(gpu, pass, &self.begin_bounce, &all, 1)?;
         self.run_over_parents(gpu, pass, &self.count_children, &all, depth)?;
         self.scan.record(
             gpu,
@@ -549,6 +554,7 @@ impl Bounces {
     ) -> GpuResult<()> {
         let all = self.all_buffers(depth, inputs);
         let child = (depth % 2) as usize;
+        self.run(gpu, pass, &self.count_shadow_rays, &all, 1)?;
         self.run_over_list(gpu, pass, &self.spawn_shadow_rays, &all, child)?;
         let query = TraceQuery {
             any_hit: true,
