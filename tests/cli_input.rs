@@ -284,3 +284,46 @@ fn toml_references_name_the_toml_line_the_mesh_and_its_error() {
     );
     assert!(stdout.contains(&expected), "{stdout}\nexpected {expected}");
 }
+
+#[test]
+fn toml_lights_that_cannot_shine_are_errors_naming_the_line() {
+    // As `SceneInput` refuses them: found probing `gridrt render` with odd TOML lights,
+    // which loaded and rendered a dark (negative, zero-range) or NaN-directed (zero spot
+    // direction) light.
+    let dir = folder("lights");
+    for (name, light, reason) in [
+        ("negative", "kind = \"point\"\nposition = [0, 2, 0]\nintensity = -1", "intensity must be finite and >= 0"),
+        (
+            "keyed",
+            "kind = \"point\"\nposition = [0, 2, 0]\nintensity = [{ time = 0, value = 1 }, { time = 1, value = -2 }]",
+            "intensity must be finite and >= 0",
+        ),
+        ("nan", "kind = \"point\"\nposition = [0, 2, 0]\nintensity = nan", "intensity must be finite and >= 0"),
+        ("zero range", "kind = \"point\"\nposition = [0, 2, 0]\nintensity = 1\nrange = 0", "range must be finite and > 0"),
+        ("negative range", "kind = \"point\"\nposition = [0, 2, 0]\nintensity = 1\nrange = -3", "range must be finite and > 0"),
+        (
+            "spot",
+            "kind = \"spot\"\nposition = [0, 2, 0]\nintensity = 1\ndirection = [0, 0, 0]",
+            "a spot light needs a non-zero direction",
+        ),
+    ] {
+        let path = write(
+            &dir,
+            &format!("{name}.toml"),
+            &format!("[[objects]]\nbox = {{ size = [1, 1, 1] }}\n\n[[lights]]\n{light}\n"),
+        );
+        let output = gridrt(&["info", path.to_str().unwrap()]);
+        let message = stderr(&output);
+        assert!(!output.status.success(), "{name} was accepted");
+        let expected = format!("{}:4:1: invalid light 'light': {reason}", path.display());
+        assert!(message.contains(&expected), "{name}: {message}\nexpected {expected}");
+    }
+    // Zero intensity is a light switched off, and a point light needs no direction.
+    let off = write(
+        &dir,
+        "off.toml",
+        "[[objects]]\nbox = { size = [1, 1, 1] }\n[[lights]]\nkind = \"point\"\nposition = [0, 2, 0]\nintensity = 0\ndirection = [0, 0, 0]\n",
+    );
+    let output = gridrt(&["info", off.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+}

@@ -92,6 +92,14 @@ impl<T: Components> Animated<T> {
         }
     }
 
+    /// Every value it takes at a key.
+    fn values(&self) -> Vec<T> {
+        match self {
+            Animated::Constant(value) => vec![*value],
+            Animated::Keyed(keys) => keys.iter().map(|k| k.value).collect(),
+        }
+    }
+
     /// The value at the first key (the rest pose).
     fn first(&self) -> Option<T> {
         match self {
@@ -619,6 +627,23 @@ impl Composer<'_> {
             .direction
             .clone()
             .unwrap_or(Animated::Constant([0.0, -1.0, 0.0]));
+        // The checks `SceneInput` makes of a light, at every key: a light that cannot shine
+        // is an error, not a dark or NaN-lit frame.
+        if light
+            .intensity
+            .values()
+            .iter()
+            .any(|i| !(i.is_finite() && *i >= 0.0))
+        {
+            return Err(self.invalid(at, field, "intensity must be finite and >= 0"));
+        }
+        if light.range.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
+            return Err(self.invalid(at, field, "range must be finite and > 0"));
+        }
+        let kind_is_spot = matches!(kind, LightKind::Spot { .. });
+        if kind_is_spot && direction.values().contains(&[0.0; 3]) {
+            return Err(self.invalid(at, field, "a spot light needs a non-zero direction"));
+        }
         let color = light
             .color
             .clone()
