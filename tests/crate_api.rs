@@ -160,9 +160,30 @@ fn invalid_caller_data_gets_typed_errors() {
         range: None,
     };
     assert!(matches!(
-        SceneInput::new().mesh(sheet(1, 0.0)).light(light).build(),
+        SceneInput::new()
+            .mesh(sheet(1, 0.0))
+            .light(light.clone())
+            .build(),
         Err(SceneInputError::Light { light: 0, .. })
     ));
+    // A range of 0 would reach everywhere on the GPU, which reads 0 as no range.
+    for range in [0.0, -2.0] {
+        let reachless = Light {
+            position: Vec3::new(0.0, 0.0, 1.0),
+            range: Some(range),
+            ..light.clone()
+        };
+        assert!(matches!(
+            SceneInput::new()
+                .mesh(sheet(1, 0.0))
+                .light(reachless)
+                .build(),
+            Err(SceneInputError::Light {
+                light: 0,
+                reason: "range must be > 0"
+            })
+        ));
+    }
 
     let mut scene = scene_with(sheet(2, 0.0));
     assert!(matches!(

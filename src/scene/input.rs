@@ -388,6 +388,10 @@ fn light_problem(light: &Light) -> Option<&'static str> {
     if light.intensity < 0.0 || light.color.iter().any(|&c| c < 0.0) {
         return Some("negative intensity or colour");
     }
+    // The GPU reads a range of 0 as none: a light with no reach would shine everywhere.
+    if light.range.is_some_and(|r| r <= 0.0) {
+        return Some("range must be > 0");
+    }
     if let LightKind::Spot {
         inner_cone,
         outer_cone,
