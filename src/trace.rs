@@ -111,10 +111,20 @@ pub enum BadRay {
         /// The ray's index in the batch.
         index: usize,
     },
+    /// Every component of the direction is subnormal (or zero): GPUs may flush such values
+    /// to zero, so whether the ray hits anything would depend on the adapter.
+    #[error(
+        "ray {index}: the direction is subnormal (every component below {:e} in magnitude)",
+        f32::MIN_POSITIVE
+    )]
+    SubnormalDirection {
+        /// The ray's index in the batch.
+        index: usize,
+    },
 }
 
 /// The first ray of `rays` that cannot be traced, if any: NaN anywhere, an infinite origin
-/// or direction, or a zero direction (t_min and t_max may be infinite).
+/// or direction, or a zero or subnormal direction (t_min and t_max may be infinite).
 pub fn check_rays(rays: &[Ray]) -> Result<(), BadRay> {
     const NAMES: [&str; 8] = [
         "origin.x",
@@ -144,6 +154,9 @@ pub fn check_rays(rays: &[Ray]) -> Result<(), BadRay> {
         }
         if ray.direction == [0.0; 3] {
             return Err(BadRay::ZeroDirection { index });
+        }
+        if ray.direction.iter().all(|c| c.abs() < f32::MIN_POSITIVE) {
+            return Err(BadRay::SubnormalDirection { index });
         }
     }
     Ok(())

@@ -20,7 +20,7 @@
 //! culling on or off): origins inside and outside, axis-parallel, tiny and huge directions,
 //! empty, inverted and infinite `[t_min, t_max]`; hits must agree with the CPU BVH, any-hit
 //! flags with its any-hit, and batches holding a NaN, an infinite origin or direction or a
-//! zero direction must be refused with a typed error naming the first bad ray.
+//! zero or subnormal direction must be refused with a typed error naming the first bad ray.
 //!
 //! `cargo test` runs [`SHORT_FRAMES`] frame cases and [`SHORT_TRACES`] trace cases (seed 1).
 //! A long run:
@@ -548,7 +548,13 @@ fn random_scene(r: &mut StdRng, notes: &mut String) -> SceneSpec {
         };
     }
     // Lights.
-    for i in 0..r.random_range(0..=3) {
+    // Now and then more than 32 lights: the shadow mask's second word.
+    let light_count = if r.random_bool(0.05) {
+        r.random_range(33..=35)
+    } else {
+        r.random_range(0..=3)
+    };
+    for i in 0..light_count {
         let position = match r.random_range(0..4) {
             0 | 1 => centre + unit_vector(r) * radius * r.random_range(1.1..=3.0),
             2 => centre + random_point(r, 0.6 * radius),
@@ -1029,10 +1035,12 @@ fn random_rays(r: &mut StdRng, centre: Vec3, radius: f32, count: usize) -> Vec<R
                 0 => 1e-3,
                 1 => 1e3,
                 2 => radius,
-                3 => [1e-20, 1e20, 1e-38, 1e30][r.random_range(0..4)],
+                3 => [1e-20, 1e20, 1e-36, 1e30][r.random_range(0..4)],
                 _ => 1.0,
             };
-            let reach = 4.0 * radius / direction.length();
+            // In f64: the squared length of a tiny or huge direction leaves f32.
+            let reach = (4.0 * f64::from(radius) / direction.as_dvec3().length())
+                .min(f64::from(f32::MAX) / 8.0) as f32;
             let (t_min, t_max) = match r.random_range(0..6) {
                 0 => (0.0, f32::INFINITY),
                 1 => (r.random_range(0.0..=reach), r.random_range(0.0..=reach)),
@@ -1154,11 +1162,12 @@ fn check_trace_case(seed: u64, case: u64) -> Result<String, String> {
     // Bad rays are refused with the index of the first one.
     let bad = r.random_range(0..count);
     let mut broken = rays.clone();
-    let kind = r.random_range(0..4);
+    let kind = r.random_range(0..5);
     match kind {
         0 => broken[bad].origin[r.random_range(0..3)] = f32::NAN,
         1 => broken[bad].direction[r.random_range(0..3)] = f32::INFINITY,
         2 => broken[bad].direction = [0.0; 3],
+        3 => broken[bad].direction = broken[bad].direction.map(|c| c.signum() * 1e-39),
         _ => broken[bad].t_max = f32::NAN,
     }
     match tracer.closest_hits(&broken) {

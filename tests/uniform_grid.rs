@@ -546,9 +546,15 @@ fn trace_command_names_the_first_bad_ray() {
         direction: [0.0; 3],
         ..good
     };
+    // Found by tests/fuzz_frames.rs: the GPU hit along a direction of 1e-39 what the CPU
+    // BVH missed; GPUs may flush such directions to zero.
+    let subnormal = Ray {
+        direction: [7e-39, -3e-39, 0.0],
+        ..good
+    };
     let mut short = ray_bytes(&[good, good]);
     short.truncate(40);
-    let cases: [(&str, Vec<u8>, &str); 3] = [
+    let cases: [(&str, Vec<u8>, &str); 4] = [
         (
             "short.bin",
             short,
@@ -563,6 +569,11 @@ fn trace_command_names_the_first_bad_ray() {
             "zero.bin",
             ray_bytes(&[zero, nan]),
             "ray 0: the direction is zero",
+        ),
+        (
+            "subnormal.bin",
+            ray_bytes(&[good, subnormal]),
+            "ray 1: the direction is subnormal (every component below 1.1754944e-38",
         ),
     ];
     for (name, bytes, expected) in cases {
