@@ -583,3 +583,37 @@ plane = { size = [8, 8], subdivisions = 4 }
         assert!(used.rgba8 == fresh.rgba8, "{secondary:?}: image");
     }
 }
+
+#[test]
+fn tiled_frames_with_bounces_equal_the_untiled_frame_the_first_time() {
+    // Found by tests/fuzz_frames.rs: the tile after one whose bounce lists overflowed was
+    // submitted with the old capacity; it overflowed too, but needed no more than the grown
+    // capacity, so it was kept without its secondary rays instead of being redone.
+    let scene = glass_sphere(1.5);
+    let whole = render(&scene, 0.0, options(32, 2)).0;
+    for max_tile_pixels in [64, 128, 256] {
+        let tiled = render(
+            &scene,
+            0.0,
+            RenderOptions {
+                max_tile_pixels: Some(max_tile_pixels),
+                ..options(32, 2)
+            },
+        )
+        .0;
+        assert_eq!(
+            tiled.stats.bounce_rays, whole.stats.bounce_rays,
+            "tiles of {max_tile_pixels} pixels: rays per bounce"
+        );
+        let bits =
+            |f: &Frame| -> Vec<u32> { f.linear.iter().flatten().map(|x| x.to_bits()).collect() };
+        let differing = bits(&tiled)
+            .iter()
+            .zip(bits(&whole))
+            .position(|(a, b)| *a != b);
+        assert_eq!(
+            differing, None,
+            "tiles of {max_tile_pixels} pixels: first radiance word differing"
+        );
+    }
+}

@@ -301,7 +301,8 @@ impl Bounces {
     }
 
     /// After a frame whose statistics read `stats`: grows what overflowed (list capacity,
-    /// IVW rounds, EC pairs); returns whether anything grew, i.e. the frame must be redone.
+    /// IVW rounds, EC pairs); returns whether the frame must be redone (anything overflowed,
+    /// grown now or by an earlier frame).
     pub fn grow_for(
         &mut self,
         gpu: &Gpu,
@@ -319,11 +320,15 @@ impl Bounces {
             self.rounds = (self.rounds * 4).min(MAX_IVW_ROUNDS);
             grew = true;
         }
-        if stats.needed > self.capacity {
-            let most = Self::max_capacity(gpu, self.lights).max(stats.needed);
-            let capacity = stats.needed.max(self.capacity.saturating_mul(2)).min(most);
-            *self = self.resized(gpu, capacity, self.lights)?;
-            self.ec = None;
+        if stats.needed > 0 {
+            // A frame submitted before an earlier one grew the lists (the next tile of a
+            // tiled frame) may need what the capacity now holds: it has no rays all the same.
+            if stats.needed > self.capacity {
+                let most = Self::max_capacity(gpu, self.lights).max(stats.needed);
+                let capacity = stats.needed.max(self.capacity.saturating_mul(2)).min(most);
+                *self = self.resized(gpu, capacity, self.lights)?;
+                self.ec = None;
+            }
             grew = true;
         }
         if stats.ec_pairs_needed > 0 {
