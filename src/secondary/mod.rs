@@ -122,10 +122,12 @@ pub struct Bounces {
     rounds: u32,
     tracer: SecondaryTracer,
     begin_frame: Kernel,
+    begin_bounce: Kernel,
     count_children: Kernel,
     emit_children: Kernel,
     clear_tail: Kernel,
     spawn_shadow_rays: Kernel,
+    count_shadow_rays: Kernel,
     note_walks_left: Kernel,
     shade_rays: Kernel,
     accumulate: Kernel,
@@ -195,10 +197,12 @@ impl Bounces {
             rounds: DEFAULT_IVW_ROUNDS,
             tracer,
             begin_frame: k("bounce_spawn.wgsl", "begin_frame")?,
+            begin_bounce: k("bounce_spawn.wgsl", "begin_bounce")?,
             count_children: k("bounce_spawn.wgsl", "count_children")?,
             emit_children: k("bounce_spawn.wgsl", "emit_children")?,
             clear_tail: k("bounce_spawn.wgsl", "clear_tail")?,
             spawn_shadow_rays: k("bounce_shadow_rays.wgsl", "spawn_shadow_rays")?,
+            count_shadow_rays: k("bounce_shadow_rays.wgsl", "count_shadow_rays")?,
             note_walks_left: k("bounce_shadow_rays.wgsl", "note_walks_left")?,
             shade_rays: k("bounce_shade.wgsl", "shade_rays")?,
             accumulate: k("bounce_shade.wgsl", "accumulate")?,
@@ -297,7 +301,8 @@ impl Bounces {
     }
 
     /// After a frame whose statistics read `stats`: grows what overflowed (list capacity,
-    /// IVW rounds, EC pairs); returns whether anything grew, i.e. the frame must be redone.
+    /// IVW rounds, EC pairs); returns whether the frame must be redone (anything overflowed,
+    /// grown now or by an earlier frame).
     pub fn grow_for(
         &mut self,
         gpu: &Gpu,
@@ -315,11 +320,15 @@ impl Bounces {
             self.rounds = (self.rounds * 4).min(MAX_IVW_ROUNDS);
             grew = true;
         }
-        if stats.needed > self.capacity {
-            let most = Self::max_capacity(gpu, self.lights).max(stats.needed);
-            let capacity = stats.needed.max(self.capacity.saturating_mul(2)).min(most);
-            *self = self.resized(gpu, capacity, self.lights)?;
-            self.ec = None;
+        if stats.needed > 0 {
+            // A frame submitted before an earlier one grew the lists (the next tile of a
+            // tiled frame) may need what the capacity now holds: it has no rays all the same.
+            if stats.needed > self.capacity {
+                let most = Self::max_capacity(gpu, self.lights).max(stats.needed);
+                let capacity = stats.needed.max(self.capacity.saturating_mul(2)).min(most);
+                *self = self.resized(gpu, capacity, self.lights)?;
+                self.ec = None;
+            }
             grew = true;
         }
         if stats.ec_pairs_needed > 0 {
@@ -463,6 +472,7 @@ impl Bounces {
         } else {
             &self.counts[((depth + 1) % 2) as usize]
         };
+        self.run(gpu, pass, &self.begin_bounce, &all, 1)?;
         self.run_over_parents(gpu, pass, &self.count_children, &all, depth)?;
         self.scan.record(
             gpu,
@@ -549,6 +559,7 @@ impl Bounces {
     ) -> GpuResult<()> {
         let all = self.all_buffers(depth, inputs);
         let child = (depth % 2) as usize;
+        self.run(gpu, pass, &self.count_shadow_rays, &all, 1)?;
         self.run_over_list(gpu, pass, &self.spawn_shadow_rays, &all, child)?;
         let query = TraceQuery {
             any_hit: true,
