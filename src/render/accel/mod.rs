@@ -305,8 +305,12 @@ impl ObjectSpace {
             }
             redo = true;
         }
-        if let Tracers::Bvh { build, .. } = &mut self.tracers {
-            redo |= build.grow_for(gpu, word(LBVH_OVERFLOW))?;
+        let lbvh_needed = word(LBVH_OVERFLOW);
+        if let (Tracers::Bvh { build, .. }, true) = (&mut self.tracers, lbvh_needed != 0) {
+            // A tile submitted before an earlier tile grew the LBVH overflowed with the old
+            // capacity: it is redone even when the capacity now suffices.
+            build.grow_for(gpu, lbvh_needed)?;
+            redo = true;
         }
         let left = word(PRIMARY_WALKS_LEFT).max(word(SHADOW_WALKS_LEFT));
         // An overflowed grid is empty, so its walks say nothing about the rounds needed.
