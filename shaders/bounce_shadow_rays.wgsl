@@ -14,7 +14,8 @@
 @group(0) @binding(2) var<storage, read> triangles: array<Triangle>;
 @group(0) @binding(3) var<storage, read> rest_vertices: array<DeformVertex>;
 @group(0) @binding(4) var<storage, read> normals: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> triangle_vertices: array<vec4<f32>>;
+// World positions, one per vertex: the corners of the triangles `surface_at` meets.
+@group(0) @binding(5) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> materials: array<GpuMaterial>;
 @group(0) @binding(7) var<storage, read> textures: array<TextureInfo>;
 @group(0) @binding(8) var<storage, read> texels: array<u32>;

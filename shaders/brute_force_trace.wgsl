@@ -8,6 +8,7 @@
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 const BATCH: u32 = 64u;
 
@@ -24,6 +25,7 @@ struct BruteForceParams {
 @group(0) @binding(1) var<uniform> params: BruteForceParams;
 @group(0) @binding(2) var<storage, read> triangle_count: array<u32>;
 @group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(5) var<storage, read_write> hits: array<RayHit>;
 
@@ -56,9 +58,9 @@ fn trace_all(
         workgroupBarrier();
         let id = batch_start + lid;
         if id < n {
-            batch_p0[lid] = triangle_vertices[3u * id];
-            batch_p1[lid] = triangle_vertices[3u * id + 1u];
-            batch_p2[lid] = triangle_vertices[3u * id + 2u];
+            batch_p0[lid] = triangle_corner(id, 0u);
+            batch_p1[lid] = triangle_corner(id, 1u);
+            batch_p2[lid] = triangle_corner(id, 2u);
             batch_flags[lid] = triangle_flags[id];
         }
         workgroupBarrier();

@@ -20,6 +20,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 // (tiles_per_group * tile_size)^2, at most 256.
 override GROUP_PIXELS: u32 = 64u;
@@ -34,6 +35,7 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(3) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
 @group(0) @binding(5) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(16) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
 // Per tile: [start, end) of its pairs (all its cells, which are contiguous).
 @group(0) @binding(7) var<storage, read> tile_ranges: array<vec2<u32>>;
@@ -151,9 +153,9 @@ fn stage_triangle(position: u32, j: u32) {
         tile++;
     }
     let triangle = pair_triangles[cell_start[tile] + position - cell_first[tile]];
-    batch_p0[j] = triangle_vertices[3u * triangle];
-    batch_p1[j] = triangle_vertices[3u * triangle + 1u];
-    batch_p2[j] = triangle_vertices[3u * triangle + 2u];
+    batch_p0[j] = triangle_corner(triangle, 0u);
+    batch_p1[j] = triangle_corner(triangle, 1u);
+    batch_p2[j] = triangle_corner(triangle, 2u);
     batch_triangle[j] = triangle;
     batch_cull[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
 }
@@ -373,9 +375,9 @@ fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
             let triangle = pair_triangles[q];
             let hit = intersect_triangle(
                 ray,
-                triangle_vertices[3u * triangle].xyz,
-                triangle_vertices[3u * triangle + 1u].xyz,
-                triangle_vertices[3u * triangle + 2u].xyz,
+                triangle_corner(triangle, 0u).xyz,
+                triangle_corner(triangle, 1u).xyz,
+                triangle_corner(triangle, 2u).xyz,
                 t_min,
                 f32_infinity(),
                 (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u,

@@ -7,6 +7,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/uniform_grid_trace.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 struct EcParams {
     ray_count: u32,
@@ -36,6 +37,7 @@ struct EcParams {
 @group(0) @binding(11) var<storage, read_write> pair_rays: array<u32>;
 // Declared for `shared/uniform_grid_trace.wgsl`; no kernel here tests triangles.
 @group(0) @binding(12) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(13) var<storage, read> triangle_flags: array<u32>;
 
 // The cells a walk may cross: each step leaves one cell along one axis.

@@ -8,6 +8,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/uniform_grid_trace.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 struct EcParams {
     ray_count: u32,
@@ -33,6 +34,7 @@ const CHUNK_TRIANGLES: u32 = 4096u;
 @group(0) @binding(6) var<storage, read> item_offsets: array<u32>;
 @group(0) @binding(7) var<storage, read> item_args: array<u32, 4>;
 @group(0) @binding(8) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read_write> best_keys: array<atomic<u32>>;
@@ -99,9 +101,9 @@ fn trace_items(
         if lid < n {
             let triangle = pair_triangles[batch + lid];
             staged_corners[lid] = array<vec3<f32>, 3>(
-                triangle_vertices[3u * triangle].xyz,
-                triangle_vertices[3u * triangle + 1u].xyz,
-                triangle_vertices[3u * triangle + 2u].xyz,
+                triangle_corner(triangle, 0u).xyz,
+                triangle_corner(triangle, 1u).xyz,
+                triangle_corner(triangle, 2u).xyz,
             );
             staged_flags[lid] = triangle_flags[triangle];
             staged_ids[lid] = triangle;

@@ -9,6 +9,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/uniform_grid_trace.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 struct IvwParams {
     budget: u32,
@@ -30,6 +31,7 @@ struct WalkState {
 @group(0) @binding(2) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(3) var<storage, read> pair_triangles: array<u32>;
 @group(0) @binding(4) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(15) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(6) var<storage, read> rays: array<Ray>;
 @group(0) @binding(7) var<storage, read_write> states: array<WalkState>;

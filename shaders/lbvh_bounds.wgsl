@@ -10,9 +10,11 @@
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/lbvh.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 @group(0) @binding(0) var<storage, read> leaf_count: array<u32>;
 @group(0) @binding(1) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(3) var<storage, read> parents: array<u32>;
 // `array<LbvhNode>` as words: bounds_min xyz, left, bounds_max xyz, right.
@@ -54,9 +56,9 @@ fn fit_bounds(
     var lo = vec3<f32>(f32_infinity());
     var hi = vec3<f32>(-f32_infinity());
     if (triangle_flags[triangle] & TRIANGLE_VALID) != 0u {
-        let p0 = triangle_vertices[3u * triangle].xyz;
-        let p1 = triangle_vertices[3u * triangle + 1u].xyz;
-        let p2 = triangle_vertices[3u * triangle + 2u].xyz;
+        let p0 = triangle_corner(triangle, 0u).xyz;
+        let p1 = triangle_corner(triangle, 1u).xyz;
+        let p2 = triangle_corner(triangle, 2u).xyz;
         lo = min(min(p0, p1), p2);
         hi = max(max(p0, p1), p2);
     }

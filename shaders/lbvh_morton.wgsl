@@ -8,6 +8,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/lbvh.wgsl"
 #import "shared/ordered_float.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 @group(0) @binding(0) var<uniform> params: LbvhParams;
 @group(0) @binding(1) var<storage, read> triangle_count: array<u32>;
@@ -21,6 +22,7 @@
 @group(0) @binding(5) var<storage, read_write> centroid_bounds: array<atomic<u32>, 6>;
 @group(0) @binding(6) var<storage, read> leaf_count_in: array<u32>;
 @group(0) @binding(7) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(9) var<storage, read> centroid_bounds_in: array<u32, 6>;
 @group(0) @binding(10) var<storage, read_write> morton_keys: array<u32>;
@@ -46,9 +48,9 @@ fn begin_build() {
 
 // The centre of the triangle's box (exact halving, products guarded).
 fn centroid(i: u32) -> vec3<f32> {
-    let p0 = triangle_vertices[3u * i].xyz;
-    let p1 = triangle_vertices[3u * i + 1u].xyz;
-    let p2 = triangle_vertices[3u * i + 2u].xyz;
+    let p0 = triangle_corner(i, 0u).xyz;
+    let p1 = triangle_corner(i, 1u).xyz;
+    let p2 = triangle_corner(i, 2u).xyz;
     return mul3(min(min(p0, p1), p2) + max(max(p0, p1), p2), 0.5);
 }
 

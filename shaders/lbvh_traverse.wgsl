@@ -16,6 +16,7 @@
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/lbvh.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 // Rays per workgroup.
 const TRACE_GROUP_SIZE: u32 = 64u;
@@ -47,6 +48,7 @@ struct TraceParams {
 @group(0) @binding(7) var<storage, read> nodes: array<LbvhNode>;
 @group(0) @binding(8) var<storage, read> parents: array<u32>;
 @group(0) @binding(9) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(15) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read> triangle_flags: array<u32>;
 // Ray ids pending after even rounds, then after odd rounds (2 * ray_capacity).
 @group(0) @binding(11) var<storage, read_write> pending: array<u32>;
@@ -194,7 +196,7 @@ fn traverse(ray_id: u32, resume: bool, any_hit: bool, best: RayHit) -> Traversal
                 let flags = triangle_flags[triangle];
                 if (flags & TRIANGLE_VALID) != 0u {
                     let cull = select(params.culled_face, CULL_NEITHER, (flags & TRIANGLE_DOUBLE_SIDED) != 0u);
-                    let hit = intersect_triangle_culled(tested, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, cull);
+                    let hit = intersect_triangle_culled(tested, triangle_corner(triangle, 0u).xyz, triangle_corner(triangle, 1u).xyz, triangle_corner(triangle, 2u).xyz, ray.t_min, ray.t_max, cull);
                     if any_hit && hit.w != 0.0 {
                         return Traversal(best_hit, true, false);
                     }

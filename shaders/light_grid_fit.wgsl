@@ -15,6 +15,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/shadow_ray.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 const GROUP_SIZE: u32 = 256u;
 // Pixels (rays) per invocation of `generate_rays` and `bound_rays`, striped: a workgroup
@@ -41,6 +42,7 @@ const DEPTH_LIMIT_PAD: f32 = 0.0001;
 @group(0) @binding(1) var<uniform> params: ShadowParams;
 @group(0) @binding(2) var<storage, read> hits: array<RayHit>;
 @group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 // Per pixel: the shadow ray's origin (w unused), valid where `wanted` is 1.
 @group(0) @binding(4) var<storage, read_write> rays: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> wanted: array<u32>;
@@ -105,9 +107,9 @@ fn generate_ray(pixel: u32) -> vec3<i32> {
     let hit = hits[pixel];
     var want = false;
     if hit.triangle != NO_TRIANGLE {
-        let v0 = triangle_vertices[3u * hit.triangle].xyz;
-        let v1 = triangle_vertices[3u * hit.triangle + 1u].xyz;
-        let v2 = triangle_vertices[3u * hit.triangle + 2u].xyz;
+        let v0 = triangle_corner(hit.triangle, 0u).xyz;
+        let v1 = triangle_corner(hit.triangle, 1u).xyz;
+        let v2 = triangle_corner(hit.triangle, 2u).xyz;
         let point = surface_point(v0, v1, v2, hit.u, hit.v);
         var facing = unit_normal(v0, v1, v2);
         let view = pixel_ray(camera, pixel % camera.width, pixel / camera.width);

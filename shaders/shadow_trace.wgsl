@@ -14,6 +14,7 @@
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
 #import "shared/shadow_ray.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 override CHUNK: u32 = 64u;
 const BATCH: u32 = 64u;
@@ -35,6 +36,7 @@ const STATS_ROW: u32 = 4u;
 @group(0) @binding(3) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
 @group(0) @binding(5) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(16) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(7) var<storage, read> rays: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read> tile_keys: array<u32>;
@@ -132,9 +134,9 @@ fn trace_shadows(
         for (var j = lid; j < BATCH; j += CHUNK) {
             if batch_start + j < batch_end {
                 let triangle = pair_triangles[batch_start + j];
-                batch_p0[j] = triangle_vertices[3u * triangle];
-                batch_p1[j] = triangle_vertices[3u * triangle + 1u];
-                batch_p2[j] = triangle_vertices[3u * triangle + 2u];
+                batch_p0[j] = triangle_corner(triangle, 0u);
+                batch_p1[j] = triangle_corner(triangle, 1u);
+                batch_p2[j] = triangle_corner(triangle, 2u);
                 batch_single_sided[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
             }
         }
@@ -193,9 +195,9 @@ fn trace_shadows_direct(
     for (var q = start; q < stop; q++) {
         let triangle = pair_triangles[q];
         let single_sided = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
-        let p0 = triangle_vertices[3u * triangle].xyz;
-        let p1 = triangle_vertices[3u * triangle + 1u].xyz;
-        let p2 = triangle_vertices[3u * triangle + 2u].xyz;
+        let p0 = triangle_corner(triangle, 0u).xyz;
+        let p1 = triangle_corner(triangle, 1u).xyz;
+        let p2 = triangle_corner(triangle, 2u).xyz;
         if shadow_hit(ray, p0, p1, p2, single_sided) {
             atomicAnd(&shadow_mask[params.mask_offset + pixel], ~params.mask_bit);
             return;

@@ -20,12 +20,24 @@ struct SetupParams {
 @group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
 // Per material: 1 when double-sided.
 @group(0) @binding(3) var<storage, read> material_double_sided: array<u32>;
+// Two windows of one buffer, as `shared/triangle_corners.wgsl` reads them.
 @group(0) @binding(4) var<storage, read_write> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> triangle_flags: array<u32>;
 // Per triangle: min corner, max corner.
 @group(0) @binding(6) var<storage, read_write> triangle_bounds: array<vec4<f32>>;
 // Scene bounds as order-preserving u32 keys: min xyz, max xyz.
 @group(0) @binding(7) var<storage, read_write> scene_bounds: array<atomic<u32>, 6>;
+
+// The write of `triangle_corner` (`shared/triangle_corners.wgsl`).
+fn store_triangle_corner(t: u32, k: u32, corner: vec4<f32>) {
+    let first = arrayLength(&triangle_vertices) / 3u;
+    if t < first {
+        triangle_vertices[3u * t + k] = corner;
+    } else {
+        triangle_vertices_high[3u * (t - first) + k] = corner;
+    }
+}
 
 @compute @workgroup_size(1)
 fn reset_bounds() {
@@ -70,7 +82,7 @@ fn setup(
             flags = TRIANGLE_VALID | select(0u, TRIANGLE_DOUBLE_SIDED, material_double_sided[triangle.material] != 0u);
         }
         for (var k = 0u; k < 3u; k++) {
-            triangle_vertices[3u * i + k] = vec4<f32>(corners[k], 1.0);
+            store_triangle_corner(i, k, vec4<f32>(corners[k], 1.0));
         }
         triangle_flags[i] = flags;
         let lo = min(min(corners[0], corners[1]), corners[2]);

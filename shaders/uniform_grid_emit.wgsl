@@ -6,6 +6,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/uniform_grid.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 struct UniformGridParams {
     triangle_count: u32,
@@ -30,6 +31,7 @@ struct UniformGridParams {
 // The candidate count a build needed beyond capacity (u32::MAX past 2^32); sticky.
 @group(0) @binding(7) var<storage, read_write> overflow: array<u32>;
 @group(0) @binding(8) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> pair_keys: array<u32>;
 @group(0) @binding(10) var<storage, read_write> pair_triangles: array<u32>;
 
@@ -78,9 +80,9 @@ fn emit_pairs(
         }
     }
     let triangle = lo;
-    let a = triangle_vertices[3u * triangle].xyz;
-    let b = triangle_vertices[3u * triangle + 1u].xyz;
-    let c = triangle_vertices[3u * triangle + 2u].xyz;
+    let a = triangle_corner(triangle, 0u).xyz;
+    let b = triangle_corner(triangle, 1u).xyz;
+    let c = triangle_corner(triangle, 2u).xyz;
     let margin = cell_margin(grid);
     let c0 = cell_of(grid, min(min(a, b), c) - margin);
     let c1 = cell_of(grid, max(max(a, b), c) + margin);

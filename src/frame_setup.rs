@@ -39,15 +39,37 @@ struct GrowableBuffer {
     label: &'static str,
     buffer: wgpu::Buffer,
     capacity: u64,
+    /// The most bytes it may hold: one storage binding, or two windows of one buffer.
+    limit: u64,
 }
 
 impl GrowableBuffer {
     fn new(gpu: &Gpu, label: &'static str, bytes: u64) -> GpuResult<Self> {
+        Self::within(gpu, label, bytes, gpu.max_storage_binding())
+    }
+
+    /// A buffer bound in two windows ([`crate::kernel::WINDOWED`]) of `element_bytes` elements.
+    fn windowed(gpu: &Gpu, label: &'static str, element_bytes: u64) -> GpuResult<Self> {
+        Self::within(
+            gpu,
+            label,
+            crate::kernel::windowed_min_bytes(gpu, element_bytes),
+            crate::kernel::windowed_max_bytes(gpu, element_bytes),
+        )
+    }
+
+    fn within(gpu: &Gpu, label: &'static str, bytes: u64, limit: u64) -> GpuResult<Self> {
         let capacity = bytes.max(16);
         Ok(GrowableBuffer {
             label,
-            buffer: gpu.storage_buffer(label, capacity, wgpu::BufferUsages::empty())?,
+            buffer: gpu.storage_buffer_within(
+                label,
+                capacity,
+                wgpu::BufferUsages::empty(),
+                limit,
+            )?,
             capacity,
+            limit,
         })
     }
 
@@ -56,12 +78,17 @@ impl GrowableBuffer {
         if bytes <= self.capacity {
             return Ok(false);
         }
-        // Grow geometrically so a slowly growing scene reallocates rarely, but never past what
-        // one binding holds when `bytes` itself fits.
+        // Grow geometrically so a slowly growing scene reallocates rarely, but never past the
+        // limit when `bytes` itself fits.
         let capacity = bytes
             .max(self.capacity + self.capacity / 2)
-            .min(gpu.max_storage_binding().max(bytes));
-        self.buffer = gpu.storage_buffer(self.label, capacity, wgpu::BufferUsages::empty())?;
+            .min(self.limit.max(bytes));
+        self.buffer = gpu.storage_buffer_within(
+            self.label,
+            capacity,
+            wgpu::BufferUsages::empty(),
+            self.limit,
+        )?;
         self.capacity = capacity;
         Ok(true)
     }
@@ -118,7 +145,7 @@ impl FrameSetup {
             material_double_sided: grow("material sidedness")?,
             positions: grow("world positions")?,
             normals: grow("world normals")?,
-            triangle_vertices: GrowableBuffer::new(gpu, "triangle vertices", 48)?,
+            triangle_vertices: GrowableBuffer::windowed(gpu, "triangle vertices", 48)?,
             triangle_flags: grow("triangle flags")?,
             triangle_bounds: GrowableBuffer::new(gpu, "triangle bounds", 32)?,
             scene_bounds: gpu.storage_buffer("scene bounds", 24, wgpu::BufferUsages::empty())?,
@@ -314,7 +341,8 @@ impl FrameSetup {
     }
 
     /// `vec4<f32>` world corners, three per triangle (`w` = 1), all zero for a triangle
-    /// that is not [`TRIANGLE_VALID`]: what every tracer tests.
+    /// that is not [`TRIANGLE_VALID`]: what every tracer tests. It may exceed one storage
+    /// binding: kernels bind it as two windows ([`crate::kernel::WINDOWED`]).
     pub fn triangle_vertices(&self) -> &wgpu::Buffer {
         &self.triangle_vertices.buffer
     }

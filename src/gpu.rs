@@ -254,12 +254,24 @@ impl Gpu {
         size: u64,
         extra: wgpu::BufferUsages,
     ) -> GpuResult<wgpu::Buffer> {
+        self.storage_buffer_within(label, size, extra, self.max_storage_binding())
+    }
+
+    /// [`Gpu::storage_buffer`] of at most `limit` bytes (a buffer bound in windows,
+    /// [`crate::kernel::WINDOWED`], may exceed one binding).
+    pub fn storage_buffer_within(
+        &self,
+        label: &str,
+        size: u64,
+        extra: wgpu::BufferUsages,
+        limit: u64,
+    ) -> GpuResult<wgpu::Buffer> {
         let size = size.max(4).next_multiple_of(4);
-        if size > self.max_storage_binding() {
+        if size > limit {
             return Err(GpuError::CapacityTooLarge {
                 what: "storage buffer",
                 requested: size,
-                limit: self.max_storage_binding(),
+                limit,
             });
         }
         self.checked(&format!("allocating {label} ({size} bytes)"), || {

@@ -90,6 +90,63 @@ pub fn reflect(
     Ok((slots, entry_point.workgroup_size))
 }
 
+/// A buffer that may be larger than one storage binding, bound as two windows of it: the
+/// first window holds as many whole elements as one binding can, at an offset the device
+/// accepts for the second, which holds the rest. Shaders read such a buffer through one
+/// accessor in `shaders/shared/` that picks the window by `arrayLength` of the first.
+pub struct WindowedBinding {
+    /// The WGSL name of the first window, under which the buffer is given to [`Kernel::bind`].
+    pub first: &'static str,
+    /// The WGSL name of the second window.
+    pub second: &'static str,
+    /// Bytes an element (the array's stride).
+    pub element_bytes: u64,
+}
+
+/// The windowed buffers and their accessors.
+pub const WINDOWED: [WindowedBinding; 1] = [
+    // `shared/triangle_corners.wgsl`: three vec4 corners per triangle.
+    WindowedBinding {
+        first: "triangle_vertices",
+        second: "triangle_vertices_high",
+        element_bytes: 48,
+    },
+];
+
+/// Where a window may end: whole elements of `element_bytes`, at an offset a storage binding
+/// may start at.
+fn window_step(gpu: &Gpu, element_bytes: u64) -> u64 {
+    let alignment = u64::from(gpu.limits.min_storage_buffer_offset_alignment).max(1);
+    let (mut a, mut b) = (element_bytes, alignment);
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    element_bytes / a * alignment
+}
+
+/// The size of the first window of a windowed buffer of `size` bytes: as large as one binding
+/// allows, leaving at least one element to the second window so both are non-empty and
+/// disjoint (0: `size` is below [`windowed_min_bytes`]).
+pub fn first_window(gpu: &Gpu, size: u64, element_bytes: u64) -> u64 {
+    let step = window_step(gpu, element_bytes);
+    let most = gpu.max_storage_binding() / step * step;
+    (size.saturating_sub(element_bytes) / step * step).min(most)
+}
+
+/// The smallest buffer that splits into two windows.
+pub fn windowed_min_bytes(gpu: &Gpu, element_bytes: u64) -> u64 {
+    window_step(gpu, element_bytes) + element_bytes
+}
+
+/// The largest buffer that splits into two windows: a full first window and a second of one
+/// binding's size, within the device's largest buffer.
+pub fn windowed_max_bytes(gpu: &Gpu, element_bytes: u64) -> u64 {
+    let step = window_step(gpu, element_bytes);
+    let binding = gpu.max_storage_binding();
+    (binding / step * step + binding / element_bytes * element_bytes)
+        .min(gpu.limits.max_buffer_size / element_bytes * element_bytes)
+}
+
 /// A compute pipeline plus the reflected layout of its bindings.
 pub struct Kernel {
     name: String,
@@ -182,14 +239,17 @@ impl Kernel {
     }
 
     /// A bind group from buffers named as in the WGSL. Every binding the entry point uses must
-    /// be given exactly once, and no other.
+    /// be given exactly once, and no other; a [`WINDOWED`] buffer is given once, under its
+    /// first window's name, and bound as both windows when the entry point declares the
+    /// second.
     pub fn bind(&self, gpu: &Gpu, buffers: &[(&str, &wgpu::Buffer)]) -> GpuResult<wgpu::BindGroup> {
         let error = |message: String| GpuError::Binding {
             kernel: self.name.clone(),
             message,
         };
+        let uses = |name: &str| self.slots.iter().any(|s| s.name == name);
         for (i, (name, _)) in buffers.iter().enumerate() {
-            if !self.slots.iter().any(|s| s.name == *name) {
+            if !uses(name) || WINDOWED.iter().any(|w| w.second == *name) {
                 let known: Vec<&str> = self.slots.iter().map(|s| s.name.as_str()).collect();
                 return Err(error(format!(
                     "no binding named {name:?} (it uses: {})",
@@ -202,13 +262,43 @@ impl Kernel {
         }
         let mut entries = Vec::with_capacity(self.slots.len());
         for slot in &self.slots {
+            let windowed = WINDOWED
+                .iter()
+                .find(|w| (w.first == slot.name || w.second == slot.name) && uses(w.second));
+            let given = windowed.map_or(slot.name.as_str(), |w| w.first);
             let (_, buffer) = buffers
                 .iter()
-                .find(|(name, _)| *name == slot.name)
-                .ok_or_else(|| error(format!("binding {:?} not given", slot.name)))?;
+                .find(|(name, _)| *name == given)
+                .ok_or_else(|| error(format!("binding {given:?} not given")))?;
+            let resource = match windowed {
+                None => buffer.as_entire_binding(),
+                Some(w) => {
+                    let first = first_window(gpu, buffer.size(), w.element_bytes);
+                    let second = buffer.size() - first;
+                    if first == 0 || second > gpu.max_storage_binding() {
+                        return Err(error(format!(
+                            "{given}: a buffer of {} bytes does not split into two windows \
+                             (it needs {} to {} bytes)",
+                            buffer.size(),
+                            windowed_min_bytes(gpu, w.element_bytes),
+                            windowed_max_bytes(gpu, w.element_bytes)
+                        )));
+                    }
+                    let (offset, size) = if slot.name == w.first {
+                        (0, first)
+                    } else {
+                        (first, second)
+                    };
+                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer,
+                        offset,
+                        size: std::num::NonZeroU64::new(size),
+                    })
+                }
+            };
             entries.push(wgpu::BindGroupEntry {
                 binding: slot.binding,
-                resource: buffer.as_entire_binding(),
+                resource,
             });
         }
         gpu.checked(&format!("binding {}", self.name), || {

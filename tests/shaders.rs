@@ -39,6 +39,41 @@ fn every_entry_point_reflects_a_group_zero_layout() {
 }
 
 /// Members and offsets of a WGSL struct named `name`, if the module declares one.
+/// WGPU's GL backend allows 16 storage buffers per shader stage.
+const GL_STORAGE_BUFFERS_PER_STAGE: usize = 16;
+
+#[test]
+fn every_entry_point_fits_gl_storage_buffers_and_reads_windowed_buffers_through_both_windows() {
+    for name in shader::stage_shaders() {
+        let validated = shader::validate(name).unwrap();
+        for entry in &validated.module.entry_points {
+            let (slots, _) = kernel::reflect(&validated, name, &entry.name).unwrap();
+            let storage = slots
+                .iter()
+                .filter(|s| s.kind != kernel::BindingKind::Uniform)
+                .count();
+            assert!(
+                storage <= GL_STORAGE_BUFFERS_PER_STAGE,
+                "{name}:{} binds {storage} storage buffers",
+                entry.name
+            );
+            // A kernel reading a windowed buffer raw would miss the elements of its second
+            // window once a scene outgrows one binding.
+            let uses = |binding: &str| slots.iter().any(|s| s.name == binding);
+            for windowed in &kernel::WINDOWED {
+                assert_eq!(
+                    uses(windowed.first),
+                    uses(windowed.second),
+                    "{name}:{} must use {} and {} together (through their accessor)",
+                    entry.name,
+                    windowed.first,
+                    windowed.second
+                );
+            }
+        }
+    }
+}
+
 fn wgsl_struct(module: &naga::Module, name: &str) -> Option<(Vec<(String, usize)>, usize)> {
     module.types.iter().find_map(|(_, ty)| match &ty.inner {
         naga::TypeInner::Struct { members, span } if ty.name.as_deref() == Some(name) => Some((

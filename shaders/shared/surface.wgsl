@@ -2,7 +2,7 @@
 // (`bounce_shade.wgsl`) so both light a surface identically: the surface at a hit (point,
 // facing normals, material), one light's direct contribution, the Whitted weighting of the
 // local term and the tonemap. Importers declare `params: ShadeParams`, `triangles`,
-// `rest_vertices`, `normals`, `triangle_vertices`, `materials`, `textures` and `texels`.
+// `rest_vertices`, `positions`, `normals`, `materials`, `textures` and `texels`.
 
 #import "shared/projection.wgsl"
 #import "shared/intersect.wgsl"
@@ -114,13 +114,15 @@ fn surface_at(hit: RayHit, direction: vec3<f32>) -> Surface {
     }
     let triangle = triangles[hit.triangle];
     let w = 1.0 - hit.u - hit.v;
-    let v0 = triangle_vertices[3u * hit.triangle].xyz;
-    let v1 = triangle_vertices[3u * hit.triangle + 1u].xyz;
-    let v2 = triangle_vertices[3u * hit.triangle + 2u].xyz;
+    let ids = triangle.indices;
+    // A hit triangle is valid, so its corners are its vertices' positions, bit for bit
+    // (`triangle_setup.wgsl`); read per vertex, they need no corner windows and a binding fewer.
+    let v0 = positions[ids.x].xyz;
+    let v1 = positions[ids.y].xyz;
+    let v2 = positions[ids.z].xyz;
     s.point = surface_point(v0, v1, v2, hit.u, hit.v);
     var geometric = cross3(v1 - v0, v2 - v0);
     geometric = geometric / sqrt(max(dot3(geometric, geometric), 1e-30));
-    let ids = triangle.indices;
     var normal = geometric;
     var uv = vec2<f32>(0.0);
     if all(ids < vec3<u32>(params.vertex_count)) {

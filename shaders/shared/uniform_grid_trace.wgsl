@@ -1,9 +1,10 @@
 // What the uniform-grid tracers (IVW and EC) share: the ray record, clipping to the grid,
 // cell exits for the 3D-DDA and the one ray-triangle call. Importers declare
-// `triangle_vertices` and `triangle_flags`.
+// `triangle_vertices`, `triangle_vertices_high` and `triangle_flags`.
 
 #import "shared/ray.wgsl"
 #import "shared/uniform_grid.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 // The ray's interval inside the grid box, [t_enter, t_exit] within (t_min, t_max); empty
 // (x > y or NaN) when it misses the box. Axes the ray is parallel to only test the origin.
@@ -49,5 +50,5 @@ fn cell_exits(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>) -> vec3<f32> {
 // the camera, front faces for shadow rays towards a light).
 fn test_triangle(triangle: u32, wray: WatertightRay, ray: Ray, culled: u32) -> vec4<f32> {
     let face = select(culled, CULL_NEITHER, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
-    return intersect_triangle_culled(wray, triangle_vertices[3u * triangle].xyz, triangle_vertices[3u * triangle + 1u].xyz, triangle_vertices[3u * triangle + 2u].xyz, ray.t_min, ray.t_max, face);
+    return intersect_triangle_culled(wray, triangle_corner(triangle, 0u).xyz, triangle_corner(triangle, 1u).xyz, triangle_corner(triangle, 2u).xyz, ray.t_min, ray.t_max, face);
 }

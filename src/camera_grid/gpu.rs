@@ -265,7 +265,8 @@ impl From<PinholeProjection> for GpuProjection {
 #[derive(Clone, Copy, Debug)]
 pub struct GridInputs<'a> {
     /// `array<vec4<f32>>`: 3 world-space corners per triangle, `w` ignored, all zero for
-    /// a triangle that is not valid (as [`TriangleSet::tested_corners`]).
+    /// a triangle that is not valid (as [`TriangleSet::tested_corners`]); bound as two
+    /// windows (`crate::kernel::WINDOWED`), so at least `windowed_min_bytes` long.
     pub vertices: &'a wgpu::Buffer,
     /// `array<u32>`: [`TRIANGLE_DOUBLE_SIDED`] | [`TRIANGLE_VALID`] bits per triangle.
     pub triangle_flags: &'a wgpu::Buffer,
@@ -287,14 +288,14 @@ impl GpuTriangles {
     /// Uploads the tested corners and the flags of `set`.
     pub fn upload(gpu: &Gpu, set: &TriangleSet) -> GpuResult<Self> {
         let none = wgpu::BufferUsages::empty();
-        // A binding must hold at least one element, even for an empty set.
+        // The corners are bound as two windows (`crate::kernel::WINDOWED`), each at least one
+        // triangle, even for an empty set.
         let mut vertices: Vec<[f32; 4]> = set
             .tested_corners()
             .flat_map(|tri| tri.map(|v| v.extend(0.0).to_array()))
             .collect();
-        if set.is_empty() {
-            vertices.resize(3, [0.0; 4]);
-        }
+        let least = crate::kernel::windowed_min_bytes(gpu, 48) as usize / 16;
+        vertices.resize(vertices.len().max(least), [0.0; 4]);
         let flags: Vec<u32> = (0..set.len())
             .map(|i| {
                 let double_sided = if set.double_sided()[i] {
@@ -311,7 +312,18 @@ impl GpuTriangles {
             })
             .collect();
         Ok(GpuTriangles {
-            vertices: gpu.upload("triangle vertices", &vertices, none)?,
+            vertices: {
+                let bytes: &[u8] = bytemuck::cast_slice(&vertices);
+                let limit = crate::kernel::windowed_max_bytes(gpu, 48);
+                let buffer = gpu.storage_buffer_within(
+                    "triangle vertices",
+                    bytes.len() as u64,
+                    none,
+                    limit,
+                )?;
+                gpu.queue.write_buffer(&buffer, 0, bytes);
+                buffer
+            },
             triangle_flags: gpu.upload("triangle flags", &flags, none)?,
             triangle_count: gpu.upload("triangle count", &[set.len() as u32], none)?,
         })

@@ -216,7 +216,7 @@ impl Shading {
             ("triangles", geometry.triangles()),
             ("rest_vertices", geometry.rest_vertices()),
             ("normals", geometry.normals()),
-            ("triangle_vertices", geometry.triangle_vertices()),
+            ("positions", geometry.positions()),
             ("materials", &self.materials),
             ("lights", &self.lights),
             ("textures", &self.textures),

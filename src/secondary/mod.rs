@@ -366,7 +366,7 @@ impl Bounces {
             ("triangles", inputs.setup.triangles()),
             ("rest_vertices", inputs.setup.rest_vertices()),
             ("normals", inputs.setup.normals()),
-            ("triangle_vertices", inputs.setup.triangle_vertices()),
+            ("positions", inputs.setup.positions()),
             ("materials", inputs.shading.materials()),
             ("textures", textures),
             ("texels", texels),
