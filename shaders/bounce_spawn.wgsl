@@ -11,7 +11,8 @@
 @group(0) @binding(1) var<uniform> camera: GpuCamera;
 @group(0) @binding(2) var<uniform> bounce: BounceParams;
 @group(0) @binding(3) var<storage, read> triangles: array<Triangle>;
-@group(0) @binding(4) var<storage, read> rest_vertices: array<DeformVertex>;
+// Texture coordinates, one per vertex.
+@group(0) @binding(4) var<storage, read> uvs: array<vec2<f32>>;
 @group(0) @binding(5) var<storage, read> normals: array<vec4<f32>>;
 // World positions, one per vertex: the corners of the triangles `surface_at` meets.
 @group(0) @binding(6) var<storage, read> positions: array<vec4<f32>>;

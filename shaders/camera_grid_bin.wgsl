@@ -9,6 +9,7 @@
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/triangle_corners.wgsl"
 
 // Rounding margins of the CPU model (`camera_grid` module docs).
 const PIXEL_PAD: f32 = 0.01;
@@ -25,7 +26,8 @@ const PAIR_TOTAL_WRAPPED: u32 = 3u;
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> config: GridConfig;
 @group(0) @binding(2) var<storage, read> triangle_count: array<u32>;
-@group(0) @binding(3) var<storage, read> vertices: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
+@group(0) @binding(15) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
 // Word 0: the frame's triangle count once checked against capacity (the scan's length).
 @group(0) @binding(5) var<storage, read_write> triangle_len: array<u32>;
@@ -83,7 +85,7 @@ fn bin_triangle(id: u32) -> GpuFootprint {
     if (flags & TRIANGLE_VALID) == 0u {
         return none;
     }
-    let v = array<vec3<f32>, 3>(vertices[3u * id].xyz, vertices[3u * id + 1u].xyz, vertices[3u * id + 2u].xyz);
+    let v = array<vec3<f32>, 3>(triangle_corner(id, 0u).xyz, triangle_corner(id, 1u).xyz, triangle_corner(id, 2u).xyz);
     if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
         let eye = camera.eye;
         let n = cross3(v[1] - v[0], v[2] - v[0]);

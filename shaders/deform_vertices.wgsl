@@ -4,6 +4,7 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/exact_math.wgsl"
+#import "shared/rest_vertices.wgsl"
 #import "shared/scene_types.wgsl"
 
 struct DeformParams {
@@ -14,7 +15,8 @@ struct DeformParams {
 }
 
 @group(0) @binding(0) var<uniform> params: DeformParams;
-@group(0) @binding(1) var<storage, read> vertices: array<DeformVertex>;
+@group(0) @binding(1) var<storage, read> rest_vertices: array<DeformVertex>;
+@group(0) @binding(7) var<storage, read> rest_vertices_high: array<DeformVertex>;
 @group(0) @binding(2) var<storage, read> morph_deltas: array<MorphDelta>;
 @group(0) @binding(3) var<storage, read> morph_weights: array<f32>;
 @group(0) @binding(4) var<storage, read> palette: array<mat4x4<f32>>;
@@ -31,7 +33,7 @@ fn deform(
     if i >= params.vertex_count {
         return;
     }
-    let vertex = vertices[i];
+    let vertex = rest_vertex(i);
     var position = vertex.position;
     var normal = vertex.normal;
     for (var morph = 0u; morph < vertex.morph_count; morph++) {

@@ -84,11 +84,13 @@ pub enum GpuError {
         /// Height of a tile.
         tile_height: u32,
     },
-    /// A scene whose per-triangle or per-vertex buffers do not fit one storage binding.
+    /// A scene whose per-triangle or per-vertex buffers exceed what they may hold: one
+    /// storage binding, or two windows of one buffer for triangle corners and rest vertices.
     #[error(
         "the scene has {count} {what}s; at {bytes_each} bytes each their buffer needs {needed} \
-         bytes, but one storage binding holds at most {limit} bytes on this device, so at most \
-         {max_count} {what}s fit"
+         bytes, but it may hold at most {limit} bytes on this device (one storage binding, two \
+         windows of one buffer for triangle corners and rest vertices), so at most {max_count} \
+         {what}s fit"
     )]
     SceneTooLarge {
         /// "triangle" or "vertex".
@@ -99,7 +101,7 @@ pub enum GpuError {
         bytes_each: u64,
         /// Bytes the buffer would need.
         needed: u64,
-        /// The device's largest storage binding, bytes.
+        /// The most bytes that buffer may hold on this device.
         limit: u64,
         /// The most that fit.
         max_count: u64,

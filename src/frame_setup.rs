@@ -110,6 +110,7 @@ pub struct FrameSetup {
     deform_params: wgpu::Buffer,
     setup_params: wgpu::Buffer,
     vertices: GrowableBuffer,
+    uvs: GrowableBuffer,
     morph_deltas: GrowableBuffer,
     morph_weights: GrowableBuffer,
     palette: GrowableBuffer,
@@ -137,7 +138,8 @@ impl FrameSetup {
             reset_bounds: Kernel::new(gpu, "triangle_setup.wgsl", "reset_bounds", &[])?,
             deform_params: gpu.uniform("deform params", &DeformParams::default()),
             setup_params: gpu.uniform("setup params", &SetupParams::default()),
-            vertices: GrowableBuffer::new(gpu, "rest vertices", 80)?,
+            vertices: GrowableBuffer::windowed(gpu, "rest vertices", 80)?,
+            uvs: grow("vertex uvs")?,
             morph_deltas: GrowableBuffer::new(gpu, "morph deltas", 32)?,
             morph_weights: grow("morph weights")?,
             palette: GrowableBuffer::new(gpu, "palette", 64)?,
@@ -176,6 +178,8 @@ impl FrameSetup {
         let mut grown = self
             .vertices
             .write(gpu, bytemuck::cast_slice(&geometry.vertices))?;
+        let uvs: Vec<[f32; 2]> = geometry.vertices.iter().map(|v| v.uv).collect();
+        grown |= self.uvs.write(gpu, bytemuck::cast_slice(&uvs))?;
         grown |= self
             .morph_deltas
             .write(gpu, bytemuck::cast_slice(&geometry.morph_deltas))?;
@@ -233,6 +237,12 @@ impl FrameSetup {
                 offset,
                 bytemuck::cast_slice(vertices),
             );
+            let uvs: Vec<[f32; 2]> = vertices.iter().map(|v| v.uv).collect();
+            gpu.queue.write_buffer(
+                &self.uvs.buffer,
+                8 * u64::from(first),
+                bytemuck::cast_slice(&uvs),
+            );
         }
         Ok(())
     }
@@ -265,7 +275,7 @@ impl FrameSetup {
                 gpu,
                 &[
                     ("params", &self.deform_params),
-                    ("vertices", &self.vertices.buffer),
+                    ("rest_vertices", &self.vertices.buffer),
                     ("morph_deltas", &self.morph_deltas.buffer),
                     ("morph_weights", &self.morph_weights.buffer),
                     ("palette", &self.palette.buffer),
@@ -315,9 +325,16 @@ impl FrameSetup {
         &self.triangle_count
     }
 
-    /// The rest-pose `DeformVertex` array (UVs live there).
+    /// The rest-pose `DeformVertex` array. It may exceed one storage binding: kernels bind it
+    /// as two windows ([`crate::kernel::WINDOWED`]).
     pub fn rest_vertices(&self) -> &wgpu::Buffer {
         &self.vertices.buffer
+    }
+
+    /// `vec2<f32>` texture coordinates, one per vertex (those of the rest vertices, kept apart
+    /// so shading reads 8 bytes a vertex from one binding).
+    pub fn uvs(&self) -> &wgpu::Buffer {
+        &self.uvs.buffer
     }
 
     /// The `Triangle` array (indices and material).

@@ -104,12 +104,18 @@ pub struct WindowedBinding {
 }
 
 /// The windowed buffers and their accessors.
-pub const WINDOWED: [WindowedBinding; 1] = [
+pub const WINDOWED: [WindowedBinding; 2] = [
     // `shared/triangle_corners.wgsl`: three vec4 corners per triangle.
     WindowedBinding {
         first: "triangle_vertices",
         second: "triangle_vertices_high",
         element_bytes: 48,
+    },
+    // `shared/rest_vertices.wgsl`: one `DeformVertex` per vertex.
+    WindowedBinding {
+        first: "rest_vertices",
+        second: "rest_vertices_high",
+        element_bytes: 80,
     },
 ];
 

@@ -456,8 +456,9 @@ fn a_device_the_caller_made_is_adopted_or_refused_with_the_missing_limit() {
     assert_eq!(adopted.device, d);
 }
 
-#[test]
-fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that_fits() {
+/// The test adapter as a device whose storage bindings hold 1 MiB: 65536 pixels of 16 bytes,
+/// 32768 triangles of 32 bytes (bounds, footprints), 21845 triangles' corners in one window.
+fn small_binding_gpu() -> gridrt::Gpu {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
@@ -466,8 +467,6 @@ fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that
         .into_iter()
         .find(|a| a.get_info().name == info.name)
         .expect("the test adapter");
-    // A device whose storage bindings hold 1 MiB: 65536 pixels of 16 bytes, 21845 triangles
-    // of 48 bytes.
     let mut limits = adapter.limits();
     limits.max_storage_buffer_binding_size = 1 << 20;
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -478,6 +477,116 @@ fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that
     .unwrap();
     let small = gridrt::Gpu::from_device(device, queue, adapter.get_info()).unwrap();
     assert_eq!(small.max_storage_binding(), 1 << 20);
+    small
+}
+
+#[test]
+fn scenes_beyond_one_binding_render_and_trace_as_where_they_fit() {
+    use gridrt::internals::kernel::{first_window, windowed_max_bytes, windowed_min_bytes};
+    use gridrt::render::Accel;
+    use gridrt::trace::{Ray, Tracer, TracerOptions};
+    let small = small_binding_gpu();
+    // The windows: whole triangles, both non-empty, the second within one binding.
+    let most = windowed_max_bytes(&small, 48);
+    for size in [
+        windowed_min_bytes(&small, 48),
+        1 << 20,
+        (1 << 20) + 48,
+        3 << 19,
+        most,
+    ] {
+        let first = first_window(&small, size, 48);
+        assert!(
+            first > 0 && first % 48 == 0 && first <= 1 << 20,
+            "{size}: {first}"
+        );
+        assert!(
+            size - first >= 48 && size - first <= 1 << 20,
+            "{size}: {first}"
+        );
+    }
+    assert_eq!(
+        first_window(&small, windowed_min_bytes(&small, 48) - 4, 48),
+        0
+    );
+    // 25992 triangles on 13225 vertices: corners and rest vertices fill their first windows
+    // (21845 triangles, 13107 vertices at most) and spill into the second (the sheet's top
+    // rows); the uniform grid's candidates still fit one binding.
+    let beyond_first = (1u32 << 20) / 48;
+    let scene = scene_with(sheet(114, 0.0));
+    for accel in [Accel::Grids, Accel::Uniform] {
+        let options = RenderOptions {
+            width: 96,
+            height: 96,
+            accel,
+            ..Default::default()
+        };
+        let split = Renderer::new(&small, options.clone())
+            .unwrap()
+            .render(&scene, 0.0)
+            .unwrap();
+        let whole = Renderer::new(gpu(), options)
+            .unwrap()
+            .render(&scene, 0.0)
+            .unwrap();
+        assert!(
+            split
+                .aovs
+                .prim
+                .iter()
+                .any(|&p| p != u32::MAX && p >= beyond_first),
+            "{accel:?}: no pixel sees the second window"
+        );
+        assert_eq!(split.aovs.prim, whole.aovs.prim, "{accel:?}");
+        assert_eq!(split.aovs.shadow, whole.aovs.shadow, "{accel:?}");
+        if common::hits::bit_exact_adapter() {
+            assert!(split.rgba8 == whole.rgba8, "{accel:?} image");
+        }
+    }
+    // The Tracer (the scene's shared vertices: a soup has three a triangle), rays down onto
+    // the sheet, slightly slanted, over all of it.
+    let mut rng = common::rng(13);
+    let rays: Vec<Ray> = (0..4096)
+        .map(|_| {
+            use rand::Rng;
+            let (x, y) = (rng.random_range(-1.1..1.1), rng.random_range(-1.1..1.1));
+            Ray {
+                origin: [x, y, 1.0],
+                t_min: 0.0,
+                direction: [
+                    rng.random_range(-0.1..0.1),
+                    rng.random_range(-0.1..0.1),
+                    -1.0,
+                ],
+                t_max: f32::INFINITY,
+            }
+        })
+        .collect();
+    let mut split = Tracer::new(&small, TracerOptions::default()).unwrap();
+    let mut whole = Tracer::new(gpu(), TracerOptions::default()).unwrap();
+    split.load_scene(&scene, 0.0).unwrap();
+    whole.load_scene(&scene, 0.0).unwrap();
+    let split_hits = split.closest_hits(&rays).unwrap();
+    let whole_hits = whole.closest_hits(&rays).unwrap();
+    assert!(split_hits
+        .iter()
+        .any(|h| h.triangle != u32::MAX && h.triangle >= beyond_first));
+    for (i, (a, b)) in split_hits.iter().zip(&whole_hits).enumerate() {
+        assert_eq!(
+            common::hits::hit_bits(a),
+            common::hits::hit_bits(b),
+            "ray {i}"
+        );
+    }
+    assert_eq!(
+        split.any_hits(&rays).unwrap(),
+        whole.any_hits(&rays).unwrap()
+    );
+}
+
+#[test]
+fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that_fits() {
+    let small = small_binding_gpu();
     let sized = |width, height| RenderOptions {
         width,
         height,
@@ -529,16 +638,16 @@ fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that
 
     let mut renderer = Renderer::new(&small, sized(32, 32)).unwrap();
     let error = renderer
-        .render(&scene_with(sheet(105, 0.0)), 0.0)
-        .expect_err("22050 triangles do not fit");
+        .render(&scene_with(sheet(129, 0.0)), 0.0)
+        .expect_err("33282 triangles do not fit");
     match &error {
         gridrt::GpuError::SceneTooLarge {
             what: "triangle",
-            count: 22050,
-            max_count: 21845,
+            count: 33282,
+            bytes_each: 32,
+            max_count: 32768,
             ..
         } => {}
         other => panic!("{other}"),
     }
-    renderer.render(&scene_with(sheet(104, 0.0)), 0.0).unwrap();
 }

@@ -2,7 +2,7 @@
 // (`bounce_shade.wgsl`) so both light a surface identically: the surface at a hit (point,
 // facing normals, material), one light's direct contribution, the Whitted weighting of the
 // local term and the tonemap. Importers declare `params: ShadeParams`, `triangles`,
-// `rest_vertices`, `positions`, `normals`, `materials`, `textures` and `texels`.
+// `uvs`, `positions`, `normals`, `materials`, `textures` and `texels`.
 
 #import "shared/projection.wgsl"
 #import "shared/intersect.wgsl"
@@ -131,7 +131,7 @@ fn surface_at(hit: RayHit, direction: vec3<f32>) -> Surface {
         if length_squared > 1e-12 {
             normal = interpolated / sqrt(length_squared);
         }
-        uv = w * rest_vertices[ids.x].uv + hit.u * rest_vertices[ids.y].uv + hit.v * rest_vertices[ids.z].uv;
+        uv = w * uvs[ids.x] + hit.u * uvs[ids.y] + hit.v * uvs[ids.z];
     }
     // Shade the side the ray sees.
     s.front = !(dot3(geometric, direction) > 0.0);

@@ -833,7 +833,7 @@ impl GpuCameraGrid {
                 &[
                     ("camera", &self.camera),
                     ("config", &self.grid_config),
-                    ("vertices", inputs.vertices),
+                    ("triangle_vertices", inputs.vertices),
                     ("triangle_flags", inputs.triangle_flags),
                     ("triangle_len", &self.triangle_len),
                     ("build_atomics", &self.build_atomics),

@@ -214,7 +214,7 @@ impl Shading {
             ("camera", &self.camera),
             ("hits", hits),
             ("triangles", geometry.triangles()),
-            ("rest_vertices", geometry.rest_vertices()),
+            ("uvs", geometry.uvs()),
             ("normals", geometry.normals()),
             ("positions", geometry.positions()),
             ("materials", &self.materials),

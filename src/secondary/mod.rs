@@ -364,7 +364,7 @@ impl Bounces {
             ("camera", inputs.shading.camera()),
             ("bounce", &self.params[(depth - 1) as usize]),
             ("triangles", inputs.setup.triangles()),
-            ("rest_vertices", inputs.setup.rest_vertices()),
+            ("uvs", inputs.setup.uvs()),
             ("normals", inputs.setup.normals()),
             ("positions", inputs.setup.positions()),
             ("materials", inputs.shading.materials()),
