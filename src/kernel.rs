@@ -153,6 +153,12 @@ pub fn windowed_max_bytes(gpu: &Gpu, element_bytes: u64) -> u64 {
         .min(gpu.limits.max_buffer_size / element_bytes * element_bytes)
 }
 
+/// The `override` of the windowed accessors (`shared/triangle_corners.wgsl`,
+/// `shared/rest_vertices.wgsl`) that compiles their second-window branch away when false: a
+/// kernel declaring it runs a pipeline with it false until it is first bound to a buffer that
+/// one binding cannot hold, and with it true from then on.
+pub const WINDOWS_SPLIT: &str = "WINDOWS_SPLIT";
+
 /// A compute pipeline plus the reflected layout of its bindings.
 pub struct Kernel {
     name: String,
@@ -160,6 +166,17 @@ pub struct Kernel {
     layout: wgpu::BindGroupLayout,
     slots: Vec<BindingSlot>,
     workgroup_size: [u32; 3],
+    /// What building the [`WINDOWS_SPLIT`] pipeline takes, when the shader declares it.
+    split: Option<SplitPipeline>,
+}
+
+/// The second pipeline of a kernel reading corners, built when first needed.
+struct SplitPipeline {
+    module: wgpu::ShaderModule,
+    layout: wgpu::PipelineLayout,
+    entry: String,
+    constants: Vec<(String, f64)>,
+    pipeline: std::sync::OnceLock<wgpu::ComputePipeline>,
 }
 
 impl Kernel {
@@ -191,42 +208,85 @@ impl Kernel {
                 count: None,
             })
             .collect();
-        let (pipeline, layout) = gpu.checked(&format!("creating kernel {name}"), || {
-            let layout = gpu
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some(&name),
-                    entries: &entries,
-                });
-            let pipeline_layout =
-                gpu.device
-                    .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some(&name),
-                        bind_group_layouts: &[Some(&layout)],
-                        immediate_size: 0,
-                    });
-            let pipeline = gpu
-                .device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(&name),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants,
-                        zero_initialize_workgroup_memory: false,
-                    },
-                    cache: None,
-                });
-            (pipeline, layout)
-        })?;
+        let splits = validated
+            .module
+            .overrides
+            .iter()
+            .any(|(_, o)| o.name.as_deref() == Some(WINDOWS_SPLIT));
+        let mut constants: Vec<(String, f64)> =
+            constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        let (pipeline, layout, pipeline_layout) =
+            gpu.checked(&format!("creating kernel {name}"), || {
+                let layout =
+                    gpu.device
+                        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                            label: Some(&name),
+                            entries: &entries,
+                        });
+                let pipeline_layout =
+                    gpu.device
+                        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                            label: Some(&name),
+                            bind_group_layouts: &[Some(&layout)],
+                            immediate_size: 0,
+                        });
+                let mut fitting = constants.clone();
+                if splits {
+                    fitting.push((WINDOWS_SPLIT.to_string(), 0.0));
+                }
+                let pipeline =
+                    create_pipeline(gpu, &name, &pipeline_layout, &module, entry, &fitting);
+                (pipeline, layout, pipeline_layout)
+            })?;
+        let split = splits.then(|| {
+            constants.push((WINDOWS_SPLIT.to_string(), 1.0));
+            SplitPipeline {
+                module,
+                layout: pipeline_layout,
+                entry: entry.to_string(),
+                constants,
+                pipeline: std::sync::OnceLock::new(),
+            }
+        });
         Ok(Kernel {
             name,
             pipeline,
             layout,
             slots,
             workgroup_size,
+            split,
         })
+    }
+
+    /// The pipeline dispatches run: the [`WINDOWS_SPLIT`] one once it was needed.
+    fn pipeline(&self) -> &wgpu::ComputePipeline {
+        self.split
+            .as_ref()
+            .and_then(|s| s.pipeline.get())
+            .unwrap_or(&self.pipeline)
+    }
+
+    /// Switches to the [`WINDOWS_SPLIT`] pipeline for good (bind groups made before may
+    /// still be dispatched, and it reads them correctly too).
+    fn use_split_pipeline(&self, gpu: &Gpu) -> GpuResult<()> {
+        let Some(split) = &self.split else {
+            return Ok(());
+        };
+        if split.pipeline.get().is_none() {
+            let pipeline =
+                gpu.checked(&format!("creating kernel {} (split)", self.name), || {
+                    create_pipeline(
+                        gpu,
+                        &self.name,
+                        &split.layout,
+                        &split.module,
+                        &split.entry,
+                        &split.constants,
+                    )
+                })?;
+            let _ = split.pipeline.set(pipeline);
+        }
+        Ok(())
     }
 
     /// `shader:entry_point`.
@@ -279,22 +339,32 @@ impl Kernel {
             let resource = match windowed {
                 None => buffer.as_entire_binding(),
                 Some(w) => {
-                    let first = first_window(gpu, buffer.size(), w.element_bytes);
-                    let second = buffer.size() - first;
-                    if first == 0 || second > gpu.max_storage_binding() {
-                        return Err(error(format!(
-                            "{given}: a buffer of {} bytes does not split into two windows \
-                             (it needs {} to {} bytes)",
-                            buffer.size(),
-                            windowed_min_bytes(gpu, w.element_bytes),
-                            windowed_max_bytes(gpu, w.element_bytes)
-                        )));
-                    }
-                    let (offset, size) = if slot.name == w.first {
-                        (0, first)
+                    let size = buffer.size();
+                    let read_only = self
+                        .slots
+                        .iter()
+                        .filter(|s| s.name == w.first || s.name == w.second)
+                        .all(|s| s.kind == BindingKind::StorageRead);
+                    // Element i lies at byte i * element_bytes whatever the split, so kernels
+                    // binding one buffer with different windows agree on it.
+                    let (first, second) = if read_only && size <= gpu.max_storage_binding() {
+                        // One binding holds it all; the second window, never read, aliases
+                        // the first element.
+                        ((0, size), (0, w.element_bytes.min(size)))
                     } else {
-                        (first, second)
+                        let first = first_window(gpu, size, w.element_bytes);
+                        if first == 0 || size - first > gpu.max_storage_binding() {
+                            return Err(error(format!(
+                                "{given}: a buffer of {size} bytes does not split into two \
+                                 windows (it needs {} to {} bytes)",
+                                windowed_min_bytes(gpu, w.element_bytes),
+                                windowed_max_bytes(gpu, w.element_bytes)
+                            )));
+                        }
+                        self.use_split_pipeline(gpu)?;
+                        ((0, first), (first, size - first))
                     };
+                    let (offset, size) = if slot.name == w.first { first } else { second };
                     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                         buffer,
                         offset,
@@ -324,7 +394,7 @@ impl Kernel {
         workgroups: u32,
     ) {
         let [x, y, z] = crate::gpu::fold_dispatch(workgroups);
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(self.pipeline());
         pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups(x, y, z);
     }
@@ -336,7 +406,7 @@ impl Kernel {
         group: &wgpu::BindGroup,
         [x, y, z]: [u32; 3],
     ) {
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(self.pipeline());
         pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups(x, y, z);
     }
@@ -349,10 +419,33 @@ impl Kernel {
         args: &wgpu::Buffer,
         offset: u64,
     ) {
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(self.pipeline());
         pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups_indirect(args, offset);
     }
+}
+
+fn create_pipeline(
+    gpu: &Gpu,
+    name: &str,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    constants: &[(String, f64)],
+) -> wgpu::ComputePipeline {
+    let constants: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    gpu.device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(name),
+            layout: Some(layout),
+            module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                zero_initialize_workgroup_memory: false,
+            },
+            cache: None,
+        })
 }
 
 /// The bind groups of a kernel user's last call, reused while it is called with the same
