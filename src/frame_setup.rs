@@ -39,15 +39,37 @@ struct GrowableBuffer {
     label: &'static str,
     buffer: wgpu::Buffer,
     capacity: u64,
+    /// The most bytes it may hold: one storage binding, or two windows of one buffer.
+    limit: u64,
 }
 
 impl GrowableBuffer {
     fn new(gpu: &Gpu, label: &'static str, bytes: u64) -> GpuResult<Self> {
+        Self::within(gpu, label, bytes, gpu.max_storage_binding())
+    }
+
+    /// A buffer bound in two windows ([`crate::kernel::WINDOWED`]) of `element_bytes` elements.
+    fn windowed(gpu: &Gpu, label: &'static str, element_bytes: u64) -> GpuResult<Self> {
+        Self::within(
+            gpu,
+            label,
+            crate::kernel::windowed_min_bytes(gpu, element_bytes),
+            crate::kernel::windowed_max_bytes(gpu, element_bytes),
+        )
+    }
+
+    fn within(gpu: &Gpu, label: &'static str, bytes: u64, limit: u64) -> GpuResult<Self> {
         let capacity = bytes.max(16);
         Ok(GrowableBuffer {
             label,
-            buffer: gpu.storage_buffer(label, capacity, wgpu::BufferUsages::empty())?,
+            buffer: gpu.storage_buffer_within(
+                label,
+                capacity,
+                wgpu::BufferUsages::empty(),
+                limit,
+            )?,
             capacity,
+            limit,
         })
     }
 
@@ -56,12 +78,17 @@ impl GrowableBuffer {
         if bytes <= self.capacity {
             return Ok(false);
         }
-        // Grow geometrically so a slowly growing scene reallocates rarely, but never past what
-        // one binding holds when `bytes` itself fits.
+        // Grow geometrically so a slowly growing scene reallocates rarely, but never past the
+        // limit when `bytes` itself fits.
         let capacity = bytes
             .max(self.capacity + self.capacity / 2)
-            .min(gpu.max_storage_binding().max(bytes));
-        self.buffer = gpu.storage_buffer(self.label, capacity, wgpu::BufferUsages::empty())?;
+            .min(self.limit.max(bytes));
+        self.buffer = gpu.storage_buffer_within(
+            self.label,
+            capacity,
+            wgpu::BufferUsages::empty(),
+            self.limit,
+        )?;
         self.capacity = capacity;
         Ok(true)
     }
@@ -83,6 +110,7 @@ pub struct FrameSetup {
     deform_params: wgpu::Buffer,
     setup_params: wgpu::Buffer,
     vertices: GrowableBuffer,
+    uvs: GrowableBuffer,
     morph_deltas: GrowableBuffer,
     morph_weights: GrowableBuffer,
     palette: GrowableBuffer,
@@ -110,7 +138,8 @@ impl FrameSetup {
             reset_bounds: Kernel::new(gpu, "triangle_setup.wgsl", "reset_bounds", &[])?,
             deform_params: gpu.uniform("deform params", &DeformParams::default()),
             setup_params: gpu.uniform("setup params", &SetupParams::default()),
-            vertices: GrowableBuffer::new(gpu, "rest vertices", 80)?,
+            vertices: GrowableBuffer::windowed(gpu, "rest vertices", 80)?,
+            uvs: grow("vertex uvs")?,
             morph_deltas: GrowableBuffer::new(gpu, "morph deltas", 32)?,
             morph_weights: grow("morph weights")?,
             palette: GrowableBuffer::new(gpu, "palette", 64)?,
@@ -118,7 +147,7 @@ impl FrameSetup {
             material_double_sided: grow("material sidedness")?,
             positions: grow("world positions")?,
             normals: grow("world normals")?,
-            triangle_vertices: GrowableBuffer::new(gpu, "triangle vertices", 48)?,
+            triangle_vertices: GrowableBuffer::windowed(gpu, "triangle vertices", 48)?,
             triangle_flags: grow("triangle flags")?,
             triangle_bounds: GrowableBuffer::new(gpu, "triangle bounds", 32)?,
             scene_bounds: gpu.storage_buffer("scene bounds", 24, wgpu::BufferUsages::empty())?,
@@ -149,6 +178,8 @@ impl FrameSetup {
         let mut grown = self
             .vertices
             .write(gpu, bytemuck::cast_slice(&geometry.vertices))?;
+        let uvs: Vec<[f32; 2]> = geometry.vertices.iter().map(|v| v.uv).collect();
+        grown |= self.uvs.write(gpu, bytemuck::cast_slice(&uvs))?;
         grown |= self
             .morph_deltas
             .write(gpu, bytemuck::cast_slice(&geometry.morph_deltas))?;
@@ -206,6 +237,12 @@ impl FrameSetup {
                 offset,
                 bytemuck::cast_slice(vertices),
             );
+            let uvs: Vec<[f32; 2]> = vertices.iter().map(|v| v.uv).collect();
+            gpu.queue.write_buffer(
+                &self.uvs.buffer,
+                8 * u64::from(first),
+                bytemuck::cast_slice(&uvs),
+            );
         }
         Ok(())
     }
@@ -238,7 +275,7 @@ impl FrameSetup {
                 gpu,
                 &[
                     ("params", &self.deform_params),
-                    ("vertices", &self.vertices.buffer),
+                    ("rest_vertices", &self.vertices.buffer),
                     ("morph_deltas", &self.morph_deltas.buffer),
                     ("morph_weights", &self.morph_weights.buffer),
                     ("palette", &self.palette.buffer),
@@ -288,9 +325,16 @@ impl FrameSetup {
         &self.triangle_count
     }
 
-    /// The rest-pose `DeformVertex` array (UVs live there).
+    /// The rest-pose `DeformVertex` array. It may exceed one storage binding: kernels bind it
+    /// as two windows ([`crate::kernel::WINDOWED`]).
     pub fn rest_vertices(&self) -> &wgpu::Buffer {
         &self.vertices.buffer
+    }
+
+    /// `vec2<f32>` texture coordinates, one per vertex (those of the rest vertices, kept apart
+    /// so shading reads 8 bytes a vertex from one binding).
+    pub fn uvs(&self) -> &wgpu::Buffer {
+        &self.uvs.buffer
     }
 
     /// The `Triangle` array (indices and material).
@@ -314,7 +358,8 @@ impl FrameSetup {
     }
 
     /// `vec4<f32>` world corners, three per triangle (`w` = 1), all zero for a triangle
-    /// that is not [`TRIANGLE_VALID`]: what every tracer tests.
+    /// that is not [`TRIANGLE_VALID`]: what every tracer tests. It may exceed one storage
+    /// binding: kernels bind it as two windows ([`crate::kernel::WINDOWED`]).
     pub fn triangle_vertices(&self) -> &wgpu::Buffer {
         &self.triangle_vertices.buffer
     }
