@@ -29,7 +29,7 @@ const PAIR_TOTAL_WRAPPED: u32 = 3u;
 @group(0) @binding(1) var<uniform> config: GridConfig;
 @group(0) @binding(2) var<storage, read> triangle_count: array<u32>;
 @group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
-@group(0) @binding(15) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
+@group(0) @binding(17) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
 // Word 0: the frame's triangle count once checked against capacity (the scan's length).
 @group(0) @binding(5) var<storage, read_write> triangle_len: array<u32>;

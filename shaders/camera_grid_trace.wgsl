@@ -36,7 +36,7 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(3) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> pair_triangles: array<u32>;
 @group(0) @binding(5) var<storage, read> triangle_vertices: array<vec4<f32>>;
-@group(0) @binding(16) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
+@group(0) @binding(17) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> triangle_flags: array<u32>;
 // Per tile: [start, end) of its pairs (all its cells, which are contiguous).
 @group(0) @binding(7) var<storage, read> tile_ranges: array<vec2<u32>>;
