@@ -1,19 +1,45 @@
-// Camera grid build, cell ranges (CPU model: `stages::find_cell_ranges`): `clear_cells`
-// empties every cell, `find_cell_ranges` marks where each cell's run of sorted pairs starts
-// and ends (boundary detection), and so does each tile's run of pairs (its cells are
-// contiguous: keys are tile-major), `cell_stats` counts non-empty cells and the largest cell.
+// Camera grid build, the counting sort of the pairs by cell (CPU model:
+// `stages::sort_pairs_by_cell`): `clear_cells` zeroes the per-cell counters that the emission
+// (`camera_grid_emit.wgsl`) increments, an exclusive scan of the counts gives every cell its
+// first sorted slot, `finish_cells` writes every cell's range [start, start + count) and every
+// tile's (its cells are contiguous: keys are tile-major), counts the non-empty cells and the
+// largest, and flags the frame when a tile holds more than `config.stable_tile_pairs` pairs;
+// `prepare_scatter` then sizes the stable sort, and `scatter_pairs` puts each pair at its
+// cell's start plus its rank, or, in a flagged frame, copies the stably sorted pairs.
+//
+// Why the flag: a tile longer than one run (`config.work_item_pairs`) is traced in runs that
+// cut its cells, so which of a cut cell's triangles fall in which run, and with it each run's
+// early exit and test count (the heat AOV), would follow the emission's scheduling. In such a
+// frame the stable radix sort orders each cell by triangle id, as the CPU model does. Grids
+// whose consumers never depend on the order (light grids: any-hit) set the limit to u32::MAX.
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
 
+// Words of `stable_sort`.
+const STABLE_SORT_LEN: u32 = 0u;
+const STABLE_SORT_NEEDED: u32 = 1u;
+
 @group(0) @binding(0) var<uniform> config: GridConfig;
 @group(0) @binding(1) var<storage, read> pair_len: array<u32>;
-@group(0) @binding(2) var<storage, read> pair_keys: array<u32>;
+// Per cell key: its pairs (counted by the emission).
+@group(0) @binding(2) var<storage, read_write> cell_counts: array<u32>;
+// Exclusive scan of `cell_counts`.
+@group(0) @binding(3) var<storage, read> cell_starts: array<u32>;
 // Per cell key: [start, end) into the sorted pairs.
-@group(0) @binding(3) var<storage, read_write> cell_ranges: array<vec2<u32>>;
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> cell_ranges: array<vec2<u32>>;
 // Per tile (tile_y * tiles_x + tile_x): [start, end) into the sorted pairs.
 @group(0) @binding(5) var<storage, read_write> tile_ranges: array<vec2<u32>>;
+@group(0) @binding(6) var<storage, read_write> counters: array<atomic<u32>>;
+// Word 0: pairs the stable sort sorts (0 unless needed); word 1: 1 when it is needed.
+@group(0) @binding(7) var<storage, read_write> stable_sort: array<atomic<u32>>;
+// The emission's pairs in pair order (stably sorted in place in a flagged frame).
+@group(0) @binding(8) var<storage, read> emitted_keys: array<u32>;
+@group(0) @binding(9) var<storage, read> emitted_triangles: array<u32>;
+@group(0) @binding(10) var<storage, read> emitted_ranks: array<u32>;
+// The pairs sorted by cell key.
+@group(0) @binding(11) var<storage, read_write> pair_keys: array<u32>;
+@group(0) @binding(12) var<storage, read_write> pair_triangles: array<u32>;
 
 fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
@@ -27,43 +53,15 @@ fn clear_cells(
 ) {
     let cell = global_index(lid, wid, nwg);
     if cell < config.cell_count {
-        cell_ranges[cell] = vec2<u32>(0u, 0u);
+        cell_counts[cell] = 0u;
     }
-    // cell_count >= tile count.
-    if cell < config.tiles_x * config.tiles_y {
-        tile_ranges[cell] = vec2<u32>(0u, 0u);
-    }
-}
-
-@compute @workgroup_size(GROUP_SIZE)
-fn find_cell_ranges(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let i = global_index(lid, wid, nwg);
-    let n = pair_len[0];
-    if i >= n {
-        return;
-    }
-    let key = pair_keys[i];
-    if i == 0u || pair_keys[i - 1u] != key {
-        cell_ranges[key].x = i;
-    }
-    if i + 1u == n || pair_keys[i + 1u] != key {
-        cell_ranges[key].y = i + 1u;
-    }
-    let tile = key / config.slices;
-    if i == 0u || pair_keys[i - 1u] / config.slices != tile {
-        tile_ranges[tile].x = i;
-    }
-    if i + 1u == n || pair_keys[i + 1u] / config.slices != tile {
-        tile_ranges[tile].y = i + 1u;
+    if cell == 0u {
+        atomicStore(&stable_sort[STABLE_SORT_NEEDED], 0u);
     }
 }
 
 @compute @workgroup_size(GROUP_SIZE)
-fn cell_stats(
+fn finish_cells(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
@@ -72,9 +70,45 @@ fn cell_stats(
     if cell >= config.cell_count {
         return;
     }
-    let range = cell_ranges[cell];
-    if range.y > range.x {
+    let count = cell_counts[cell];
+    let start = cell_starts[cell];
+    cell_ranges[cell] = vec2<u32>(start, start + count);
+    if count > 0u {
         atomicAdd(&counters[COUNTER_NON_EMPTY_CELLS], 1u);
-        atomicMax(&counters[COUNTER_LARGEST_CELL], range.y - range.x);
+        atomicMax(&counters[COUNTER_LARGEST_CELL], count);
     }
+    // The first cell of a tile writes the tile's range.
+    if cell % config.slices == 0u {
+        let last = cell + config.slices - 1u;
+        let end = cell_starts[last] + cell_counts[last];
+        tile_ranges[cell / config.slices] = vec2<u32>(start, end);
+        if end - start > config.stable_tile_pairs {
+            atomicStore(&stable_sort[STABLE_SORT_NEEDED], 1u);
+        }
+    }
+}
+
+@compute @workgroup_size(1)
+fn prepare_scatter() {
+    let needed = atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) != 0u;
+    atomicStore(&stable_sort[STABLE_SORT_LEN], select(0u, pair_len[0], needed));
+}
+
+@compute @workgroup_size(GROUP_SIZE)
+fn scatter_pairs(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let pair = global_index(lid, wid, nwg);
+    if pair >= pair_len[0] {
+        return;
+    }
+    let key = emitted_keys[pair];
+    var slot = pair;
+    if atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) == 0u {
+        slot = cell_starts[key] + emitted_ranks[pair];
+    }
+    pair_keys[slot] = key;
+    pair_triangles[slot] = emitted_triangles[pair];
 }

@@ -2,6 +2,9 @@
 // its triangle by binary search of the pair index in the scanned counts, so a triangle that
 // covers thousands of cells is spread over thousands of invocations. Each triangle's pairs
 // come out in tile row, tile column order, one per tile in its first slice, as on the CPU.
+// Each pair also takes its rank in its cell from the cell's counter (the counting sort's
+// histogram, `camera_grid_cells.wgsl`): ranks follow scheduling, so a cell's triangles are
+// placed in no fixed order, and every consumer's result must not depend on it.
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
@@ -11,8 +14,12 @@
 @group(0) @binding(2) var<storage, read> pair_len: array<u32>;
 @group(0) @binding(3) var<storage, read> pair_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read> spans: array<GpuCellSpan>;
-@group(0) @binding(5) var<storage, read_write> pair_keys: array<u32>;
-@group(0) @binding(6) var<storage, read_write> pair_triangles: array<u32>;
+@group(0) @binding(5) var<storage, read_write> emitted_keys: array<u32>;
+@group(0) @binding(6) var<storage, read_write> emitted_triangles: array<u32>;
+// Per pair: its place among its cell's pairs.
+@group(0) @binding(7) var<storage, read_write> emitted_ranks: array<u32>;
+// Per cell key: pairs so far (cleared by `clear_cells`).
+@group(0) @binding(8) var<storage, read_write> cell_counts: array<atomic<u32>>;
 
 @compute @workgroup_size(GROUP_SIZE)
 fn emit_pairs(
@@ -42,6 +49,8 @@ fn emit_pairs(
     let column_count = span.tile_x1 - span.tile_x0 + 1u;
     let tile_x = span.tile_x0 + tile % column_count;
     let tile_y = span.tile_y0 + tile / column_count;
-    pair_keys[pair] = cell_key(config, tile_x, tile_y, span.slice0);
-    pair_triangles[pair] = triangle;
+    let key = cell_key(config, tile_x, tile_y, span.slice0);
+    emitted_keys[pair] = key;
+    emitted_triangles[pair] = triangle;
+    emitted_ranks[pair] = atomicAdd(&cell_counts[key], 1u);
 }

@@ -87,6 +87,18 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
     }
 }
 
+/// The GPU's sorted pairs with each cell's triangles put in id order, the CPU model's order
+/// (the counting sort places them in scheduling order).
+fn read_pairs_by_cell<P: Projection>(grid: &GpuCameraGrid, cpu: &CameraGrid<P>) -> Vec<(u32, u32)> {
+    let n = cpu.pairs().len();
+    let keys = read_u32(grid.pair_keys(), n);
+    let mut triangles = read_u32(grid.pair_triangles(), n);
+    for r in cpu.cell_ranges() {
+        triangles[r.start as usize..r.end as usize].sort_unstable();
+    }
+    keys.into_iter().zip(triangles).collect()
+}
+
 /// Hits agree (`common::hits`); on a bit-exact adapter also the per-pixel test counts.
 fn assert_same_trace(
     what: &str,
@@ -193,12 +205,6 @@ fn check_scene(
     let stats = grid.read_stats(gpu).unwrap();
     assert_eq!(stats, cpu.stats(), "{what}: counters");
     {
-        let n = stats.pairs as usize;
-        let keys = read_u32(grid.pair_keys(), n);
-        let triangles = read_u32(grid.pair_triangles(), n);
-        let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
-        let got_pairs: Vec<(u32, u32)> = keys.into_iter().zip(triangles).collect();
-        assert!(got_pairs == want, "{what}: sorted pairs differ");
         let ranges = read_u32(grid.cell_ranges(), 2 * cpu.cell_ranges().len());
         let want: Vec<u32> = cpu
             .cell_ranges()
@@ -208,6 +214,9 @@ fn check_scene(
         if let Some((i, g, w)) = first_mismatch(&ranges, &want) {
             panic!("{what}: cell range word {i}: GPU {g}, CPU {w}");
         }
+        let got_pairs = read_pairs_by_cell(&grid, &cpu);
+        let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
+        assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
     got
 }
@@ -390,6 +399,47 @@ fn grazing_view_over_a_tessellated_floor() {
     );
     assert_matches_bvh("grazing floor", &got, &cam, &set);
     assert!(got.hits.iter().any(|h| h.is_hit()) && got.hits.iter().any(|h| !h.is_hit()));
+}
+
+#[test]
+fn repeated_frames_over_shared_edges_are_bit_identical() {
+    // A tessellated floor seen from above: pixel rays through shared edges and vertices hit
+    // two or more triangles at the same t, which the hit rule (t, then the lower id) resolves
+    // whatever order the counting sort left in the cells. Every frame starts from garbage.
+    let n = 24;
+    let step = 4.0 / n as f32;
+    let mut floor = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x0, z0) = (-2.0 + i as f32 * step, -2.0 + j as f32 * step);
+            let a = Vec3::new(x0, 0.0, z0);
+            let b = Vec3::new(x0 + step, 0.0, z0);
+            let c = Vec3::new(x0, 0.0, z0 + step);
+            let d = Vec3::new(x0 + step, 0.0, z0 + step);
+            floor.extend([[a, c, b], [b, c, d]]);
+        }
+    }
+    let set = set_of(&floor, true);
+    let cam = camera(Vec3::new(0.0, 3.0, 0.01), Vec3::ZERO, 96, 96);
+    let params = params(8, 4, SliceSpacing::Uniform);
+    let first = check_scene("floor", &cam, &set, params, 1);
+    let mut grid = grid_for(96, 96, params, 1);
+    for run in 0..3 {
+        gpu_frame(&mut grid, &cam, &set);
+        let again = grid.read_trace(gpu()).unwrap();
+        assert!(
+            again
+                .hits
+                .iter()
+                .map(hit_bits)
+                .eq(first.hits.iter().map(hit_bits)),
+            "floor, run {run}: hits differ"
+        );
+        assert_eq!(
+            again.triangles_tested, first.triangles_tested,
+            "floor, run {run}"
+        );
+    }
 }
 
 #[test]

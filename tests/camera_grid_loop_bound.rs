@@ -14,8 +14,8 @@ use common::*;
 use glam::Vec3;
 use gridrt::internals::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
 use gridrt::internals::camera_grid::{
-    CameraGrid, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams, PinholeProjection,
-    Projection, SliceSpacing, TraceOutput, TraceVariant, WORK_ITEM_PAIRS,
+    CameraGrid, CellOrder, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridParams,
+    PinholeProjection, Projection, SliceSpacing, TraceOutput, TraceVariant, WORK_ITEM_PAIRS,
 };
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -243,6 +243,59 @@ fn runs_of_a_crowded_tile_keep_the_hit_of_the_nearest_run_and_count_every_run() 
             assert!(all > 2 * WORK_ITEM_PAIRS);
             assert_eq!(want.triangles_tested[9 * 16 + 9], all);
         }
+    }
+}
+
+#[test]
+fn a_crowded_tile_sorts_its_cells_stably_unless_no_consumer_depends_on_the_order() {
+    // Tile (1, 1) holds more than one run of pairs, so by default the frame's pairs are
+    // sorted stably: the GPU's pair list is the CPU model's, order within cells included.
+    // Under `CellOrder::Any` the counting sort's scatter places them: the same triangles in
+    // every cell, and the same hits.
+    let cam = camera(16, 16);
+    // Many workgroups of pairs, so that lavapipe's threads interleave their atomic adds.
+    let set = dense_tile(&cam, 50_000);
+    let params = params(8, 2);
+    let cpu = CameraGrid::build(cam, &set, params).unwrap();
+    let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
+    let gpu = gpu();
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    let mut grid = GpuCameraGrid::new(
+        gpu,
+        GpuGridConfig {
+            width: 16,
+            height: 16,
+            params,
+            tiles_per_group: 1,
+            triangle_capacity: set.len() as u32,
+            pair_capacity: want.len() as u32,
+        },
+    )
+    .unwrap();
+    grid.set_projection(gpu, &cam.into()).unwrap();
+    assert_eq!(grid.cell_order(), CellOrder::StableInCrowdedTiles);
+    for order in [CellOrder::StableInCrowdedTiles, CellOrder::Any] {
+        grid.set_cell_order(gpu, order);
+        run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+        assert!(!grid.grow_if_overflowed(gpu).unwrap());
+        let keys = read_u32(grid.pair_keys(), want.len());
+        let mut ids = read_u32(grid.pair_triangles(), want.len());
+        if order == CellOrder::Any {
+            for r in cpu.cell_ranges() {
+                ids[r.start as usize..r.end as usize].sort_unstable();
+            }
+        }
+        let got: Vec<(u32, u32)> = keys.into_iter().zip(ids).collect();
+        assert!(got == want, "{order:?}: pairs differ from the CPU model's");
+        let traced = grid.read_trace(gpu).unwrap();
+        let rays = pixel_rays(&cam);
+        assert_hits_agree(
+            &format!("{order:?}"),
+            &set,
+            |i| rays[i],
+            &traced.hits,
+            &cpu.trace().hits,
+        );
     }
 }
 

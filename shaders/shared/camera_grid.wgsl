@@ -23,6 +23,8 @@ struct GridConfig {
     contraction_guard: u32,
     // A tile's front-to-back pairs are traced in runs of this many (`WORK_ITEM_PAIRS`).
     work_item_pairs: u32,
+    // A frame with a tile of more pairs sorts them stably (`camera_grid_cells.wgsl`).
+    stable_tile_pairs: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.

@@ -8,9 +8,16 @@
 //!    bits), `finish_depth_extent` (slice layout), `count_pairs` (cell span and pair count);
 //! 2. [`Scan`] of the pair counts; `prepare_pairs` (pair total against capacity, dispatch
 //!    sizes);
-//! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts);
-//! 4. [`RadixSort`] on the `ceil(log2(cell_count))` key bits;
-//! 5. `camera_grid_cells.wgsl`: cell and tile ranges by boundary detection, counters;
+//! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts),
+//!    which also counts its cell's pairs with an atomic add (its rank in the cell);
+//! 4. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
+//!    is the cell ranges, `finish_cells` writes them, the tile ranges and the counters, and
+//!    `scatter_pairs` places each pair at its cell's start plus its rank. The order within a
+//!    cell then follows scheduling, which no output depends on (the hit rule is
+//!    lexicographic in (t, triangle id); a ray tests whole cells before its finality check),
+//!    except the test counts of tiles traced in several runs: a frame with such a tile sorts
+//!    its pairs with the stable [`RadixSort`] instead (ids ascending in each cell, as in the
+//!    CPU model), unless the grid's consumers never depend on the order ([`CellOrder`]);
 //! 6. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
 //!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
 //! 7. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
@@ -146,6 +153,8 @@ crate::gpu_struct! {
         pub contraction_guard: u32,
         /// [`WORK_ITEM_PAIRS`].
         pub work_item_pairs: u32,
+        /// A frame with a tile of more pairs sorts them stably ([`CellOrder`]).
+        pub stable_tile_pairs: u32,
     }
 }
 
@@ -443,9 +452,15 @@ impl TriangleStage {
 /// Buffers and the sort sized by the pair capacity, and the trace's work-item candidates.
 struct PairStage {
     capacity: u32,
+    /// The emission's pairs in pair order, and each pair's rank in its cell.
+    emitted_keys: wgpu::Buffer,
+    emitted_triangles: wgpu::Buffer,
+    emitted_ranks: wgpu::Buffer,
+    /// The pairs sorted by cell key.
     keys: wgpu::Buffer,
     triangles: wgpu::Buffer,
-    sort: RadixSort,
+    /// Sorts the emitted pairs in place in frames that need a stable order.
+    stable_sort: RadixSort,
     /// Per work item and pixel of a tile group: `RayHit`.
     candidates: wgpu::Buffer,
     /// Per work item and pixel: tests.
@@ -470,9 +485,12 @@ impl PairStage {
         let slots = u64::from(items) * u64::from(group_pixels);
         Ok(PairStage {
             capacity,
+            emitted_keys: gpu.storage_buffer("grid emitted keys", bytes, none)?,
+            emitted_triangles: gpu.storage_buffer("grid emitted triangles", bytes, none)?,
+            emitted_ranks: gpu.storage_buffer("grid emitted ranks", bytes, none)?,
             keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
             triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
-            sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
+            stable_sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
             candidates: gpu.storage_buffer("grid trace candidates", 16 * slots, none)?,
             candidate_tested: gpu.storage_buffer("grid candidate tests", 4 * slots, none)?,
             work_item_group: gpu.storage_buffer(
@@ -493,8 +511,9 @@ struct Kernels {
     prepare_pairs: Kernel,
     emit_pairs: Kernel,
     clear_cells: Kernel,
-    find_cell_ranges: Kernel,
-    cell_stats: Kernel,
+    finish_cells: Kernel,
+    prepare_scatter: Kernel,
+    scatter_pairs: Kernel,
     count_work_items: Kernel,
     prepare_work_items: Kernel,
     trace_tiles: Kernel,
@@ -514,8 +533,9 @@ struct FrameBindings {
     prepare_pairs: wgpu::BindGroup,
     emit_pairs: wgpu::BindGroup,
     clear_cells: wgpu::BindGroup,
-    find_cell_ranges: wgpu::BindGroup,
-    cell_stats: wgpu::BindGroup,
+    finish_cells: wgpu::BindGroup,
+    prepare_scatter: wgpu::BindGroup,
+    scatter_pairs: wgpu::BindGroup,
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
     trace_tiles: wgpu::BindGroup,
@@ -542,6 +562,16 @@ pub struct GpuCameraGrid {
     counters: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
     slice_bounds: wgpu::Buffer,
+    cell_order: CellOrder,
+    /// Per cell key: its pairs (counted by the emission).
+    cell_counts: wgpu::Buffer,
+    /// Exclusive scan of `cell_counts`.
+    cell_starts: wgpu::Buffer,
+    /// Word 0: the cell count (the scan's length).
+    cell_len: wgpu::Buffer,
+    cell_scan: Scan,
+    /// Word 0: pairs the stable sort sorts this frame (0 unless needed); word 1: needed.
+    stable_sort_len: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
@@ -558,6 +588,22 @@ pub struct GpuCameraGrid {
     triangle_stage: TriangleStage,
     pair_stage: PairStage,
     bindings: Option<FrameBindings>,
+}
+
+/// Whether a grid's pairs must keep triangle ids ascending within each cell where the order
+/// could show. The counting sort places a cell's triangles in scheduling order; closest hits
+/// (lexicographic in (t, triangle id)) and any-hit flags do not depend on it, but the test
+/// counts of a tile traced in several runs ([`WORK_ITEM_PAIRS`] pairs each) do, because the
+/// runs cut its cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CellOrder {
+    /// A frame with a tile of more than [`WORK_ITEM_PAIRS`] pairs sorts its pairs stably
+    /// (radix sort): every output, the per-pixel test counts (heat) included, is the same
+    /// from run to run. The default, for grids traced by `record_trace`.
+    StableInCrowdedTiles,
+    /// Always the counting sort: for grids whose consumers depend on no order within a cell
+    /// (light grids: any-hit shadow rays).
+    Any,
 }
 
 /// Reads of the overflow buffer: what a frame asked for beyond capacity.
@@ -594,8 +640,9 @@ impl GpuCameraGrid {
             prepare_pairs: kernel(bin, "prepare_pairs")?,
             emit_pairs: kernel("camera_grid_emit.wgsl", "emit_pairs")?,
             clear_cells: kernel(cells, "clear_cells")?,
-            find_cell_ranges: kernel(cells, "find_cell_ranges")?,
-            cell_stats: kernel(cells, "cell_stats")?,
+            finish_cells: kernel(cells, "finish_cells")?,
+            prepare_scatter: kernel(cells, "prepare_scatter")?,
+            scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
             trace_tiles: Kernel::new(gpu, trace, tiles_entry, &trace_constants)?,
@@ -628,6 +675,20 @@ impl GpuCameraGrid {
             counters: gpu.storage_buffer("grid counters", 16, none)?,
             dispatch_args: gpu.storage_buffer("grid dispatch", 36, indirect)?,
             slice_bounds: gpu.storage_buffer("grid slice bounds", 16, none)?,
+            cell_order: CellOrder::StableInCrowdedTiles,
+            cell_counts: gpu.storage_buffer(
+                "grid cell counts",
+                4 * u64::from(dims.cell_count()),
+                none,
+            )?,
+            cell_starts: gpu.storage_buffer(
+                "grid cell starts",
+                4 * u64::from(dims.cell_count()),
+                none,
+            )?,
+            cell_len: gpu.upload("grid cell len", &[dims.cell_count()], none)?,
+            cell_scan: Scan::exclusive(gpu, dims.cell_count())?,
+            stable_sort_len: gpu.storage_buffer("grid stable sort len", 8, none)?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
@@ -681,6 +742,10 @@ impl GpuCameraGrid {
             cell_count: self.dims.cell_count(),
             contraction_guard: 0,
             work_item_pairs: WORK_ITEM_PAIRS,
+            stable_tile_pairs: match self.cell_order {
+                CellOrder::StableInCrowdedTiles => WORK_ITEM_PAIRS,
+                CellOrder::Any => u32::MAX,
+            },
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
@@ -721,7 +786,18 @@ impl GpuCameraGrid {
         Ok(())
     }
 
-    /// Key bits the pair sort sorts on: `ceil(log2(cell_count))`.
+    /// What the grid's consumers may depend on in the order of a cell's triangles.
+    pub fn cell_order(&self) -> CellOrder {
+        self.cell_order
+    }
+
+    /// Sets [`GpuCameraGrid::cell_order`] for the frames recorded from now on.
+    pub fn set_cell_order(&mut self, gpu: &Gpu, order: CellOrder) {
+        self.cell_order = order;
+        self.write_config(gpu);
+    }
+
+    /// Key bits the stable pair sort sorts on: `ceil(log2(cell_count))`.
     pub fn key_bits(&self) -> u32 {
         self.key_bits
     }
@@ -868,34 +944,50 @@ impl GpuCameraGrid {
                     ("pair_len", &self.pair_len),
                     ("pair_offsets", &t.pair_offsets),
                     ("spans", &t.spans),
-                    ("pair_keys", &p.keys),
-                    ("pair_triangles", &p.triangles),
+                    ("emitted_keys", &p.emitted_keys),
+                    ("emitted_triangles", &p.emitted_triangles),
+                    ("emitted_ranks", &p.emitted_ranks),
+                    ("cell_counts", &self.cell_counts),
                 ],
             )?,
             clear_cells: k.clear_cells.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
-                    ("cell_ranges", &self.cell_ranges),
-                    ("tile_ranges", &self.tile_ranges),
+                    ("cell_counts", &self.cell_counts),
+                    ("stable_sort", &self.stable_sort_len),
                 ],
             )?,
-            find_cell_ranges: k.find_cell_ranges.bind(
+            finish_cells: k.finish_cells.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
-                    ("pair_len", &self.pair_len),
-                    ("pair_keys", &p.keys),
+                    ("cell_counts", &self.cell_counts),
+                    ("cell_starts", &self.cell_starts),
                     ("cell_ranges", &self.cell_ranges),
                     ("tile_ranges", &self.tile_ranges),
-                ],
-            )?,
-            cell_stats: k.cell_stats.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("cell_ranges", &self.cell_ranges),
                     ("counters", &self.counters),
+                    ("stable_sort", &self.stable_sort_len),
+                ],
+            )?,
+            prepare_scatter: k.prepare_scatter.bind(
+                gpu,
+                &[
+                    ("pair_len", &self.pair_len),
+                    ("stable_sort", &self.stable_sort_len),
+                ],
+            )?,
+            scatter_pairs: k.scatter_pairs.bind(
+                gpu,
+                &[
+                    ("pair_len", &self.pair_len),
+                    ("cell_starts", &self.cell_starts),
+                    ("stable_sort", &self.stable_sort_len),
+                    ("emitted_keys", &p.emitted_keys),
+                    ("emitted_triangles", &p.emitted_triangles),
+                    ("emitted_ranks", &p.emitted_ranks),
+                    ("pair_keys", &p.keys),
+                    ("pair_triangles", &p.triangles),
                 ],
             )?,
             count_work_items: k.count_work_items.bind(
@@ -924,7 +1016,8 @@ impl GpuCameraGrid {
         })
     }
 
-    /// Records the grid build: bin, count, scan, emit, sort, cell ranges.
+    /// Records the grid build: bin, count, scan, emit (and count per cell), the counting sort
+    /// (scan of the cell counts, cell ranges, scatter; the stable sort where needed).
     pub fn record_build(
         &mut self,
         gpu: &Gpu,
@@ -955,15 +1048,29 @@ impl GpuCameraGrid {
             &self.triangle_len,
         )?;
         k.prepare_pairs.dispatch(pass, &b.prepare_pairs, 1);
-        k.emit_pairs
-            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
-        p.sort
-            .record(gpu, pass, &p.keys, &p.triangles, &self.pair_len)?;
         let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
         k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
-        k.find_cell_ranges
-            .dispatch_indirect(pass, &b.find_cell_ranges, args, per_pair);
-        k.cell_stats.dispatch(pass, &b.cell_stats, cell_groups);
+        k.emit_pairs
+            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
+        self.cell_scan.record(
+            gpu,
+            pass,
+            &self.cell_counts,
+            None,
+            &self.cell_starts,
+            &self.cell_len,
+        )?;
+        k.finish_cells.dispatch(pass, &b.finish_cells, cell_groups);
+        k.prepare_scatter.dispatch(pass, &b.prepare_scatter, 1);
+        p.stable_sort.record(
+            gpu,
+            pass,
+            &p.emitted_keys,
+            &p.emitted_triangles,
+            &self.stable_sort_len,
+        )?;
+        k.scatter_pairs
+            .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
         let group_count = self.groups[0] * self.groups[1];
         k.count_work_items
             .dispatch(pass, &b.count_work_items, group_count.div_ceil(GROUP_SIZE));

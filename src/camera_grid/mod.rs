@@ -12,8 +12,8 @@
 //! 2. **depth extent** (reduction): near and far of the binned footprints,
 //!    near clamped to [`GridParams::near_clip`].
 //! 3. **span** (per triangle): conservative tile rectangle and slice range.
-//! 4. `count_pairs`, `exclusive_scan`, `emit_pairs`, `sort_pairs` (stable,
-//!    by key), `find_cell_ranges` (see [`stages`]).
+//! 4. `count_pairs`, `exclusive_scan`, `emit_pairs`, `sort_pairs_by_cell` (a stable
+//!    counting sort whose scan of the cell counts is the cell ranges; see [`stages`]).
 //!
 //! Tracing ([`CameraGrid::trace`]) walks each pixel's tile front to back and
 //! stops once the best hit lies in a slice already searched. A tile's front-to-back pair
@@ -22,7 +22,9 @@
 //! GPU invocation loops over more than one run, however crowded the tile.
 //!
 //! [`gpu`] runs the same stages as WGSL kernels every frame ([`GpuCameraGrid`]), and its
-//! hits, pairs and cells are bit-identical to this model's.
+//! hits, cells and test counts are bit-identical to this model's; its cells hold the same
+//! triangles, in this model's order where the order could show (crowded tiles, see
+//! [`CellOrder`]) and in scheduling order elsewhere.
 //!
 //! Conservativeness: a triangle is placed in every tile that can contain a
 //! point of it a pixel ray may hit, in a slice no later than any such point. Screen rectangles are widened by
@@ -41,8 +43,8 @@ pub mod projection;
 pub mod stages;
 
 pub use gpu::{
-    GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
-    TraceVariant,
+    CellOrder, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles,
+    GridInputs, TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
@@ -277,9 +279,8 @@ impl<'a, P: Projection> CameraGrid<'a, P> {
         };
         let counts = stages::count_pairs(&spans);
         let (offsets, total) = stages::exclusive_scan(&counts)?;
-        let mut pairs = stages::emit_pairs(&spans, &offsets, total, dims);
-        stages::sort_pairs(&mut pairs, dims.cell_count());
-        let ranges = stages::find_cell_ranges(&pairs, dims.cell_count());
+        let emitted = stages::emit_pairs(&spans, &offsets, total, dims);
+        let (pairs, ranges) = stages::sort_pairs_by_cell(&emitted, dims.cell_count());
         let stats = BuildStats {
             binned_triangles: spans.iter().filter(|s| s.is_some()).count() as u32,
             pairs: total,

@@ -1,7 +1,7 @@
 //! The grid build's data-parallel stages, one function per GPU kernel.
 //!
-//! `count_pairs` → `exclusive_scan` → `emit_pairs` → `sort_pairs` →
-//! `find_cell_ranges`. Each is a plain loop over independent items (one
+//! `count_pairs` → `exclusive_scan` → `emit_pairs` → `sort_pairs_by_cell` (whose scan of
+//! the cell counts is the cell ranges). Each is a plain loop over independent items (one
 //! triangle, one pair) with the integer math the compute shaders use. The
 //! functions are crate-internal (they trust their inputs to come from the
 //! previous stage); their outputs are public through [`super::CameraGrid`].
@@ -158,54 +158,39 @@ pub(crate) fn emit_pairs(
     pairs
 }
 
-/// Bits per radix-sort pass (256 buckets, as in the GPU sort).
-const RADIX_BITS: u32 = 8;
-
-/// Stage 4: stable sort by key, as the GPU's LSD radix sort does it: one
-/// counting pass per 8-bit digit of keys below `cell_count` (histogram,
-/// exclusive scan of the buckets, scatter in input order). Stability keeps
-/// triangle ids ascending within a cell, because emission was in id order.
-pub(crate) fn sort_pairs(pairs: &mut Vec<CellPair>, cell_count: u32) {
-    let key_bits = u32::BITS - cell_count.saturating_sub(1).leading_zeros();
-    let buckets = 1usize << RADIX_BITS;
-    let mut scratch = vec![CellPair::zeroed(); pairs.len()];
-    let mut shift = 0;
-    while shift < key_bits {
-        let digit = |p: &CellPair| ((p.key >> shift) as usize) & (buckets - 1);
-        let mut starts = vec![0u32; buckets];
-        for p in pairs.iter() {
-            starts[digit(p)] += 1;
-        }
-        let mut sum = 0;
-        for s in starts.iter_mut() {
-            (*s, sum) = (sum, sum + *s);
-        }
-        for p in pairs.iter() {
-            let d = digit(p);
-            scratch[starts[d] as usize] = *p;
-            starts[d] += 1;
-        }
-        std::mem::swap(pairs, &mut scratch);
-        shift += RADIX_BITS;
-    }
-}
-
-/// Stage 5: per-cell `[start, end)` ranges by boundary detection: pair `i`
-/// starts its cell if its key differs from pair `i - 1`'s, and ends it if it
-/// differs from pair `i + 1`'s. Cells without pairs keep `[0, 0)`.
-pub(crate) fn find_cell_ranges(sorted_pairs: &[CellPair], cell_count: u32) -> Vec<CellRange> {
+/// Stage 4: counting sort by cell, as the GPU does it: per-cell counts (the GPU's emission
+/// adds them atomically), their exclusive scan, which is every cell's `[start, end)` range
+/// directly (an empty cell's range is empty, at its successor's start), and a scatter of each
+/// pair to its cell's start plus its rank among the cell's pairs. Here the ranks follow the
+/// input order, so ids stay ascending within a cell (emission is in id order, one pair per
+/// triangle and cell): this is the GPU's order in frames that sort stably, and in the others
+/// the GPU's cells hold the same triangles in some order (`GpuCameraGrid` docs).
+pub(crate) fn sort_pairs_by_cell(
+    pairs: &[CellPair],
+    cell_count: u32,
+) -> (Vec<CellPair>, Vec<CellRange>) {
     let mut ranges = vec![CellRange::default(); cell_count as usize];
-    let n = sorted_pairs.len();
-    for i in 0..n {
-        let key = sorted_pairs[i].key;
-        if i == 0 || sorted_pairs[i - 1].key != key {
-            ranges[key as usize].start = i as u32;
-        }
-        if i + 1 == n || sorted_pairs[i + 1].key != key {
-            ranges[key as usize].end = i as u32 + 1;
-        }
+    for p in pairs {
+        ranges[p.key as usize].end += 1;
     }
-    ranges
+    // The pair total fits u32 (`exclusive_scan`), so no sum overflows.
+    let mut sum = 0;
+    for r in ranges.iter_mut() {
+        let count = r.end;
+        *r = CellRange {
+            start: sum,
+            end: sum + count,
+        };
+        sum += count;
+    }
+    let mut cursors: Vec<u32> = ranges.iter().map(|r| r.start).collect();
+    let mut sorted = vec![CellPair::zeroed(); pairs.len()];
+    for p in pairs {
+        let slot = &mut cursors[p.key as usize];
+        sorted[*slot as usize] = *p;
+        *slot += 1;
+    }
+    (sorted, ranges)
 }
 
 #[cfg(test)]
@@ -249,25 +234,27 @@ mod tests {
         assert_eq!(counts, [2, 0, 2]);
         let (offsets, total) = exclusive_scan(&counts).unwrap();
         assert_eq!((offsets.as_slice(), total), ([0, 2, 2].as_slice(), 4));
-        let mut pairs = emit_pairs(&spans, &offsets, total, DIMS);
+        let pairs = emit_pairs(&spans, &offsets, total, DIMS);
         let keys: Vec<u32> = pairs.iter().map(|p| p.key).collect();
         assert_eq!(keys, [6, 10, 7, 19]);
-        sort_pairs(&mut pairs, DIMS.cell_count());
+        let (pairs, ranges) = sort_pairs_by_cell(&pairs, DIMS.cell_count());
         let sorted: Vec<(u32, u32)> = pairs.iter().map(|p| (p.key, p.triangle)).collect();
         assert_eq!(sorted, [(6, 0), (7, 2), (10, 0), (19, 2)]);
-        let ranges = find_cell_ranges(&pairs, DIMS.cell_count());
         assert_eq!(ranges[7], CellRange { start: 1, end: 2 });
         assert_eq!(ranges[19], CellRange { start: 3, end: 4 });
         assert_eq!(ranges[0], CellRange { start: 0, end: 0 });
+        // An empty cell's range is empty, at the next pair's slot.
+        assert_eq!(ranges[8], CellRange { start: 2, end: 2 });
+        assert_eq!(ranges[23], CellRange { start: 4, end: 4 });
         let non_empty = ranges.iter().filter(|r| r.end > r.start).count();
         assert_eq!(non_empty, 4);
     }
 
     #[test]
-    fn radix_sort_is_a_stable_sort() {
+    fn counting_sort_is_a_stable_sort_whose_ranges_cover_every_pair() {
         let mut rng = StdRng::seed_from_u64(3);
-        for cell_count in [1u32, 2, 255, 256, 257, 70_000, u32::MAX] {
-            let mut pairs: Vec<CellPair> = (0..3000)
+        for (cell_count, len) in [(1u32, 3000), (2, 3000), (257, 3000), (70_000, 3000), (9, 0)] {
+            let pairs: Vec<CellPair> = (0..len)
                 .map(|i| CellPair {
                     key: rng.random_range(0..cell_count),
                     triangle: i,
@@ -275,8 +262,18 @@ mod tests {
                 .collect();
             let mut expected = pairs.clone();
             expected.sort_by_key(|p| p.key);
-            sort_pairs(&mut pairs, cell_count);
-            assert_eq!(pairs, expected, "cell_count {cell_count}");
+            let (sorted, ranges) = sort_pairs_by_cell(&pairs, cell_count);
+            assert_eq!(sorted, expected, "cell_count {cell_count}");
+            assert_eq!(ranges.len(), cell_count as usize);
+            let mut next = 0;
+            for (key, r) in (0u32..).zip(&ranges) {
+                assert_eq!(r.start, next, "cell_count {cell_count}: cell {key} starts");
+                assert!(sorted[r.start as usize..r.end as usize]
+                    .iter()
+                    .all(|p| p.key == key));
+                next = r.end;
+            }
+            assert_eq!(next, len, "cell_count {cell_count}: ranges cover the pairs");
         }
     }
 

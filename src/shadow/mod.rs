@@ -24,7 +24,7 @@ pub mod shadow_reorder;
 pub mod shadow_trace;
 
 use crate::camera_grid::gpu::{
-    GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, TraceVariant,
+    CellOrder, GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, TraceVariant,
 };
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
@@ -173,7 +173,7 @@ impl Shadows {
             [0, 0] => [width, height],
             size => size,
         };
-        let light_grid = GpuCameraGrid::new(
+        let mut light_grid = GpuCameraGrid::new(
             gpu,
             GpuGridConfig {
                 width: grid_width,
@@ -190,6 +190,9 @@ impl Shadows {
                 pair_capacity: triangle_capacity.saturating_mul(4),
             },
         )?;
+        // Shadow rays are any-hit: no order within a cell shows, so the light grid never
+        // needs the stable sort.
+        light_grid.set_cell_order(gpu, CellOrder::Any);
         let dims = light_grid.dims();
         let tiles = dims.tiles_x * dims.tiles_y;
         let tile_bits = (u32::BITS - (tiles.max(2) - 1).leading_zeros()).max(1);
