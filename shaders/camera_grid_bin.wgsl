@@ -16,11 +16,21 @@ const PIXEL_PAD_RELATIVE: f32 = 1e-5;
 const DEPTH_PAD_RELATIVE: f32 = 1e-4;
 const BACK_FACE_MARGIN: f32 = 1e-4;
 
-// Words of `build_atomics`.
+// `build_atomics` holds REDUCTION_SLOTS slots of these words, one 64-byte line each; workgroup
+// w adds into slot w % REDUCTION_SLOTS, and the one-invocation kernels after the pass reduce
+// the slots. Every triangle adding to the same few words made those atomics contend: without
+// the spread they cost more than the binning and counting themselves (BENCHMARKS.md).
 const DEPTH_MIN_BITS: u32 = 0u;
 const DEPTH_MAX_BITS: u32 = 1u;
 const PAIR_TOTAL: u32 = 2u;
 const PAIR_TOTAL_WRAPPED: u32 = 3u;
+const BINNED_TRIANGLES: u32 = 4u;
+const REDUCTION_SLOTS: u32 = 64u;
+const SLOT_WORDS: u32 = 16u;
+
+fn slot_word(group: u32, word: u32) -> u32 {
+    return (group % REDUCTION_SLOTS) * SLOT_WORDS + word;
+}
 
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> config: GridConfig;
@@ -57,10 +67,13 @@ fn begin_frame() {
         n = 0u;
     }
     triangle_len[0] = n;
-    atomicStore(&build_atomics[DEPTH_MIN_BITS], bitcast<u32>(f32_infinity()));
-    atomicStore(&build_atomics[DEPTH_MAX_BITS], 0u);
-    atomicStore(&build_atomics[PAIR_TOTAL], 0u);
-    atomicStore(&build_atomics[PAIR_TOTAL_WRAPPED], 0u);
+    for (var slot = 0u; slot < REDUCTION_SLOTS; slot++) {
+        atomicStore(&build_atomics[slot_word(slot, DEPTH_MIN_BITS)], bitcast<u32>(f32_infinity()));
+        atomicStore(&build_atomics[slot_word(slot, DEPTH_MAX_BITS)], 0u);
+        atomicStore(&build_atomics[slot_word(slot, PAIR_TOTAL)], 0u);
+        atomicStore(&build_atomics[slot_word(slot, PAIR_TOTAL_WRAPPED)], 0u);
+        atomicStore(&build_atomics[slot_word(slot, BINNED_TRIANGLES)], 0u);
+    }
     for (var i = 0u; i < 4u; i++) {
         atomicStore(&counters[i], 0u);
     }
@@ -117,7 +130,8 @@ fn bin_triangles(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let group = linear_workgroup_id(wid, nwg);
+    let id = group * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;
     }
@@ -126,8 +140,8 @@ fn bin_triangles(
     if f.binned != 0u {
         // Padded depths are positive (depth_min >= near_clip > 0), and positive floats order
         // like their bit patterns.
-        atomicMin(&build_atomics[DEPTH_MIN_BITS], bitcast<u32>(padded_depth_min(f)));
-        atomicMax(&build_atomics[DEPTH_MAX_BITS], bitcast<u32>(padded_depth_max(f)));
+        atomicMin(&build_atomics[slot_word(group, DEPTH_MIN_BITS)], bitcast<u32>(padded_depth_min(f)));
+        atomicMax(&build_atomics[slot_word(group, DEPTH_MAX_BITS)], bitcast<u32>(padded_depth_max(f)));
     }
 }
 
@@ -135,12 +149,17 @@ fn bin_triangles(
 // here, so binning and tracing slice with the same value.
 @compute @workgroup_size(1)
 fn finish_depth_extent() {
-    let max_bits = atomicLoad(&build_atomics[DEPTH_MAX_BITS]);
+    var min_bits = bitcast<u32>(f32_infinity());
+    var max_bits = 0u;
+    for (var slot = 0u; slot < REDUCTION_SLOTS; slot++) {
+        min_bits = min(min_bits, atomicLoad(&build_atomics[slot_word(slot, DEPTH_MIN_BITS)]));
+        max_bits = max(max_bits, atomicLoad(&build_atomics[slot_word(slot, DEPTH_MAX_BITS)]));
+    }
     if max_bits == 0u {
         slice_bounds = SliceBounds(0.0, 0.0, 0.0, 0u);
         return;
     }
-    let near = max(bitcast<f32>(atomicLoad(&build_atomics[DEPTH_MIN_BITS])), config.near_clip);
+    let near = max(bitcast<f32>(min_bits), config.near_clip);
     let far = bitcast<f32>(max_bits);
     var scale: f32;
     if config.spacing == SPACING_UNIFORM {
@@ -174,7 +193,8 @@ fn count_pairs(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let group = linear_workgroup_id(wid, nwg);
+    let id = group * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;
     }
@@ -192,11 +212,11 @@ fn count_pairs(
     // One pair per tile, in the first slice (`stages::emit_pairs`); at most the tile count.
     let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
     pair_counts[id] = count;
-    atomicAdd(&counters[COUNTER_BINNED_TRIANGLES], 1u);
+    atomicAdd(&build_atomics[slot_word(group, BINNED_TRIANGLES)], 1u);
     // A wrapping add means the true total is at least 2^32: the pair indices would not fit.
-    let before = atomicAdd(&build_atomics[PAIR_TOTAL], count);
+    let before = atomicAdd(&build_atomics[slot_word(group, PAIR_TOTAL)], count);
     if before + count < before {
-        atomicStore(&build_atomics[PAIR_TOTAL_WRAPPED], 1u);
+        atomicStore(&build_atomics[slot_word(group, PAIR_TOTAL_WRAPPED)], 1u);
     }
 }
 
@@ -204,8 +224,18 @@ fn count_pairs(
 // emitted) and the per-pair dispatch size.
 @compute @workgroup_size(1)
 fn prepare_pairs() {
-    var total = atomicLoad(&build_atomics[PAIR_TOTAL]);
-    if atomicLoad(&build_atomics[PAIR_TOTAL_WRAPPED]) != 0u {
+    var total = 0u;
+    var wrapped = false;
+    var binned = 0u;
+    for (var slot = 0u; slot < REDUCTION_SLOTS; slot++) {
+        let part = atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL)]);
+        wrapped = wrapped || total + part < total
+            || atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL_WRAPPED)]) != 0u;
+        total += part;
+        binned += atomicLoad(&build_atomics[slot_word(slot, BINNED_TRIANGLES)]);
+    }
+    atomicStore(&counters[COUNTER_BINNED_TRIANGLES], binned);
+    if wrapped {
         overflow[OVERFLOW_PAIRS] = 0xffffffffu;
         total = 0u;
     } else if total > config.pair_capacity {

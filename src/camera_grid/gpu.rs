@@ -670,7 +670,8 @@ impl GpuCameraGrid {
             grid_config: gpu.uniform("grid config", &GridConfig::default()),
             triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
             pair_len: gpu.storage_buffer("grid pair len", 4, none)?,
-            build_atomics: gpu.storage_buffer("grid build atomics", 16, none)?,
+            // `REDUCTION_SLOTS` x `SLOT_WORDS` words (`camera_grid_bin.wgsl`).
+            build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 8, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
             dispatch_args: gpu.storage_buffer("grid dispatch", 36, indirect)?,
@@ -918,7 +919,6 @@ impl GpuCameraGrid {
                     ("config", &self.grid_config),
                     ("triangle_len", &self.triangle_len),
                     ("build_atomics", &self.build_atomics),
-                    ("counters", &self.counters),
                     ("footprints", &t.footprints),
                     ("slice_bounds", &self.slice_bounds),
                     ("spans", &t.spans),
