@@ -96,8 +96,8 @@ fn primary_hits_match_the_cpu_reference_tracer() {
 }
 
 fn primary_hits_match_the_cpu_reference_tracer_with(spacing: SliceSpacing) {
-    use common::hits::{check_hit, pixel_test_ray};
-    use gridrt::internals::reference::{Bvh, RayHit};
+    use common::hits::{check_pixel, pixel_test_ray};
+    use gridrt::internals::reference::Bvh;
     let scene = Scene::builtin();
     let size = 64;
     // Mid-fracture: flying fragments make the grid work hardest.
@@ -121,23 +121,8 @@ fn primary_hits_match_the_cpu_reference_tracer_with(spacing: SliceSpacing) {
             let ray = pixel_test_ray(&projection, near_clip, i);
             let want = bvh.closest_hit(ray.origin, ray.dir, ray.t_min, ray.t_max, ray.cull);
             let (prim, depth) = (frame.aovs.prim[i], frame.aovs.depth[i]);
-            if prim != want.triangle {
-                // Another triangle only as a tie verified in f64 (`common::hits`).
-                let got = RayHit {
-                    t: depth,
-                    triangle: prim,
-                    u: 0.0,
-                    v: 0.0,
-                };
-                if let Err(e) = check_hit(&set, &ray, &got, &want) {
-                    panic!("{spacing:?}: pixel {x},{y}: {e}");
-                }
-            } else if want.is_hit() {
-                assert!(
-                    (depth - want.t).abs() <= 1e-4 * want.t,
-                    "{spacing:?}: pixel {x},{y}: t {depth} vs CPU {}",
-                    want.t
-                );
+            if let Err(e) = check_pixel(&set, &ray, prim, depth, &want) {
+                panic!("{spacing:?}: pixel {x},{y}: {e}");
             }
         }
     }

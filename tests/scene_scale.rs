@@ -11,7 +11,7 @@ mod common;
 use std::time::Instant;
 
 use common::gpu;
-use common::hits::{check_hit, pixel_test_ray};
+use common::hits::{check_pixel, pixel_test_ray};
 use glam::Vec3;
 use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::render::{RenderOptions, Renderer};
@@ -132,24 +132,8 @@ fn a_scene_past_one_binding_renders_and_traces_like_the_cpu_reference() {
     for i in (0..(SIZE * SIZE) as usize).step_by(7) {
         let ray = pixel_test_ray(&projection, options.grid.near_clip, i);
         let want = bvh.closest_hit(ray.origin, ray.dir, ray.t_min, ray.t_max, ray.cull);
-        let (prim, depth) = (frame.aovs.prim[i], frame.aovs.depth[i]);
-        if prim != want.triangle {
-            // Another triangle only as a tie verified in f64 (`common::hits`).
-            let got = RayHit {
-                t: depth,
-                triangle: prim,
-                u: 0.0,
-                v: 0.0,
-            };
-            if let Err(e) = check_hit(&set, &ray, &got, &want) {
-                panic!("pixel {i}: {e}");
-            }
-        } else if want.is_hit() {
-            assert!(
-                (depth - want.t).abs() <= 1e-4 * want.t,
-                "pixel {i}: t {depth} vs CPU {}",
-                want.t
-            );
+        if let Err(e) = check_pixel(&set, &ray, frame.aovs.prim[i], frame.aovs.depth[i], &want) {
+            panic!("pixel {i}: {e}");
         }
     }
 

@@ -187,6 +187,31 @@ pub fn check_hit(
     }
 }
 
+/// Checks a pixel's `prim` and `depth` AOVs (no barycentrics) against the reference hit: the
+/// same triangle at a depth within 1e-4 relative, or another triangle only as a tie verified in
+/// f64 ([`check_hit`]).
+pub fn check_pixel(
+    set: &TriangleSet,
+    ray: &TestRay,
+    prim: u32,
+    depth: f32,
+    want: &RayHit,
+) -> Result<(), String> {
+    if prim != want.triangle {
+        let got = RayHit {
+            t: depth,
+            triangle: prim,
+            u: 0.0,
+            v: 0.0,
+        };
+        return check_hit(set, ray, &got, want);
+    }
+    if want.is_hit() && (depth - want.t).abs() > 1e-4 * want.t {
+        return Err(format!("t {depth} vs CPU {}", want.t));
+    }
+    Ok(())
+}
+
 /// Asserts that every ray's GPU hit agrees with the reference (see the module docs), and
 /// on a bit-exact adapter that the bits are equal; returns the number of verified ties.
 pub fn assert_hits_agree(
