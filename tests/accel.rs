@@ -11,7 +11,7 @@ mod common;
 use common::gpu;
 use common::hits::{bit_exact_adapter, check_hit, hit_bits, pixel_test_ray};
 use common::shadows::{check_shadows, ShadowCounts};
-use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
+use gridrt::internals::reference::{Bvh, RayHit};
 use gridrt::render::{Accel, Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
 
@@ -75,19 +75,7 @@ fn check_accels(
     time: f32,
     deformed: bool,
 ) -> Vec<(Frame, ShadowCounts)> {
-    let triangles = scene.world_triangles(time);
-    let double_sided: Vec<bool> = scene
-        .geometry_at(time)
-        .triangles
-        .iter()
-        .map(|t| {
-            scene
-                .materials
-                .get(t.material as usize)
-                .map_or(true, |m| m.double_sided)
-        })
-        .collect();
-    let set = TriangleSet::new(&triangles, &double_sided).unwrap();
+    let set = common::hits::scene_triangle_set(scene, time).unwrap();
     let bvh = Bvh::build(&set);
     let projection = scene
         .frame_inputs(time)

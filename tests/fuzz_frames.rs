@@ -869,18 +869,7 @@ fn check_bounce1(
 /// Checks one rendered frame of `scene` (see the module docs).
 fn check_frame(scene: &Scene, options: &RenderOptions, frame: &Frame) -> Result<String, String> {
     let triangles = scene.world_triangles(0.0);
-    let double_sided: Vec<bool> = scene
-        .geometry
-        .triangles
-        .iter()
-        .map(|t| {
-            scene
-                .materials
-                .get(t.material as usize)
-                .map_or(true, |m| m.double_sided)
-        })
-        .collect();
-    let set = TriangleSet::new(&triangles, &double_sided).map_err(|e| e.to_string())?;
+    let set = common::hits::scene_triangle_set(scene, 0.0).map_err(|e| e.to_string())?;
     let reference = Reference {
         bvh: Bvh::build(&set),
         set: &set,

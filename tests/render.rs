@@ -110,7 +110,7 @@ fn primary_hits_match_the_cpu_reference_tracer_with(spacing: SliceSpacing) {
         .unwrap();
     // The CPU side deforms on the CPU, so corners can differ in the last bit from the GPU's;
     // hits on either side of a shared edge may then go either way (a tie).
-    let set = triangle_set(&scene, time);
+    let set = common::hits::scene_triangle_set(&scene, time).unwrap();
     let bvh = Bvh::build(&set);
     let camera = scene.frame_inputs(time).camera.with_resolution(size, size);
     let projection = camera.projection().unwrap();
@@ -126,23 +126,6 @@ fn primary_hits_match_the_cpu_reference_tracer_with(spacing: SliceSpacing) {
             }
         }
     }
-}
-
-/// The scene's triangles at `time`, deformed on the CPU, with their materials' sidedness.
-fn triangle_set(scene: &Scene, time: f32) -> gridrt::internals::reference::TriangleSet {
-    let triangles = scene.world_triangles(time);
-    let geometry = scene.geometry_at(time);
-    let double_sided: Vec<bool> = geometry
-        .triangles
-        .iter()
-        .map(|t| {
-            scene
-                .materials
-                .get(t.material as usize)
-                .map_or(true, |m| m.double_sided)
-        })
-        .collect();
-    gridrt::internals::reference::TriangleSet::new(&triangles, &double_sided).unwrap()
 }
 
 /// Asserts that a tiled frame equals the untiled one: bit for bit on a bit-exact adapter
@@ -187,7 +170,7 @@ fn assert_tiled_frame_equals(
         );
         return;
     }
-    let set = triangle_set(scene, tiled.stats.time);
+    let set = common::hits::scene_triangle_set(scene, tiled.stats.time).unwrap();
     let camera = options
         .camera
         .unwrap_or(scene.frame_inputs(tiled.stats.time).camera)

@@ -12,7 +12,8 @@
 
 use glam::Vec3;
 use gridrt::internals::camera_grid::Projection;
-use gridrt::internals::reference::{CullMode, CulledFace, RayHit, TriangleSet};
+use gridrt::internals::reference::{CullMode, CulledFace, RayHit, ReferenceError, TriangleSet};
+use gridrt::scene::Scene;
 
 /// `t` of the same triangle may differ by this many ulps between adapters (division and
 /// square root need not be correctly rounded on GPUs: 2.5 ulp each in WebGPU).
@@ -133,6 +134,24 @@ fn exact(set: &TriangleSet, id: u32, ray: &TestRay) -> Exact {
         || (t - t_min).abs() <= t_tolerance
         || (t - t_max).abs() <= t_tolerance;
     Exact::Hit { t, grazing }
+}
+
+/// The scene's triangles at `time`, deformed on the CPU, with their materials' sidedness:
+/// what the CPU BVH traces to check a frame.
+pub fn scene_triangle_set(scene: &Scene, time: f32) -> Result<TriangleSet, ReferenceError> {
+    let triangles = scene.world_triangles(time);
+    let double_sided: Vec<bool> = scene
+        .geometry_at(time)
+        .triangles
+        .iter()
+        .map(|t| {
+            scene
+                .materials
+                .get(t.material as usize)
+                .map_or(true, |m| m.double_sided)
+        })
+        .collect();
+    TriangleSet::new(&triangles, &double_sided)
 }
 
 /// Checks one ray's GPU result against the reference under the rule of this module.

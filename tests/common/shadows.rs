@@ -12,7 +12,7 @@
 use glam::{DVec3, Vec3};
 use gridrt::internals::camera_grid::Projection;
 use gridrt::internals::reference::shadow::{light_visible, shadow_ray, ShadowRay, SHADOW_T_MAX};
-use gridrt::internals::reference::{Bvh, TriangleSet};
+use gridrt::internals::reference::Bvh;
 use gridrt::render::Frame;
 use gridrt::scene::{GpuLight, Scene};
 
@@ -75,18 +75,7 @@ pub fn check_shadows(name: &str, scene: &Scene, frame: &Frame) -> ShadowCounts {
     let (width, height) = (frame.width, frame.height);
     let time = frame.stats.time;
     let triangles = scene.world_triangles(time);
-    let double_sided: Vec<bool> = scene
-        .geometry
-        .triangles
-        .iter()
-        .map(|t| {
-            scene
-                .materials
-                .get(t.material as usize)
-                .map_or(true, |m| m.double_sided)
-        })
-        .collect();
-    let set = TriangleSet::new(&triangles, &double_sided).unwrap();
+    let set = super::hits::scene_triangle_set(scene, time).unwrap();
     let bvh = Bvh::build(&set);
     let inputs = scene.frame_inputs(time);
     let lights: Vec<GpuLight> = inputs.lights.iter().map(|l| l.to_gpu()).collect();
