@@ -220,21 +220,36 @@ impl<'g> Tracer<'g> {
     }
 
     /// Loads a triangle soup (triangle `i` gets id `i`; every triangle double-sided).
+    ///
+    /// Corners with the same bits become one vertex, so a soup cut from a mesh takes the
+    /// mesh's vertex buffer (about half a vertex a triangle, not three), which is what limits
+    /// the largest soup; the corners the kernels read are unchanged.
     pub fn load_triangles(&mut self, triangles: &[[Vec3; 3]]) -> GpuResult<()> {
-        let vertex = |p: Vec3| DeformVertex {
-            position: p.to_array(),
-            weights: [1.0, 0.0, 0.0, 0.0],
-            ..bytemuck::Zeroable::zeroed()
-        };
-        let geometry = Geometry {
-            vertices: triangles.iter().flatten().map(|&p| vertex(p)).collect(),
-            morph_deltas: Vec::new(),
-            triangles: (0..triangles.len() as u32)
-                .map(|i| Triangle {
-                    indices: [3 * i, 3 * i + 1, 3 * i + 2],
-                    material: 0,
+        let mut vertices = Vec::new();
+        let mut index_of = std::collections::HashMap::new();
+        let mut index = |p: Vec3| {
+            *index_of
+                .entry(p.to_array().map(f32::to_bits))
+                .or_insert_with(|| {
+                    vertices.push(DeformVertex {
+                        position: p.to_array(),
+                        weights: [1.0, 0.0, 0.0, 0.0],
+                        ..bytemuck::Zeroable::zeroed()
+                    });
+                    (vertices.len() - 1) as u32
                 })
-                .collect(),
+        };
+        let triangles: Vec<Triangle> = triangles
+            .iter()
+            .map(|t| Triangle {
+                indices: t.map(&mut index),
+                material: 0,
+            })
+            .collect();
+        let geometry = Geometry {
+            vertices,
+            morph_deltas: Vec::new(),
+            triangles,
             meshes: Vec::new(),
         };
         let material = Material {
@@ -265,6 +280,7 @@ impl<'g> Tracer<'g> {
         inputs: &FrameInputs,
     ) -> GpuResult<()> {
         let gpu = self.gpu;
+        crate::render::check_scene_fits(gpu, geometry)?;
         self.setup.upload_geometry(gpu, geometry, materials)?;
         self.setup.upload_frame(gpu, inputs)?;
         let triangles = self.setup.triangle_count();

@@ -603,6 +603,23 @@ fn scenes_beyond_one_binding_render_and_trace_as_where_they_fit() {
         split.any_hits(&rays).unwrap(),
         whole.any_hits(&rays).unwrap()
     );
+    // The same triangles as a soup: corners with equal bits share a vertex again, so it fits
+    // where three vertices a triangle (77976 of 80 bytes, past both windows) would not.
+    let mut soup = Tracer::new(&small, TracerOptions::default()).unwrap();
+    soup.load_triangles(&scene.world_triangles(0.0)).unwrap();
+    for (i, (a, b)) in soup
+        .closest_hits(&rays)
+        .unwrap()
+        .iter()
+        .zip(&whole_hits)
+        .enumerate()
+    {
+        assert_eq!(
+            common::hits::hit_bits(a),
+            common::hits::hit_bits(b),
+            "soup ray {i}"
+        );
+    }
 }
 
 #[test]
@@ -671,4 +688,21 @@ fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that
         } => {}
         other => panic!("{other}"),
     }
+    // The Tracer refuses it with the same error.
+    let mut tracer =
+        gridrt::trace::Tracer::new(&small, gridrt::trace::TracerOptions::default()).unwrap();
+    let error = tracer
+        .load_scene(&scene_with(sheet(129, 0.0)), 0.0)
+        .expect_err("33282 triangles do not fit");
+    assert!(
+        matches!(
+            error,
+            gridrt::GpuError::SceneTooLarge {
+                count: 33282,
+                max_count: 32768,
+                ..
+            }
+        ),
+        "{error}"
+    );
 }

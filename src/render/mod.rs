@@ -441,7 +441,7 @@ fn device_tile_pixels(gpu: &Gpu) -> u64 {
 /// Fails, naming the counts, when a scene's per-triangle or per-vertex buffers would exceed
 /// what they may hold: two windows of one buffer for the corners and rest vertices, one
 /// storage binding for the others (which are not split).
-fn check_scene_fits(gpu: &Gpu, geometry: &crate::scene::Geometry) -> GpuResult<()> {
+pub(crate) fn check_scene_fits(gpu: &Gpu, geometry: &crate::scene::Geometry) -> GpuResult<()> {
     let binding = gpu.max_storage_binding();
     let triangles = geometry.triangles.len() as u64;
     let vertices = geometry.vertices.len() as u64;
