@@ -106,6 +106,11 @@ struct RenderArgs {
     /// `gridrt info`].
     #[arg(long, value_enum)]
     slice_spacing: Option<SpacingArg>,
+    /// Depth from the eye (scene units) where primary rays start; geometry nearer is clipped
+    /// (finite, > 0; scenes in small units want a smaller one).
+    #[arg(long, default_value_t = gridrt::render::DEFAULT_NEAR_CLIP, allow_hyphen_values = true,
+          value_parser = parse_near_clip)]
+    near_clip: f32,
     /// Tiles per tracing workgroup side (the paper's k; 1 = direct mapping; at most 4, and
     /// tile size x k at most 16).
     #[arg(long, default_value_t = gridrt::render::DEFAULT_TILES_PER_GROUP, allow_hyphen_values = true,
@@ -194,6 +199,15 @@ fn parse_scale(s: &str) -> Result<f32, String> {
         Ok(value)
     } else {
         Err(format!("must be a finite number >= 0, got {s}"))
+    }
+}
+
+fn parse_near_clip(s: &str) -> Result<f32, String> {
+    let value = parse_number(s)?;
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("must be a finite depth > 0, got {s}"))
     }
 }
 
@@ -425,6 +439,7 @@ fn render(args: RenderArgs) -> Result<(), String> {
     options.grid.tile_size = args.tile_size;
     options.grid.slice_count = args.slices;
     options.grid.spacing = slice_spacing(&args);
+    options.grid.near_clip = args.near_clip;
     options.shading.exposure = args.exposure;
     options.shading.light_scale = args.light_scale;
     options.bounces = args.bounces;
@@ -538,6 +553,7 @@ fn stats_line(
             "tile_size": args.tile_size,
             "slices": args.slices,
             "slice_spacing": slice_spacing(args).name(),
+            "near_clip": args.near_clip,
             "tiles_per_group": args.tiles_per_group,
             "accel": gridrt::render::Accel::from(args.accel),
             "exposure": args.exposure,
@@ -691,6 +707,7 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
         "tiles_per_group": gridrt::render::DEFAULT_TILES_PER_GROUP,
         "slices": gridrt::render::DEFAULT_SLICE_COUNT,
         "slice_spacing": gridrt::render::DEFAULT_SLICE_SPACING.name(),
+        "near_clip": gridrt::render::DEFAULT_NEAR_CLIP,
         "trace_variant": gridrt::render::TraceVariant::for_adapter(&gpu.adapter_info).name(),
     });
     if json {
@@ -729,8 +746,9 @@ fn info(scene: Option<PathBuf>, json: bool) -> Result<(), String> {
     }
     println!("adapter: {}", gpu.describe());
     println!(
-        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} {spacing} slices, {trace} trace",
+        "camera grid defaults: {tile}x{tile} tiles, k = {k}, {slices} {spacing} slices, {trace} trace, near clip {near}",
         tile = grid_defaults["tile_size"],
+        near = gridrt::render::DEFAULT_NEAR_CLIP,
         k = grid_defaults["tiles_per_group"],
         slices = grid_defaults["slices"],
         spacing = grid_defaults["slice_spacing"].as_str().unwrap_or_default(),

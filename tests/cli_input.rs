@@ -81,6 +81,9 @@ fn grid_flags_reject_zero_and_values_past_the_workgroup_limits() {
     );
     rejected(&["--slices", "0"], "0 is not in 1..=1024");
     rejected(&["--slices", "4294967296"], "--slices");
+    for near in ["0", "-0.001", "nan", "inf", "-inf", "1e39"] {
+        rejected(&["--near-clip", near], "must be a finite depth > 0");
+    }
     rejected(&["--tiles-per-group", "0"], "0 is not in 1..=4");
     rejected(&["--tiles-per-group", "5"], "5 is not in 1..=4");
     rejected(

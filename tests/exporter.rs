@@ -214,6 +214,10 @@ fn info_json_describes_the_adapter_and_a_scene() {
         json["camera_grid_defaults"]["slice_spacing"],
         gridrt::render::DEFAULT_SLICE_SPACING.name()
     );
+    assert_eq!(
+        json["camera_grid_defaults"]["near_clip"].as_f64(),
+        Some(f64::from(gridrt::render::DEFAULT_NEAR_CLIP))
+    );
 
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/obj/shapes.obj");
     let output = run(&["info", "--json", scene]);

@@ -317,6 +317,8 @@ fn render_command_exercises_every_flag() {
             "geometric",
             "--tiles-per-group",
             "1",
+            "--near-clip",
+            "0.01",
         ])
         .status()
         .unwrap();
@@ -374,6 +376,7 @@ fn render_command_exercises_every_flag() {
     assert_eq!(lines[0]["options"]["bounces"], 1);
     assert_eq!(lines[0]["options"]["secondary"], "auto");
     assert_eq!(lines[0]["options"]["slice_spacing"], "geometric");
+    assert!((lines[0]["options"]["near_clip"].as_f64().unwrap() - 0.01).abs() < 1e-6);
     assert_eq!(lines[0]["stats"]["secondary"], "ivw");
     assert!(lines[0]["stats"]["bounce_rays"][0].as_u64().unwrap() > 0);
     // The built-in scene has its own lights; the two named ones are added to them.

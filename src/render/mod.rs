@@ -103,6 +103,11 @@ pub enum Accel {
     Bvh,
 }
 
+/// The depth (scene units, along the view axis) where primary rays start and the camera grid
+/// clips geometry: what lies nearer the eye is not seen. Scenes in very small units want a
+/// smaller one (`GridParams::near_clip`, `gridrt render --near-clip`).
+pub const DEFAULT_NEAR_CLIP: f32 = 1e-3;
+
 impl Default for RenderOptions {
     fn default() -> Self {
         RenderOptions {
@@ -113,7 +118,7 @@ impl Default for RenderOptions {
                 tile_size: DEFAULT_TILE_SIZE,
                 slice_count: DEFAULT_SLICE_COUNT,
                 spacing: DEFAULT_SLICE_SPACING,
-                near_clip: 1e-3,
+                near_clip: DEFAULT_NEAR_CLIP,
             },
             tiles_per_group: DEFAULT_TILES_PER_GROUP,
             shading: ShadingOptions::default(),
