@@ -6,12 +6,10 @@
 mod common;
 
 use common::gpu;
-use common::hits::{check_hit, TestRay};
+use common::hits::check_hit;
 use glam::{DVec3, Vec3};
 use gridrt::internals::camera_grid::Projection;
-use gridrt::internals::reference::shadow::{surface_point, unit_normal};
-use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
-use gridrt::internals::secondary::cpu::{children_of, SurfaceSample};
+use gridrt::internals::reference::{Bvh, TriangleSet};
 use gridrt::internals::secondary::DEFAULT_IVW_ROUNDS;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
@@ -116,35 +114,6 @@ fn render(scene: &Scene, time: f32, options: RenderOptions) -> (Frame, Renderer<
     (frame, renderer)
 }
 
-fn unit(v: Vec3) -> Vec3 {
-    v / (v.x * v.x + v.y * v.y + v.z * v.z).sqrt()
-}
-
-/// The surface of pixel `pixel`'s primary hit as the GPU shaded it: its point from the CPU's
-/// corners, the GPU's shading normal (the normal AOV), the geometric normal facing the ray.
-fn surface(
-    scene: &Scene,
-    corners: [Vec3; 3],
-    frame: &Frame,
-    pixel: usize,
-    view: Vec3,
-) -> SurfaceSample {
-    let prim = frame.aovs.prim[pixel];
-    let material = &scene.materials[scene.geometry.triangles[prim as usize].material as usize];
-    let [u, v] = frame.aovs.barycentric[pixel];
-    let geometric = unit_normal(corners);
-    let front = geometric.dot(view) <= 0.0;
-    SurfaceSample {
-        point: surface_point(corners, u, v),
-        normal: Vec3::from(frame.aovs.normal[pixel]),
-        facing: if front { geometric } else { -geometric },
-        front,
-        mirror: material.mirror.map(|m| m.clamp(0.0, 1.0)),
-        transmission: material.transmission.clamp(0.0, 1.0),
-        ior: material.ior,
-    }
-}
-
 /// Checks every pixel's bounce1 AOV against the CPU BVH's trace of the first child the
 /// CPU mirror spawns from the GPU's primary hit; returns the pixels with a secondary ray and
 /// the frame's redos.
@@ -153,52 +122,8 @@ fn check_first_secondary_rays(name: &str, scene: &Scene, time: f32, size: u32) -
     let triangles = scene.world_triangles(time);
     let set = TriangleSet::new(&triangles, &vec![true; triangles.len()]).unwrap();
     let bvh = Bvh::build(&set);
-    let camera = scene.frame_inputs(time).camera.with_resolution(size, size);
-    let projection = camera.projection().unwrap();
-    let mut with_rays = 0;
-    for pixel in 0..(size * size) as usize {
-        let (x, y) = (pixel as u32 % size, pixel as u32 / size);
-        let got_prim = frame.aovs.bounce1_prim[pixel];
-        let got_depth = frame.aovs.bounce1_depth[pixel];
-        let prim = frame.aovs.prim[pixel];
-        let no_ray = |why: &str| {
-            assert_eq!(
-                (got_prim, got_depth),
-                (u32::MAX, f32::INFINITY),
-                "{name}: pixel {x},{y} ({why}) has a secondary ray"
-            )
-        };
-        if prim == u32::MAX {
-            no_ray("primary miss");
-            continue;
-        }
-        let view = unit(projection.pixel_ray(x, y));
-        let s = surface(scene, triangles[prim as usize], &frame, pixel, view);
-        let children = children_of(view, [1.0; 3], &s);
-        let Some(first) = children.first() else {
-            no_ray("no mirror, no transmission");
-            continue;
-        };
-        with_rays += 1;
-        let ray = TestRay {
-            origin: Vec3::from(first.ray.origin),
-            dir: Vec3::from(first.ray.direction),
-            t_min: 0.0,
-            t_max: f32::INFINITY,
-            cull: CullMode::None,
-        };
-        let want = bvh.closest_hit(ray.origin, ray.dir, 0.0, f32::INFINITY, CullMode::None);
-        // The AOV has no barycentrics: a same-triangle hit is compared by its distance.
-        let got = RayHit {
-            t: got_depth,
-            triangle: got_prim,
-            u: want.u,
-            v: want.v,
-        };
-        if let Err(e) = check_hit(&set, &ray, &got, &want) {
-            panic!("{name}: pixel {x},{y}: {e}");
-        }
-    }
+    let with_rays = common::bounces::check_bounce1(scene, &frame, &set, &bvh, check_hit)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     (with_rays, frame.stats.redone)
 }
 

@@ -47,9 +47,8 @@ use common::shadows::{is_tie, reach_tie};
 use glam::{Quat, Vec3};
 use gridrt::internals::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
 use gridrt::internals::camera_grid::{Projection, SliceSpacing, TraceVariant};
-use gridrt::internals::reference::shadow::{light_visible, shadow_ray, surface_point, unit_normal};
+use gridrt::internals::reference::shadow::{light_visible, shadow_ray};
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
-use gridrt::internals::secondary::cpu::{children_of, SurfaceSample};
 use gridrt::internals::uniform_grid::Ray;
 use gridrt::render::{Accel, Frame, RenderOptions, Renderer};
 use gridrt::scene::{Camera, GpuLight, Light, LightKind, Material, MeshInput, Scene, SceneInput};
@@ -791,81 +790,6 @@ fn check_shadow_mask(
     Ok(ties)
 }
 
-/// Every pixel's bounce1 AOV against the CPU BVH's trace of the first child the CPU mirror
-/// spawns from the GPU's primary hit (as tests/bounces.rs does).
-fn check_bounce1(
-    scene: &Scene,
-    options: &RenderOptions,
-    frame: &Frame,
-    bounce_set: &TriangleSet,
-    bounce_bvh: &Bvh,
-) -> Result<(), String> {
-    let triangles = bounce_set.vertices();
-    let projection = scene
-        .frame_inputs(0.0)
-        .camera
-        .with_resolution(options.width, options.height)
-        .projection()
-        .map_err(|e| format!("projection: {e}"))?;
-    for pixel in 0..(options.width * options.height) as usize {
-        let (x, y) = (pixel as u32 % options.width, pixel as u32 / options.width);
-        let got_prim = frame.aovs.bounce1_prim[pixel];
-        let got_depth = frame.aovs.bounce1_depth[pixel];
-        let prim = frame.aovs.prim[pixel];
-        let no_ray = |why: &str| {
-            if (got_prim, got_depth) == (u32::MAX, f32::INFINITY) {
-                Ok(())
-            } else {
-                Err(format!(
-                    "pixel {x},{y} ({why}) has a secondary ray: {got_prim} at {got_depth}"
-                ))
-            }
-        };
-        if prim == u32::MAX {
-            no_ray("primary miss")?;
-            continue;
-        }
-        let d = projection.pixel_ray(x, y);
-        let view = d / (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
-        let corners = triangles[prim as usize];
-        let material = &scene.materials[scene.geometry.triangles[prim as usize].material as usize];
-        let [u, v] = frame.aovs.barycentric[pixel];
-        let geometric = unit_normal(corners);
-        let front = geometric.dot(view) <= 0.0;
-        let s = SurfaceSample {
-            point: surface_point(corners, u, v),
-            normal: Vec3::from(frame.aovs.normal[pixel]),
-            facing: if front { geometric } else { -geometric },
-            front,
-            mirror: material.mirror.map(|m| m.clamp(0.0, 1.0)),
-            transmission: material.transmission.clamp(0.0, 1.0),
-            ior: material.ior,
-        };
-        let children = children_of(view, [1.0; 3], &s);
-        let Some(first) = children.first() else {
-            no_ray("no mirror, no transmission")?;
-            continue;
-        };
-        let ray = TestRay {
-            origin: Vec3::from(first.ray.origin),
-            dir: Vec3::from(first.ray.direction),
-            t_min: 0.0,
-            t_max: f32::INFINITY,
-            cull: CullMode::None,
-        };
-        let want = bounce_bvh.closest_hit(ray.origin, ray.dir, 0.0, f32::INFINITY, CullMode::None);
-        let got = RayHit {
-            t: got_depth,
-            triangle: got_prim,
-            u: want.u,
-            v: want.v,
-        };
-        agree(bounce_set, &ray, &got, &want)
-            .map_err(|e| format!("bounce1 of pixel {x},{y} (ray {ray:?}): {e}"))?;
-    }
-    Ok(())
-}
-
 /// Checks one rendered frame of `scene` (see the module docs).
 fn check_frame(scene: &Scene, options: &RenderOptions, frame: &Frame) -> Result<String, String> {
     let triangles = scene.world_triangles(0.0);
@@ -880,7 +804,7 @@ fn check_frame(scene: &Scene, options: &RenderOptions, frame: &Frame) -> Result<
         let bounce_set = TriangleSet::new(&triangles, &vec![true; triangles.len()])
             .map_err(|e| e.to_string())?;
         let bounce_bvh = Bvh::build(&bounce_set);
-        check_bounce1(scene, options, frame, &bounce_set, &bounce_bvh)?;
+        common::bounces::check_bounce1(scene, frame, &bounce_set, &bounce_bvh, agree)?;
     }
     Ok(format!(
         "{} hits, {ties} shadow ties, {} redone",

@@ -1,6 +1,7 @@
 //! Shared test helpers: one GPU per test binary, seeded data, garbage-filled buffers.
 #![allow(dead_code)]
 
+pub mod bounces;
 pub mod hits;
 pub mod shadows;
 
