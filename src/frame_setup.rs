@@ -6,7 +6,7 @@
 
 use glam::Vec3;
 
-use crate::error::GpuResult;
+use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 use crate::scene::{FrameInputs, Geometry, Material};
@@ -169,6 +169,7 @@ impl FrameSetup {
         geometry: &Geometry,
         materials: &[Material],
     ) -> GpuResult<()> {
+        check_scene_fits(gpu, geometry)?;
         let vertex_count = geometry.vertices.len() as u64;
         let triangle_count = geometry.triangles.len() as u64;
         let sidedness: Vec<u32> = materials
@@ -386,6 +387,54 @@ impl FrameSetup {
         let f = |i: usize| cpu::key_to_f32(keys[i]);
         Ok((Vec3::new(f(0), f(1), f(2)), Vec3::new(f(3), f(4), f(5))))
     }
+}
+
+/// Bytes a triangle of the corner buffer (3 x vec4), bound as two windows of one buffer.
+const CORNER_BYTES: u64 = 48;
+/// Bytes a triangle of the largest per-triangle buffers bound whole (bounds and camera-grid
+/// footprints: 2 x vec4).
+const WHOLE_TRIANGLE_BYTES: u64 = 32;
+/// Bytes a vertex of the rest-vertex buffer, bound as two windows of one buffer.
+const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;
+/// Bytes a vertex of the largest per-vertex buffers bound whole (world positions, normals).
+const WHOLE_VERTEX_BYTES: u64 = 16;
+
+/// Fails, naming the counts, when a scene's per-triangle or per-vertex buffers would exceed
+/// what they may hold: two windows of one buffer for the corners and rest vertices, one
+/// storage binding for the others (which are not split).
+fn check_scene_fits(gpu: &Gpu, geometry: &Geometry) -> GpuResult<()> {
+    let binding = gpu.max_storage_binding();
+    let triangles = geometry.triangles.len() as u64;
+    let vertices = geometry.vertices.len() as u64;
+    for (what, count, bytes_each, limit) in [
+        (
+            "triangle",
+            triangles,
+            CORNER_BYTES,
+            crate::kernel::windowed_max_bytes(gpu, CORNER_BYTES),
+        ),
+        ("triangle", triangles, WHOLE_TRIANGLE_BYTES, binding),
+        (
+            "vertex",
+            vertices,
+            VERTEX_BYTES,
+            crate::kernel::windowed_max_bytes(gpu, VERTEX_BYTES),
+        ),
+        ("vertex", vertices, WHOLE_VERTEX_BYTES, binding),
+    ] {
+        let needed = count * bytes_each;
+        if needed > limit {
+            return Err(GpuError::SceneTooLarge {
+                what,
+                count,
+                bytes_each,
+                needed,
+                limit,
+                max_count: limit / bytes_each,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Plain-Rust references of the setup pass.

@@ -280,7 +280,6 @@ impl<'g> Tracer<'g> {
         inputs: &FrameInputs,
     ) -> GpuResult<()> {
         let gpu = self.gpu;
-        crate::render::check_scene_fits(gpu, geometry)?;
         self.setup.upload_geometry(gpu, geometry, materials)?;
         self.setup.upload_frame(gpu, inputs)?;
         let triangles = self.setup.triangle_count();

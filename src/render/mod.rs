@@ -421,16 +421,6 @@ fn section<T: bytemuck::Pod>(view: &[u8], from: u64, to: u64) -> Vec<T> {
 
 /// Bytes a pixel of the largest per-pixel buffer (hits, radiance and normals: 16 each).
 const LARGEST_PIXEL_BYTES: u64 = 16;
-/// Bytes a triangle of the corner buffer (3 x vec4), bound as two windows of one buffer.
-const CORNER_BYTES: u64 = 48;
-/// Bytes a triangle of the largest per-triangle buffers bound whole (bounds and camera-grid
-/// footprints: 2 x vec4).
-const WHOLE_TRIANGLE_BYTES: u64 = 32;
-/// Bytes a vertex of the rest-vertex buffer, bound as two windows of one buffer.
-const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;
-/// Bytes a vertex of the largest per-vertex buffers bound whole (world positions, normals).
-const WHOLE_VERTEX_BYTES: u64 = 16;
-
 /// The `pass_ms` entry of a frame timed on the CPU (no timestamp queries).
 const CPU_TIMED_FRAME: &str = "frame";
 
@@ -441,44 +431,6 @@ fn device_tile_pixels(gpu: &Gpu) -> u64 {
     (gpu.max_storage_binding() / LARGEST_PIXEL_BYTES)
         .min(gpu.limits.max_buffer_size / READBACK_PIXEL_BYTES)
         .max(1)
-}
-
-/// Fails, naming the counts, when a scene's per-triangle or per-vertex buffers would exceed
-/// what they may hold: two windows of one buffer for the corners and rest vertices, one
-/// storage binding for the others (which are not split).
-pub(crate) fn check_scene_fits(gpu: &Gpu, geometry: &crate::scene::Geometry) -> GpuResult<()> {
-    let binding = gpu.max_storage_binding();
-    let triangles = geometry.triangles.len() as u64;
-    let vertices = geometry.vertices.len() as u64;
-    for (what, count, bytes_each, limit) in [
-        (
-            "triangle",
-            triangles,
-            CORNER_BYTES,
-            crate::kernel::windowed_max_bytes(gpu, CORNER_BYTES),
-        ),
-        ("triangle", triangles, WHOLE_TRIANGLE_BYTES, binding),
-        (
-            "vertex",
-            vertices,
-            VERTEX_BYTES,
-            crate::kernel::windowed_max_bytes(gpu, VERTEX_BYTES),
-        ),
-        ("vertex", vertices, WHOLE_VERTEX_BYTES, binding),
-    ] {
-        let needed = count * bytes_each;
-        if needed > limit {
-            return Err(GpuError::SceneTooLarge {
-                what,
-                count,
-                bytes_each,
-                needed,
-                limit,
-                max_count: limit / bytes_each,
-            });
-        }
-    }
-    Ok(())
 }
 
 impl<'g> Renderer<'g> {
@@ -811,7 +763,6 @@ impl<'g> Renderer<'g> {
         let key = (scene.identity(), scene.geometry_key(time));
         if self.uploaded.as_ref() != Some(&key) {
             let geometry = scene.geometry_at(time);
-            check_scene_fits(gpu, &geometry)?;
             self.setup
                 .upload_geometry(gpu, &geometry, &scene.materials)?;
             self.shading.upload_materials(gpu, &scene.materials)?;
