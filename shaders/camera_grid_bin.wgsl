@@ -1,10 +1,14 @@
 // Camera grid build, per-triangle stages (CPU model: `camera_grid::CameraGrid::build`):
 // `begin_frame` checks the triangle count and resets the frame's counters, `bin_triangles`
-// culls, clips and bounds each triangle and reduces the depth extent with atomics,
-// `finish_depth_extent` turns the extent into the slice layout (adaptive slices: then
-// `histogram_depths` and `place_slices` place the boundaries), `count_pairs` takes each
-// triangle's cell span and pair count, and (after the scan of the counts) `prepare_pairs`
-// checks the pair total against capacity and sizes the per-pair dispatches.
+// culls, clips and bounds each triangle, counts its pairs (one per tile it covers: no slice
+// is needed for that) and reduces the depth extent, the binned count and the pair total in
+// registers over `BIN_TRIANGLES` triangles before its atomics, `finish_depth_extent` turns the
+// extent into the slice layout (adaptive slices: then `histogram_depths` and `place_slices`
+// place the boundaries) and checks the pair total against capacity, and `count_cells` takes
+// each triangle's cell span and adds its pairs to their cells' counters (the counting sort's
+// histogram, `camera_grid_cells.wgsl`). A triangle enumerates its first `config.chunk_tiles`
+// tiles itself; a larger one lists its further chunks of that many tiles in `rest_chunks`,
+// one invocation each (`count_rest_cells`), so no invocation loops over a scene-sized range.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
@@ -28,8 +32,15 @@ const DEPTH_MAX_BITS: u32 = 1u;
 const PAIR_TOTAL: u32 = 2u;
 const PAIR_TOTAL_WRAPPED: u32 = 3u;
 const BINNED_TRIANGLES: u32 = 4u;
+// Slot 0 only: entries of `rest_chunks` so far.
+const REST_CHUNKS: u32 = 5u;
 const REDUCTION_SLOTS: u32 = 64u;
 const SLOT_WORDS: u32 = 16u;
+
+// Triangles one `bin_triangles` invocation bins, striped (triangle `base + j * GROUP_SIZE +
+// lid`), whose reductions meet in registers: one set of atomics per invocation, not per
+// triangle (the atomics cost more than the binning, BENCHMARKS.md).
+const BIN_TRIANGLES: u32 = 8u;
 
 fn slot_word(group: u32, word: u32) -> u32 {
     return (group % REDUCTION_SLOTS) * SLOT_WORDS + word;
@@ -56,6 +67,13 @@ fn slot_word(group: u32, word: u32) -> u32 {
 // Adaptive slices: the depth histogram (`DEPTH_BINS` words) and the `slices + 1` boundaries.
 @group(0) @binding(15) var<storage, read_write> depth_histogram: array<atomic<u32>>;
 @group(0) @binding(16) var<storage, read_write> slice_boundaries: array<f32>;
+// Per cell key: its pairs (cleared by `clear_cells`).
+@group(0) @binding(18) var<storage, read_write> cell_counts: array<atomic<u32>>;
+// (triangle, chunk) of every chunk of `config.chunk_tiles` tiles after a triangle's first,
+// in no fixed order; `rest_chunk_capacity()` entries.
+@group(0) @binding(19) var<storage, read_write> rest_chunks: array<vec2<u32>>;
+// Word 0: entries of `rest_chunks` this frame (0 after an overflow).
+@group(0) @binding(20) var<storage, read_write> rest_len: array<u32>;
 
 fn write_dispatch(offset: u32, workgroups: u32) {
     let args = fold_dispatch(workgroups);
@@ -81,10 +99,18 @@ fn begin_frame() {
         atomicStore(&build_atomics[slot_word(slot, PAIR_TOTAL_WRAPPED)], 0u);
         atomicStore(&build_atomics[slot_word(slot, BINNED_TRIANGLES)], 0u);
     }
+    atomicStore(&build_atomics[slot_word(0u, REST_CHUNKS)], 0u);
     for (var i = 0u; i < 4u; i++) {
         atomicStore(&counters[i], 0u);
     }
     write_dispatch(DISPATCH_PER_TRIANGLE, div_ceil(n, GROUP_SIZE));
+    write_dispatch(DISPATCH_BIN, div_ceil(n, GROUP_SIZE * BIN_TRIANGLES));
+}
+
+// Entries `rest_chunks` holds: a frame whose pairs fit the pair capacity never needs more (a
+// triangle of c > chunk tiles lists ceil(c / chunk) - 1 < c / chunk chunks).
+fn rest_chunk_capacity() -> u32 {
+    return config.pair_capacity / config.chunk_tiles + 1u;
 }
 
 fn padded_depth_min(f: GpuFootprint) -> f32 {
@@ -138,23 +164,74 @@ fn bin_triangles(
 ) {
     contraction_guard = config.contraction_guard;
     let group = linear_workgroup_id(wid, nwg);
-    let id = group * GROUP_SIZE + lid;
-    if id >= triangle_len[0] {
+    let n = triangle_len[0];
+    let base = group * (GROUP_SIZE * BIN_TRIANGLES) + lid;
+    var min_bits = bitcast<u32>(f32_infinity());
+    var max_bits = 0u;
+    var binned = 0u;
+    var total = 0u;
+    var wrapped = false;
+    // Chunks after the first, per triangle (`BIN_TRIANGLES` x at most 256 each).
+    var chunks = array<u32, BIN_TRIANGLES>();
+    var rest = 0u;
+    for (var j = 0u; j < BIN_TRIANGLES; j++) {
+        let id = base + j * GROUP_SIZE;
+        if id >= n {
+            break;
+        }
+        let f = bin_triangle(id);
+        footprints[id] = f;
+        var count = 0u;
+        if f.binned != 0u {
+            // Padded depths are positive (depth_min >= near_clip > 0), and positive floats
+            // order like their bit patterns.
+            min_bits = min(min_bits, bitcast<u32>(padded_depth_min(f)));
+            max_bits = max(max_bits, bitcast<u32>(padded_depth_max(f)));
+            // One pair per tile, in the first slice (`stages::emit_pairs`).
+            let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
+            let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
+            count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
+            binned += 1u;
+            // A wrapping add means the true total is at least 2^32: the pair indices would
+            // not fit.
+            wrapped = wrapped || total + count < total;
+            total += count;
+            chunks[j] = div_ceil(count, config.chunk_tiles) - 1u;
+            rest += chunks[j];
+        }
+        pair_counts[id] = count;
+    }
+    if binned == 0u {
         return;
     }
-    let f = bin_triangle(id);
-    footprints[id] = f;
-    if f.binned != 0u {
-        // Padded depths are positive (depth_min >= near_clip > 0), and positive floats order
-        // like their bit patterns.
-        atomicMin(&build_atomics[slot_word(group, DEPTH_MIN_BITS)], bitcast<u32>(padded_depth_min(f)));
-        atomicMax(&build_atomics[slot_word(group, DEPTH_MAX_BITS)], bitcast<u32>(padded_depth_max(f)));
+    atomicMin(&build_atomics[slot_word(group, DEPTH_MIN_BITS)], min_bits);
+    atomicMax(&build_atomics[slot_word(group, DEPTH_MAX_BITS)], max_bits);
+    atomicAdd(&build_atomics[slot_word(group, BINNED_TRIANGLES)], binned);
+    let before = atomicAdd(&build_atomics[slot_word(group, PAIR_TOTAL)], total);
+    if wrapped || before + total < before {
+        atomicStore(&build_atomics[slot_word(group, PAIR_TOTAL_WRAPPED)], 1u);
+    }
+    if rest == 0u {
+        return;
+    }
+    // Entries past the capacity are dropped: the frame's pairs then overflow too, and it is
+    // redone with both grown.
+    var entry = atomicAdd(&build_atomics[slot_word(0u, REST_CHUNKS)], rest);
+    let capacity = rest_chunk_capacity();
+    for (var j = 0u; j < BIN_TRIANGLES; j++) {
+        for (var chunk = 1u; chunk <= chunks[j]; chunk++) {
+            if entry < capacity {
+                rest_chunks[entry] = vec2<u32>(base + j * GROUP_SIZE, chunk);
+            }
+            entry += 1u;
+        }
     }
 }
 
 // `depth_extent` + `SliceLayout::new`: near clamped to near_clip; the scale is computed once
 // here, so binning and tracing slice with the same value. Adaptive slices: the histogram's
-// bin step, and the histogram cleared for `histogram_depths`.
+// bin step, and the histogram cleared for `histogram_depths`. Then the pair total against
+// capacity (recorded in `overflow`, then nothing is emitted) and the per-chunk dispatch size.
 @compute @workgroup_size(1)
 fn finish_depth_extent() {
     if config.spacing == SPACING_ADAPTIVE {
@@ -164,10 +241,32 @@ fn finish_depth_extent() {
     }
     var min_bits = bitcast<u32>(f32_infinity());
     var max_bits = 0u;
+    var total = 0u;
+    var wrapped = false;
+    var binned = 0u;
     for (var slot = 0u; slot < REDUCTION_SLOTS; slot++) {
         min_bits = min(min_bits, atomicLoad(&build_atomics[slot_word(slot, DEPTH_MIN_BITS)]));
         max_bits = max(max_bits, atomicLoad(&build_atomics[slot_word(slot, DEPTH_MAX_BITS)]));
+        let part = atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL)]);
+        wrapped = wrapped || total + part < total
+            || atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL_WRAPPED)]) != 0u;
+        total += part;
+        binned += atomicLoad(&build_atomics[slot_word(slot, BINNED_TRIANGLES)]);
     }
+    atomicStore(&counters[COUNTER_BINNED_TRIANGLES], binned);
+    if wrapped {
+        overflow[OVERFLOW_PAIRS] = 0xffffffffu;
+        total = 0u;
+    } else if total > config.pair_capacity {
+        overflow[OVERFLOW_PAIRS] = total;
+        total = 0u;
+    }
+    pair_len[0] = total;
+    atomicStore(&counters[COUNTER_PAIRS], total);
+    // Within capacity whenever the pairs are (`rest_chunk_capacity`).
+    let rest = select(0u, atomicLoad(&build_atomics[slot_word(0u, REST_CHUNKS)]), total > 0u);
+    rest_len[0] = rest;
+    write_dispatch(DISPATCH_REST_CHUNKS, div_ceil(rest, GROUP_SIZE));
     if max_bits == 0u {
         slice_bounds = SliceBounds(0.0, 0.0, 0.0, 0u, 0u, 0u, 0u, 0u);
         return;
@@ -202,15 +301,12 @@ fn histogram_depths(
     if id >= triangle_len[0] {
         return;
     }
-    let f = footprints[id];
-    let bounds = slice_bounds;
-    if f.binned == 0u || bounds.visible == 0u {
+    // Binned triangles cover at least one tile; the others count 0.
+    let pairs = pair_counts[id];
+    if pairs == 0u {
         return;
     }
-    let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
-    let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    let pairs = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
-    let bin = depth_bin(padded_depth_min(f), bounds.near, bounds.depth_bin_step);
+    let bin = depth_bin(padded_depth_min(footprints[id]), slice_bounds.near, slice_bounds.depth_bin_step);
     atomicAdd(&depth_histogram[bin], pairs);
 }
 
@@ -265,63 +361,50 @@ fn tile_range(lo: f32, hi: f32, tile_count: u32) -> vec2<u32> {
     );
 }
 
+// The counting sort's histogram: a binned triangle's span (tiles, and slices from the frame's
+// layout) and one count per pair in its cell, for its first chunk of tiles. Nothing in a frame
+// whose pairs overflowed: its grid is empty.
 @compute @workgroup_size(GROUP_SIZE)
-fn count_pairs(
+fn count_cells(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let group = linear_workgroup_id(wid, nwg);
-    let id = group * GROUP_SIZE + lid;
-    if id >= triangle_len[0] {
+    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if id >= triangle_len[0] || pair_len[0] == 0u {
+        return;
+    }
+    let count = pair_counts[id];
+    if count == 0u {
         return;
     }
     let f = footprints[id];
-    let bounds = slice_bounds;
-    if f.binned == 0u || bounds.visible == 0u {
-        pair_counts[id] = 0u;
-        return;
-    }
     let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
     let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    let s0 = slice_of(padded_depth_min(f));
-    let s1 = slice_of(padded_depth_max(f));
-    spans[id] = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, s0, s1, 0u, 0u);
-    // One pair per tile, in the first slice (`stages::emit_pairs`); at most the tile count.
-    let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
-    pair_counts[id] = count;
-    atomicAdd(&build_atomics[slot_word(group, BINNED_TRIANGLES)], 1u);
-    // A wrapping add means the true total is at least 2^32: the pair indices would not fit.
-    let before = atomicAdd(&build_atomics[slot_word(group, PAIR_TOTAL)], count);
-    if before + count < before {
-        atomicStore(&build_atomics[slot_word(group, PAIR_TOTAL_WRAPPED)], 1u);
+    let span = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, slice_of(padded_depth_min(f)), slice_of(padded_depth_max(f)), 0u, 0u);
+    spans[id] = span;
+    let end = min(count, config.chunk_tiles);
+    for (var tile = 0u; tile < end; tile++) {
+        atomicAdd(&cell_counts[span_cell_key(config, span, tile)], 1u);
     }
 }
 
-// After the scan: the pair total against capacity (recorded in `overflow`, then nothing is
-// emitted) and the per-pair dispatch size.
-@compute @workgroup_size(1)
-fn prepare_pairs() {
-    var total = 0u;
-    var wrapped = false;
-    var binned = 0u;
-    for (var slot = 0u; slot < REDUCTION_SLOTS; slot++) {
-        let part = atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL)]);
-        wrapped = wrapped || total + part < total
-            || atomicLoad(&build_atomics[slot_word(slot, PAIR_TOTAL_WRAPPED)]) != 0u;
-        total += part;
-        binned += atomicLoad(&build_atomics[slot_word(slot, BINNED_TRIANGLES)]);
+// `count_cells` for one listed chunk of a large triangle (after `count_cells` wrote its span).
+@compute @workgroup_size(GROUP_SIZE)
+fn count_rest_cells(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let entry = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    if entry >= rest_len[0] {
+        return;
     }
-    atomicStore(&counters[COUNTER_BINNED_TRIANGLES], binned);
-    if wrapped {
-        overflow[OVERFLOW_PAIRS] = 0xffffffffu;
-        total = 0u;
-    } else if total > config.pair_capacity {
-        overflow[OVERFLOW_PAIRS] = total;
-        total = 0u;
+    let chunk = rest_chunks[entry];
+    let span = spans[chunk.x];
+    let tiles = chunk_tiles(config, pair_counts[chunk.x], chunk.y);
+    for (var tile = tiles.x; tile < tiles.y; tile++) {
+        atomicAdd(&cell_counts[span_cell_key(config, span, tile)], 1u);
     }
-    pair_len[0] = total;
-    atomicStore(&counters[COUNTER_PAIRS], total);
-    write_dispatch(DISPATCH_PER_PAIR, div_ceil(total, GROUP_SIZE));
 }

@@ -12,6 +12,7 @@ use glam::Vec3;
 use gridrt::internals::camera_grid::{
     CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
     GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput, TraceVariant,
+    WORK_ITEM_PAIRS,
 };
 use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -494,6 +495,86 @@ fn one_tile_holding_thousands_of_triangles() {
     for (grid_params, tiles_per_group) in [(one_slice, 1), (one_slice, 2), (uniform_params(), 2)] {
         let got = check_scene("crowded tile", &cam, &set, grid_params, tiles_per_group);
         assert_matches_bvh("crowded tile", &got, &cam, &set);
+    }
+}
+
+#[test]
+fn triangles_of_many_chunks_beside_a_crowded_tile() {
+    // 2-pixel tiles: 128 x 80 tiles, so the big triangles cover thousands of tiles, dozens of
+    // chunks each (`chunk_tiles`: 64 tiles here), which the build lists for invocations of
+    // their own; the soup adds triangles of one chunk or a few. With the specks, 4200 within a
+    // fifth of a pixel of pixel (170, 50), one tile holds more than a trace run, so that frame
+    // also takes the stable path, whose emission reads the spans the chunked count wrote.
+    // Small capacities: the first frames overflow (the chunk list with the pairs) and are
+    // redone.
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 256, 160);
+    let mut triangles = vec![
+        [
+            Vec3::new(-40.0, -40.0, -1.0),
+            Vec3::new(40.0, -40.0, -1.5),
+            Vec3::new(0.0, 60.0, -1.2),
+        ],
+        [
+            Vec3::new(-1.5, -1.0, 0.0),
+            Vec3::new(1.5, -0.8, -0.4),
+            Vec3::new(0.2, 1.1, 0.3),
+        ],
+    ];
+    triangles.extend_from_slice(random_soup(77, 300, 0.4).vertices());
+    let chunked_only = triangles.len();
+    let mut r = rng(78);
+    triangles.extend((0..4200).map(|_| {
+        let t = r.random_range(1.5..2.5);
+        let at = |x: u32| cam.eye() + cam.pixel_ray(x, 50) * t;
+        let pixel = (at(171) - at(170)).length();
+        let c =
+            at(170) + Vec3::new(r.random_range(-0.1..0.1), r.random_range(-0.1..0.1), 0.0) * pixel;
+        let s = 0.1 * pixel;
+        [
+            c + Vec3::new(-s, -s, 0.0),
+            c + Vec3::new(s, -s, 0.0),
+            c + Vec3::new(0.0, s, 0.0),
+        ]
+    }));
+    for (what, count, spacing, crowded) in [
+        ("chunks", chunked_only, SliceSpacing::Adaptive, false),
+        (
+            "chunks, crowded tile",
+            triangles.len(),
+            SliceSpacing::Adaptive,
+            true,
+        ),
+        (
+            "chunks, crowded tile, uniform",
+            triangles.len(),
+            SliceSpacing::Uniform,
+            true,
+        ),
+    ] {
+        let set = set_of(&triangles[..count], true);
+        let grid_params = params(2, 8, spacing);
+        let cpu = CameraGrid::build(cam, &set, grid_params).unwrap();
+        assert!(
+            cpu.spans()[0].unwrap().tile_count() > 64 * 64,
+            "{what}: the big triangle spans many chunks"
+        );
+        let dims = cpu.dims();
+        let longest_tile = (0..dims.tiles_x() * dims.tiles_y())
+            .map(|tile| {
+                let ranges = cpu.cell_ranges();
+                let slices = dims.slices() as usize;
+                let first = tile as usize * slices;
+                ranges[first + slices - 1].end - ranges[first].start
+            })
+            .max()
+            .unwrap();
+        assert_eq!(
+            longest_tile > WORK_ITEM_PAIRS,
+            crowded,
+            "{what}: {longest_tile} pairs"
+        );
+        let got = check_scene(what, &cam, &set, grid_params, 1);
+        assert_matches_bvh(what, &got, &cam, &set);
     }
 }
 

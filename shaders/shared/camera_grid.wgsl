@@ -26,6 +26,8 @@ struct GridConfig {
     work_item_pairs: u32,
     // A frame with a tile of more pairs sorts them stably (`camera_grid_cells.wgsl`).
     stable_tile_pairs: u32,
+    // Tiles of a triangle one invocation enumerates (its chunks; `camera_grid_bin.wgsl`).
+    chunk_tiles: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.
@@ -63,10 +65,14 @@ const COUNTER_LARGEST_CELL: u32 = 3u;
 const OVERFLOW_PAIRS: u32 = 0u;
 const OVERFLOW_TRIANGLES: u32 = 1u;
 
-// Offsets (in u32) of the indirect dispatch arguments.
+// Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair (the stable
+// sort's emission and copy; 0 workgroups in other frames), per work item, per
+// `BIN_TRIANGLES` triangles, per listed chunk.
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
 const DISPATCH_PER_WORK_ITEM: u32 = 6u;
+const DISPATCH_BIN: u32 = 9u;
+const DISPATCH_REST_CHUNKS: u32 = 12u;
 
 const GROUP_SIZE: u32 = 256u;
 
@@ -86,4 +92,17 @@ fn group_pixel(config: GridConfig, group: u32, lid: u32, width: u32, height: u32
 
 fn cell_key(config: GridConfig, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
     return (tile_y * config.tiles_x + tile_x) * config.slices + slice;
+}
+
+// The cell of tile `tile` (row-major in the span's tile rectangle) of a triangle's span: its
+// first slice there (`stages::emit_pairs`).
+fn span_cell_key(config: GridConfig, span: GpuCellSpan, tile: u32) -> u32 {
+    let columns = span.tile_x1 - span.tile_x0 + 1u;
+    return cell_key(config, span.tile_x0 + tile % columns, span.tile_y0 + tile / columns, span.slice0);
+}
+
+// Tiles [x, y) of chunk `chunk` of a triangle of `count` tiles.
+fn chunk_tiles(config: GridConfig, count: u32, chunk: u32) -> vec2<u32> {
+    let start = chunk * config.chunk_tiles;
+    return vec2<u32>(start, min(count, start + config.chunk_tiles));
 }

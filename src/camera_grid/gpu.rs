@@ -4,25 +4,29 @@
 //! Per frame ([`GpuCameraGrid::record_frame`]), in one compute pass:
 //!
 //! 1. `camera_grid_bin.wgsl`: `begin_frame` (triangle count against capacity, counter reset),
-//!    `bin_triangles` (cull, near clip, footprint, depth extent by atomic min/max on the f32
-//!    bits), `finish_depth_extent` (slice layout; for [`SliceSpacing::Adaptive`] then
-//!    `histogram_depths`, the depth histogram by atomic adds, and `place_slices`, one
-//!    invocation turning it into boundaries), `count_pairs` (cell span and pair count);
-//! 2. [`Scan`] of the pair counts; `prepare_pairs` (pair total against capacity, dispatch
-//!    sizes);
-//! 3. `camera_grid_emit.wgsl`: one invocation per pair (binary search in the scanned counts),
-//!    which also counts its cell's pairs with an atomic add (its rank in the cell);
-//! 4. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
-//!    is the cell ranges, `finish_cells` writes them, the tile ranges and the counters, and
-//!    `scatter_pairs` places each pair at its cell's start plus its rank. The order within a
-//!    cell then follows scheduling, which no output depends on (the hit rule is
-//!    lexicographic in (t, triangle id); a ray tests whole cells before its finality check),
-//!    except the test counts of tiles traced in several runs: a frame with such a tile sorts
-//!    its pairs with the stable [`RadixSort`] instead (ids ascending in each cell, as in the
-//!    CPU model), unless the grid's consumers never depend on the order ([`CellOrder`]);
-//! 6. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
+//!    `bin_triangles` (8 triangles per invocation: cull, near clip, footprint, pair count =
+//!    tiles covered; the depth extent, binned count and pair total reduced in registers,
+//!    then one atomic each per invocation; triangles of more than one [`chunk_tiles`] chunk
+//!    list their further chunks), `finish_depth_extent` (slice layout, pair total against
+//!    capacity, dispatch sizes; for [`SliceSpacing::Adaptive`] then `histogram_depths`, the
+//!    depth histogram by atomic adds, and `place_slices`, one invocation turning it into
+//!    boundaries);
+//! 2. a counting sort by cell: `count_cells` (a triangle's cell span, and an atomic add to
+//!    the cell counter of each pair of its first chunk) and `count_rest_cells` (one
+//!    invocation per listed chunk); the [`Scan`] of the cell counts is the cell ranges;
+//!    `finish_cells` (one invocation per tile) writes them, the tile ranges and the counters
+//!    and turns each count into its cell's cursor; `place_pairs` and `place_rest_pairs` put
+//!    each pair at its cell's cursor (atomic add). The order within a cell then follows
+//!    scheduling, which no output depends on (the hit rule is lexicographic in (t, triangle
+//!    id); a ray tests whole cells before its finality check), except the test counts of
+//!    tiles traced in several runs: a frame with such a tile places nothing and takes the
+//!    stable path instead (the [`Scan`] of the pair counts, `camera_grid_emit.wgsl`'s
+//!    per-pair emission, the stable [`RadixSort`], a copy: ids ascending in each cell, as in
+//!    the CPU model), unless the grid's consumers never depend on the order
+//!    ([`CellOrder`]); in other frames those dispatches are empty;
+//! 3. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
 //!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
-//! 7. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
+//! 4. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
 //!    (`*_direct`, no barrier), by [`TraceVariant`], with bit-identical outputs.
@@ -30,8 +34,10 @@
 //! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
 //! long invocations. No kernel here loops over a scene-sized range: per-element kernels loop
-//! at most over a triangle's 3 vertices, a binary search (32 steps) or a tile group's 16
-//! tiles, the one-invocation kernels of adaptive slices over the [`DEPTH_BINS`] bins and
+//! at most over a triangle's 3 vertices, a binary search (32 steps), a tile group's 16
+//! tiles, a tile's slices, 8 triangles and the chunks they list (at most
+//! [`MAX_CHUNKS_PER_TRIANGLE`] each) or one chunk's tiles (at most 32768 within
+//! [`MAX_GRID_TILES`], 64 at 1024x1024 with 8x8 tiles), the one-invocation kernels of adaptive slices over the [`DEPTH_BINS`] bins and
 //! the slices (at most `2·DEPTH_BINS + slices` steps, 3072 for the command line's 1024
 //! slices), and a trace invocation at most [`trace_loop_bound`] times, whatever the scene,
 //! because it traces one run of at most [`WORK_ITEM_PAIRS`] pairs of its tile;
@@ -159,6 +165,8 @@ crate::gpu_struct! {
         pub work_item_pairs: u32,
         /// A frame with a tile of more pairs sorts them stably ([`CellOrder`]).
         pub stable_tile_pairs: u32,
+        /// Tiles of a triangle one build invocation enumerates ([`chunk_tiles`]).
+        pub chunk_tiles: u32,
     }
 }
 
@@ -479,10 +487,12 @@ impl TriangleStage {
 /// Buffers and the sort sized by the pair capacity, and the trace's work-item candidates.
 struct PairStage {
     capacity: u32,
-    /// The emission's pairs in pair order, and each pair's rank in its cell.
+    /// The stable path's pairs in pair order (sorted in place).
     emitted_keys: wgpu::Buffer,
     emitted_triangles: wgpu::Buffer,
-    emitted_ranks: wgpu::Buffer,
+    /// (triangle, chunk) of every chunk of a triangle after its first
+    /// ([`rest_chunk_capacity`] entries).
+    rest_chunks: wgpu::Buffer,
     /// The pairs sorted by cell key.
     keys: wgpu::Buffer,
     triangles: wgpu::Buffer,
@@ -496,6 +506,34 @@ struct PairStage {
     work_item_group: wgpu::Buffer,
 }
 
+/// Tiles of a triangle that one invocation of the build enumerates, its "chunk": a triangle
+/// covering more tiles lists its further chunks for one invocation each
+/// (`camera_grid_bin.wgsl`). At least [`MIN_CHUNK_TILES`], and large enough that a triangle
+/// has at most [`MAX_CHUNKS_PER_TRIANGLE`] chunks, so that neither the chunk a invocation
+/// walks nor the chunks a binning invocation lists run long ([`MAX_GRID_TILES`] bounds both).
+pub fn chunk_tiles(dims: GridDims) -> u32 {
+    let tiles = dims.tiles_x * dims.tiles_y;
+    tiles.div_ceil(MAX_CHUNKS_PER_TRIANGLE).max(MIN_CHUNK_TILES)
+}
+
+/// The smallest chunk ([`chunk_tiles`]): at 1024x1024 with 8x8 tiles nearly every triangle
+/// fits one, and a lane walking 64 tiles keeps its SIMD neighbours waiting only briefly.
+pub const MIN_CHUNK_TILES: u32 = 64;
+/// The most chunks of one triangle ([`chunk_tiles`]).
+pub const MAX_CHUNKS_PER_TRIANGLE: u32 = 256;
+/// The most tiles a grid may have: a chunk then holds at most 32768 tiles, and a binning
+/// invocation lists at most `8 x 256` chunks, both well inside [`LOOP_ITERATION_LIMIT`]. (A
+/// grid's image is bounded by its per-pixel storage binding: 8M pixels on lavapipe, so even
+/// 1x1 tiles stay within this.)
+pub const MAX_GRID_TILES: u32 = MAX_CHUNKS_PER_TRIANGLE * 32768;
+
+/// Entries of the chunk list a frame of at most `pair_capacity` pairs can need: a triangle of
+/// `c > chunk` tiles lists `ceil(c / chunk) - 1 < c / chunk` chunks, so fewer than
+/// `pairs / chunk` in all (the pairs overflow first, and growing them grows this).
+fn rest_chunk_capacity(pair_capacity: u32, chunk_tiles: u32) -> u32 {
+    pair_capacity / chunk_tiles + 1
+}
+
 /// Work items a frame of at most `pair_capacity` pairs can need: a tile group with work items
 /// has `ceil(L / C) < 2·L / C` of them, `L > C` pairs of its longest tile, and the groups'
 /// longest tiles hold at most all pairs, so there are fewer than `2·pairs / C`. (So the
@@ -505,7 +543,13 @@ fn work_item_capacity(pair_capacity: u32) -> u32 {
 }
 
 impl PairStage {
-    fn new(gpu: &Gpu, capacity: u32, key_bits: u32, group_pixels: u32) -> GpuResult<Self> {
+    fn new(
+        gpu: &Gpu,
+        capacity: u32,
+        key_bits: u32,
+        group_pixels: u32,
+        chunk_tiles: u32,
+    ) -> GpuResult<Self> {
         let bytes = 4 * u64::from(capacity.max(1));
         let none = wgpu::BufferUsages::empty();
         let items = work_item_capacity(capacity);
@@ -514,7 +558,11 @@ impl PairStage {
             capacity,
             emitted_keys: gpu.storage_buffer("grid emitted keys", bytes, none)?,
             emitted_triangles: gpu.storage_buffer("grid emitted triangles", bytes, none)?,
-            emitted_ranks: gpu.storage_buffer("grid emitted ranks", bytes, none)?,
+            rest_chunks: gpu.storage_buffer(
+                "grid rest chunks",
+                8 * u64::from(rest_chunk_capacity(capacity, chunk_tiles)),
+                none,
+            )?,
             keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
             triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
             stable_sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
@@ -536,13 +584,15 @@ struct Kernels {
     finish_depth_extent: Kernel,
     histogram_depths: Kernel,
     place_slices: Kernel,
-    count_pairs: Kernel,
-    prepare_pairs: Kernel,
-    emit_pairs: Kernel,
+    count_cells: Kernel,
+    count_rest_cells: Kernel,
     clear_cells: Kernel,
     finish_cells: Kernel,
-    prepare_scatter: Kernel,
-    scatter_pairs: Kernel,
+    prepare_stable_sort: Kernel,
+    place_pairs: Kernel,
+    place_rest_pairs: Kernel,
+    emit_pairs: Kernel,
+    copy_sorted_pairs: Kernel,
     count_work_items: Kernel,
     prepare_work_items: Kernel,
     trace_tiles: Kernel,
@@ -560,13 +610,15 @@ struct FrameBindings {
     finish_depth_extent: wgpu::BindGroup,
     histogram_depths: wgpu::BindGroup,
     place_slices: wgpu::BindGroup,
-    count_pairs: wgpu::BindGroup,
-    prepare_pairs: wgpu::BindGroup,
-    emit_pairs: wgpu::BindGroup,
+    count_cells: wgpu::BindGroup,
+    count_rest_cells: wgpu::BindGroup,
     clear_cells: wgpu::BindGroup,
     finish_cells: wgpu::BindGroup,
-    prepare_scatter: wgpu::BindGroup,
-    scatter_pairs: wgpu::BindGroup,
+    prepare_stable_sort: wgpu::BindGroup,
+    place_pairs: wgpu::BindGroup,
+    place_rest_pairs: wgpu::BindGroup,
+    emit_pairs: wgpu::BindGroup,
+    copy_sorted_pairs: wgpu::BindGroup,
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
     trace_tiles: wgpu::BindGroup,
@@ -583,11 +635,15 @@ pub struct GpuCameraGrid {
     dims: GridDims,
     key_bits: u32,
     groups: [u32; 2],
+    /// [`chunk_tiles`] of the grid.
+    chunk_tiles: u32,
     kernels: Kernels,
     camera: wgpu::Buffer,
     grid_config: wgpu::Buffer,
     triangle_len: wgpu::Buffer,
     pair_len: wgpu::Buffer,
+    /// Word 0: the frame's listed chunks (`rest_chunks`).
+    rest_len: wgpu::Buffer,
     build_atomics: wgpu::Buffer,
     overflow: wgpu::Buffer,
     counters: wgpu::Buffer,
@@ -607,6 +663,8 @@ pub struct GpuCameraGrid {
     cell_scan: Scan,
     /// Word 0: pairs the stable sort sorts this frame (0 unless needed); word 1: needed.
     stable_sort_len: wgpu::Buffer,
+    /// Word 0: triangles whose pair counts the stable path scans (0 unless needed).
+    stable_scan_len: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
@@ -667,19 +725,22 @@ impl GpuCameraGrid {
         let kernel = |shader: &str, entry: &str| Kernel::new(gpu, shader, entry, &[]);
         let bin = "camera_grid_bin.wgsl";
         let cells = "camera_grid_cells.wgsl";
+        let emit = "camera_grid_emit.wgsl";
         let kernels = Kernels {
             begin_frame: kernel(bin, "begin_frame")?,
             bin_triangles: kernel(bin, "bin_triangles")?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
             histogram_depths: kernel(bin, "histogram_depths")?,
             place_slices: kernel(bin, "place_slices")?,
-            count_pairs: kernel(bin, "count_pairs")?,
-            prepare_pairs: kernel(bin, "prepare_pairs")?,
-            emit_pairs: kernel("camera_grid_emit.wgsl", "emit_pairs")?,
+            count_cells: kernel(bin, "count_cells")?,
+            count_rest_cells: kernel(bin, "count_rest_cells")?,
             clear_cells: kernel(cells, "clear_cells")?,
             finish_cells: kernel(cells, "finish_cells")?,
-            prepare_scatter: kernel(cells, "prepare_scatter")?,
-            scatter_pairs: kernel(cells, "scatter_pairs")?,
+            prepare_stable_sort: kernel(cells, "prepare_stable_sort")?,
+            place_pairs: kernel(emit, "place_pairs")?,
+            place_rest_pairs: kernel(emit, "place_rest_pairs")?,
+            emit_pairs: kernel(emit, "emit_pairs")?,
+            copy_sorted_pairs: kernel(cells, "copy_sorted_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
             trace_tiles: Kernel::new(gpu, trace, tiles_entry, &trace_constants)?,
@@ -696,22 +757,26 @@ impl GpuCameraGrid {
         let none = wgpu::BufferUsages::empty();
         let indirect = wgpu::BufferUsages::INDIRECT;
         let pixels = u64::from(config.width) * u64::from(config.height);
+        let chunk_tiles = chunk_tiles(dims);
         let mut grid = GpuCameraGrid {
             config,
             trace_variant,
             dims,
             key_bits,
             groups,
+            chunk_tiles,
             kernels,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
             grid_config: gpu.uniform("grid config", &GridConfig::default()),
             triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
             pair_len: gpu.storage_buffer("grid pair len", 4, none)?,
+            rest_len: gpu.storage_buffer("grid rest len", 4, none)?,
             // `REDUCTION_SLOTS` x `SLOT_WORDS` words (`camera_grid_bin.wgsl`).
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 8, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            dispatch_args: gpu.storage_buffer("grid dispatch", 36, indirect)?,
+            // Five sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
+            dispatch_args: gpu.storage_buffer("grid dispatch", 60, indirect)?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -741,6 +806,7 @@ impl GpuCameraGrid {
             cell_len: gpu.upload("grid cell len", &[dims.cell_count()], none)?,
             cell_scan: Scan::exclusive(gpu, dims.cell_count())?,
             stable_sort_len: gpu.storage_buffer("grid stable sort len", 8, none)?,
+            stable_scan_len: gpu.storage_buffer("grid stable scan len", 4, none)?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
@@ -767,7 +833,13 @@ impl GpuCameraGrid {
             hits: gpu.storage_buffer("grid hits", 16 * pixels, none)?,
             triangles_tested: gpu.storage_buffer("grid triangles tested", 4 * pixels, none)?,
             triangle_stage: TriangleStage::new(gpu, config.triangle_capacity)?,
-            pair_stage: PairStage::new(gpu, config.pair_capacity, key_bits, side * side)?,
+            pair_stage: PairStage::new(
+                gpu,
+                config.pair_capacity,
+                key_bits,
+                side * side,
+                chunk_tiles,
+            )?,
             bindings: None,
         };
         grid.write_config(gpu);
@@ -799,6 +871,7 @@ impl GpuCameraGrid {
                 CellOrder::StableInCrowdedTiles => WORK_ITEM_PAIRS,
                 CellOrder::Any => u32::MAX,
             },
+            chunk_tiles: self.chunk_tiles,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
@@ -956,6 +1029,8 @@ impl GpuCameraGrid {
                     ("triangle_len", &self.triangle_len),
                     ("build_atomics", &self.build_atomics),
                     ("footprints", &t.footprints),
+                    ("pair_counts", &t.pair_counts),
+                    ("rest_chunks", &p.rest_chunks),
                 ],
             )?,
             finish_depth_extent: k.finish_depth_extent.bind(
@@ -965,6 +1040,11 @@ impl GpuCameraGrid {
                     ("build_atomics", &self.build_atomics),
                     ("slice_bounds", &self.slice_bounds),
                     ("depth_histogram", &self.depth_histogram),
+                    ("overflow", &self.overflow),
+                    ("counters", &self.counters),
+                    ("dispatch_args", &self.dispatch_args),
+                    ("pair_len", &self.pair_len),
+                    ("rest_len", &self.rest_len),
                 ],
             )?,
             histogram_depths: k.histogram_depths.bind(
@@ -973,6 +1053,7 @@ impl GpuCameraGrid {
                     ("config", &self.grid_config),
                     ("triangle_len", &self.triangle_len),
                     ("footprints", &t.footprints),
+                    ("pair_counts", &t.pair_counts),
                     ("slice_bounds", &self.slice_bounds),
                     ("depth_histogram", &self.depth_histogram),
                 ],
@@ -986,41 +1067,28 @@ impl GpuCameraGrid {
                     ("slice_boundaries", &self.slice_boundaries),
                 ],
             )?,
-            count_pairs: k.count_pairs.bind(
+            count_cells: k.count_cells.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
                     ("triangle_len", &self.triangle_len),
-                    ("build_atomics", &self.build_atomics),
+                    ("pair_len", &self.pair_len),
+                    ("pair_counts", &t.pair_counts),
                     ("footprints", &t.footprints),
                     ("slice_bounds", &self.slice_bounds),
                     ("slice_boundaries", &self.slice_boundaries),
                     ("spans", &t.spans),
+                    ("cell_counts", &self.cell_counts),
+                ],
+            )?,
+            count_rest_cells: k.count_rest_cells.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("rest_len", &self.rest_len),
+                    ("rest_chunks", &p.rest_chunks),
                     ("pair_counts", &t.pair_counts),
-                ],
-            )?,
-            prepare_pairs: k.prepare_pairs.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("build_atomics", &self.build_atomics),
-                    ("overflow", &self.overflow),
-                    ("counters", &self.counters),
-                    ("dispatch_args", &self.dispatch_args),
-                    ("pair_len", &self.pair_len),
-                ],
-            )?,
-            emit_pairs: k.emit_pairs.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("triangle_len", &self.triangle_len),
-                    ("pair_len", &self.pair_len),
-                    ("pair_offsets", &t.pair_offsets),
                     ("spans", &t.spans),
-                    ("emitted_keys", &p.emitted_keys),
-                    ("emitted_triangles", &p.emitted_triangles),
-                    ("emitted_ranks", &p.emitted_ranks),
                     ("cell_counts", &self.cell_counts),
                 ],
             )?,
@@ -1044,22 +1112,62 @@ impl GpuCameraGrid {
                     ("stable_sort", &self.stable_sort_len),
                 ],
             )?,
-            prepare_scatter: k.prepare_scatter.bind(
+            prepare_stable_sort: k.prepare_stable_sort.bind(
                 gpu,
                 &[
                     ("pair_len", &self.pair_len),
+                    ("triangle_len", &self.triangle_len),
                     ("stable_sort", &self.stable_sort_len),
+                    ("stable_scan_len", &self.stable_scan_len),
+                    ("dispatch_args", &self.dispatch_args),
                 ],
             )?,
-            scatter_pairs: k.scatter_pairs.bind(
+            place_pairs: k.place_pairs.bind(
                 gpu,
                 &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
                     ("pair_len", &self.pair_len),
-                    ("cell_starts", &self.cell_starts),
+                    ("stable_sort", &self.stable_sort_len),
+                    ("pair_counts", &t.pair_counts),
+                    ("spans", &t.spans),
+                    ("cell_cursors", &self.cell_counts),
+                    ("pair_keys", &p.keys),
+                    ("pair_triangles", &p.triangles),
+                ],
+            )?,
+            place_rest_pairs: k.place_rest_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("rest_len", &self.rest_len),
+                    ("rest_chunks", &p.rest_chunks),
+                    ("stable_sort", &self.stable_sort_len),
+                    ("pair_counts", &t.pair_counts),
+                    ("spans", &t.spans),
+                    ("cell_cursors", &self.cell_counts),
+                    ("pair_keys", &p.keys),
+                    ("pair_triangles", &p.triangles),
+                ],
+            )?,
+            emit_pairs: k.emit_pairs.bind(
+                gpu,
+                &[
+                    ("config", &self.grid_config),
+                    ("triangle_len", &self.triangle_len),
+                    ("stable_sort", &self.stable_sort_len),
+                    ("pair_offsets", &t.pair_offsets),
+                    ("spans", &t.spans),
+                    ("emitted_keys", &p.emitted_keys),
+                    ("emitted_triangles", &p.emitted_triangles),
+                ],
+            )?,
+            copy_sorted_pairs: k.copy_sorted_pairs.bind(
+                gpu,
+                &[
                     ("stable_sort", &self.stable_sort_len),
                     ("emitted_keys", &p.emitted_keys),
                     ("emitted_triangles", &p.emitted_triangles),
-                    ("emitted_ranks", &p.emitted_ranks),
                     ("pair_keys", &p.keys),
                     ("pair_triangles", &p.triangles),
                 ],
@@ -1090,8 +1198,9 @@ impl GpuCameraGrid {
         })
     }
 
-    /// Records the grid build: bin, count, scan, emit (and count per cell), the counting sort
-    /// (scan of the cell counts, cell ranges, scatter; the stable sort where needed).
+    /// Records the grid build: bin (and count pairs), the counting sort by cell (count per
+    /// cell, scan of the cell counts = cell ranges, placement; the stable path where needed),
+    /// the trace's work items.
     pub fn record_build(
         &mut self,
         gpu: &Gpu,
@@ -1104,33 +1213,25 @@ impl GpuCameraGrid {
         let t = &self.triangle_stage;
         let p = &self.pair_stage;
         let args = &self.dispatch_args;
-        // Byte offset of the per-pair dispatch arguments (`DISPATCH_PER_PAIR` words).
-        let per_pair = 12;
+        // Byte offsets of the dispatch arguments (`DISPATCH_*` words).
+        let (per_triangle, per_pair, per_bin, per_rest_chunk) = (0, 12, 36, 48);
+        let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
+        let tile_groups = (self.dims.tiles_x * self.dims.tiles_y).div_ceil(GROUP_SIZE);
         k.begin_frame.dispatch(pass, &b.begin_frame, 1);
+        k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
         k.bin_triangles
-            .dispatch_indirect(pass, &b.bin_triangles, args, 0);
+            .dispatch_indirect(pass, &b.bin_triangles, args, per_bin);
         k.finish_depth_extent
             .dispatch(pass, &b.finish_depth_extent, 1);
         if self.config.params.spacing == SliceSpacing::Adaptive {
             k.histogram_depths
-                .dispatch_indirect(pass, &b.histogram_depths, args, 0);
+                .dispatch_indirect(pass, &b.histogram_depths, args, per_triangle);
             k.place_slices.dispatch(pass, &b.place_slices, 1);
         }
-        k.count_pairs
-            .dispatch_indirect(pass, &b.count_pairs, args, 0);
-        t.scan.record(
-            gpu,
-            pass,
-            &t.pair_counts,
-            None,
-            &t.pair_offsets,
-            &self.triangle_len,
-        )?;
-        k.prepare_pairs.dispatch(pass, &b.prepare_pairs, 1);
-        let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
-        k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
-        k.emit_pairs
-            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
+        k.count_cells
+            .dispatch_indirect(pass, &b.count_cells, args, per_triangle);
+        k.count_rest_cells
+            .dispatch_indirect(pass, &b.count_rest_cells, args, per_rest_chunk);
         self.cell_scan.record(
             gpu,
             pass,
@@ -1139,8 +1240,24 @@ impl GpuCameraGrid {
             &self.cell_starts,
             &self.cell_len,
         )?;
-        k.finish_cells.dispatch(pass, &b.finish_cells, cell_groups);
-        k.prepare_scatter.dispatch(pass, &b.prepare_scatter, 1);
+        k.finish_cells.dispatch(pass, &b.finish_cells, tile_groups);
+        k.prepare_stable_sort
+            .dispatch(pass, &b.prepare_stable_sort, 1);
+        k.place_pairs
+            .dispatch_indirect(pass, &b.place_pairs, args, per_triangle);
+        k.place_rest_pairs
+            .dispatch_indirect(pass, &b.place_rest_pairs, args, per_rest_chunk);
+        // The stable path: empty unless `finish_cells` flagged the frame.
+        t.scan.record(
+            gpu,
+            pass,
+            &t.pair_counts,
+            None,
+            &t.pair_offsets,
+            &self.stable_scan_len,
+        )?;
+        k.emit_pairs
+            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
         p.stable_sort.record(
             gpu,
             pass,
@@ -1148,8 +1265,8 @@ impl GpuCameraGrid {
             &p.emitted_triangles,
             &self.stable_sort_len,
         )?;
-        k.scatter_pairs
-            .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
+        k.copy_sorted_pairs
+            .dispatch_indirect(pass, &b.copy_sorted_pairs, args, per_pair);
         let group_count = self.groups[0] * self.groups[1];
         k.count_work_items
             .dispatch(pass, &b.count_work_items, group_count.div_ceil(GROUP_SIZE));
@@ -1242,7 +1359,8 @@ impl GpuCameraGrid {
             let limit = (gpu.max_storage_binding() / 4).min(u64::from(u32::MAX)) as u32;
             let capacity = grown(self.pair_stage.capacity, overflow.pairs, limit);
             let side = self.config.tiles_per_group * self.config.params.tile_size;
-            self.pair_stage = PairStage::new(gpu, capacity, self.key_bits, side * side)?;
+            self.pair_stage =
+                PairStage::new(gpu, capacity, self.key_bits, side * side, self.chunk_tiles)?;
         }
         self.bindings = None;
         self.write_config(gpu);
@@ -1380,6 +1498,14 @@ fn check_config(gpu: &Gpu, config: &GpuGridConfig) -> GpuResult<GridDims> {
     let cells = u64::from(dims.tiles_x) * u64::from(dims.tiles_y) * u64::from(dims.slices);
     if cells > u64::from(u32::MAX) {
         return Err(CameraGridError::TooManyCells { cells }.into());
+    }
+    let tiles = u64::from(dims.tiles_x) * u64::from(dims.tiles_y);
+    if tiles > u64::from(MAX_GRID_TILES) {
+        return Err(GpuError::InvalidArgument(format!(
+            "{}x{} pixels in {}-pixel tiles make {tiles} tiles, more than the {MAX_GRID_TILES} \
+             the build's loops are bounded for: use larger tiles",
+            config.width, config.height, p.tile_size
+        )));
     }
     Ok(dims)
 }

@@ -158,13 +158,14 @@ pub(crate) fn emit_pairs(
     pairs
 }
 
-/// Stage 4: counting sort by cell, as the GPU does it: per-cell counts (the GPU's emission
-/// adds them atomically), their exclusive scan, which is every cell's `[start, end)` range
-/// directly (an empty cell's range is empty, at its successor's start), and a scatter of each
-/// pair to its cell's start plus its rank among the cell's pairs. Here the ranks follow the
-/// input order, so ids stay ascending within a cell (emission is in id order, one pair per
-/// triangle and cell): this is the GPU's order in frames that sort stably, and in the others
-/// the GPU's cells hold the same triangles in some order (`GpuCameraGrid` docs).
+/// Stage 4: counting sort by cell, as the GPU does it: per-cell counts (the GPU's
+/// `count_cells` adds them atomically, walking each triangle's tiles as `emit_pairs` does),
+/// their exclusive scan, which is every cell's `[start, end)` range directly (an empty cell's
+/// range is empty, at its successor's start), and a placement of each pair at its cell's
+/// cursor, which starts at the cell's start. Here the pairs come in emission order, so ids
+/// stay ascending within a cell (one pair per triangle and cell): this is the GPU's order in
+/// frames that sort stably (the GPU then emits in pair order and radix-sorts), and in the
+/// others the GPU's cells hold the same triangles in scheduling order (`GpuCameraGrid` docs).
 pub(crate) fn sort_pairs_by_cell(
     pairs: &[CellPair],
     cell_count: u32,
