@@ -4,23 +4,19 @@
 // is needed for that) and reduces the depth extent, the binned count and the pair total in
 // registers over `BIN_TRIANGLES` triangles before its atomics, `finish_depth_extent` turns the
 // extent into the slice layout (adaptive slices: then `histogram_depths` and `place_slices`
-// place the boundaries) and checks the pair total against capacity, and `count_cells` takes
-// each triangle's cell span and adds its pairs to their cells' counters (the counting sort's
-// histogram, `camera_grid_cells.wgsl`). A triangle enumerates its first `config.chunk_tiles`
-// tiles itself; a larger one lists its further chunks of that many tiles in `rest_chunks`,
-// one invocation each (`count_rest_cells`), so no invocation loops over a scene-sized range.
+// place the boundaries) and checks the pair total against capacity. A triangle covering more
+// than `config.chunk_tiles` tiles lists its further chunks of that many tiles in
+// `rest_chunks`, so that the emission (`camera_grid_emit.wgsl`) gives each chunk its own
+// invocation and none loops over a scene-sized range.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
-#import "shared/slices.wgsl"
+#import "shared/cell_span.wgsl"
 #import "shared/triangle_corners.wgsl"
 
-// Rounding margins of the CPU model (`camera_grid` module docs).
-const PIXEL_PAD: f32 = 0.01;
-const PIXEL_PAD_RELATIVE: f32 = 1e-5;
-const DEPTH_PAD_RELATIVE: f32 = 1e-4;
+// Back-face margin of the CPU model (`camera_grid` module docs).
 const BACK_FACE_MARGIN: f32 = 1e-4;
 
 // `build_atomics` holds REDUCTION_SLOTS slots of these words, one 64-byte line each; workgroup
@@ -60,15 +56,12 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(9) var<storage, read_write> dispatch_args: array<u32>;
 @group(0) @binding(10) var<storage, read_write> footprints: array<GpuFootprint>;
 @group(0) @binding(11) var<storage, read_write> slice_bounds: SliceBounds;
-@group(0) @binding(12) var<storage, read_write> spans: array<GpuCellSpan>;
 @group(0) @binding(13) var<storage, read_write> pair_counts: array<u32>;
 // Word 0: pairs to emit, sort and scan for cell ranges (0 after an overflow).
 @group(0) @binding(14) var<storage, read_write> pair_len: array<u32>;
 // Adaptive slices: the depth histogram (`DEPTH_BINS` words) and the `slices + 1` boundaries.
 @group(0) @binding(15) var<storage, read_write> depth_histogram: array<atomic<u32>>;
 @group(0) @binding(16) var<storage, read_write> slice_boundaries: array<f32>;
-// Per cell key: its pairs (cleared by `clear_cells`).
-@group(0) @binding(18) var<storage, read_write> cell_counts: array<atomic<u32>>;
 // (triangle, chunk) of every chunk of `config.chunk_tiles` tiles after a triangle's first,
 // in no fixed order; `rest_chunk_capacity()` entries.
 @group(0) @binding(19) var<storage, read_write> rest_chunks: array<vec2<u32>>;
@@ -111,14 +104,6 @@ fn begin_frame() {
 // triangle of c > chunk tiles lists ceil(c / chunk) - 1 < c / chunk chunks).
 fn rest_chunk_capacity() -> u32 {
     return config.pair_capacity / config.chunk_tiles + 1u;
-}
-
-fn padded_depth_min(f: GpuFootprint) -> f32 {
-    return f.depth_min - mul(DEPTH_PAD_RELATIVE, abs(f.depth_min));
-}
-
-fn padded_depth_max(f: GpuFootprint) -> f32 {
-    return f.depth_max + mul(DEPTH_PAD_RELATIVE, abs(f.depth_max));
 }
 
 // `bin_triangle` of the CPU model: the footprint, or binned = 0 if the triangle is never hit,
@@ -171,8 +156,7 @@ fn bin_triangles(
     var binned = 0u;
     var total = 0u;
     var wrapped = false;
-    // Chunks after the first, per triangle (`BIN_TRIANGLES` x at most 256 each).
-    var chunks = array<u32, BIN_TRIANGLES>();
+    // Chunks after the first (at most 256 per triangle).
     var rest = 0u;
     for (var j = 0u; j < BIN_TRIANGLES; j++) {
         let id = base + j * GROUP_SIZE;
@@ -188,16 +172,13 @@ fn bin_triangles(
             min_bits = min(min_bits, bitcast<u32>(padded_depth_min(f)));
             max_bits = max(max_bits, bitcast<u32>(padded_depth_max(f)));
             // One pair per tile, in the first slice (`stages::emit_pairs`).
-            let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
-            let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-            count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
+            count = footprint_tile_count(f);
             binned += 1u;
             // A wrapping add means the true total is at least 2^32: the pair indices would
             // not fit.
             wrapped = wrapped || total + count < total;
             total += count;
-            chunks[j] = div_ceil(count, config.chunk_tiles) - 1u;
-            rest += chunks[j];
+            rest += div_ceil(count, config.chunk_tiles) - 1u;
         }
         pair_counts[id] = count;
     }
@@ -219,9 +200,15 @@ fn bin_triangles(
     var entry = atomicAdd(&build_atomics[slot_word(0u, REST_CHUNKS)], rest);
     let capacity = rest_chunk_capacity();
     for (var j = 0u; j < BIN_TRIANGLES; j++) {
-        for (var chunk = 1u; chunk <= chunks[j]; chunk++) {
+        let id = base + j * GROUP_SIZE;
+        if id >= n {
+            break;
+        }
+        // Written by this invocation above.
+        let chunks = div_ceil(pair_counts[id], config.chunk_tiles);
+        for (var chunk = 1u; chunk < chunks; chunk++) {
             if entry < capacity {
-                rest_chunks[entry] = vec2<u32>(base + j * GROUP_SIZE, chunk);
+                rest_chunks[entry] = vec2<u32>(id, chunk);
             }
             entry += 1u;
         }
@@ -342,69 +329,5 @@ fn place_slices() {
             remaining -= taken;
             taken = 0u;
         }
-    }
-}
-
-fn pixel_pad(v: f32) -> f32 {
-    return PIXEL_PAD + mul(PIXEL_PAD_RELATIVE, abs(v));
-}
-
-// First and last tile of a padded screen interval, clamped in float before converting.
-fn tile_range(lo: f32, hi: f32, tile_count: u32) -> vec2<u32> {
-    let s = f32(config.tile_size);
-    let limit = f32(tile_count) * s;
-    let lo_clamped = min(max(lo - pixel_pad(lo), 0.0), limit);
-    let hi_clamped = min(max(hi + pixel_pad(hi), 0.0), limit);
-    return vec2<u32>(
-        min(u32(floor(lo_clamped / s)), tile_count - 1u),
-        min(u32(floor(hi_clamped / s)), tile_count - 1u),
-    );
-}
-
-// The counting sort's histogram: a binned triangle's span (tiles, and slices from the frame's
-// layout) and one count per pair in its cell, for its first chunk of tiles. Nothing in a frame
-// whose pairs overflowed: its grid is empty.
-@compute @workgroup_size(GROUP_SIZE)
-fn count_cells(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    contraction_guard = config.contraction_guard;
-    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if id >= triangle_len[0] || pair_len[0] == 0u {
-        return;
-    }
-    let count = pair_counts[id];
-    if count == 0u {
-        return;
-    }
-    let f = footprints[id];
-    let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
-    let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    let span = GpuCellSpan(tx.x, tx.y, ty.x, ty.y, slice_of(padded_depth_min(f)), slice_of(padded_depth_max(f)), 0u, 0u);
-    spans[id] = span;
-    let end = min(count, config.chunk_tiles);
-    for (var tile = 0u; tile < end; tile++) {
-        atomicAdd(&cell_counts[span_cell_key(config, span, tile)], 1u);
-    }
-}
-
-// `count_cells` for one listed chunk of a large triangle (after `count_cells` wrote its span).
-@compute @workgroup_size(GROUP_SIZE)
-fn count_rest_cells(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let entry = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if entry >= rest_len[0] {
-        return;
-    }
-    let chunk = rest_chunks[entry];
-    let span = spans[chunk.x];
-    let tiles = chunk_tiles(config, pair_counts[chunk.x], chunk.y);
-    for (var tile = tiles.x; tile < tiles.y; tile++) {
-        atomicAdd(&cell_counts[span_cell_key(config, span, tile)], 1u);
     }
 }

@@ -1,18 +1,16 @@
 // Camera grid build, the counting sort of the pairs by cell (CPU model:
-// `stages::sort_pairs_by_cell`): `clear_cells` zeroes the per-cell counters that
-// `count_cells` (`camera_grid_bin.wgsl`) increments, an exclusive scan of the counts gives
-// every cell its first sorted slot, and `finish_cells`, one invocation per tile (its cells are
-// contiguous: keys are tile-major), writes every cell's range [start, start + count), sets
-// the cell's counter to its start (the cursor `camera_grid_emit.wgsl` places pairs at), writes
-// the tile's range, counts the non-empty cells and the largest, and flags the frame when a tile
-// holds more than `config.stable_tile_pairs` pairs; `prepare_stable_sort` then sizes the
-// stable path, which runs only in flagged frames (0 workgroups and 0 elements in the others):
-// the scan of the pair counts, the emission in pair order, the stable radix sort and
-// `copy_sorted_pairs`.
+// `stages::sort_pairs_by_cell`): `clear_cells` zeroes the per-cell counters that the emission
+// (`camera_grid_emit.wgsl`) increments, an exclusive scan of the counts gives every cell its
+// first sorted slot, and `finish_cells`, one invocation per tile (its cells are contiguous:
+// keys are tile-major), writes every cell's range [start, start + count) and the tile's,
+// counts the non-empty cells and the largest, and flags the frame when a tile holds more than
+// `config.stable_tile_pairs` pairs; `prepare_scatter` then sizes the stable sort (0 elements
+// unless flagged) and the scatter, and `scatter_pairs` puts each pair at its cell's start
+// plus its rank, or, in a flagged frame, copies the stably sorted pairs.
 //
 // Why the flag: a tile longer than one run (`config.work_item_pairs`) is traced in runs that
 // cut its cells, so which of a cut cell's triangles fall in which run, and with it each run's
-// early exit and test count (the heat AOV), would follow the placement's scheduling. In such a
+// early exit and test count (the heat AOV), would follow the emission's scheduling. In such a
 // frame the stable radix sort orders each cell by triangle id, as the CPU model does. Grids
 // whose consumers never depend on the order (light grids: any-hit) set the limit to u32::MAX.
 
@@ -25,7 +23,7 @@ const STABLE_SORT_NEEDED: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> config: GridConfig;
 @group(0) @binding(1) var<storage, read> pair_len: array<u32>;
-// Per cell key: its pairs (counted by `count_cells`), then the cell's placement cursor.
+// Per cell key: its pairs (counted by the emission).
 @group(0) @binding(2) var<storage, read_write> cell_counts: array<u32>;
 // Exclusive scan of `cell_counts`.
 @group(0) @binding(3) var<storage, read> cell_starts: array<u32>;
@@ -36,16 +34,14 @@ const STABLE_SORT_NEEDED: u32 = 1u;
 @group(0) @binding(6) var<storage, read_write> counters: array<atomic<u32>>;
 // Word 0: pairs the stable sort sorts (0 unless needed); word 1: 1 when it is needed.
 @group(0) @binding(7) var<storage, read_write> stable_sort: array<atomic<u32>>;
-// The emission's pairs in pair order, stably sorted in place (flagged frames only).
+// The emission's pairs in pair order (stably sorted in place in a flagged frame).
 @group(0) @binding(8) var<storage, read> emitted_keys: array<u32>;
 @group(0) @binding(9) var<storage, read> emitted_triangles: array<u32>;
-// Word 0: triangles whose pair counts the stable path scans (0 unless needed).
-@group(0) @binding(10) var<storage, read_write> stable_scan_len: array<u32>;
+@group(0) @binding(10) var<storage, read> emitted_ranks: array<u32>;
 // The pairs sorted by cell key.
 @group(0) @binding(11) var<storage, read_write> pair_keys: array<u32>;
 @group(0) @binding(12) var<storage, read_write> pair_triangles: array<u32>;
-@group(0) @binding(13) var<storage, read> triangle_len: array<u32>;
-@group(0) @binding(14) var<storage, read_write> dispatch_args: array<u32>;
+@group(0) @binding(13) var<storage, read_write> dispatch_args: array<u32>;
 
 fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
@@ -86,7 +82,6 @@ fn finish_cells(
         let start = cell_starts[cell];
         range.y = start + count;
         cell_ranges[cell] = vec2<u32>(start, range.y);
-        cell_counts[cell] = start;
         non_empty += select(0u, 1u, count > 0u);
         largest = max(largest, count);
     }
@@ -101,31 +96,33 @@ fn finish_cells(
     }
 }
 
-// Sizes the stable path: the pair-count scan, the emission and copy dispatches and the sort,
-// all empty unless `finish_cells` flagged the frame.
+// Sizes the stable sort (its GPU-side length: 0 unless `finish_cells` flagged the frame) and
+// the scatter.
 @compute @workgroup_size(1)
-fn prepare_stable_sort() {
+fn prepare_scatter() {
     let needed = atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) != 0u;
-    let pairs = select(0u, pair_len[0], needed);
-    atomicStore(&stable_sort[STABLE_SORT_LEN], pairs);
-    stable_scan_len[0] = select(0u, triangle_len[0], needed);
-    let args = fold_dispatch(div_ceil(pairs, GROUP_SIZE));
+    atomicStore(&stable_sort[STABLE_SORT_LEN], select(0u, pair_len[0], needed));
+    let args = fold_dispatch(div_ceil(pair_len[0], GROUP_SIZE));
     dispatch_args[DISPATCH_PER_PAIR] = args.x;
     dispatch_args[DISPATCH_PER_PAIR + 1u] = args.y;
     dispatch_args[DISPATCH_PER_PAIR + 2u] = args.z;
 }
 
-// The stable path's last step: the sorted pairs into the grid's pair buffers.
 @compute @workgroup_size(GROUP_SIZE)
-fn copy_sorted_pairs(
+fn scatter_pairs(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let pair = global_index(lid, wid, nwg);
-    if pair >= atomicLoad(&stable_sort[STABLE_SORT_LEN]) {
+    if pair >= pair_len[0] {
         return;
     }
-    pair_keys[pair] = emitted_keys[pair];
-    pair_triangles[pair] = emitted_triangles[pair];
+    let key = emitted_keys[pair];
+    var slot = pair;
+    if atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) == 0u {
+        slot = cell_starts[key] + emitted_ranks[pair];
+    }
+    pair_keys[slot] = key;
+    pair_triangles[slot] = emitted_triangles[pair];
 }

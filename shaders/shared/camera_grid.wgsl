@@ -26,7 +26,7 @@ struct GridConfig {
     work_item_pairs: u32,
     // A frame with a tile of more pairs sorts them stably (`camera_grid_cells.wgsl`).
     stable_tile_pairs: u32,
-    // Tiles of a triangle one invocation enumerates (its chunks; `camera_grid_bin.wgsl`).
+    // Tiles of a triangle one emission invocation writes (its chunks; `camera_grid_bin.wgsl`).
     chunk_tiles: u32,
 }
 
@@ -65,9 +65,8 @@ const COUNTER_LARGEST_CELL: u32 = 3u;
 const OVERFLOW_PAIRS: u32 = 0u;
 const OVERFLOW_TRIANGLES: u32 = 1u;
 
-// Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair (the stable
-// sort's emission and copy; 0 workgroups in other frames), per work item, per
-// `BIN_TRIANGLES` triangles, per listed chunk.
+// Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
+// per `BIN_TRIANGLES` triangles, per listed chunk.
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
 const DISPATCH_PER_WORK_ITEM: u32 = 6u;

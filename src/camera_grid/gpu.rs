@@ -11,22 +11,23 @@
 //!    capacity, dispatch sizes; for [`SliceSpacing::Adaptive`] then `histogram_depths`, the
 //!    depth histogram by atomic adds, and `place_slices`, one invocation turning it into
 //!    boundaries);
-//! 2. a counting sort by cell: `count_cells` (a triangle's cell span, and an atomic add to
-//!    the cell counter of each pair of its first chunk) and `count_rest_cells` (one
-//!    invocation per listed chunk); the [`Scan`] of the cell counts is the cell ranges;
-//!    `finish_cells` (one invocation per tile) writes them, the tile ranges and the counters
-//!    and turns each count into its cell's cursor; `place_pairs` and `place_rest_pairs` put
-//!    each pair at its cell's cursor (atomic add). The order within a cell then follows
-//!    scheduling, which no output depends on (the hit rule is lexicographic in (t, triangle
-//!    id); a ray tests whole cells before its finality check), except the test counts of
-//!    tiles traced in several runs: a frame with such a tile places nothing and takes the
-//!    stable path instead (the [`Scan`] of the pair counts, `camera_grid_emit.wgsl`'s
-//!    per-pair emission, the stable [`RadixSort`], a copy: ids ascending in each cell, as in
-//!    the CPU model), unless the grid's consumers never depend on the order
-//!    ([`CellOrder`]); in other frames those dispatches are empty;
-//! 3. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
+//! 2. the [`Scan`] of the pair counts (each triangle's first pair slot);
+//!    `camera_grid_emit.wgsl`: `emit_pairs`, one invocation per triangle, takes its cell span
+//!    and writes the pairs of its first chunk, and `emit_rest_pairs` one listed chunk per
+//!    invocation; each pair also takes its rank in its cell from the cell's counter (atomic
+//!    add);
+//! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
+//!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
+//!    ranges and the counters, and `scatter_pairs` places each pair at its cell's start plus
+//!    its rank. The order within a cell then follows scheduling, which no output depends on
+//!    (the hit rule is lexicographic in (t, triangle id); a ray tests whole cells before its
+//!    finality check), except the test counts of tiles traced in several runs: a frame with
+//!    such a tile sorts its pairs with the stable [`RadixSort`] instead (ids ascending in
+//!    each cell, as in the CPU model; a GPU-side length of 0 in other frames), unless the
+//!    grid's consumers never depend on the order ([`CellOrder`]);
+//! 4. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
 //!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
-//! 4. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
+//! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
 //!    (`*_direct`, no barrier), by [`TraceVariant`], with bit-identical outputs.
@@ -487,9 +488,11 @@ impl TriangleStage {
 /// Buffers and the sort sized by the pair capacity, and the trace's work-item candidates.
 struct PairStage {
     capacity: u32,
-    /// The stable path's pairs in pair order (sorted in place).
+    /// The emission's pairs in pair order (stably sorted in place where needed), and each
+    /// pair's rank in its cell.
     emitted_keys: wgpu::Buffer,
     emitted_triangles: wgpu::Buffer,
+    emitted_ranks: wgpu::Buffer,
     /// (triangle, chunk) of every chunk of a triangle after its first
     /// ([`rest_chunk_capacity`] entries).
     rest_chunks: wgpu::Buffer,
@@ -558,6 +561,7 @@ impl PairStage {
             capacity,
             emitted_keys: gpu.storage_buffer("grid emitted keys", bytes, none)?,
             emitted_triangles: gpu.storage_buffer("grid emitted triangles", bytes, none)?,
+            emitted_ranks: gpu.storage_buffer("grid emitted ranks", bytes, none)?,
             rest_chunks: gpu.storage_buffer(
                 "grid rest chunks",
                 8 * u64::from(rest_chunk_capacity(capacity, chunk_tiles)),
@@ -584,15 +588,12 @@ struct Kernels {
     finish_depth_extent: Kernel,
     histogram_depths: Kernel,
     place_slices: Kernel,
-    count_cells: Kernel,
-    count_rest_cells: Kernel,
+    emit_pairs: Kernel,
+    emit_rest_pairs: Kernel,
     clear_cells: Kernel,
     finish_cells: Kernel,
-    prepare_stable_sort: Kernel,
-    place_pairs: Kernel,
-    place_rest_pairs: Kernel,
-    emit_pairs: Kernel,
-    copy_sorted_pairs: Kernel,
+    prepare_scatter: Kernel,
+    scatter_pairs: Kernel,
     count_work_items: Kernel,
     prepare_work_items: Kernel,
     trace_tiles: Kernel,
@@ -610,15 +611,12 @@ struct FrameBindings {
     finish_depth_extent: wgpu::BindGroup,
     histogram_depths: wgpu::BindGroup,
     place_slices: wgpu::BindGroup,
-    count_cells: wgpu::BindGroup,
-    count_rest_cells: wgpu::BindGroup,
+    emit_pairs: wgpu::BindGroup,
+    emit_rest_pairs: wgpu::BindGroup,
     clear_cells: wgpu::BindGroup,
     finish_cells: wgpu::BindGroup,
-    prepare_stable_sort: wgpu::BindGroup,
-    place_pairs: wgpu::BindGroup,
-    place_rest_pairs: wgpu::BindGroup,
-    emit_pairs: wgpu::BindGroup,
-    copy_sorted_pairs: wgpu::BindGroup,
+    prepare_scatter: wgpu::BindGroup,
+    scatter_pairs: wgpu::BindGroup,
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
     trace_tiles: wgpu::BindGroup,
@@ -663,8 +661,6 @@ pub struct GpuCameraGrid {
     cell_scan: Scan,
     /// Word 0: pairs the stable sort sorts this frame (0 unless needed); word 1: needed.
     stable_sort_len: wgpu::Buffer,
-    /// Word 0: triangles whose pair counts the stable path scans (0 unless needed).
-    stable_scan_len: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
@@ -732,15 +728,12 @@ impl GpuCameraGrid {
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
             histogram_depths: kernel(bin, "histogram_depths")?,
             place_slices: kernel(bin, "place_slices")?,
-            count_cells: kernel(bin, "count_cells")?,
-            count_rest_cells: kernel(bin, "count_rest_cells")?,
+            emit_pairs: kernel(emit, "emit_pairs")?,
+            emit_rest_pairs: kernel(emit, "emit_rest_pairs")?,
             clear_cells: kernel(cells, "clear_cells")?,
             finish_cells: kernel(cells, "finish_cells")?,
-            prepare_stable_sort: kernel(cells, "prepare_stable_sort")?,
-            place_pairs: kernel(emit, "place_pairs")?,
-            place_rest_pairs: kernel(emit, "place_rest_pairs")?,
-            emit_pairs: kernel(emit, "emit_pairs")?,
-            copy_sorted_pairs: kernel(cells, "copy_sorted_pairs")?,
+            prepare_scatter: kernel(cells, "prepare_scatter")?,
+            scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
             trace_tiles: Kernel::new(gpu, trace, tiles_entry, &trace_constants)?,
@@ -806,7 +799,6 @@ impl GpuCameraGrid {
             cell_len: gpu.upload("grid cell len", &[dims.cell_count()], none)?,
             cell_scan: Scan::exclusive(gpu, dims.cell_count())?,
             stable_sort_len: gpu.storage_buffer("grid stable sort len", 8, none)?,
-            stable_scan_len: gpu.storage_buffer("grid stable scan len", 4, none)?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
@@ -1067,29 +1059,37 @@ impl GpuCameraGrid {
                     ("slice_boundaries", &self.slice_boundaries),
                 ],
             )?,
-            count_cells: k.count_cells.bind(
+            emit_pairs: k.emit_pairs.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
                     ("triangle_len", &self.triangle_len),
                     ("pair_len", &self.pair_len),
+                    ("pair_offsets", &t.pair_offsets),
+                    ("spans", &t.spans),
+                    ("emitted_keys", &p.emitted_keys),
+                    ("emitted_triangles", &p.emitted_triangles),
+                    ("emitted_ranks", &p.emitted_ranks),
+                    ("cell_counts", &self.cell_counts),
                     ("pair_counts", &t.pair_counts),
                     ("footprints", &t.footprints),
                     ("slice_bounds", &self.slice_bounds),
                     ("slice_boundaries", &self.slice_boundaries),
-                    ("spans", &t.spans),
-                    ("cell_counts", &self.cell_counts),
                 ],
             )?,
-            count_rest_cells: k.count_rest_cells.bind(
+            emit_rest_pairs: k.emit_rest_pairs.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
+                    ("pair_offsets", &t.pair_offsets),
+                    ("spans", &t.spans),
+                    ("emitted_keys", &p.emitted_keys),
+                    ("emitted_triangles", &p.emitted_triangles),
+                    ("emitted_ranks", &p.emitted_ranks),
+                    ("cell_counts", &self.cell_counts),
+                    ("pair_counts", &t.pair_counts),
                     ("rest_len", &self.rest_len),
                     ("rest_chunks", &p.rest_chunks),
-                    ("pair_counts", &t.pair_counts),
-                    ("spans", &t.spans),
-                    ("cell_counts", &self.cell_counts),
                 ],
             )?,
             clear_cells: k.clear_cells.bind(
@@ -1112,62 +1112,23 @@ impl GpuCameraGrid {
                     ("stable_sort", &self.stable_sort_len),
                 ],
             )?,
-            prepare_stable_sort: k.prepare_stable_sort.bind(
+            prepare_scatter: k.prepare_scatter.bind(
                 gpu,
                 &[
                     ("pair_len", &self.pair_len),
-                    ("triangle_len", &self.triangle_len),
                     ("stable_sort", &self.stable_sort_len),
-                    ("stable_scan_len", &self.stable_scan_len),
                     ("dispatch_args", &self.dispatch_args),
                 ],
             )?,
-            place_pairs: k.place_pairs.bind(
+            scatter_pairs: k.scatter_pairs.bind(
                 gpu,
                 &[
-                    ("config", &self.grid_config),
-                    ("triangle_len", &self.triangle_len),
                     ("pair_len", &self.pair_len),
-                    ("stable_sort", &self.stable_sort_len),
-                    ("pair_counts", &t.pair_counts),
-                    ("spans", &t.spans),
-                    ("cell_cursors", &self.cell_counts),
-                    ("pair_keys", &p.keys),
-                    ("pair_triangles", &p.triangles),
-                ],
-            )?,
-            place_rest_pairs: k.place_rest_pairs.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("rest_len", &self.rest_len),
-                    ("rest_chunks", &p.rest_chunks),
-                    ("stable_sort", &self.stable_sort_len),
-                    ("pair_counts", &t.pair_counts),
-                    ("spans", &t.spans),
-                    ("cell_cursors", &self.cell_counts),
-                    ("pair_keys", &p.keys),
-                    ("pair_triangles", &p.triangles),
-                ],
-            )?,
-            emit_pairs: k.emit_pairs.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("triangle_len", &self.triangle_len),
-                    ("stable_sort", &self.stable_sort_len),
-                    ("pair_offsets", &t.pair_offsets),
-                    ("spans", &t.spans),
-                    ("emitted_keys", &p.emitted_keys),
-                    ("emitted_triangles", &p.emitted_triangles),
-                ],
-            )?,
-            copy_sorted_pairs: k.copy_sorted_pairs.bind(
-                gpu,
-                &[
+                    ("cell_starts", &self.cell_starts),
                     ("stable_sort", &self.stable_sort_len),
                     ("emitted_keys", &p.emitted_keys),
                     ("emitted_triangles", &p.emitted_triangles),
+                    ("emitted_ranks", &p.emitted_ranks),
                     ("pair_keys", &p.keys),
                     ("pair_triangles", &p.triangles),
                 ],
@@ -1198,9 +1159,9 @@ impl GpuCameraGrid {
         })
     }
 
-    /// Records the grid build: bin (and count pairs), the counting sort by cell (count per
-    /// cell, scan of the cell counts = cell ranges, placement; the stable path where needed),
-    /// the trace's work items.
+    /// Records the grid build: bin (and count pairs), scan, emit (and count per cell), the
+    /// counting sort (scan of the cell counts, cell ranges, scatter; the stable sort where
+    /// needed), the trace's work items.
     pub fn record_build(
         &mut self,
         gpu: &Gpu,
@@ -1228,10 +1189,18 @@ impl GpuCameraGrid {
                 .dispatch_indirect(pass, &b.histogram_depths, args, per_triangle);
             k.place_slices.dispatch(pass, &b.place_slices, 1);
         }
-        k.count_cells
-            .dispatch_indirect(pass, &b.count_cells, args, per_triangle);
-        k.count_rest_cells
-            .dispatch_indirect(pass, &b.count_rest_cells, args, per_rest_chunk);
+        t.scan.record(
+            gpu,
+            pass,
+            &t.pair_counts,
+            None,
+            &t.pair_offsets,
+            &self.triangle_len,
+        )?;
+        k.emit_pairs
+            .dispatch_indirect(pass, &b.emit_pairs, args, per_triangle);
+        k.emit_rest_pairs
+            .dispatch_indirect(pass, &b.emit_rest_pairs, args, per_rest_chunk);
         self.cell_scan.record(
             gpu,
             pass,
@@ -1241,23 +1210,8 @@ impl GpuCameraGrid {
             &self.cell_len,
         )?;
         k.finish_cells.dispatch(pass, &b.finish_cells, tile_groups);
-        k.prepare_stable_sort
-            .dispatch(pass, &b.prepare_stable_sort, 1);
-        k.place_pairs
-            .dispatch_indirect(pass, &b.place_pairs, args, per_triangle);
-        k.place_rest_pairs
-            .dispatch_indirect(pass, &b.place_rest_pairs, args, per_rest_chunk);
-        // The stable path: empty unless `finish_cells` flagged the frame.
-        t.scan.record(
-            gpu,
-            pass,
-            &t.pair_counts,
-            None,
-            &t.pair_offsets,
-            &self.stable_scan_len,
-        )?;
-        k.emit_pairs
-            .dispatch_indirect(pass, &b.emit_pairs, args, per_pair);
+        k.prepare_scatter.dispatch(pass, &b.prepare_scatter, 1);
+        // Empty unless `finish_cells` flagged the frame.
         p.stable_sort.record(
             gpu,
             pass,
@@ -1265,8 +1219,8 @@ impl GpuCameraGrid {
             &p.emitted_triangles,
             &self.stable_sort_len,
         )?;
-        k.copy_sorted_pairs
-            .dispatch_indirect(pass, &b.copy_sorted_pairs, args, per_pair);
+        k.scatter_pairs
+            .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
         let group_count = self.groups[0] * self.groups[1];
         k.count_work_items
             .dispatch(pass, &b.count_work_items, group_count.div_ceil(GROUP_SIZE));
