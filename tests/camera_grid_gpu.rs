@@ -782,6 +782,21 @@ fn invalid_configurations_are_errors() {
         GpuCameraGrid::new(gpu, zero_tiles),
         Err(GpuError::CameraGrid(CameraGridError::ZeroTileSize))
     ));
+    // More tiles than the build's chunk loops are bounded for (`MAX_GRID_TILES`): refused
+    // with the reason, before anything is allocated.
+    let too_many_tiles = GpuGridConfig {
+        width: 4096,
+        height: 4096,
+        params: params(1, 1, SliceSpacing::Uniform),
+        ..ok
+    };
+    match GpuCameraGrid::new(gpu, too_many_tiles) {
+        Err(GpuError::InvalidArgument(message)) => {
+            assert!(message.contains("16777216 tiles"), "{message}")
+        }
+        Err(e) => panic!("another error: {e}"),
+        Ok(_) => panic!("a grid of 16M tiles was made"),
+    }
     let grid = GpuCameraGrid::new(gpu, ok).unwrap();
     let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
     assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());
