@@ -1,8 +1,11 @@
 // Stream compaction: the indices i < len with predicate[i] != 0, in order, and their count,
 // left in GPU buffers. Each invocation handles one chunk of ITEMS consecutive predicates:
-// `count_chunks` counts each chunk's selected elements, the exclusive scan primitive turns
-// the counts into chunk offsets, and `scatter` writes each chunk's indices from its offset.
-// No workgroup barrier; whole chunks are read as vec4 (`shared/chunks.wgsl`).
+// `count_chunks` reads the chunk once, packs it into MASK_WORDS words of one bit a predicate
+// and counts them; the exclusive scan primitive turns the counts into chunk offsets; and
+// `scatter` writes each chunk's indices from its offset, reading only the chunk's bits and
+// storing only the selected indices (one loop iteration each). No workgroup barrier; whole
+// chunks are read as vec4 (`shared/chunks.wgsl`). An invocation runs at most MASK_WORDS +
+// ITEMS loop iterations.
 // CPU mirror: `primitives::cpu::compact`.
 
 #import "shared/dispatch.wgsl"
@@ -10,6 +13,8 @@
 
 override ITEMS: u32 = 32u;
 override WORKGROUP_SIZE: u32 = 256u;
+// 32-bit words of a chunk's bit mask (bit b of word w: element 32 w + b of the chunk).
+override MASK_WORDS: u32 = (ITEMS + 31u) / 32u;
 
 struct CompactParams {
     // Elements the predicate buffer holds.
@@ -33,6 +38,9 @@ struct CompactParams {
 @group(0) @binding(9) var<storage, read> chunk_offsets: array<u32>;
 @group(0) @binding(10) var<storage, read_write> indices_out: array<u32>;
 @group(0) @binding(11) var<storage, read_write> count_out: array<u32>;
+// The chunks' bit masks, MASK_WORDS a chunk: written by `count_chunks`, read by `scatter`.
+@group(0) @binding(12) var<storage, read_write> masks_out: array<u32>;
+@group(0) @binding(13) var<storage, read> masks: array<u32>;
 
 @compute @workgroup_size(1)
 fn prepare() {
@@ -57,6 +65,8 @@ fn chunk_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
 }
 
+// Packs the chunk's predicates into bits (reading them once, as vec4 where the chunk is
+// whole) and counts them; the bits beyond the element count stay 0.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn count_chunks(
     @builtin(local_invocation_index) lid: u32,
@@ -69,25 +79,43 @@ fn count_chunks(
     }
     let n = sizes[1];
     let first = chunk * ITEMS;
-    var count = vec4<u32>(0u);
+    var count = 0u;
+    var bits = 0u;
+    // Trip counts the same for every whole chunk, and bit positions from the loop counter.
     if whole_quad_chunk(first, n, ITEMS) {
-        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
-            count += select(vec4<u32>(0u), vec4<u32>(1u), predicate_quads[q] != vec4<u32>(0u));
+        for (var k = 0u; k < ITEMS / 4u; k++) {
+            let p = predicate_quads[first / 4u + k] != vec4<u32>(0u);
+            let nibble = select(0u, 1u, p.x) | select(0u, 2u, p.y) | select(0u, 4u, p.z)
+                | select(0u, 8u, p.w);
+            bits |= nibble << (4u * (k % 8u));
+            if k % 8u == 7u || k + 1u == ITEMS / 4u {
+                masks_out[chunk * MASK_WORDS + k / 8u] = bits;
+                count += countOneBits(bits);
+                bits = 0u;
+            }
         }
     } else {
-        for (var i = first; i < min(first + ITEMS, n); i++) {
-            count.x += select(0u, 1u, predicate[i] != 0u);
+        let items = min(ITEMS, n - first);
+        for (var k = 0u; k < items; k++) {
+            bits |= select(0u, 1u << (k % 32u), predicate[first + k] != 0u);
+            if k % 32u == 31u || k + 1u == items {
+                masks_out[chunk * MASK_WORDS + k / 32u] = bits;
+                count += countOneBits(bits);
+                bits = 0u;
+            }
+        }
+        // Words past the element count: no bits.
+        for (var w = div_ceil(items, 32u); w < MASK_WORDS; w++) {
+            masks_out[chunk * MASK_WORDS + w] = 0u;
         }
     }
-    chunk_counts[chunk] = count.x + count.y + count.z + count.w;
+    chunk_counts[chunk] = count;
 }
 
-// Writes each chunk's selected indices from its offset without a data-dependent branch (on
-// llvmpipe a store under a random per-lane condition costs a mispredicted branch per lane):
-// every element stores its index at the next free slot, and a selected one keeps it, since
-// the slot then advances; an unselected one is overwritten by the next selected one. Past the
-// chunk's last selected element the stores rewrite that element's slot with the same index,
-// so nothing lands in the next chunk's range.
+// Writes each chunk's selected indices from its offset, one loop iteration and one store per
+// selected element, found from the chunk's bits: no predicate is read again and nothing is
+// stored for an unselected element (the branch-free scatter that read the predicates and
+// stored at every element was 1.0-1.3x a copy kernel's time; BENCHMARKS.md, primitives).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn scatter(
     @builtin(local_invocation_index) lid: u32,
@@ -99,37 +127,19 @@ fn scatter(
     if chunk >= chunks {
         return;
     }
-    let n = sizes[1];
-    let first = chunk * ITEMS;
-    let start = chunk_offsets[chunk];
-    let end = start + chunk_counts[chunk];
+    var slot = chunk_offsets[chunk];
     if chunk + 1u == chunks {
-        count_out[0] = end;
+        count_out[0] = slot + chunk_counts[chunk];
     }
-    if end == start {
-        return;
-    }
-    var state = vec2<u32>(start, 0u);
-    if whole_quad_chunk(first, n, ITEMS) {
-        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
-            let p = predicate_quads[q];
-            state = place(state, end, p.x, 4u * q);
-            state = place(state, end, p.y, 4u * q + 1u);
-            state = place(state, end, p.z, 4u * q + 2u);
-            state = place(state, end, p.w, 4u * q + 3u);
-        }
-    } else {
-        for (var i = first; i < min(first + ITEMS, n); i++) {
-            state = place(state, end, predicate[i], i);
+    let first = chunk * ITEMS;
+    for (var w = 0u; w < MASK_WORDS; w++) {
+        var bits = masks[chunk * MASK_WORDS + w];
+        let word_first = first + 32u * w;
+        // At most 32 iterations: one per set bit.
+        while bits != 0u {
+            indices_out[slot] = word_first + countTrailingZeros(bits);
+            slot += 1u;
+            bits &= bits - 1u;
         }
     }
-}
-
-// One element of `scatter`; `state` is (next free slot, last selected index).
-fn place(state: vec2<u32>, end: u32, p: u32, i: u32) -> vec2<u32> {
-    let selected = p != 0u;
-    let last = select(state.y, i, selected);
-    let past = state.x >= end;
-    indices_out[select(state.x, end - 1u, past)] = select(i, last, past);
-    return vec2<u32>(state.x + select(0u, 1u, selected), last);
 }

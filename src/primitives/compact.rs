@@ -32,6 +32,7 @@ pub struct Compaction {
     overflow: wgpu::Buffer,
     chunk_counts: wgpu::Buffer,
     chunk_offsets: wgpu::Buffer,
+    masks: wgpu::Buffer,
     small_input: wgpu::Buffer,
 }
 
@@ -60,6 +61,8 @@ impl Compaction {
         check_items(items, 1, 1024)?;
         check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
         let chunks = capacity.div_ceil(items).max(1);
+        // One bit a predicate, whole words a chunk: never more words than predicates.
+        let mask_words = chunks * items.div_ceil(32);
         let shader = "compact.wgsl";
         let constants = [
             ("ITEMS", f64::from(items)),
@@ -83,6 +86,7 @@ impl Compaction {
             overflow: count_buffer(gpu, "compaction overflow", 1)?,
             chunk_counts: words_buffer(gpu, "compaction chunk counts", chunks)?,
             chunk_offsets: words_buffer(gpu, "compaction chunk offsets", chunks)?,
+            masks: words_buffer(gpu, "compaction chunk bit masks", mask_words)?,
             small_input: words_buffer(gpu, "compaction vec4 view of a small input", 4)?,
         })
     }
@@ -128,6 +132,7 @@ impl Compaction {
                 ("predicate", predicate),
                 ("predicate_quads", predicate_quads),
                 ("chunk_counts", &self.chunk_counts),
+                ("masks_out", &self.masks),
             ],
         )?;
         self.count_chunks
@@ -145,8 +150,7 @@ impl Compaction {
             gpu,
             &[
                 ("sizes", &self.sizes),
-                ("predicate", predicate),
-                ("predicate_quads", predicate_quads),
+                ("masks", &self.masks),
                 ("chunk_counts", &self.chunk_counts),
                 ("chunk_offsets", &self.chunk_offsets),
                 ("indices_out", indices_out),
