@@ -83,16 +83,18 @@ fn count_chunks(
     var bits = 0u;
     // Trip counts the same for every whole chunk, and bit positions from the loop counter.
     if whole_quad_chunk(first, n, ITEMS) {
-        for (var k = 0u; k < ITEMS / 4u; k++) {
-            let p = predicate_quads[first / 4u + k] != vec4<u32>(0u);
-            let nibble = select(0u, 1u, p.x) | select(0u, 2u, p.y) | select(0u, 4u, p.z)
-                | select(0u, 8u, p.w);
-            bits |= nibble << (4u * (k % 8u));
-            if k % 8u == 7u || k + 1u == ITEMS / 4u {
-                masks_out[chunk * MASK_WORDS + k / 8u] = bits;
-                count += countOneBits(bits);
-                bits = 0u;
+        // Eight vec4 a word; a last word of fewer where ITEMS is not a multiple of 32.
+        for (var w = 0u; w < MASK_WORDS; w++) {
+            let quads = min(8u, ITEMS / 4u - 8u * w);
+            for (var k = 0u; k < quads; k++) {
+                let p = predicate_quads[first / 4u + 8u * w + k] != vec4<u32>(0u);
+                let nibble = select(0u, 1u, p.x) | select(0u, 2u, p.y) | select(0u, 4u, p.z)
+                    | select(0u, 8u, p.w);
+                bits |= nibble << (4u * k);
             }
+            masks_out[chunk * MASK_WORDS + w] = bits;
+            count += countOneBits(bits);
+            bits = 0u;
         }
     } else {
         let items = min(ITEMS, n - first);
