@@ -61,7 +61,8 @@ impl Compaction {
         check_items(items, 1, 1024)?;
         check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
         let chunks = capacity.div_ceil(items).max(1);
-        // One bit a predicate, whole words a chunk: never more words than predicates.
+        // The shader's MASK_WORDS words (one bit a predicate) a chunk: never more words
+        // than predicates.
         let mask_words = chunks * items.div_ceil(32);
         let shader = "compact.wgsl";
         let constants = [
