@@ -4,8 +4,11 @@
 //! A frame case is a random scene (triangle soups, meshes with shared edges and vertices,
 //! closed boxes the camera may sit in, zero-area, collinear and sliver triangles, coplanar
 //! overlapping copies, scales from 1e-3 to 1e3 and offsets up to 1e6, single- and
-//! double-sided, mirror and glass materials, 0..3 point or spot lights outside, inside or
-//! on the geometry), a random camera (outside, inside, along an axis, grazing a triangle;
+//! double-sided, mirror and glass materials, long needles and thin strips across the view,
+//! 0..3 point or spot lights outside, inside or on the geometry), a random camera (outside,
+//! inside, along an axis, grazing a triangle, on an edge's line looking along it, in a
+//! triangle's plane, near the origin with the geometry up to 1e6 away, facing away from
+//! everything;
 //! fields of view from 0.5 to 179 degrees; sizes such as 1x1, 1xN, 17x5) and random
 //! options (tile size, slices, spacing, k, trace variant, accelerator, bounces 0..2,
 //! IVW or EC). It is rendered twice by one renderer and once by a fresh one, and:
@@ -248,7 +251,19 @@ fn random_geometry(r: &mut StdRng, materials: u32, spec: &mut SceneSpec) {
     let material = |r: &mut StdRng| r.random_range(0..materials);
     let parts = r.random_range(1..=4);
     for _ in 0..parts {
-        match r.random_range(0..7) {
+        match r.random_range(0..8) {
+            // Long needles and thin strips across the whole scene: one triangle over many
+            // tiles, cells and slices.
+            7 => {
+                for _ in 0..r.random_range(1..=6) {
+                    let a = random_point(r, 1.0);
+                    let b = -a + random_point(r, 0.2);
+                    let width = 10f32.powf(r.random_range(-6.0..=-1.0));
+                    let m = a.lerp(b, r.random_range(0.0..=1.0f32));
+                    let tri = [a, b, m + unit_vector(r) * width];
+                    spec.triangles.push((tri, material(r)));
+                }
+            }
             // A dense cluster: thousands of small triangles in a few cells, past the grids'
             // first capacities (the frame is redone after they grow).
             6 if r.random_bool(0.3) => {
@@ -491,7 +506,7 @@ fn random_scene(r: &mut StdRng, notes: &mut String) -> SceneSpec {
         [points[3 * t], points[3 * t + 1], points[3 * t + 2]]
     };
     // Camera.
-    let (eye, target) = match r.random_range(0..5) {
+    let (eye, target) = match r.random_range(0..9) {
         0 | 1 => {
             let eye = centre + unit_vector(r) * radius * r.random_range(1.2..=4.0);
             (eye, centre + random_point(r, 0.3 * radius))
@@ -509,6 +524,36 @@ fn random_scene(r: &mut StdRng, notes: &mut String) -> SceneSpec {
         3 => {
             let a = axis(r);
             (centre + a * radius * 2.5, centre)
+        }
+        5 => {
+            // On the line through a triangle's edge, looking along it: rays run along the
+            // edge (and its neighbours' shared edge).
+            let [a, b, _] = any_triangle(r);
+            let eye = a + (a - b) * r.random_range(0.05..=2.0f32);
+            (eye, if r.random_bool(0.5) { b } else { a })
+        }
+        6 => {
+            // In a triangle's plane, looking across it edge-on.
+            let [a, b, c] = any_triangle(r);
+            let p = (a + b + c) / 3.0;
+            let in_plane =
+                (b - a) * r.random_range(-1.0..=1.0f32) + (c - a) * r.random_range(-1.0..=1.0f32);
+            let eye = p + in_plane.try_normalize().unwrap_or(Vec3::X)
+                * radius
+                * r.random_range(0.5..=3.0f32);
+            (eye, p)
+        }
+        7 => {
+            // The camera near the world origin, the geometry wherever the offset put it
+            // (up to 1e6 away).
+            let eye = random_point(r, 2.0 * scale);
+            (eye, centre + random_point(r, 0.3 * radius))
+        }
+        8 => {
+            // Every triangle behind the camera.
+            let away = unit_vector(r);
+            let eye = centre + away * radius * r.random_range(1.05..=3.0f32);
+            (eye, eye + away * radius)
         }
         _ => {
             // Grazing or just in front of a triangle: geometry crosses the near plane.

@@ -171,3 +171,189 @@ fn mirrored_nodes_keep_their_front_faces() {
     let normal = (b - a).cross(c - a);
     assert!(normal.z > 0.0, "front face turned away: {normal}");
 }
+
+/// A glTF of four vertices (a unit square in z = 0) and the indices 0, 1, 2, 3 drawn in
+/// `mode`, with `extra` appended to the mesh's primitives.
+fn square_gltf(mode: u32, extra: &str) -> String {
+    let mut bytes = Vec::new();
+    for v in [
+        [0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 1.0, 0.0],
+    ] {
+        for c in v {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for i in 0..4u32 {
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"mode":{mode}}}{extra}]}}],
+"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{}"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":16}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5125,"count":4,"type":"SCALAR"}}]}}"#,
+        bytes.len(),
+        base64(&bytes)
+    )
+}
+
+#[test]
+fn gltf_triangle_strips_and_fans_load_with_the_specs_winding() {
+    use glam::Vec3;
+    let v = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+    // glTF 2.0, 3.7.2.1: strip triangle i is (i, i + 1 + i % 2, i + 2 - i % 2), fan
+    // triangle i is (i + 1, i + 2, 0); both square's triangles face +z.
+    for (mode, want) in [
+        (5, [[v[0], v[1], v[2]], [v[1], v[3], v[2]]]),
+        (6, [[v[1], v[2], v[0]], [v[2], v[3], v[0]]]),
+    ] {
+        let path = temp_file(
+            &format!("mode{mode}.gltf"),
+            square_gltf(mode, "").as_bytes(),
+        );
+        let scene = Scene::load(&path).unwrap();
+        assert_eq!(scene.world_triangles(0.0), want, "mode {mode}");
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    }
+}
+
+#[test]
+fn gltf_points_and_lines_beside_triangles_are_skipped_with_a_warning() {
+    let lines = r#",{"attributes":{"POSITION":0},"indices":1,"mode":1}"#;
+    let path = temp_file("with_lines.gltf", square_gltf(4, lines).as_bytes());
+    let error = Scene::load(&path).unwrap_err();
+    // Four indices are no triangle list: the triangles primitive itself is checked.
+    assert!(error.to_string().contains("not a multiple of 3"), "{error}");
+    let path = temp_file("fan_and_lines.gltf", square_gltf(6, lines).as_bytes());
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.triangle_count(), 2);
+    let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("mesh 0 primitive 1") && warnings[0].contains("Lines"),
+        "{warnings:?}"
+    );
+    // With nothing but points the file has nothing to render, and says why.
+    let path = temp_file("points.gltf", square_gltf(0, "").as_bytes());
+    let error = Scene::load(&path).unwrap_err();
+    assert!(
+        matches!(error, SceneError::UnsupportedGltf { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("Points"), "{error}");
+}
+
+#[test]
+fn obj_faces_of_two_corners_and_undefined_materials_are_warnings_naming_the_line() {
+    temp_file("defined.mtl", b"newmtl paint\nKd 0.5 0.5 0.5\n");
+    let obj = "mtllib defined.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\nf 1 2\n\
+               usemtl nowhere\nf 3 2 1\nusemtl nowhere\nf 1 3 2\n";
+    let scene = Scene::load(temp_file("dropped.obj", obj.as_bytes())).unwrap();
+    assert_eq!(scene.triangle_count(), 3);
+    let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    assert!(
+        warnings[0].contains("line 7 with 2 corner(s)"),
+        "{warnings:?}"
+    );
+    assert!(
+        warnings[1].contains("usemtl 'nowhere' on line 8"),
+        "{warnings:?}"
+    );
+}
+
+#[test]
+fn obj_sequences_with_a_missing_frame_name_it() {
+    let triangle = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    let folder = |name: &str| {
+        let dir = temp_file("folder_marker", b"").with_file_name(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    };
+    let first = folder("gap");
+    for frame in [0, 1, 3] {
+        std::fs::write(first.join(format!("f_{frame:03}.obj")), triangle).unwrap();
+    }
+    let error = Scene::load(first.join("f_%03d.obj")).unwrap_err();
+    let message = error.to_string();
+    assert!(matches!(error, SceneError::Invalid { .. }), "{message}");
+    assert!(
+        message.contains("frame 2")
+            && message.contains("f_002.obj")
+            && message.contains("f_003.obj"),
+        "{message}"
+    );
+    // Numbers from 5 on: neither 0 nor 1 exists.
+    let late = folder("late");
+    std::fs::write(late.join("f_5.obj"), triangle).unwrap();
+    let error = Scene::load(late.join("f_%d.obj")).unwrap_err();
+    assert!(
+        error.to_string().contains("first frame found is 5"),
+        "{error}"
+    );
+    // Without a gap the sequence loads (no later frame is mistaken for one).
+    std::fs::remove_file(first.join("f_003.obj")).unwrap();
+    std::fs::write(first.join("f_0003.obj"), triangle).unwrap();
+    assert!(Scene::load(first.join("f_%03d.obj")).is_ok());
+}
+
+#[test]
+fn toml_materials_and_lights_that_cannot_be_shaded_are_errors_naming_the_line() {
+    let shape = "[[objects]]\nbox = { size = [1, 1, 1] }\nmaterial = \"m\"\n";
+    for (body, line, expected) in [
+        ("[[materials]]\nname = \"m\"\nbase_color = [0.5, nan, 0.5]\n", 4, "finite"),
+        ("[[materials]]\nname = \"m\"\nmirror = -0.5\n", 4, ">= 0"),
+        ("[[materials]]\nname = \"m\"\ntransmission = 1.5\n", 4, "0..1"),
+        ("[[materials]]\nname = \"m\"\ntransmission = 1\nior = 0\n", 4, "ior"),
+        ("[[materials]]\nname = \"m\"\n[[materials]]\nname = \"m\"\n", 6, "defined above"),
+        (
+            "[[materials]]\nname = \"m\"\n[[lights]]\nkind = \"point\"\nposition = [nan, 1, 0]\nintensity = 1\n",
+            6,
+            "position: values must be finite",
+        ),
+        (
+            "[[materials]]\nname = \"m\"\n[[lights]]\nkind = \"point\"\nposition = [0, 3, 0]\nintensity = 1\ncolor = [1, -1, 1]\n",
+            6,
+            "color must be >= 0",
+        ),
+        (
+            "[[materials]]\nname = \"m\"\n[camera]\neye = [{ time = 0, value = [0, 0, 5] }, { time = 1, value = [0, inf, 5] }]\ntarget = [0, 0, 0]\n",
+            6,
+            "camera eye: values must be finite",
+        ),
+    ] {
+        let text = format!("{shape}{body}");
+        let error = Scene::load(temp_file("shade.toml", text.as_bytes())).unwrap_err();
+        let message = error.to_string();
+        assert!(matches!(error, SceneError::Invalid { .. }), "{message}");
+        assert!(message.contains(&format!("shade.toml:{line}:")), "{message}");
+        assert!(message.contains(expected), "{text}\n{message}");
+    }
+}
+
+#[test]
+fn caller_materials_that_cannot_be_shaded_are_typed_errors() {
+    use gridrt::scene::{Material, MeshInput, SceneInput, SceneInputError};
+    let mesh = MeshInput::new(
+        "triangle",
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![[0, 1, 2]],
+    );
+    let mut glass = Material::diffuse("glass", [1.0; 3]);
+    glass.transmission = 1.0;
+    glass.ior = f32::NAN;
+    let error = SceneInput::new()
+        .mesh(mesh)
+        .material(Material::fallback())
+        .material(glass)
+        .build()
+        .unwrap_err();
+    assert!(
+        matches!(error, SceneInputError::Material { material: 1, .. }),
+        "{error}"
+    );
+}

@@ -1,7 +1,8 @@
 //! glTF 2.0 loading (`.gltf` with embedded or external buffers, `.glb`).
 //!
 //! What is read: the default scene's node hierarchy (scene 0 if no default, all root nodes
-//! if there are no scenes), triangle meshes with normals, first UV set, first joint/weight
+//! if there are no scenes), triangle meshes (lists, strips and fans; point and line
+//! primitives are skipped with a warning) with normals, first UV set, first joint/weight
 //! set and morph targets; skins; the first perspective camera met in traversal order (the
 //! scene camera); `KHR_lights_punctual` point and spot lights; the first animation clip
 //! (translation, rotation, scale and morph-weight channels; STEP, LINEAR and CUBICSPLINE).
@@ -23,6 +24,7 @@ use std::path::Path;
 use glam::{Mat4, Quat, Vec3};
 use gltf::json::extensions::scene::khr_lights_punctual::Type as LightType;
 use gltf::json::validation::{Checked, Error as ValidationError};
+use gltf::mesh::Mode;
 
 use crate::scene::animation::{
     CameraSource, Channel, ChannelTarget, Interpolation, Keyframes, LightSource, PaletteSource,
@@ -125,10 +127,18 @@ pub(crate) fn import(
         skin_bases: HashMap::new(),
         materials: HashMap::new(),
         node_weights: HashMap::new(),
+        triangle_primitives: 0,
+        first_skipped: None,
     };
     let order = importer.build_hierarchy(parent)?;
     for &node in &order {
         importer.add_node_contents(node)?;
+    }
+    if let (0, Some(skipped)) = (importer.triangle_primitives, importer.first_skipped.take()) {
+        return Err(SceneError::UnsupportedGltf {
+            path: path.to_path_buf(),
+            feature: format!("{skipped} (only triangles are rendered, and the file has none)"),
+        });
     }
     importer.add_first_animation()
 }
@@ -262,6 +272,10 @@ struct Importer<'a> {
     materials: HashMap<Option<usize>, u32>,
     /// glTF node index → (first morph weight, target count).
     node_weights: HashMap<usize, (u32, usize)>,
+    /// Triangle primitives read (lists, strips and fans).
+    triangle_primitives: usize,
+    /// The first point or line primitive skipped, as "mesh M primitive P: mode".
+    first_skipped: Option<String>,
 }
 
 impl Importer<'_> {
@@ -644,15 +658,21 @@ impl Importer<'_> {
         let node_name = node.name().map(str::to_string);
         for primitive in mesh.primitives() {
             let field = format!("mesh {} primitive {}", mesh.index(), primitive.index());
-            if primitive.mode() != gltf::mesh::Mode::Triangles {
-                return Err(SceneError::UnsupportedGltf {
+            let mode = primitive.mode();
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
+                // Points and lines are not surfaces: the rest of the mesh still renders.
+                let skipped = format!("{field}: primitive mode {mode:?}");
+                self.builder.warnings.push(SceneWarning::Ignored {
                     path: self.path.to_path_buf(),
-                    feature: format!(
-                        "primitive mode {:?} ({field}; only triangles are supported)",
-                        primitive.mode()
-                    ),
+                    what: format!("{skipped} (only triangles are rendered)"),
                 });
+                self.first_skipped.get_or_insert(skipped);
+                continue;
             }
+            self.triangle_primitives += 1;
             self.check_accessors(&primitive, &field)?;
             let reader =
                 primitive.reader(|buffer| self.buffers.get(buffer.index()).map(|d| &d.0[..]));
@@ -664,10 +684,11 @@ impl Importer<'_> {
             let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
             let uvs: Option<Vec<[f32; 2]>> =
                 reader.read_tex_coords(0).map(|t| t.into_f32().collect());
-            let indices: Vec<u32> = match reader.read_indices() {
+            let listed: Vec<u32> = match reader.read_indices() {
                 Some(indices) => indices.into_u32().collect(),
                 None => (0..vertex_count as u32).collect(),
             };
+            let indices = triangle_list(mode, listed);
             if indices.len() % 3 != 0 {
                 return Err(self.invalid(
                     format!("{field} indices"),
@@ -925,6 +946,21 @@ enum SkinOrSlot {
 
 /// Rescales weights to sum to 1 (quantised weights often miss slightly); all-zero weights
 /// fall back to the first influence.
+/// The triangle list of a primitive's indices in `mode` (triangles, a strip or a fan),
+/// each triangle wound as the glTF specification orders its vertices.
+fn triangle_list(mode: Mode, indices: Vec<u32>) -> Vec<u32> {
+    let triangles = indices.len().saturating_sub(2);
+    match mode {
+        Mode::TriangleStrip => (0..triangles)
+            .flat_map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
+            .collect(),
+        Mode::TriangleFan => (0..triangles)
+            .flat_map(|i| [indices[i + 1], indices[i + 2], indices[0]])
+            .collect(),
+        _ => indices,
+    }
+}
+
 fn normalised_weights(weights: [f32; 4]) -> [f32; 4] {
     let sum: f32 = weights.iter().sum();
     if sum > 0.0 && sum.is_finite() {

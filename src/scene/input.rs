@@ -135,6 +135,14 @@ pub enum SceneInputError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// A material cannot be shaded ([`Material::problem`]).
+    #[error("material {material}: {reason}")]
+    Material {
+        /// Material index.
+        material: usize,
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// A camera cannot form a frame.
     #[error("camera {camera}: {reason}")]
     Camera {
@@ -245,6 +253,14 @@ impl SceneInput {
             if let Some(reason) = light_problem(light) {
                 return Err(SceneInputError::Light {
                     light: index,
+                    reason,
+                });
+            }
+        }
+        for (index, material) in self.materials.iter().enumerate() {
+            if let Some(reason) = material.problem() {
+                return Err(SceneInputError::Material {
+                    material: index,
                     reason,
                 });
             }

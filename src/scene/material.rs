@@ -83,6 +83,32 @@ impl Material {
         }
     }
 
+    /// Why the material cannot be shaded, if it cannot: a NaN or infinite value, a negative
+    /// colour, reflectance or exponent, a transmission outside 0..1, or a transmissive
+    /// material whose index of refraction is not positive.
+    pub fn problem(&self) -> Option<&'static str> {
+        let colours = [self.base_color, self.specular, self.mirror, self.emission];
+        let scalars = [self.shininess, self.transmission, self.ior];
+        if colours
+            .iter()
+            .flatten()
+            .chain(&scalars)
+            .any(|v| !v.is_finite())
+        {
+            return Some("values must be finite");
+        }
+        if colours.iter().flatten().any(|&c| c < 0.0) || self.shininess < 0.0 {
+            return Some("colours, mirror, emission and shininess must be >= 0");
+        }
+        if !(0.0..=1.0).contains(&self.transmission) {
+            return Some("transmission must lie in 0..1");
+        }
+        if self.transmission > 0.0 && self.ior <= 0.0 {
+            return Some("ior must be > 0 for a transmissive material");
+        }
+        None
+    }
+
     /// The material used where a file names none: light grey diffuse.
     pub fn fallback() -> Self {
         Self::diffuse("default", [0.8, 0.8, 0.8])

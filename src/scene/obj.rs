@@ -36,6 +36,42 @@ impl FramePattern {
             width = self.width
         ))
     }
+
+    /// The lowest-numbered existing frame file after `index`, if the pattern's folder holds
+    /// one (patterns with a folder after the number are not searched).
+    fn first_file_after(&self, index: usize) -> Option<(usize, PathBuf)> {
+        if self.suffix.contains(['/', std::path::MAIN_SEPARATOR]) {
+            return None;
+        }
+        let prefix = Path::new(&self.prefix);
+        let (folder, name_prefix) = if self.prefix.ends_with(['/', std::path::MAIN_SEPARATOR]) {
+            (prefix, "")
+        } else {
+            (
+                prefix.parent().unwrap_or(Path::new("")),
+                prefix.file_name()?.to_str()?,
+            )
+        };
+        let folder = if folder.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            folder
+        };
+        std::fs::read_dir(folder)
+            .ok()?
+            .filter_map(|entry| {
+                let name = entry.ok()?.file_name().into_string().ok()?;
+                let number = name.strip_prefix(name_prefix)?.strip_suffix(&self.suffix)?;
+                if number.is_empty() || !number.bytes().all(|b| b.is_ascii_digit()) {
+                    return None;
+                }
+                let frame: usize = number.parse().ok()?;
+                let path = self.path(frame);
+                (frame > index && path.file_name()?.to_str()? == name && path.is_file())
+                    .then_some((frame, path))
+            })
+            .min_by_key(|(frame, _)| *frame)
+    }
 }
 
 /// Splits `path` at its first `%d` or `%0Nd`, if it has one.
@@ -117,6 +153,18 @@ pub(crate) fn read_sequence(
         });
     }
     let first = if frames.path(0).is_file() { 0 } else { 1 };
+    if !frames.path(first).is_file() {
+        if let Some((later, path)) = frames.first_file_after(first) {
+            return Err(SceneError::Invalid {
+                at: SourceLocation::file(pattern),
+                field: "sequence".into(),
+                reason: format!(
+                    "frames are numbered from 0 or 1, but the first frame found is {later} ({})",
+                    path.display()
+                ),
+            });
+        }
+    }
     let mut geometries = Vec::new();
     let mut index = first;
     loop {
@@ -130,6 +178,19 @@ pub(crate) fn read_sequence(
         }
         geometries.push(geometry);
         index += 1;
+    }
+    // Frames past a gap would be dropped without a word: a missing frame is an error.
+    if let Some((later, path)) = frames.first_file_after(index) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(pattern),
+            field: "sequence".into(),
+            reason: format!(
+                "frame {index} ({}) is missing, but frame {later} ({}) exists; frames {first}..={} were found",
+                frames.path(index).display(),
+                path.display(),
+                index - 1
+            ),
+        });
     }
     Ok(Sequence {
         frames: geometries,
@@ -251,6 +312,13 @@ pub(crate) fn read_obj(
             builder.add_material(material)
         })
         .collect();
+    let known: Vec<&str> = file_materials.iter().map(|m| m.name.as_str()).collect();
+    for what in silently_dropped(&text, &known) {
+        builder.warnings.push(SceneWarning::Ignored {
+            path: path.to_path_buf(),
+            what,
+        });
+    }
     let mut meshes = Vec::with_capacity(models.len());
     for model in models {
         let mesh = model.mesh;
@@ -428,6 +496,43 @@ fn material_from_mtl(
         emission: mtl.emissive.unwrap_or([0.0; 3]),
         double_sided: true,
     }
+}
+
+/// What tobj drops without a word: faces of fewer than three corners, and `usemtl` of a
+/// material no library defines (its faces get the default material); each named by line,
+/// an undefined material at its first use only.
+fn silently_dropped(text: &str, known_materials: &[&str]) -> Vec<String> {
+    let mut dropped = Vec::new();
+    let mut undefined: Vec<&str> = Vec::new();
+    for (number, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("f") => {
+                let corners = words.count();
+                if corners < 3 {
+                    dropped.push(format!(
+                        "face on line {} with {corners} corner(s) (a face needs 3)",
+                        number + 1
+                    ));
+                }
+            }
+            Some("usemtl") => {
+                let name = line.trim_start()["usemtl".len()..].trim();
+                if !name.is_empty()
+                    && !known_materials.contains(&name)
+                    && !undefined.contains(&name)
+                {
+                    undefined.push(name);
+                    dropped.push(format!(
+                        "usemtl '{name}' on line {}: no material library defines it (its faces get the default material)",
+                        number + 1
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    dropped
 }
 
 /// Finds the first line tobj would reject, with a reason (tobj's errors carry neither).

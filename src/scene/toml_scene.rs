@@ -78,6 +78,14 @@ impl Components for [f32; 3] {
 
 impl<T: Components> Animated<T> {
     fn keyframes(&self) -> Result<Keyframes, String> {
+        // A NaN or infinite key would reach the GPU as a NaN pose, light or camera.
+        if self
+            .values()
+            .iter()
+            .any(|v| v.components().iter().any(|c| !c.is_finite()))
+        {
+            return Err("values must be finite".into());
+        }
         match self {
             Animated::Constant(value) => Ok(Keyframes::constant(&value.components())),
             Animated::Keyed(keys) => {
@@ -282,13 +290,19 @@ impl Composer<'_> {
     }
 
     fn compose(mut self, file: SceneFile) -> Result<Scene, SceneError> {
-        let mut named_materials = Vec::new();
+        let mut named_materials: Vec<(String, u32)> = Vec::new();
         for spec in &file.materials {
+            let at = spec.span().start;
+            let name = &spec.get_ref().name;
+            let field = format!("material '{name}'");
+            if named_materials.iter().any(|(known, _)| known == name) {
+                return Err(self.invalid(at, field, "a material of this name is defined above"));
+            }
             let material = self.material(spec.get_ref());
-            named_materials.push((
-                spec.get_ref().name.clone(),
-                self.builder.add_material(material),
-            ));
+            if let Some(reason) = material.problem() {
+                return Err(self.invalid(at, field, reason));
+            }
+            named_materials.push((name.clone(), self.builder.add_material(material)));
         }
         // Sequences are loaded after everything else so they sit at the end of the id range.
         let (sequences, others): (Vec<_>, Vec<_>) = file
@@ -648,6 +662,9 @@ impl Composer<'_> {
             .color
             .clone()
             .unwrap_or(Animated::Constant([1.0, 1.0, 1.0]));
+        if color.values().iter().flatten().any(|&c| c < 0.0) {
+            return Err(self.invalid(at, field, "color must be >= 0"));
+        }
         Ok(LightSource::Keyed {
             position: self.keys(at, &format!("{field} position"), &light.position)?,
             direction: self.keys(at, &format!("{field} direction"), &direction)?,
