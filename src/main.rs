@@ -589,7 +589,26 @@ fn camera_override(scene: &Scene, args: &RenderArgs, time: f32) -> Option<Camera
 
 /// The rays of a RAYS file, or an error naming the file and the first bad ray.
 fn read_rays(path: &Path) -> Result<Vec<gridrt::trace::Ray>, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    use std::io::Read as _;
+    // A pipe or device may never end (`/dev/zero`): read at most this many rays from one.
+    const MAX_STREAMED_RAYS: u64 = 1 << 24;
+    let cannot_read = |e: std::io::Error| format!("cannot read {}: {e}", path.display());
+    let file = std::fs::File::open(path).map_err(cannot_read)?;
+    let regular = file.metadata().map_err(cannot_read)?.is_file();
+    let mut bytes = Vec::new();
+    if regular {
+        (&file).read_to_end(&mut bytes).map_err(cannot_read)?;
+    } else {
+        file.take(MAX_STREAMED_RAYS * 32 + 1)
+            .read_to_end(&mut bytes)
+            .map_err(cannot_read)?;
+        if bytes.len() as u64 > MAX_STREAMED_RAYS * 32 {
+            return Err(format!(
+                "{}: not a regular file, and it holds more than {MAX_STREAMED_RAYS} rays (write them to a file)",
+                path.display()
+            ));
+        }
+    }
     if bytes.len() % 32 != 0 {
         return Err(format!(
             "{}: {} bytes is not a whole number of 32-byte rays (ray {} is cut short)",

@@ -330,3 +330,47 @@ fn toml_lights_that_cannot_shine_are_errors_naming_the_line() {
     let output = gridrt(&["info", off.to_str().unwrap()]);
     assert!(output.status.success(), "{}", stderr(&output));
 }
+
+/// A ray stream that never ends is cut off with a message instead of filling memory; a
+/// pipe of a few rays is read as a file is.
+#[cfg(target_os = "linux")]
+#[test]
+fn trace_reads_rays_from_streams_with_a_bound() {
+    let dir = folder("ray-streams");
+    let hits = dir.join("hits.bin");
+    let output = gridrt(&[
+        "trace",
+        "--rays",
+        "/dev/zero",
+        "--out",
+        hits.to_str().unwrap(),
+    ]);
+    let message = stderr(&output);
+    assert!(!output.status.success());
+    assert!(
+        message.contains("/dev/zero: not a regular file, and it holds more than"),
+        "{message}"
+    );
+    assert!(!hits.exists());
+    // One ray through a pipe: traced, one 16-byte hit written.
+    let mut ray = Vec::new();
+    for word in [0f32, 0.0, 5.0, 0.0, 0.0, 0.0, -1.0, 1e30] {
+        ray.extend_from_slice(&word.to_le_bytes());
+    }
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gridrt"))
+        .args([
+            "trace",
+            "--rays",
+            "/dev/stdin",
+            "--out",
+            hits.to_str().unwrap(),
+        ])
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("gridrt runs");
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), &ray).unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(std::fs::metadata(&hits).unwrap().len(), 16);
+}
