@@ -1174,3 +1174,94 @@ fn fuzz_frames_long() {
 fn fuzz_traces_long() {
     run_traces(env_u64("GRIDRT_FUZZ_EXECS").unwrap_or(2000));
 }
+
+// ---------------------------------------------------------------------------------------
+// Views the random cameras rarely hit exactly.
+
+/// A glTF of one unit quad in z = 0 with a single-sided material, drawn by two nodes (one
+/// mirrored in x, so that its winding is flipped back to face +z), and a camera node at
+/// `camera_translation` with `camera_rotation` (glTF cameras look down their local -z).
+fn single_sided_gltf(
+    dir: &Path,
+    camera_translation: [f32; 3],
+    camera_rotation: [f32; 4],
+) -> std::path::PathBuf {
+    let mut bytes = Vec::new();
+    for v in [
+        [0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ] {
+        for c in v {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for i in [0u32, 1, 2, 0, 2, 3] {
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join("quad.bin"), &bytes).unwrap();
+    let [tx, ty, tz] = camera_translation;
+    let [rx, ry, rz, rw] = camera_rotation;
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0,1,2]}}],
+"nodes":[{{"mesh":0}},{{"mesh":0,"scale":[-1,1,1]}},
+{{"camera":0,"translation":[{tx},{ty},{tz}],"rotation":[{rx},{ry},{rz},{rw}]}}],
+"cameras":[{{"type":"perspective","perspective":{{"yfov":0.9,"znear":0.01}}}}],
+"materials":[{{"doubleSided":false}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}}]}}],
+"buffers":[{{"byteLength":{},"uri":"quad.bin"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":24}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5125,"count":6,"type":"SCALAR"}}]}}"#,
+        bytes.len()
+    );
+    let path = dir.join("single_sided.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+/// Single-sided glTF quads (one node mirrored) seen from the front, from behind (culled:
+/// nothing is hit) and edge-on from within their plane, through every accelerator, pixel
+/// by pixel against the CPU BVH.
+#[test]
+fn single_sided_gltf_quads_from_front_behind_and_edge_on() {
+    let dir = std::env::temp_dir().join(format!("gridrt-fuzz-views-{}", std::process::id()));
+    let half_turn_y = [0.0, 1.0, 0.0, 0.0];
+    let quarter_turn_y = [
+        0.0,
+        std::f32::consts::FRAC_1_SQRT_2,
+        0.0,
+        std::f32::consts::FRAC_1_SQRT_2,
+    ];
+    let views = [
+        ("front", [0.0, 0.5, 3.0], [0.0, 0.0, 0.0, 1.0], Some(true)),
+        ("behind", [0.0, 0.5, -3.0], half_turn_y, Some(false)),
+        ("edge-on", [3.0, 0.5, 0.0], quarter_turn_y, None),
+    ]
+    .map(|(view, translation, rotation, hits)| {
+        let scene = Scene::load(single_sided_gltf(&dir.join(view), translation, rotation)).unwrap();
+        assert!(scene.materials.iter().all(|m| !m.double_sided));
+        (view, scene, hits)
+    });
+    for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+        let options = RenderOptions {
+            width: 24,
+            height: 16,
+            accel,
+            bounces: 0,
+            ..Default::default()
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        for (view, scene, hits) in &views {
+            let frame = renderer.render(scene, 0.0).unwrap();
+            check_frame(scene, &options, &frame)
+                .unwrap_or_else(|e| panic!("{view}, {accel:?}: {e}"));
+            let hit = frame.aovs.prim.iter().filter(|&&p| p != u32::MAX).count();
+            if let Some(expected) = hits {
+                assert_eq!(hit > 0, *expected, "{view}, {accel:?}: {hit} pixels hit");
+            }
+        }
+    }
+}
