@@ -181,7 +181,7 @@ const MAX_TILE_SIZE: u32 = 16;
 /// More depth slices than this only cost memory (cells are tiles x slices).
 const MAX_SLICES: u32 = 1024;
 /// Camera coordinates beyond this magnitude overflow f32 in the camera's basis.
-const MAX_COORDINATE: f32 = 1e15;
+const MAX_COORDINATE: f32 = gridrt::scene::Camera::MAX_COORDINATE;
 /// Frames one run may render: beyond this a typo (`--frames 0..10000000000`) would run for
 /// days.
 const MAX_FRAMES_PER_RUN: usize = 1_000_000;

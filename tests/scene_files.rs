@@ -357,3 +357,21 @@ fn caller_materials_that_cannot_be_shaded_are_typed_errors() {
         "{error}"
     );
 }
+
+#[test]
+fn geometry_too_large_to_frame_names_the_generated_camera() {
+    // Bounds of 1e19: the camera framing them would stand beyond the 1e15 that f32 keeps
+    // in the camera's basis (it used to be refused as "eye and target coincide").
+    let obj = "v 0 0 0\nv 1e19 0 0\nv 0 1e19 0\nf 1 2 3\n";
+    let error = Scene::load(temp_file("vast.obj", obj.as_bytes())).unwrap_err();
+    let message = error.to_string();
+    assert!(matches!(error, SceneError::Invalid { .. }), "{message}");
+    assert!(
+        message.contains("none given; generated at eye [5e18, 5e18,")
+            && message.contains("at most 1e15 in magnitude"),
+        "{message}"
+    );
+    // Within the bound it loads.
+    let obj = obj.replace("1e19", "1e14");
+    assert!(Scene::load(temp_file("large.obj", obj.as_bytes())).is_ok());
+}

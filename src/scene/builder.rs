@@ -181,10 +181,23 @@ impl SceneBuilder {
                 scene.rig.cameras.push(camera_source(framing));
             }
         }
-        if let Some(problem) = scene.frame_inputs(start).camera.problem() {
+        let camera = scene.frame_inputs(start).camera;
+        if let Some(problem) = camera.problem() {
+            // A camera the scene did not give is named with where it was put and why.
+            let bits = |c: &Camera| [c.eye, c.target].map(|v| v.to_array().map(f32::to_bits));
+            let point = |v: Vec3| format!("[{:e}, {:e}, {:e}]", v.x, v.y, v.z);
+            let field = if bits(&camera) == bits(&scene.fallback_camera) {
+                format!(
+                    "camera (none given; generated at eye {} looking at {} to frame the geometry's bounds)",
+                    point(camera.eye),
+                    point(camera.target)
+                )
+            } else {
+                "camera".into()
+            };
             return Err(SceneError::Invalid {
                 at: SourceLocation::file(source),
-                field: "camera".into(),
+                field,
                 reason: problem.into(),
             });
         }
@@ -234,8 +247,11 @@ fn framing_camera(scene: &Scene, time: f32) -> Camera {
             }
         }
     }
-    let centre = (low + high) * 0.5;
-    let radius = ((high - low).length() * 0.5).max(1e-3);
+    let centre = low * 0.5 + high * 0.5;
+    // The half diagonal, scaled so that its square cannot overflow for bounds near f32::MAX.
+    let half = high * 0.5 - low * 0.5;
+    let largest = half.max_element().max(f32::MIN_POSITIVE);
+    let radius = ((half / largest).length() * largest).max(1e-3);
     let fov_y_degrees: f32 = 45.0;
     let distance = radius / (fov_y_degrees.to_radians() * 0.5).sin();
     Camera {

@@ -40,8 +40,13 @@ pub struct CameraBasis {
 }
 
 impl Camera {
+    /// The largest magnitude of an eye or target coordinate: beyond it the camera's basis
+    /// and the grids' projection overflow f32.
+    pub const MAX_COORDINATE: f32 = 1e15;
+
     /// Why this camera cannot form a frame, if it cannot (eye on target, up parallel to the
-    /// view direction, a field of view outside (0, 180), an empty image, a non-finite value).
+    /// view direction, a field of view outside (0, 180), an empty image, a non-finite value,
+    /// an eye or target beyond [`Camera::MAX_COORDINATE`]).
     pub fn problem(&self) -> Option<&'static str> {
         let finite = self.eye.is_finite()
             && self.target.is_finite()
@@ -49,6 +54,9 @@ impl Camera {
             && self.fov_y_degrees.is_finite();
         if !finite {
             return Some("non-finite value");
+        }
+        if self.eye.abs().max(self.target.abs()).max_element() > Self::MAX_COORDINATE {
+            return Some("eye and target coordinates must be at most 1e15 in magnitude");
         }
         let view = self.target - self.eye;
         // Relative to the eye's distance from the origin, squared like the lengths.
@@ -208,5 +216,8 @@ mod tests {
         camera = looking_down_minus_z();
         camera.fov_y_degrees = 180.0;
         assert!(camera.problem().is_some());
+        camera = looking_down_minus_z();
+        camera.target.x = 2e15;
+        assert!(camera.problem().unwrap().contains("1e15"));
     }
 }
