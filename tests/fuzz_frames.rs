@@ -1265,3 +1265,141 @@ fn single_sided_gltf_quads_from_front_behind_and_edge_on() {
         }
     }
 }
+
+/// Exact views at a larger size than the random cases: needles across every tile, an eye
+/// exactly in the plane of a floor (y = 0) and of a fan whose edges lie on the view axis,
+/// geometry 1e6 away from a camera at the origin, and everything behind the camera; each
+/// through every accelerator with bounces, pixel by pixel against the CPU BVH.
+#[test]
+fn exact_edge_views_against_the_cpu_bvh() {
+    let mut mirror = Material::diffuse("mirror", [0.6, 0.6, 0.6]);
+    mirror.mirror = [0.5; 3];
+    mirror.double_sided = false;
+    let materials = vec![Material::diffuse("grey", [0.8; 3]), mirror];
+    let light = |position: Vec3| Light {
+        name: "lamp".into(),
+        kind: LightKind::Point,
+        position,
+        direction: Vec3::NEG_Y,
+        color: [1.0; 3],
+        intensity: position.length_squared().max(1.0),
+        range: None,
+    };
+    let camera = |eye: Vec3, target: Vec3| Camera {
+        eye,
+        target,
+        up: Vec3::Y,
+        fov_y_degrees: 50.0,
+        width: 1,
+        height: 1,
+    };
+    let floor = |y: f32| {
+        let c =
+            [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]].map(|[x, z]| Vec3::new(x, y, z));
+        (c.to_vec(), vec![[0, 2, 1], [0, 3, 2]], vec![0, 1])
+    };
+    // Needles from one side of the view to the other, some 1e-5 wide.
+    let needles: Vec<([Vec3; 3], u32)> = (0..12)
+        .map(|i| {
+            let a = i as f32 * 0.5;
+            let (s, c) = a.sin_cos();
+            let width = if i % 2 == 0 { 1e-5 } else { 2e-3 };
+            let p = Vec3::new(3.0 * c, 3.0 * s, -0.1 * i as f32);
+            ([p, -p, Vec3::new(-s, c, 0.0) * width], (i % 2) as u32)
+        })
+        .collect();
+    // Fins around the +x axis, all sharing the edge on it that the centre pixel looks down
+    // (the eye lies in every fin's plane).
+    let fan: Vec<([Vec3; 3], u32)> = (0..6)
+        .map(|i| {
+            let (s, c) = (i as f32 * std::f32::consts::TAU / 6.0).sin_cos();
+            (
+                [Vec3::X, Vec3::new(4.0, 0.0, 0.0), Vec3::new(2.0, c, s)],
+                i % 2,
+            )
+        })
+        .collect();
+    let far = Vec3::new(1e6, 2e5, -1e6);
+    let views: Vec<(&str, SceneSpec)> = vec![
+        (
+            "needles",
+            SceneSpec {
+                triangles: needles,
+                meshes: vec![floor(-1.0)],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.5, 3.0, 2.0))],
+                camera: camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO),
+            },
+        ),
+        (
+            "eye in the floor's plane",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![floor(0.0), floor(0.5)],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.0, 0.25, 0.0))],
+                camera: camera(Vec3::new(0.0, 0.0, 4.0), Vec3::new(0.0, 0.0, 0.0)),
+            },
+        ),
+        (
+            "along a fan's edges",
+            SceneSpec {
+                triangles: fan,
+                meshes: vec![],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.0, 2.0, 0.0))],
+                camera: camera(Vec3::ZERO, Vec3::X),
+            },
+        ),
+        (
+            "1e6 from the origin",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![{
+                    let (p, i, m) = floor(0.0);
+                    (p.iter().map(|&v| v * 1e4 + far).collect(), i, m)
+                }],
+                materials: materials.clone(),
+                lights: vec![light(far + Vec3::new(0.0, 3.0, 0.0))],
+                camera: Camera {
+                    fov_y_degrees: 1.0,
+                    ..camera(Vec3::new(0.3, 1.0, -0.2), far)
+                },
+            },
+        ),
+        (
+            "all behind",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![floor(0.0)],
+                materials,
+                lights: vec![light(Vec3::new(0.0, 3.0, 0.0))],
+                camera: camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 1.0, 4.0)),
+            },
+        ),
+    ];
+    let scenes: Vec<(&str, Scene)> = views
+        .iter()
+        .map(|(name, spec)| (*name, spec.build().unwrap()))
+        .collect();
+    for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+        // Odd sizes: the centre pixel's ray is the view axis exactly.
+        let options = RenderOptions {
+            width: 95,
+            height: 63,
+            accel,
+            bounces: 1,
+            ..Default::default()
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        for (name, scene) in &scenes {
+            let frame = renderer.render(scene, 0.0).unwrap();
+            let summary = check_frame(scene, &options, &frame)
+                .unwrap_or_else(|e| panic!("{name}, {accel:?}: {e}"));
+            let hit = frame.aovs.prim.iter().filter(|&&p| p != u32::MAX).count();
+            // Every fin's plane holds the eye: all its rays graze, and nothing is hit.
+            let none = matches!(*name, "all behind" | "along a fan's edges");
+            assert_eq!(hit == 0, none, "{name}, {accel:?}: {summary}");
+        }
+    }
+}
