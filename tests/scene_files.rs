@@ -375,3 +375,20 @@ fn geometry_too_large_to_frame_names_the_generated_camera() {
     let obj = obj.replace("1e19", "1e14");
     assert!(Scene::load(temp_file("large.obj", obj.as_bytes())).is_ok());
 }
+
+#[test]
+fn gltf_alpha_modes_are_warnings_not_silently_opaque() {
+    let json = square_gltf(6, "")
+        .replace(r#""mode":6}"#, r#""mode":6,"material":0}"#)
+        .replace(
+            r#""meshes""#,
+            r#""materials":[{"alphaMode":"MASK","alphaCutoff":0.5}],"meshes""#,
+        );
+    let scene = Scene::load(temp_file("masked.gltf", json.as_bytes())).unwrap();
+    let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("alphaMode Mask of material 0"),
+        "{warnings:?}"
+    );
+}

@@ -534,6 +534,29 @@ impl Importer<'_> {
         let texture = pbr
             .base_color_texture()
             .and_then(|info| self.texture(info.texture().source()));
+        // What the shading does not model is said, not silently dropped.
+        let mut ignored = Vec::new();
+        if material.alpha_mode() != gltf::material::AlphaMode::Opaque {
+            ignored.push(format!(
+                "alphaMode {:?} of material {index} (surfaces are opaque)",
+                material.alpha_mode()
+            ));
+        }
+        if let Some(set) = pbr
+            .base_color_texture()
+            .map(|info| info.tex_coord())
+            .filter(|&set| set != 0)
+        {
+            ignored.push(format!(
+                "TEXCOORD_{set} of material {index}'s baseColorTexture (TEXCOORD_0 is read)"
+            ));
+        }
+        for what in ignored {
+            self.builder.warnings.push(SceneWarning::Ignored {
+                path: self.path.to_path_buf(),
+                what,
+            });
+        }
         let strength = material.emissive_strength().unwrap_or(1.0);
         Material {
             name: material
