@@ -392,3 +392,28 @@ fn gltf_alpha_modes_are_warnings_not_silently_opaque() {
         "{warnings:?}"
     );
 }
+
+#[test]
+fn toml_values_of_the_wrong_shape_name_the_forms_they_may_take() {
+    for (field, value, expected) in [
+        ("translate", "\"up\"", "[x, y, z]"),
+        ("translate", "[1, 2]", "list of keys"),
+        ("scale", "{ x = 1 }", "[x, y, z]"),
+    ] {
+        let text = format!("[[objects]]\nbox = {{ size = [1, 1, 1] }}\n{field} = {value}\n");
+        let error = Scene::load(temp_file("shape.toml", text.as_bytes())).unwrap_err();
+        let message = error.to_string();
+        assert!(message.contains("shape.toml:3:"), "{message}");
+        assert!(message.contains(expected), "{text}\n{message}");
+        assert!(!message.contains("untagged"), "{message}");
+    }
+    let text = "[[objects]]\nbox = { size = [1, 1, 1] }\nmaterial = \"m\"\n\
+                [[materials]]\nname = \"m\"\nmirror = \"shiny\"\n";
+    let message = Scene::load(temp_file("mirror.toml", text.as_bytes()))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("mirror.toml:6:") && message.contains("one number or [r, g, b]"),
+        "{message}"
+    );
+}

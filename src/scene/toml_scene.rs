@@ -223,6 +223,20 @@ const MAX_SUBDIVISIONS: u32 = 1024;
 /// subdivision fits), so that a short file cannot ask for unbounded memory with many shapes.
 pub(crate) const MAX_PROCEDURAL_TRIANGLES: usize = 1 << 21;
 
+/// serde's message for a value that fits no form of an untagged enum names the Rust type;
+/// the forms the file may use say more.
+fn readable_toml_message(message: &str) -> String {
+    if message.contains("untagged enum Animated") {
+        "expected a number or [x, y, z] as the field takes, or a list of keys \
+         [{ time = t, value = ... }, ...]"
+            .into()
+    } else if message.contains("untagged enum Reflectance") {
+        "expected one number or [r, g, b]".into()
+    } else {
+        message.to_string()
+    }
+}
+
 /// Loads a TOML scene file.
 pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
@@ -234,7 +248,7 @@ pub(crate) fn load_scene(path: &Path) -> Result<Scene, SceneError> {
             Some(span) => SourceLocation::at_offset(path, &text, span.start),
             None => SourceLocation::file(path),
         },
-        reason: error.message().to_string(),
+        reason: readable_toml_message(error.message()),
     })?;
     Composer {
         path,
