@@ -706,3 +706,30 @@ fn images_beyond_one_binding_render_in_tiles_scenes_fail_naming_the_largest_that
         "{error}"
     );
 }
+
+#[test]
+fn shading_constants_that_cannot_shade_are_refused() {
+    for (what, change) in [
+        (
+            "exposure NaN",
+            (|o| o.shading.exposure = f32::NAN) as fn(&mut RenderOptions),
+        ),
+        ("light_scale -1", |o| o.shading.light_scale = -1.0),
+        ("background inf", |o| {
+            o.shading.background[1] = f32::INFINITY
+        }),
+        ("ambient -0.1", |o| o.shading.ambient[2] = -0.1),
+    ] {
+        let mut o = options();
+        change(&mut o);
+        let Err(error) = Renderer::new(gpu(), o) else {
+            panic!("{what} was accepted");
+        };
+        assert!(
+            error
+                .to_string()
+                .contains("shading: background, ambient, exposure and light_scale"),
+            "{what}: {error}"
+        );
+    }
+}

@@ -442,6 +442,9 @@ impl<'g> Renderer<'g> {
                 options.width, options.height
             )));
         }
+        if let Some(problem) = options.shading.problem() {
+            return Err(GpuError::InvalidArgument(format!("shading: {problem}")));
+        }
         let max_tile_pixels = options
             .max_tile_pixels
             .unwrap_or(u64::MAX)

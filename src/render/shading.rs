@@ -51,6 +51,18 @@ pub struct ShadingOptions {
     pub light_scale: f32,
 }
 
+impl ShadingOptions {
+    /// Why these constants cannot shade a frame, if they cannot: a NaN, infinite or negative
+    /// colour or scale would turn every pixel into garbage without a word.
+    pub fn problem(&self) -> Option<&'static str> {
+        let values = self.background.iter().chain(&self.ambient);
+        let all = values.chain([&self.exposure, &self.light_scale]);
+        all.clone()
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+            .then_some("background, ambient, exposure and light_scale must be finite and >= 0")
+    }
+}
+
 impl Default for ShadingOptions {
     fn default() -> Self {
         ShadingOptions {
