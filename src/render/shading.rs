@@ -55,9 +55,9 @@ impl ShadingOptions {
     /// Why these constants cannot shade a frame, if they cannot: a NaN, infinite or negative
     /// colour or scale would turn every pixel into garbage without a word.
     pub fn problem(&self) -> Option<&'static str> {
-        let values = self.background.iter().chain(&self.ambient);
-        let all = values.chain([&self.exposure, &self.light_scale]);
-        all.clone()
+        let colours = self.background.iter().chain(&self.ambient);
+        colours
+            .chain([&self.exposure, &self.light_scale])
             .any(|v| !(v.is_finite() && *v >= 0.0))
             .then_some("background, ambient, exposure and light_scale must be finite and >= 0")
     }

@@ -11,7 +11,7 @@ use crate::scene::camera::Camera;
 use crate::scene::error::{readable_file, SceneError, SceneWarning, SourceLocation};
 use crate::scene::geometry::{Geometry, MeshData};
 use crate::scene::light::LightKind;
-use crate::scene::material::{Material, Texture};
+use crate::scene::material::{fit_textures, Material, Texture, MAX_SCENE_TEXELS};
 use crate::scene::{Scene, Sequence};
 
 /// Frames per second when a file says nothing about timing.
@@ -104,6 +104,14 @@ impl SceneBuilder {
         }
         if self.materials.is_empty() {
             self.materials.push(Material::fallback());
+        }
+        for texture in fit_textures(&mut self.materials, MAX_SCENE_TEXELS) {
+            self.warnings.push(SceneWarning::Ignored {
+                path: source.to_path_buf(),
+                what: format!(
+                    "full resolution of texture {texture} (the scene's textures must fit one 128 MiB storage binding)"
+                ),
+            });
         }
         let keyed = self.rig.key_time_range();
         let sequence_span = self

@@ -36,6 +36,100 @@ impl Texture {
     }
 }
 
+impl Texture {
+    /// The image shrunk `2^level` times in each direction (at least 1 x 1), each texel the
+    /// mean of the block it covers.
+    fn reduced(&self, level: u32) -> Texture {
+        let (width, height) = (self.width.max(1), self.height.max(1));
+        let (w, h) = ((width >> level).max(1), (height >> level).max(1));
+        let mut rgba8 = Vec::with_capacity((w * h * 4) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let rows = (y * height / h)..((y + 1) * height / h);
+                let columns = (x * width / w)..((x + 1) * width / w);
+                let mut sum = [0u64; 4];
+                for row in rows.clone() {
+                    for column in columns.clone() {
+                        let at = ((row * width + column) * 4) as usize;
+                        for (c, s) in sum.iter_mut().enumerate() {
+                            *s += u64::from(*self.rgba8.get(at + c).unwrap_or(&255));
+                        }
+                    }
+                }
+                let count = (rows.len() * columns.len()) as u64;
+                rgba8.extend(sum.map(|s| ((s + count / 2) / count) as u8));
+            }
+        }
+        Texture {
+            path: self.path.clone(),
+            width: w,
+            height: h,
+            rgba8,
+        }
+    }
+}
+
+/// The texels all of a scene's textures may hold together: the shading kernels read them
+/// from one storage binding, and 128 MiB (WebGPU's default limit, which every device gridrt
+/// runs on offers) holds 2^25 RGBA8 texels.
+pub(crate) const MAX_SCENE_TEXELS: usize = 1 << 25;
+
+/// Shrinks the largest of the materials' textures by halves until all of them together hold
+/// at most `max_texels`, and says which were shrunk (`"name WxH to wxh"`).
+pub(crate) fn fit_textures(materials: &mut [Material], max_texels: usize) -> Vec<String> {
+    let (_, textures) = gpu_materials(materials);
+    let texels = |t: &Texture, level: u32| {
+        ((t.width.max(1) >> level).max(1) as usize) * ((t.height.max(1) >> level).max(1) as usize)
+    };
+    let mut levels = vec![0u32; textures.len()];
+    loop {
+        let sizes: Vec<usize> = textures
+            .iter()
+            .zip(&levels)
+            .map(|(t, &l)| texels(t, l))
+            .collect();
+        if sizes.iter().sum::<usize>() <= max_texels {
+            break;
+        }
+        // The largest one that can still shrink, the first of equals.
+        let largest = (0..sizes.len())
+            .filter(|&i| sizes[i] > 1)
+            .max_by_key(|&i| (sizes[i], std::cmp::Reverse(i)));
+        match largest {
+            Some(i) => levels[i] += 1,
+            None => break,
+        }
+    }
+    let mut shrunk = Vec::new();
+    for (texture, &level) in textures.iter().zip(&levels) {
+        if level == 0 {
+            continue;
+        }
+        let reduced = Arc::new(texture.reduced(level));
+        shrunk.push(format!(
+            "{} {}x{} to {}x{}",
+            texture
+                .path
+                .as_ref()
+                .map_or_else(|| "embedded texture".into(), |p| p.display().to_string()),
+            texture.width,
+            texture.height,
+            reduced.width,
+            reduced.height
+        ));
+        for material in materials.iter_mut() {
+            if material
+                .texture
+                .as_ref()
+                .is_some_and(|t| Arc::ptr_eq(t, texture))
+            {
+                material.texture = Some(reduced.clone());
+            }
+        }
+    }
+    shrunk
+}
+
 /// How a surface reflects, transmits and emits light.
 ///
 /// A Whitted renderer would shade a hit as
@@ -188,6 +282,44 @@ pub fn gpu_materials(materials: &[Material]) -> (Vec<GpuMaterial>, Vec<Arc<Textu
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn textures_beyond_the_budget_shrink_largest_first_by_block_means() {
+        use super::*;
+        let texture = |name: &str, width: u32, height: u32| {
+            let rgba8 = (0..width * height)
+                .flat_map(|i| [(i * 10) as u8, 0, 0, 255])
+                .collect();
+            Arc::new(Texture {
+                path: Some(PathBuf::from(name)),
+                width,
+                height,
+                rgba8,
+            })
+        };
+        let (big, small) = (texture("big.png", 4, 2), texture("small.png", 2, 2));
+        let mut materials = vec![
+            Material::fallback(),
+            Material::fallback(),
+            Material::fallback(),
+        ];
+        materials[0].texture = Some(big.clone());
+        materials[1].texture = Some(small.clone());
+        materials[2].texture = Some(big);
+        // 8 + 4 texels fit 12.
+        assert!(fit_textures(&mut materials.clone(), 12).is_empty());
+        // In 7: the 4x2 one halves to 2x1, and both its materials get it.
+        let shrunk = fit_textures(&mut materials, 7);
+        assert_eq!(shrunk, ["big.png 4x2 to 2x1"]);
+        let reduced = materials[0].texture.clone().unwrap();
+        assert!(Arc::ptr_eq(
+            &reduced,
+            materials[2].texture.as_ref().unwrap()
+        ));
+        assert!(Arc::ptr_eq(&small, materials[1].texture.as_ref().unwrap()));
+        // Texels 0, 1, 4, 5 (red 0, 10, 40, 50) average to 25; 2, 3, 6, 7 to 45.
+        assert_eq!(reduced.rgba8, [25, 0, 0, 255, 45, 0, 0, 255]);
+    }
+
     use super::*;
 
     #[test]
