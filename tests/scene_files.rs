@@ -417,3 +417,13 @@ fn toml_values_of_the_wrong_shape_name_the_forms_they_may_take() {
         "{message}"
     );
 }
+
+#[test]
+fn obj_statements_separated_by_tabs_load() {
+    temp_file("tabbed.mtl", b"newmtl\tpaint\nKd\t0.25 0.5 0.75\n");
+    let obj = "mtllib\ttabbed.mtl\nv\t0 0 0\nv 1\t0 0\nv 0 1 0\nusemtl\tpaint\nf\t1 2 3\n";
+    let scene = Scene::load(temp_file("tabbed.obj", obj.as_bytes())).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let paint = scene.materials.iter().find(|m| m.name == "paint").unwrap();
+    assert_eq!(paint.base_color, [0.25, 0.5, 0.75]);
+}

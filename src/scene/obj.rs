@@ -207,7 +207,8 @@ pub(crate) fn read_obj(
     slot: u32,
     material_override: Option<u32>,
 ) -> Result<Vec<MeshData>, SceneError> {
-    let text = read_text(path)?;
+    // OBJ separates by any whitespace, but tobj splits `usemtl` and `mtllib` at a space.
+    let text = read_text(path)?.replace('\t', " ");
     let folder = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let options = tobj::LoadOptions {
         single_index: true,
