@@ -427,3 +427,31 @@ fn obj_statements_separated_by_tabs_load() {
     let paint = scene.materials.iter().find(|m| m.name == "paint").unwrap();
     assert_eq!(paint.base_color, [0.25, 0.5, 0.75]);
 }
+
+#[test]
+fn obj_mtllib_lines_may_name_several_libraries() {
+    temp_file("first.mtl", b"newmtl red\nKd 1 0 0\n");
+    temp_file("second.mtl", b"newmtl blue\nKd 0 0 1\n");
+    let obj = "mtllib first.mtl second.mtl absent.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n\
+               usemtl blue\nf 1 2 3\nusemtl red\nf 1 3 2\n";
+    let scene = Scene::load(temp_file("libraries.obj", obj.as_bytes())).unwrap();
+    let colour = |name: &str| {
+        scene
+            .materials
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| m.base_color)
+    };
+    assert_eq!(colour("red"), Some([1.0, 0.0, 0.0]));
+    assert_eq!(colour("blue"), Some([0.0, 0.0, 1.0]));
+    let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("line 1: mtllib \"absent.mtl\""),
+        "{warnings:?}"
+    );
+    // Triangle 0 is blue, triangle 1 red.
+    let materials = &scene.geometry_at(0.0).triangles;
+    assert_eq!(scene.materials[materials[0].material as usize].name, "blue");
+    assert_eq!(scene.materials[materials[1].material as usize].name, "red");
+}

@@ -218,7 +218,7 @@ pub(crate) fn read_obj(
     };
     // tobj reports neither which MTL failed nor where: remember each library here to say so.
     let libraries: RefCell<Vec<Library>> = RefCell::new(Vec::new());
-    let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
+    let load_library = |library: &Path| {
         let full = folder.join(library);
         // A library named again is read once: tobj would append its materials again, so a
         // short OBJ naming a large library many times would take memory without bound.
@@ -249,6 +249,28 @@ pub(crate) fn read_obj(
             outcome,
         });
         returned
+    };
+    let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
+        // `mtllib a.mtl b.mtl` names two libraries (a name with spaces is tried first).
+        let named = library.to_str().unwrap_or_default();
+        if folder.join(library).is_file() || named.split_whitespace().nth(1).is_none() {
+            return load_library(library);
+        }
+        let mut merged: Option<tobj::MTLLoadResult> = None;
+        for part in named.split_whitespace() {
+            let loaded = load_library(Path::new(part));
+            merged = Some(match (merged, loaded) {
+                (Some(Ok((mut materials, mut names))), Ok((more, more_names))) => {
+                    let offset = materials.len();
+                    materials.extend(more);
+                    names.extend(more_names.into_iter().map(|(n, i)| (n, i + offset)));
+                    Ok((materials, names))
+                }
+                (Some(Ok(kept)), Err(_)) => Ok(kept),
+                (_, loaded) => loaded,
+            });
+        }
+        merged.unwrap_or(Err(tobj::LoadError::OpenFileFailed))
     });
     let (models, materials) = match result {
         Ok(loaded) => loaded,
@@ -408,12 +430,14 @@ fn read_library(path: &Path) -> Result<String, LibraryProblem> {
     }
 }
 
-/// The 1-based line of the `mtllib` statement naming `library`.
+/// The 1-based line of the `mtllib` statement naming `library` (alone or among others).
 fn mtllib_line(text: &str, library: &str) -> Option<usize> {
     text.lines()
         .position(|line| {
-            line.split_once(' ')
-                .is_some_and(|(keyword, rest)| keyword == "mtllib" && rest.trim() == library)
+            line.split_once(' ').is_some_and(|(keyword, rest)| {
+                keyword == "mtllib"
+                    && (rest.trim() == library || rest.split_whitespace().any(|w| w == library))
+            })
         })
         .map(|index| index + 1)
 }
