@@ -455,3 +455,23 @@ fn obj_mtllib_lines_may_name_several_libraries() {
     assert_eq!(scene.materials[materials[0].material as usize].name, "blue");
     assert_eq!(scene.materials[materials[1].material as usize].name, "red");
 }
+
+#[test]
+fn mtl_ni_zero_on_glass_is_warned_of_and_replaced() {
+    temp_file(
+        "glass.mtl",
+        b"newmtl glass\nKd 1 1 1\nd 0.5\nNi 0\nnewmtl opaque\nNi 0\n",
+    );
+    let obj = "mtllib glass.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glass\nf 1 2 3\n\
+               usemtl opaque\nf 1 3 2\n";
+    let scene = Scene::load(temp_file("glass.obj", obj.as_bytes())).unwrap();
+    let glass = scene.materials.iter().find(|m| m.name == "glass").unwrap();
+    assert_eq!((glass.transmission, glass.ior), (0.5, 1.5));
+    assert_eq!(glass.problem(), None);
+    let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("Ni 0 of transparent material 'glass'"),
+        "{warnings:?}"
+    );
+}

@@ -493,6 +493,23 @@ fn material_from_mtl(
     } else {
         0.0
     };
+    // Exporters write `Ni 0` for "not set": a transmissive surface needs a positive index.
+    let ior = match mtl.optical_density {
+        Some(ni) if !(ni.is_finite() && ni > 0.0) => {
+            if transmission > 0.0 {
+                builder.warnings.push(SceneWarning::Ignored {
+                    path: obj.to_path_buf(),
+                    what: format!(
+                        "Ni {ni} of transparent material '{}'{} (not positive; 1.5 is used)",
+                        mtl.name,
+                        library.map_or(String::new(), |l| format!(" in {}", l.display()))
+                    ),
+                });
+            }
+            1.5
+        }
+        ni => ni.unwrap_or(1.5),
+    };
     // `map_Kd -s 1 1 1 file.png`: options come first, the file name last.
     let texture = mtl.diffuse_texture.as_ref().and_then(|name| {
         let file = if name.starts_with('-') {
@@ -517,7 +534,7 @@ fn material_from_mtl(
         shininess: mtl.shininess.unwrap_or(1.0),
         mirror,
         transmission,
-        ior: mtl.optical_density.unwrap_or(1.5),
+        ior,
         emission: mtl.emissive.unwrap_or([0.0; 3]),
         double_sided: true,
     }
