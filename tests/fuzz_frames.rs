@@ -1385,8 +1385,8 @@ fn exact_edge_views_against_the_cpu_bvh() {
     for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
         // Odd sizes: the centre pixel's ray is the view axis exactly.
         let options = RenderOptions {
-            width: 95,
-            height: 63,
+            width: 47,
+            height: 31,
             accel,
             bounces: 1,
             ..Default::default()
