@@ -4,8 +4,11 @@
 //! A frame case is a random scene (triangle soups, meshes with shared edges and vertices,
 //! closed boxes the camera may sit in, zero-area, collinear and sliver triangles, coplanar
 //! overlapping copies, scales from 1e-3 to 1e3 and offsets up to 1e6, single- and
-//! double-sided, mirror and glass materials, 0..3 point or spot lights outside, inside or
-//! on the geometry), a random camera (outside, inside, along an axis, grazing a triangle;
+//! double-sided, mirror and glass materials, long needles and thin strips across the view,
+//! 0..3 point or spot lights outside, inside or on the geometry), a random camera (outside,
+//! inside, along an axis, grazing a triangle, on an edge's line looking along it, in a
+//! triangle's plane, near the origin with the geometry up to 1e6 away, facing away from
+//! everything;
 //! fields of view from 0.5 to 179 degrees; sizes such as 1x1, 1xN, 17x5) and random
 //! options (tile size, slices, spacing, k, trace variant, accelerator, bounces 0..2,
 //! IVW or EC). It is rendered twice by one renderer and once by a fresh one, and:
@@ -248,7 +251,19 @@ fn random_geometry(r: &mut StdRng, materials: u32, spec: &mut SceneSpec) {
     let material = |r: &mut StdRng| r.random_range(0..materials);
     let parts = r.random_range(1..=4);
     for _ in 0..parts {
-        match r.random_range(0..7) {
+        match r.random_range(0..8) {
+            // Long needles and thin strips across the whole scene: one triangle over many
+            // tiles, cells and slices.
+            7 => {
+                for _ in 0..r.random_range(1..=6) {
+                    let a = random_point(r, 1.0);
+                    let b = -a + random_point(r, 0.2);
+                    let width = 10f32.powf(r.random_range(-6.0..=-1.0));
+                    let m = a.lerp(b, r.random_range(0.0..=1.0f32));
+                    let tri = [a, b, m + unit_vector(r) * width];
+                    spec.triangles.push((tri, material(r)));
+                }
+            }
             // A dense cluster: thousands of small triangles in a few cells, past the grids'
             // first capacities (the frame is redone after they grow).
             6 if r.random_bool(0.3) => {
@@ -491,7 +506,7 @@ fn random_scene(r: &mut StdRng, notes: &mut String) -> SceneSpec {
         [points[3 * t], points[3 * t + 1], points[3 * t + 2]]
     };
     // Camera.
-    let (eye, target) = match r.random_range(0..5) {
+    let (eye, target) = match r.random_range(0..9) {
         0 | 1 => {
             let eye = centre + unit_vector(r) * radius * r.random_range(1.2..=4.0);
             (eye, centre + random_point(r, 0.3 * radius))
@@ -509,6 +524,36 @@ fn random_scene(r: &mut StdRng, notes: &mut String) -> SceneSpec {
         3 => {
             let a = axis(r);
             (centre + a * radius * 2.5, centre)
+        }
+        5 => {
+            // On the line through a triangle's edge, looking along it: rays run along the
+            // edge (and its neighbours' shared edge).
+            let [a, b, _] = any_triangle(r);
+            let eye = a + (a - b) * r.random_range(0.05..=2.0f32);
+            (eye, if r.random_bool(0.5) { b } else { a })
+        }
+        6 => {
+            // In a triangle's plane, looking across it edge-on.
+            let [a, b, c] = any_triangle(r);
+            let p = (a + b + c) / 3.0;
+            let in_plane =
+                (b - a) * r.random_range(-1.0..=1.0f32) + (c - a) * r.random_range(-1.0..=1.0f32);
+            let eye = p + in_plane.try_normalize().unwrap_or(Vec3::X)
+                * radius
+                * r.random_range(0.5..=3.0f32);
+            (eye, p)
+        }
+        7 => {
+            // The camera near the world origin, the geometry wherever the offset put it
+            // (up to 1e6 away).
+            let eye = random_point(r, 2.0 * scale);
+            (eye, centre + random_point(r, 0.3 * radius))
+        }
+        8 => {
+            // Every triangle behind the camera.
+            let away = unit_vector(r);
+            let eye = centre + away * radius * r.random_range(1.05..=3.0f32);
+            (eye, eye + away * radius)
         }
         _ => {
             // Grazing or just in front of a triangle: geometry crosses the near plane.
@@ -1128,4 +1173,233 @@ fn fuzz_frames_long() {
 #[ignore = "long fuzz run; GRIDRT_FUZZ_EXECS sets the executions"]
 fn fuzz_traces_long() {
     run_traces(env_u64("GRIDRT_FUZZ_EXECS").unwrap_or(2000));
+}
+
+// ---------------------------------------------------------------------------------------
+// Views the random cameras rarely hit exactly.
+
+/// A glTF of one unit quad in z = 0 with a single-sided material, drawn by two nodes (one
+/// mirrored in x, so that its winding is flipped back to face +z), and a camera node at
+/// `camera_translation` with `camera_rotation` (glTF cameras look down their local -z).
+fn single_sided_gltf(
+    dir: &Path,
+    camera_translation: [f32; 3],
+    camera_rotation: [f32; 4],
+) -> std::path::PathBuf {
+    let mut bytes = Vec::new();
+    for v in [
+        [0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ] {
+        for c in v {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for i in [0u32, 1, 2, 0, 2, 3] {
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join("quad.bin"), &bytes).unwrap();
+    let [tx, ty, tz] = camera_translation;
+    let [rx, ry, rz, rw] = camera_rotation;
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0,1,2]}}],
+"nodes":[{{"mesh":0}},{{"mesh":0,"scale":[-1,1,1]}},
+{{"camera":0,"translation":[{tx},{ty},{tz}],"rotation":[{rx},{ry},{rz},{rw}]}}],
+"cameras":[{{"type":"perspective","perspective":{{"yfov":0.9,"znear":0.01}}}}],
+"materials":[{{"doubleSided":false}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}}]}}],
+"buffers":[{{"byteLength":{},"uri":"quad.bin"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":24}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5125,"count":6,"type":"SCALAR"}}]}}"#,
+        bytes.len()
+    );
+    let path = dir.join("single_sided.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+/// Single-sided glTF quads (one node mirrored) seen from the front, from behind (culled:
+/// nothing is hit) and edge-on from within their plane, through every accelerator, pixel
+/// by pixel against the CPU BVH.
+#[test]
+fn single_sided_gltf_quads_from_front_behind_and_edge_on() {
+    let dir = std::env::temp_dir().join(format!("gridrt-fuzz-views-{}", std::process::id()));
+    let half_turn_y = [0.0, 1.0, 0.0, 0.0];
+    let quarter_turn_y = [
+        0.0,
+        std::f32::consts::FRAC_1_SQRT_2,
+        0.0,
+        std::f32::consts::FRAC_1_SQRT_2,
+    ];
+    let views = [
+        ("front", [0.0, 0.5, 3.0], [0.0, 0.0, 0.0, 1.0], Some(true)),
+        ("behind", [0.0, 0.5, -3.0], half_turn_y, Some(false)),
+        ("edge-on", [3.0, 0.5, 0.0], quarter_turn_y, None),
+    ]
+    .map(|(view, translation, rotation, hits)| {
+        let scene = Scene::load(single_sided_gltf(&dir.join(view), translation, rotation)).unwrap();
+        assert!(scene.materials.iter().all(|m| !m.double_sided));
+        (view, scene, hits)
+    });
+    for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+        let options = RenderOptions {
+            width: 24,
+            height: 16,
+            accel,
+            bounces: 0,
+            ..Default::default()
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        for (view, scene, hits) in &views {
+            let frame = renderer.render(scene, 0.0).unwrap();
+            check_frame(scene, &options, &frame)
+                .unwrap_or_else(|e| panic!("{view}, {accel:?}: {e}"));
+            let hit = frame.aovs.prim.iter().filter(|&&p| p != u32::MAX).count();
+            if let Some(expected) = hits {
+                assert_eq!(hit > 0, *expected, "{view}, {accel:?}: {hit} pixels hit");
+            }
+        }
+    }
+}
+
+/// Exact views at a larger size than the random cases: needles across every tile, an eye
+/// exactly in the plane of a floor (y = 0) and of a fan whose edges lie on the view axis,
+/// geometry 1e6 away from a camera at the origin, and everything behind the camera; each
+/// through every accelerator with bounces, pixel by pixel against the CPU BVH.
+#[test]
+fn exact_edge_views_against_the_cpu_bvh() {
+    let mut mirror = Material::diffuse("mirror", [0.6, 0.6, 0.6]);
+    mirror.mirror = [0.5; 3];
+    mirror.double_sided = false;
+    let materials = vec![Material::diffuse("grey", [0.8; 3]), mirror];
+    let light = |position: Vec3| Light {
+        name: "lamp".into(),
+        kind: LightKind::Point,
+        position,
+        direction: Vec3::NEG_Y,
+        color: [1.0; 3],
+        intensity: position.length_squared().max(1.0),
+        range: None,
+    };
+    let camera = |eye: Vec3, target: Vec3| Camera {
+        eye,
+        target,
+        up: Vec3::Y,
+        fov_y_degrees: 50.0,
+        width: 1,
+        height: 1,
+    };
+    let floor = |y: f32| {
+        let c =
+            [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]].map(|[x, z]| Vec3::new(x, y, z));
+        (c.to_vec(), vec![[0, 2, 1], [0, 3, 2]], vec![0, 1])
+    };
+    // Needles from one side of the view to the other, some 1e-5 wide.
+    let needles: Vec<([Vec3; 3], u32)> = (0..12)
+        .map(|i| {
+            let a = i as f32 * 0.5;
+            let (s, c) = a.sin_cos();
+            let width = if i % 2 == 0 { 1e-5 } else { 2e-3 };
+            let p = Vec3::new(3.0 * c, 3.0 * s, -0.1 * i as f32);
+            ([p, -p, Vec3::new(-s, c, 0.0) * width], (i % 2) as u32)
+        })
+        .collect();
+    // Fins around the +x axis, all sharing the edge on it that the centre pixel looks down
+    // (the eye lies in every fin's plane).
+    let fan: Vec<([Vec3; 3], u32)> = (0..6)
+        .map(|i| {
+            let (s, c) = (i as f32 * std::f32::consts::TAU / 6.0).sin_cos();
+            (
+                [Vec3::X, Vec3::new(4.0, 0.0, 0.0), Vec3::new(2.0, c, s)],
+                i % 2,
+            )
+        })
+        .collect();
+    let far = Vec3::new(1e6, 2e5, -1e6);
+    let views: Vec<(&str, SceneSpec)> = vec![
+        (
+            "needles",
+            SceneSpec {
+                triangles: needles,
+                meshes: vec![floor(-1.0)],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.5, 3.0, 2.0))],
+                camera: camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO),
+            },
+        ),
+        (
+            "eye in the floor's plane",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![floor(0.0), floor(0.5)],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.0, 0.25, 0.0))],
+                camera: camera(Vec3::new(0.0, 0.0, 4.0), Vec3::new(0.0, 0.0, 0.0)),
+            },
+        ),
+        (
+            "along a fan's edges",
+            SceneSpec {
+                triangles: fan,
+                meshes: vec![],
+                materials: materials.clone(),
+                lights: vec![light(Vec3::new(0.0, 2.0, 0.0))],
+                camera: camera(Vec3::ZERO, Vec3::X),
+            },
+        ),
+        (
+            "1e6 from the origin",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![{
+                    let (p, i, m) = floor(0.0);
+                    (p.iter().map(|&v| v * 1e4 + far).collect(), i, m)
+                }],
+                materials: materials.clone(),
+                lights: vec![light(far + Vec3::new(0.0, 3.0, 0.0))],
+                camera: Camera {
+                    fov_y_degrees: 1.0,
+                    ..camera(Vec3::new(0.3, 1.0, -0.2), far)
+                },
+            },
+        ),
+        (
+            "all behind",
+            SceneSpec {
+                triangles: vec![],
+                meshes: vec![floor(0.0)],
+                materials,
+                lights: vec![light(Vec3::new(0.0, 3.0, 0.0))],
+                camera: camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 1.0, 4.0)),
+            },
+        ),
+    ];
+    let scenes: Vec<(&str, Scene)> = views
+        .iter()
+        .map(|(name, spec)| (*name, spec.build().unwrap()))
+        .collect();
+    for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+        // Odd sizes: the centre pixel's ray is the view axis exactly.
+        let options = RenderOptions {
+            width: 47,
+            height: 31,
+            accel,
+            bounces: 1,
+            ..Default::default()
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        for (name, scene) in &scenes {
+            let frame = renderer.render(scene, 0.0).unwrap();
+            let summary = check_frame(scene, &options, &frame)
+                .unwrap_or_else(|e| panic!("{name}, {accel:?}: {e}"));
+            let hit = frame.aovs.prim.iter().filter(|&&p| p != u32::MAX).count();
+            // Every fin's plane holds the eye: all its rays graze, and nothing is hit.
+            let none = matches!(*name, "all behind" | "along a fan's edges");
+            assert_eq!(hit == 0, none, "{name}, {accel:?}: {summary}");
+        }
+    }
 }

@@ -11,7 +11,7 @@ use crate::scene::camera::Camera;
 use crate::scene::error::{readable_file, SceneError, SceneWarning, SourceLocation};
 use crate::scene::geometry::{Geometry, MeshData};
 use crate::scene::light::LightKind;
-use crate::scene::material::{Material, Texture};
+use crate::scene::material::{fit_textures, Material, Texture, MAX_SCENE_TEXELS};
 use crate::scene::{Scene, Sequence};
 
 /// Frames per second when a file says nothing about timing.
@@ -105,6 +105,14 @@ impl SceneBuilder {
         if self.materials.is_empty() {
             self.materials.push(Material::fallback());
         }
+        for texture in fit_textures(&mut self.materials, MAX_SCENE_TEXELS) {
+            self.warnings.push(SceneWarning::Ignored {
+                path: source.to_path_buf(),
+                what: format!(
+                    "full resolution of texture {texture} (the scene's textures must fit one 128 MiB storage binding)"
+                ),
+            });
+        }
         let keyed = self.rig.key_time_range();
         let sequence_span = self
             .sequences
@@ -181,10 +189,23 @@ impl SceneBuilder {
                 scene.rig.cameras.push(camera_source(framing));
             }
         }
-        if let Some(problem) = scene.frame_inputs(start).camera.problem() {
+        let camera = scene.frame_inputs(start).camera;
+        if let Some(problem) = camera.problem() {
+            // A camera the scene did not give is named with where it was put and why.
+            let bits = |c: &Camera| [c.eye, c.target].map(|v| v.to_array().map(f32::to_bits));
+            let point = |v: Vec3| format!("[{:e}, {:e}, {:e}]", v.x, v.y, v.z);
+            let field = if bits(&camera) == bits(&scene.fallback_camera) {
+                format!(
+                    "camera (none given; generated at eye {} looking at {} to frame the geometry's bounds)",
+                    point(camera.eye),
+                    point(camera.target)
+                )
+            } else {
+                "camera".into()
+            };
             return Err(SceneError::Invalid {
                 at: SourceLocation::file(source),
-                field: "camera".into(),
+                field,
                 reason: problem.into(),
             });
         }
@@ -234,8 +255,11 @@ fn framing_camera(scene: &Scene, time: f32) -> Camera {
             }
         }
     }
-    let centre = (low + high) * 0.5;
-    let radius = ((high - low).length() * 0.5).max(1e-3);
+    let centre = low * 0.5 + high * 0.5;
+    // The half diagonal, scaled so that its square cannot overflow for bounds near f32::MAX.
+    let half = high * 0.5 - low * 0.5;
+    let largest = half.max_element().max(f32::MIN_POSITIVE);
+    let radius = ((half / largest).length() * largest).max(1e-3);
     let fov_y_degrees: f32 = 45.0;
     let distance = radius / (fov_y_degrees.to_radians() * 0.5).sin();
     Camera {

@@ -36,6 +36,42 @@ impl FramePattern {
             width = self.width
         ))
     }
+
+    /// The lowest-numbered existing frame file after `index`, if the pattern's folder holds
+    /// one (patterns with a folder after the number are not searched).
+    fn first_file_after(&self, index: usize) -> Option<(usize, PathBuf)> {
+        if self.suffix.contains(['/', std::path::MAIN_SEPARATOR]) {
+            return None;
+        }
+        let prefix = Path::new(&self.prefix);
+        let (folder, name_prefix) = if self.prefix.ends_with(['/', std::path::MAIN_SEPARATOR]) {
+            (prefix, "")
+        } else {
+            (
+                prefix.parent().unwrap_or(Path::new("")),
+                prefix.file_name()?.to_str()?,
+            )
+        };
+        let folder = if folder.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            folder
+        };
+        std::fs::read_dir(folder)
+            .ok()?
+            .filter_map(|entry| {
+                let name = entry.ok()?.file_name().into_string().ok()?;
+                let number = name.strip_prefix(name_prefix)?.strip_suffix(&self.suffix)?;
+                if number.is_empty() || !number.bytes().all(|b| b.is_ascii_digit()) {
+                    return None;
+                }
+                let frame: usize = number.parse().ok()?;
+                let path = self.path(frame);
+                (frame > index && path.file_name()?.to_str()? == name && path.is_file())
+                    .then_some((frame, path))
+            })
+            .min_by_key(|(frame, _)| *frame)
+    }
 }
 
 /// Splits `path` at its first `%d` or `%0Nd`, if it has one.
@@ -117,6 +153,18 @@ pub(crate) fn read_sequence(
         });
     }
     let first = if frames.path(0).is_file() { 0 } else { 1 };
+    if !frames.path(first).is_file() {
+        if let Some((later, path)) = frames.first_file_after(first) {
+            return Err(SceneError::Invalid {
+                at: SourceLocation::file(pattern),
+                field: "sequence".into(),
+                reason: format!(
+                    "frames are numbered from 0 or 1, but the first frame found is {later} ({})",
+                    path.display()
+                ),
+            });
+        }
+    }
     let mut geometries = Vec::new();
     let mut index = first;
     loop {
@@ -130,6 +178,19 @@ pub(crate) fn read_sequence(
         }
         geometries.push(geometry);
         index += 1;
+    }
+    // Frames past a gap would be dropped without a word: a missing frame is an error.
+    if let Some((later, path)) = frames.first_file_after(index) {
+        return Err(SceneError::Invalid {
+            at: SourceLocation::file(pattern),
+            field: "sequence".into(),
+            reason: format!(
+                "frame {index} ({}) is missing, but frame {later} ({}) exists; frames {first}..={} were found",
+                frames.path(index).display(),
+                path.display(),
+                index - 1
+            ),
+        });
     }
     Ok(Sequence {
         frames: geometries,
@@ -146,7 +207,8 @@ pub(crate) fn read_obj(
     slot: u32,
     material_override: Option<u32>,
 ) -> Result<Vec<MeshData>, SceneError> {
-    let text = read_text(path)?;
+    // OBJ separates by any whitespace, but tobj splits `usemtl` and `mtllib` at a space.
+    let text = read_text(path)?.replace('\t', " ");
     let folder = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let options = tobj::LoadOptions {
         single_index: true,
@@ -156,7 +218,7 @@ pub(crate) fn read_obj(
     };
     // tobj reports neither which MTL failed nor where: remember each library here to say so.
     let libraries: RefCell<Vec<Library>> = RefCell::new(Vec::new());
-    let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
+    let load_library = |library: &Path| {
         let full = folder.join(library);
         // A library named again is read once: tobj would append its materials again, so a
         // short OBJ naming a large library many times would take memory without bound.
@@ -187,6 +249,28 @@ pub(crate) fn read_obj(
             outcome,
         });
         returned
+    };
+    let result = tobj::load_obj_buf(&mut text.as_bytes(), &options, |library| {
+        // `mtllib a.mtl b.mtl` names two libraries (a name with spaces is tried first).
+        let named = library.to_str().unwrap_or_default();
+        if folder.join(library).is_file() || named.split_whitespace().nth(1).is_none() {
+            return load_library(library);
+        }
+        let mut merged: Option<tobj::MTLLoadResult> = None;
+        for part in named.split_whitespace() {
+            let loaded = load_library(Path::new(part));
+            merged = Some(match (merged, loaded) {
+                (Some(Ok((mut materials, mut names))), Ok((more, more_names))) => {
+                    let offset = materials.len();
+                    materials.extend(more);
+                    names.extend(more_names.into_iter().map(|(n, i)| (n, i + offset)));
+                    Ok((materials, names))
+                }
+                (Some(Ok(kept)), Err(_)) => Ok(kept),
+                (_, loaded) => loaded,
+            });
+        }
+        merged.unwrap_or(Err(tobj::LoadError::OpenFileFailed))
     });
     let (models, materials) = match result {
         Ok(loaded) => loaded,
@@ -251,6 +335,13 @@ pub(crate) fn read_obj(
             builder.add_material(material)
         })
         .collect();
+    let known: Vec<&str> = file_materials.iter().map(|m| m.name.as_str()).collect();
+    for what in silently_dropped(&text, &known) {
+        builder.warnings.push(SceneWarning::Ignored {
+            path: path.to_path_buf(),
+            what,
+        });
+    }
     let mut meshes = Vec::with_capacity(models.len());
     for model in models {
         let mesh = model.mesh;
@@ -339,12 +430,14 @@ fn read_library(path: &Path) -> Result<String, LibraryProblem> {
     }
 }
 
-/// The 1-based line of the `mtllib` statement naming `library`.
+/// The 1-based line of the `mtllib` statement naming `library` (alone or among others).
 fn mtllib_line(text: &str, library: &str) -> Option<usize> {
     text.lines()
         .position(|line| {
-            line.split_once(' ')
-                .is_some_and(|(keyword, rest)| keyword == "mtllib" && rest.trim() == library)
+            line.split_once(' ').is_some_and(|(keyword, rest)| {
+                keyword == "mtllib"
+                    && (rest.trim() == library || rest.split_whitespace().any(|w| w == library))
+            })
         })
         .map(|index| index + 1)
 }
@@ -400,6 +493,23 @@ fn material_from_mtl(
     } else {
         0.0
     };
+    // Exporters write `Ni 0` for "not set": a transmissive surface needs a positive index.
+    let ior = match mtl.optical_density {
+        Some(ni) if !(ni.is_finite() && ni > 0.0) => {
+            if transmission > 0.0 {
+                builder.warnings.push(SceneWarning::Ignored {
+                    path: obj.to_path_buf(),
+                    what: format!(
+                        "Ni {ni} of transparent material '{}'{} (not positive; 1.5 is used)",
+                        mtl.name,
+                        library.map_or(String::new(), |l| format!(" in {}", l.display()))
+                    ),
+                });
+            }
+            1.5
+        }
+        ni => ni.unwrap_or(1.5),
+    };
     // `map_Kd -s 1 1 1 file.png`: options come first, the file name last.
     let texture = mtl.diffuse_texture.as_ref().and_then(|name| {
         let file = if name.starts_with('-') {
@@ -424,10 +534,47 @@ fn material_from_mtl(
         shininess: mtl.shininess.unwrap_or(1.0),
         mirror,
         transmission,
-        ior: mtl.optical_density.unwrap_or(1.5),
+        ior,
         emission: mtl.emissive.unwrap_or([0.0; 3]),
         double_sided: true,
     }
+}
+
+/// What tobj drops without a word: faces of fewer than three corners, and `usemtl` of a
+/// material no library defines (its faces get the default material); each named by line,
+/// an undefined material at its first use only.
+fn silently_dropped(text: &str, known_materials: &[&str]) -> Vec<String> {
+    let mut dropped = Vec::new();
+    let mut undefined: Vec<&str> = Vec::new();
+    for (number, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("f") => {
+                let corners = words.count();
+                if corners < 3 {
+                    dropped.push(format!(
+                        "face on line {} with {corners} corner(s) (a face needs 3)",
+                        number + 1
+                    ));
+                }
+            }
+            Some("usemtl") => {
+                let name = line.trim_start()["usemtl".len()..].trim();
+                if !name.is_empty()
+                    && !known_materials.contains(&name)
+                    && !undefined.contains(&name)
+                {
+                    undefined.push(name);
+                    dropped.push(format!(
+                        "usemtl '{name}' on line {}: no material library defines it (its faces get the default material)",
+                        number + 1
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    dropped
 }
 
 /// Finds the first line tobj would reject, with a reason (tobj's errors carry neither).
