@@ -98,7 +98,8 @@ fn spherical_angles(camera: GpuCamera, q: vec3<f32>) -> vec2<f32> {
 
 // `SphericalProjection::footprint`: the cone around the mean vertex direction that holds
 // the three vertex directions; the whole width when the cone holds a pole or crosses the
-// seam, the whole image when it is a half space or wider. Depth between the distance to the
+// seam, the whole image when it is a half space or wider; otherwise narrowed by the corners'
+// and edges' angles (`tightened_spherical_footprint`). Depth between the distance to the
 // triangle's plane and the farthest vertex.
 fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
     let q = array<vec3<f32>, 3>(v[0] - camera.eye, v[1] - camera.eye, v[2] - camera.eye);
@@ -148,8 +149,66 @@ fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32
             if lo >= -PI && hi <= PI {
                 f.x_min = x_of_azimuth(camera, lo);
                 f.x_max = x_of_azimuth(camera, hi);
+                f = tightened_spherical_footprint(camera, f, array<vec3<f32>, 3>(d0, d1, d2));
             }
         }
+    }
+    return f;
+}
+
+// `SphericalProjection::arc_elevation_extremes`: the lowest and highest elevation inside
+// the great arc from unit direction a to b, where the arc's circle has its lowest or
+// highest point there (+inf, -inf where it has none).
+fn arc_elevation_extremes(camera: GpuCamera, a: vec3<f32>, b: vec3<f32>) -> vec2<f32> {
+    var extremes = vec2<f32>(f32_infinity(), -f32_infinity());
+    let n = cross3(a, b);
+    // The circle's highest point, times |n|^2; its lowest is the opposite point.
+    let top = mul3(camera.up, dot3(n, n)) - mul3(n, dot3(camera.up, n));
+    if !(dot3(top, top) > 0.0) {
+        return extremes;
+    }
+    let after_a = dot3(cross3(a, top), n);
+    let before_b = dot3(cross3(top, b), n);
+    let elevation = spherical_angles(camera, top).y;
+    if after_a >= 0.0 && before_b >= 0.0 {
+        extremes.y = elevation;
+    }
+    if after_a <= 0.0 && before_b <= 0.0 {
+        extremes.x = -elevation;
+    }
+    return extremes;
+}
+
+// `SphericalProjection::tightened`: within a cap that holds no pole and does not cross the
+// seam, the directions to the triangle (a spherical triangle bounded by three great arcs)
+// reach their azimuth extremes at corners (azimuth is monotone along such an arc) and their
+// elevation extremes at corners or at an arc's highest or lowest point; the padded box of
+// those narrows the cap's footprint (much, for long thin triangles). NaN leaves the cap's.
+fn tightened_spherical_footprint(camera: GpuCamera, cap: GpuFootprint, d: array<vec3<f32>, 3>) -> GpuFootprint {
+    var azimuth = vec2<f32>(f32_infinity(), -f32_infinity());
+    var elevation = vec2<f32>(f32_infinity(), -f32_infinity());
+    for (var i = 0u; i < 3u; i++) {
+        let angles = spherical_angles(camera, d[i]);
+        azimuth = vec2<f32>(min(azimuth.x, angles.x), max(azimuth.y, angles.x));
+        let arc = arc_elevation_extremes(camera, d[i], d[(i + 1u) % 3u]);
+        elevation = vec2<f32>(min(min(elevation.x, angles.y), arc.x), max(max(elevation.y, angles.y), arc.y));
+    }
+    var f = cap;
+    let x_min = x_of_azimuth(camera, azimuth.x - SPHERICAL_ANGLE_PAD);
+    let x_max = x_of_azimuth(camera, azimuth.y + SPHERICAL_ANGLE_PAD);
+    let y_min = y_of_elevation(camera, elevation.y + SPHERICAL_ANGLE_PAD);
+    let y_max = y_of_elevation(camera, elevation.x - SPHERICAL_ANGLE_PAD);
+    if x_min > f.x_min {
+        f.x_min = x_min;
+    }
+    if x_max < f.x_max {
+        f.x_max = x_max;
+    }
+    if y_min > f.y_min {
+        f.y_min = y_min;
+    }
+    if y_max < f.y_max {
+        f.y_max = y_max;
     }
     return f;
 }

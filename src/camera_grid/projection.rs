@@ -485,6 +485,63 @@ impl SphericalProjection {
         (lx.atan2(lz), (ly / r).clamp(-1.0, 1.0).asin())
     }
 
+    /// The lowest and highest elevation inside the great arc from unit direction `a` to
+    /// `b`, where the arc's circle has its lowest or highest point there (`+inf`, `-inf`
+    /// where it has none).
+    fn arc_elevation_extremes(&self, a: Vec3, b: Vec3) -> (f32, f32) {
+        let mut extremes = (f32::INFINITY, f32::NEG_INFINITY);
+        let n = cross3(a, b);
+        // The circle's highest point, times |n|^2; its lowest is the opposite point.
+        let top = self.up * dot3(n, n) - n * dot3(self.up, n);
+        if !(dot3(top, top) > 0.0) {
+            return extremes;
+        }
+        let after_a = dot3(cross3(a, top), n);
+        let before_b = dot3(cross3(top, b), n);
+        let elevation = self.angles(top).1;
+        if after_a >= 0.0 && before_b >= 0.0 {
+            extremes.1 = elevation;
+        }
+        if after_a <= 0.0 && before_b <= 0.0 {
+            extremes.0 = -elevation;
+        }
+        extremes
+    }
+
+    /// Within a cap that holds no pole and does not cross the seam, the directions to a
+    /// triangle (a spherical triangle bounded by three great arcs) reach their azimuth
+    /// extremes at corners (azimuth is monotone along such an arc) and their elevation
+    /// extremes at corners or at an arc's highest or lowest point: the padded box of those
+    /// narrows the cap's footprint `cap` (much, for long thin triangles). NaN keeps the cap's.
+    fn tightened(&self, cap: Footprint, directions: [Vec3; 3]) -> Footprint {
+        let mut azimuth = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut elevation = (f32::INFINITY, f32::NEG_INFINITY);
+        for i in 0..3 {
+            let (a, e) = self.angles(directions[i]);
+            azimuth = (azimuth.0.min(a), azimuth.1.max(a));
+            let arc = self.arc_elevation_extremes(directions[i], directions[(i + 1) % 3]);
+            elevation = (elevation.0.min(e).min(arc.0), elevation.1.max(e).max(arc.1));
+        }
+        let mut f = cap;
+        let x_min = self.x_of_azimuth(azimuth.0 - SPHERICAL_ANGLE_PAD);
+        let x_max = self.x_of_azimuth(azimuth.1 + SPHERICAL_ANGLE_PAD);
+        let y_min = self.y_of_elevation(elevation.1 + SPHERICAL_ANGLE_PAD);
+        let y_max = self.y_of_elevation(elevation.0 - SPHERICAL_ANGLE_PAD);
+        if x_min > f.x_min {
+            f.x_min = x_min;
+        }
+        if x_max < f.x_max {
+            f.x_max = x_max;
+        }
+        if y_min > f.y_min {
+            f.y_min = y_min;
+        }
+        if y_max < f.y_max {
+            f.y_max = y_max;
+        }
+        f
+    }
+
     fn x_of_azimuth(&self, azimuth: f32) -> f32 {
         let (lo, hi) = self.azimuth;
         (azimuth - lo) / (hi - lo) * self.width as f32
@@ -536,13 +593,15 @@ impl Projection for SphericalProjection {
         1.0
     }
 
-    /// Simple conservative bound: the directions to the triangle lie in the
+    /// Conservative bound: the directions to the triangle lie in the
     /// cone (spherical cap) around the mean vertex direction that holds the
     /// three vertex directions (a cone narrower than a half space is convex).
     /// The cap's elevation range is `θc ± α`; its azimuth range is
     /// `φc ± asin(sin α / cos θc)`. The whole width is used when the cap holds
     /// a pole or crosses the ±π seam, and the whole image when the cap is a
     /// half space or wider (light close to the triangle or in its plane).
+    /// Otherwise the box of the corners' angles and the edges' elevation
+    /// extremes narrows the cap's (`tightened`).
     /// Depth lies between the distance to the triangle's plane and the
     /// farthest vertex.
     fn footprint(&self, triangle: &[Vec3; 3], near_clip: f32) -> Option<Footprint> {
@@ -607,6 +666,7 @@ impl Projection for SphericalProjection {
                 if lo >= -PI && hi <= PI {
                     f.x_min = self.x_of_azimuth(lo);
                     f.x_max = self.x_of_azimuth(hi);
+                    f = self.tightened(f, directions);
                 }
             }
         }
@@ -847,6 +907,55 @@ mod tests {
     #[test]
     fn spherical_footprints_are_conservative() {
         assert_footprints_contain_points(&light(), 0.05, 2);
+    }
+
+    /// Long thin triangles around the light: every point of their edges (where the
+    /// directions' angular extremes lie, an edge's highest point included) projects inside
+    /// the footprint, and the footprint is no more than a pixel wider or taller than the
+    /// edges' projected points span (the bounding cap alone spans several times that).
+    #[test]
+    fn spherical_footprints_of_long_thin_triangles_are_tight_and_conservative() {
+        let p = light().with_window((-1.2, 1.4), (-1.0, 0.9), 50.0).unwrap();
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut tight = 0;
+        for _ in 0..200 {
+            let random = |rng: &mut StdRng| {
+                Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+            };
+            let centre = p.eye() + p.forward() * rng.random_range(1.0..3.0) + random(&mut rng);
+            let along = random(&mut rng).normalize_or(Vec3::X) * rng.random_range(0.5..3.0);
+            let across = random(&mut rng).normalize_or(Vec3::Y) * 0.01;
+            let tri = [centre - along, centre + along, centre + across];
+            let Some(f) = p.footprint(&tri, 0.05) else {
+                continue;
+            };
+            // Caps that hold a pole or cross the seam keep the whole width, untightened.
+            if f.x_min <= 0.0 && f.x_max >= p.width() as f32 {
+                continue;
+            }
+            let mut x = (f32::INFINITY, f32::NEG_INFINITY);
+            let mut y = x;
+            for i in 0..3 {
+                for k in 0..=400 {
+                    let point = tri[i].lerp(tri[(i + 1) % 3], k as f32 / 400.0);
+                    let s = p.project(point).unwrap();
+                    assert!(
+                        (f.x_min..=f.x_max).contains(&s.x) && (f.y_min..=f.y_max).contains(&s.y),
+                        "{s:?} outside {f:?} of {tri:?}"
+                    );
+                    x = (x.0.min(s.x), x.1.max(s.x));
+                    y = (y.0.min(s.y), y.1.max(s.y));
+                }
+            }
+            assert!(f.x_max - f.x_min <= x.1 - x.0 + 1.0, "{f:?} against {x:?}");
+            assert!(f.y_max - f.y_min <= y.1 - y.0 + 1.0, "{f:?} against {y:?}");
+            tight += 1;
+        }
+        assert!(tight > 100, "{tight} triangles got a tightened footprint");
     }
 
     #[test]
