@@ -493,7 +493,8 @@ impl SphericalProjection {
         let n = cross3(a, b);
         // The circle's highest point, times |n|^2; its lowest is the opposite point.
         let top = self.up * dot3(n, n) - n * dot3(self.up, n);
-        if !(dot3(top, top) > 0.0) {
+        // Also NaN: no extreme (the corners bound the arc).
+        if dot3(top, top).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return extremes;
         }
         let after_a = dot3(cross3(a, top), n);
