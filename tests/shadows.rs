@@ -5,7 +5,7 @@ mod common;
 
 use common::gpu;
 use common::shadows::{check_shadows, ShadowCounts};
-use gridrt::internals::camera_grid::TraceVariant;
+use gridrt::internals::camera_grid::{SliceSpacing, TraceVariant};
 use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
@@ -148,20 +148,25 @@ fn light_inside_a_closed_room_sees_all_around_including_its_poles() {
     let room =
         "[[objects]]\nbox = { size = [6, 4, 6] }\ntranslate = [0, 2, 0]\nmaterial = \"two\"\n";
     let body = format!("{room}{BOX}{BALL}{}", point([0.0, 2.5, 0.0]));
-    let c = default_check(
-        "room",
-        &scene("room", [2.5, 3.5, 2.8], [0.0, 0.5, 0.0], &body),
-    );
-    assert!(
-        c.lit > 2000 && c.shadowed > 100,
-        "lit {} shadowed {}",
-        c.lit,
-        c.shadowed
-    );
-    assert!(
-        c.frame.aovs.prim.iter().all(|&p| p != u32::MAX),
-        "the room is closed"
-    );
+    let room = scene("room", [2.5, 3.5, 2.8], [0.0, 0.5, 0.0], &body);
+    // Adaptive slices (the default) and uniform ones, each against the reference.
+    for spacing in [SliceSpacing::Adaptive, SliceSpacing::Uniform] {
+        let options = ShadowOptions {
+            slice_spacing: spacing,
+            ..Default::default()
+        };
+        let c = check("room", &room, options);
+        assert!(
+            c.lit > 2000 && c.shadowed > 100,
+            "{spacing:?}: lit {} shadowed {}",
+            c.lit,
+            c.shadowed
+        );
+        assert!(
+            c.frame.aovs.prim.iter().all(|&p| p != u32::MAX),
+            "the room is closed"
+        );
+    }
 }
 
 #[test]

@@ -64,6 +64,11 @@ pub struct ShadowOptions {
     pub tile_size: u32,
     /// Light-grid depth slices.
     pub slice_count: u32,
+    /// Where the light grid's slices start. Adaptive by default: a shadow ray tests its
+    /// tile's cells up to its origin's slice, and slices placed where the triangles crowd end
+    /// nearer the origins (Sibenik's headlight at 1024x1024: shadow trace 1.1-1.3x faster
+    /// than uniform slices, the light grid build no slower; BENCHMARKS.md "Shadows").
+    pub slice_spacing: SliceSpacing,
     /// How the shadow trace reads the light grid's triangles; `None`: the adapter's choice
     /// ([`TraceVariant::for_adapter`]).
     pub trace_variant: Option<TraceVariant>,
@@ -76,6 +81,7 @@ impl Default for ShadowOptions {
             light_grid_size: [0, 0],
             tile_size: 8,
             slice_count: 8,
+            slice_spacing: SliceSpacing::Adaptive,
             trace_variant: None,
         }
     }
@@ -181,7 +187,7 @@ impl Shadows {
                 params: GridParams {
                     tile_size: options.tile_size,
                     slice_count: options.slice_count,
-                    spacing: SliceSpacing::Uniform,
+                    spacing: options.slice_spacing,
                     // Occluders may lie arbitrarily close to the light.
                     near_clip: f32::MIN_POSITIVE,
                 },
