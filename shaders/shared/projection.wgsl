@@ -11,6 +11,9 @@ const PI: f32 = 3.14159265358979323846;
 const HALF_PI: f32 = 1.57079632679489661923;
 // Angular padding of spherical footprints (`SPHERICAL_ANGLE_PAD`).
 const SPHERICAL_ANGLE_PAD: f32 = 1e-4;
+// Rounding allowance of a triangle's nearest distance, relative to its farthest corner's
+// (`NEAREST_DISTANCE_PAD`).
+const NEAREST_DISTANCE_PAD: f32 = 1e-6;
 
 struct GpuCamera {
     eye: vec3<f32>,
@@ -96,11 +99,40 @@ fn spherical_angles(camera: GpuCamera, q: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(azimuth, elevation);
 }
 
+// Distance from the light (q's origin) to the segment a..b.
+fn segment_distance(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    let e = b - a;
+    let ee = dot3(e, e);
+    var s = 0.0;
+    if ee > 0.0 {
+        s = clamp(-dot3(a, e) / ee, 0.0, 1.0);
+    }
+    let p = a + mul3(e, s);
+    return sqrt(dot3(p, p));
+}
+
+// `projection::nearest_distance`: a lower bound of the triangle's distance from
+// the light (corners q, normal n): the plane's distance where the light's foot on the plane
+// lies inside the triangle, else the nearest edge's, less an allowance for its rounding
+// (relative to the farthest corner). NaN falls back to 0.
+fn spherical_nearest_distance(q: array<vec3<f32>, 3>, n: vec3<f32>, plane_distance: f32, depth_max: f32) -> f32 {
+    let s0 = dot3(cross3(q[0], q[1]), n);
+    let s1 = dot3(cross3(q[1], q[2]), n);
+    let s2 = dot3(cross3(q[2], q[0]), n);
+    let inside = (s0 >= 0.0 && s1 >= 0.0 && s2 >= 0.0) || (s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0);
+    var nearest = plane_distance;
+    if !inside {
+        let edge = min(min(segment_distance(q[0], q[1]), segment_distance(q[1], q[2])), segment_distance(q[2], q[0]));
+        nearest = edge - mul(NEAREST_DISTANCE_PAD, depth_max);
+    }
+    return select(0.0, nearest, nearest > 0.0);
+}
+
 // `SphericalProjection::footprint`: the cone around the mean vertex direction that holds
 // the three vertex directions; the whole width when the cone holds a pole or crosses the
 // seam, the whole image when it is a half space or wider; otherwise narrowed by the corners'
-// and edges' angles (`tightened_spherical_footprint`). Depth between the distance to the
-// triangle's plane and the farthest vertex.
+// and edges' angles (`tightened_spherical_footprint`). Depth between the triangle's nearest
+// distance (`spherical_nearest_distance`) and its farthest vertex.
 fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
     let q = array<vec3<f32>, 3>(v[0] - camera.eye, v[1] - camera.eye, v[2] - camera.eye);
     let distance = vec3<f32>(sqrt(dot3(q[0], q[0])), sqrt(dot3(q[1], q[1])), sqrt(dot3(q[2], q[2])));
@@ -114,7 +146,7 @@ fn spherical_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32
     // falls back to 0 through the explicit comparison, as `f32::max` does on the CPU.
     let plane_distance = abs(dot3(n, q[0])) / sqrt(dot3(n, n));
     let nearest_vertex = min(min(distance.x, distance.y), distance.z);
-    let depth_min = min(select(0.0, plane_distance, plane_distance > 0.0), nearest_vertex);
+    let depth_min = min(spherical_nearest_distance(q, n, plane_distance, depth_max), nearest_vertex);
     if depth_min > camera.depth_limit {
         return empty_footprint();
     }

@@ -401,6 +401,46 @@ pub struct SphericalProjection {
 /// Angular padding (radians) added to spherical footprints against rounding.
 const SPHERICAL_ANGLE_PAD: f32 = 1e-4;
 
+/// Rounding allowance of a triangle's nearest distance from the light, relative to its
+/// farthest corner's.
+const NEAREST_DISTANCE_PAD: f32 = 1e-6;
+
+/// Distance from the origin to the segment `a..b`.
+fn segment_distance(a: Vec3, b: Vec3) -> f32 {
+    let e = b - a;
+    let ee = dot3(e, e);
+    let s = if ee > 0.0 {
+        (-dot3(a, e) / ee).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let p = a + e * s;
+    dot3(p, p).sqrt()
+}
+
+/// A lower bound of the distance from the light (the origin of the corners `q`, normal `n`)
+/// to the triangle: the plane's distance where the light's foot on the plane lies inside the
+/// triangle, else the nearest edge's, less an allowance for its rounding. A triangle seen
+/// edge-on from afar has a plane distance far below its nearest point's, which listed it in
+/// slices long before any ray could meet it. NaN falls back to 0.
+fn nearest_distance(q: [Vec3; 3], n: Vec3, plane_distance: f32, depth_max: f32) -> f32 {
+    let side = [0, 1, 2].map(|i| dot3(cross3(q[i], q[(i + 1) % 3]), n));
+    let inside = side.iter().all(|&s| s >= 0.0) || side.iter().all(|&s| s <= 0.0);
+    let nearest = if inside {
+        plane_distance
+    } else {
+        let edge = segment_distance(q[0], q[1])
+            .min(segment_distance(q[1], q[2]))
+            .min(segment_distance(q[2], q[0]));
+        edge - NEAREST_DISTANCE_PAD * depth_max
+    };
+    if nearest > 0.0 {
+        nearest
+    } else {
+        0.0
+    }
+}
+
 impl SphericalProjection {
     /// A spherical image around `light` with orthonormal `forward`, `right`, `up` axes.
     pub fn new(
@@ -603,8 +643,8 @@ impl Projection for SphericalProjection {
     /// half space or wider (light close to the triangle or in its plane).
     /// Otherwise the box of the corners' angles and the edges' elevation
     /// extremes narrows the cap's (`tightened`).
-    /// Depth lies between the distance to the triangle's plane and the
-    /// farthest vertex.
+    /// Depth lies between the triangle's nearest distance (`nearest_distance`)
+    /// and its farthest vertex.
     fn footprint(&self, triangle: &[Vec3; 3], near_clip: f32) -> Option<Footprint> {
         let q = triangle.map(|p| p - self.light);
         let distance = q.map(|v| dot3(v, v).sqrt());
@@ -617,12 +657,7 @@ impl Projection for SphericalProjection {
         // triangle facing the light: never let it exceed depth_max.
         let plane_distance = dot3(n, q[0]).abs() / dot3(n, n).sqrt();
         let nearest_vertex = distance[0].min(distance[1]).min(distance[2]);
-        let depth_min = if plane_distance > 0.0 {
-            plane_distance
-        } else {
-            0.0
-        }
-        .min(nearest_vertex);
+        let depth_min = nearest_distance(q, n, plane_distance, depth_max).min(nearest_vertex);
         if depth_min > self.depth_limit {
             return None;
         }
@@ -957,6 +992,41 @@ mod tests {
             tight += 1;
         }
         assert!(tight > 100, "{tight} triangles got a tightened footprint");
+    }
+
+    /// Triangles seen edge-on from afar (their plane passes 0.01 from the light, their
+    /// points 1-5 away): the footprint's nearest depth is the triangle's nearest point's,
+    /// not the plane's distance, and still below every point's.
+    #[test]
+    fn spherical_nearest_depth_of_edge_on_triangles_is_their_nearest_point() {
+        let p = light();
+        let mut rng = StdRng::seed_from_u64(6);
+        for _ in 0..100 {
+            let axis = Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+            .normalize_or(Vec3::Z);
+            let (u, v) = axis.any_orthonormal_pair();
+            let start = rng.random_range(-3.0..3.0f32);
+            let tri = [0.0f32, 0.4, 0.9].map(|step| {
+                let angle = start + step;
+                p.eye()
+                    + (u * angle.cos() + v * angle.sin()) * rng.random_range(1.0..5.0)
+                    + axis * 0.01
+            });
+            let f = p.footprint(&tri, 0.05).unwrap();
+            let mut nearest = f32::INFINITY;
+            for i in 0..3 {
+                for k in 0..=2000 {
+                    let point = tri[i].lerp(tri[(i + 1) % 3], k as f32 / 2000.0);
+                    nearest = nearest.min((point - p.eye()).length());
+                }
+            }
+            assert!(f.depth_min <= nearest, "{f:?} above {nearest}");
+            assert!(f.depth_min >= 0.99 * nearest, "{f:?} far below {nearest}");
+        }
     }
 
     #[test]
