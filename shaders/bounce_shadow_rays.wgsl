@@ -45,7 +45,7 @@ fn spawn_shadow_rays(
     if i >= count {
         return;
     }
-    let s = surface_at(hits[i], unit3(rays[i].direction));
+    let s = surface_shape_at(hits[i], unit3(rays[i].direction));
     let origin = offset_ray_origin(s.point, s.facing);
     for (var l = 0u; l < bounce.light_count; l++) {
         var ray = empty_ray();

@@ -77,9 +77,15 @@ fn set_child_count(n: u32) {
     child_count = array<u32, 4>(n, groups.x, groups.y, groups.z);
 }
 
+// Parents whose material neither mirrors nor transmits (most pixels of most scenes) have no
+// children whatever their surface: they skip the surface and the ray.
 fn parent_children(i: u32) -> Children {
+    let hit = parent_hits[i];
+    if !may_spawn_children(hit) {
+        return Children();
+    }
     let d = unit3(parent_ray(i).direction);
-    return children_of(d, parent_path(i).weight, surface_at(parent_hits[i], d));
+    return children_of(d, parent_path(i).weight, surface_shape_at(hit, d));
 }
 
 @compute @workgroup_size(BOUNCE_GROUP_SIZE)
@@ -137,19 +143,5 @@ fn emit_children(
     for (var k = 0u; k < c.count; k++) {
         child_rays[first + k] = c.rays[k];
         child_paths[first + k] = PathInfo(c.weights[k], pixel);
-    }
-}
-
-// Rays past the list's count get an empty interval, so a tracer given the whole capacity
-// finds nothing there.
-@compute @workgroup_size(BOUNCE_GROUP_SIZE)
-fn clear_tail(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let i = element(wid, nwg, lid);
-    if i < bounce.capacity && i >= child_count[0] {
-        child_rays[i] = empty_ray();
     }
 }

@@ -10,7 +10,8 @@
 #import "shared/triangle_corners.wgsl"
 
 struct EcParams {
-    ray_count: u32,
+    // Rays the tracer holds: a batch's count is clamped to it.
+    ray_capacity: u32,
     // 0: closest t, 1: lowest id at that t, 2: any hit.
     mode: u32,
     // The face of single-sided triangles the test ignores (CULL_*).
@@ -39,6 +40,12 @@ struct EcParams {
 @group(0) @binding(12) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(14) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(13) var<storage, read> triangle_flags: array<u32>;
+// Word 0: the batch's rays (written by the caller or by the stage that made them).
+@group(0) @binding(15) var<storage, read> ray_count: array<u32>;
+// The batch's rays, at most the capacity, as every later kernel and the scan read them.
+@group(0) @binding(16) var<storage, read_write> ray_len: array<u32>;
+// Workgroups over the batch's rays.
+@group(0) @binding(17) var<storage, read_write> ray_args: array<u32, 3>;
 
 // The cells a walk may cross: each step leaves one cell along one axis.
 fn max_walk_cells(grid: UniformGridInfo) -> u32 {
@@ -89,6 +96,15 @@ fn walk_cells(grid: UniformGridInfo, r: u32, emit: bool, base: u32) -> u32 {
     return n;
 }
 
+// The batch's count and the dispatches over its rays, from the count on the GPU.
+@compute @workgroup_size(1)
+fn begin_batch() {
+    let n = min(ray_count[0], params.ray_capacity);
+    ray_len[0] = n;
+    let groups = fold_dispatch(div_ceil(n, GROUP_SIZE));
+    ray_args = array<u32, 3>(groups.x, groups.y, groups.z);
+}
+
 @compute @workgroup_size(GROUP_SIZE)
 fn count_cells(
     @builtin(local_invocation_index) lid: u32,
@@ -99,7 +115,7 @@ fn count_cells(
     let grid = grid_info;
     contraction_guard = params.contraction_guard;
     let r = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if r >= params.ray_count {
+    if r >= ray_len[0] {
         return;
     }
     ray_cell_counts[r] = walk_cells(grid, r, false, 0u);
@@ -110,8 +126,9 @@ fn count_cells(
 @compute @workgroup_size(1)
 fn prepare_pairs() {
     var total = 0u;
-    if params.ray_count > 0u {
-        let last = params.ray_count - 1u;
+    let rays = ray_len[0];
+    if rays > 0u {
+        let last = rays - 1u;
         total = ray_cell_offsets[last] + ray_cell_counts[last];
     }
     var len = total;
@@ -133,7 +150,7 @@ fn emit_cells(
     let grid = grid_info;
     contraction_guard = params.contraction_guard;
     let r = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if r >= params.ray_count || pair_len[0] == 0u {
+    if r >= ray_len[0] || pair_len[0] == 0u {
         return;
     }
     walk_cells(grid, r, true, ray_cell_offsets[r]);

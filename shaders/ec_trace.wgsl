@@ -11,7 +11,8 @@
 #import "shared/triangle_corners.wgsl"
 
 struct EcParams {
-    ray_count: u32,
+    // Rays the tracer holds: a batch's count is clamped to it.
+    ray_capacity: u32,
     mode: u32,
     // The face of single-sided triangles the test ignores (CULL_*).
     culled_face: u32,
@@ -40,6 +41,8 @@ const CHUNK_TRIANGLES: u32 = 4096u;
 @group(0) @binding(11) var<storage, read_write> best_keys: array<atomic<u32>>;
 @group(0) @binding(12) var<storage, read_write> best_ids: array<atomic<u32>>;
 @group(0) @binding(13) var<storage, read_write> hits: array<RayHit>;
+// Word 0: the batch's rays (`ec_enumerate.wgsl:begin_batch`).
+@group(0) @binding(15) var<storage, read> ray_len: array<u32>;
 
 var<workgroup> staged_corners: array<array<vec3<f32>, 3>, CHUNK_RAYS>;
 var<workgroup> staged_flags: array<u32, CHUNK_RAYS>;
@@ -138,7 +141,7 @@ fn resolve_hits(
 ) {
     contraction_guard = params.contraction_guard;
     let r = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-    if r >= params.ray_count {
+    if r >= ray_len[0] {
         return;
     }
     let triangle = atomicLoad(&best_ids[r]);

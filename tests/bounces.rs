@@ -455,28 +455,43 @@ fn bounces_zero_traces_no_secondary_rays_and_more_than_eight_is_an_error() {
     assert!(e.to_string().contains("at most 8"), "{e}");
 }
 
-#[test]
-fn a_renderer_keeps_no_secondary_rays_of_its_previous_frame() {
-    // Found by tests/fuzz_frames.rs: a bounce's list was emptied by the dispatch over its
-    // parents, which runs no workgroup when there are none, so after the mirror scene's two
-    // bounces a scene without mirrors shaded the mirror scene's second-bounce rays again.
-    let diffuse = toml_scene(
-        "diffuse",
-        r#"
+/// A diffuse plane under a light; `unused_mirror` adds a mirror material no triangle uses,
+/// so the scene may spawn secondary rays (its bounces are traced) though no hit does.
+fn diffuse_scene(unused_mirror: bool) -> Scene {
+    let mirror = if unused_mirror {
+        "[[materials]]\nname = \"unused mirror\"\nmirror = 0.9\n"
+    } else {
+        ""
+    };
+    toml_scene(
+        &format!("diffuse{}", u8::from(unused_mirror)),
+        &format!(
+            r#"
 [camera]
 eye = [0, 3, 6]
 target = [0, 0, 0]
 fov_degrees = 50
 
+{mirror}
 [[lights]]
 kind = "point"
 position = [2, 5, 3]
 intensity = 40
 
 [[objects]]
-plane = { size = [8, 8], subdivisions = 4 }
-"#,
-    );
+plane = {{ size = [8, 8], subdivisions = 4 }}
+"#
+        ),
+    )
+}
+
+#[test]
+fn a_renderer_keeps_no_secondary_rays_of_its_previous_frame() {
+    // Found by tests/fuzz_frames.rs: a bounce's list was emptied by the dispatch over its
+    // parents, which runs no workgroup when there are none, so after the mirror scene's two
+    // bounces a scene without mirrors shaded the mirror scene's second-bounce rays again.
+    // (A scene with no mirror material at all traces no bounces: the unused one keeps them.)
+    let diffuse = diffuse_scene(true);
     for secondary in [Secondary::Ivw, Secondary::Ec] {
         let options = RenderOptions {
             secondary,
@@ -540,5 +555,43 @@ fn tiled_frames_with_bounces_equal_the_untiled_frame_the_first_time() {
             differing, None,
             "tiles of {max_tile_pixels} pixels: first radiance word differing"
         );
+    }
+}
+
+#[test]
+fn an_opaque_scene_skips_its_bounces_and_renders_what_traced_bounces_render() {
+    // No material mirrors or transmits: the frame graph leaves out the uniform grid and the
+    // bounces, and the frame equals, bit for bit, the frame of the same geometry with an
+    // unused mirror material, whose bounces are traced and spawn nothing; also after a
+    // mirror scene left rays, counters and a bounce1 AOV behind in the renderer.
+    let (opaque, traced) = (diffuse_scene(false), diffuse_scene(true));
+    assert!(!opaque
+        .materials
+        .iter()
+        .any(gridrt::scene::Material::spawns_secondary_rays));
+    for secondary in [Secondary::Ivw, Secondary::Ec] {
+        let options = RenderOptions {
+            secondary,
+            ..options(32, 2)
+        };
+        let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+        let names =
+            |r: &Renderer| -> Vec<String> { r.passes().iter().map(|p| p.name.clone()).collect() };
+        let with_bounces = renderer.render(&traced, 0.0).unwrap();
+        assert!(names(&renderer).contains(&"bounce trace 2".to_string()));
+        renderer.render(&mirror_scene(), 0.0).unwrap();
+        let skipped = renderer.render(&opaque, 0.0).unwrap();
+        let passes = names(&renderer);
+        assert!(
+            passes
+                .iter()
+                .all(|p| !p.starts_with("uniform grid") && !p.starts_with("bounce")),
+            "{secondary:?}: {passes:?}"
+        );
+        assert_eq!(skipped.stats.bounce_rays, [0, 0], "{secondary:?}");
+        assert_eq!(skipped.stats.redone, 0, "{secondary:?}");
+        let first_rays = &skipped.aovs.bounce1_prim;
+        assert!(first_rays.len() == 32 * 32 && first_rays.iter().all(|&t| t == u32::MAX));
+        assert_same_frame(&with_bounces, &skipped);
     }
 }

@@ -800,3 +800,91 @@ fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
     );
     assert!(refused.unwrap_err().to_string().contains("300 rays"));
 }
+
+/// EC over a batch whose count an earlier pass wrote on the GPU (the renderer's bounces):
+/// exactly the counted rays are traced, the rest of the hit buffer keeps its garbage, a
+/// count above the capacity is clamped to it, and a ray buffer larger than the tracer's
+/// capacity is refused.
+#[test]
+fn ec_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
+    use gridrt::internals::uniform_grid::ivw::TraceQuery;
+    use gridrt::internals::uniform_grid::{EcTracer, RayBatch};
+    let gpu = gpu();
+    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+    let triangles = soup(72, 600, lo, hi, 0.2);
+    let rays = rays_for(73, &triangles, lo, hi, 300);
+    let (closest, _) = reference_hits(&triangles, &rays);
+    let mut tracer = Tracer::new(gpu, TracerOptions::default()).unwrap();
+    tracer.load_triangles(&triangles).unwrap();
+    let none = wgpu::BufferUsages::empty();
+    let capacity = rays.len() as u32;
+    let ec = EcTracer::new(gpu, tracer.grid(), capacity, capacity * 64).unwrap();
+    let ray_buffer = gpu.upload("rays", &rays, none).unwrap();
+    const GARBAGE: u32 = 0xdead_beef;
+    // The same tracer after a batch of all the rays, then fewer: nothing of the earlier
+    // batch's count remains.
+    for counted in [capacity, 0, 1, 257, u32::MAX] {
+        let hits = gpu
+            .upload("hits", &vec![GARBAGE; 4 * rays.len()], none)
+            .unwrap();
+        let source = gpu.upload("count source", &[counted], none).unwrap();
+        let count = gpu.storage_buffer("count", 4, none).unwrap();
+        let mut encoder = gpu.encoder("batch");
+        encoder.clear_buffer(ec.overflow_buffer(), 0, None);
+        encoder.copy_buffer_to_buffer(&source, 0, &count, 0, 4);
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            let batch = RayBatch {
+                rays: &ray_buffer,
+                ray_count: &count,
+            };
+            ec.record_batch(
+                gpu,
+                &mut pass,
+                tracer.grid(),
+                tracer.setup(),
+                batch,
+                &hits,
+                TraceQuery::default(),
+            )
+            .unwrap();
+        }
+        gpu.submit_and_wait(encoder).unwrap();
+        assert_eq!(
+            gpu.read_buffer::<u32>(ec.overflow_buffer(), 1).unwrap(),
+            [0]
+        );
+        let got = gpu.read_buffer::<RayHit>(&hits, rays.len()).unwrap();
+        let counted = counted.min(capacity) as usize;
+        for (i, (g, c)) in got[..counted].iter().zip(&closest).enumerate() {
+            assert!(
+                agrees(&triangles, &rays[i], g, c),
+                "ray {i}: GPU {g:?}, BVH {c:?}"
+            );
+        }
+        let untouched: RayHit = bytemuck::cast([GARBAGE; 4]);
+        assert!(
+            got[counted..].iter().all(|h| *h == untouched),
+            "{counted} counted"
+        );
+    }
+    let small = EcTracer::new(gpu, tracer.grid(), 10, 640).unwrap();
+    let count = gpu.upload("count", &[5u32], none).unwrap();
+    let hits = gpu.storage_buffer("hits", 16 * 300, none).unwrap();
+    let mut encoder = gpu.encoder("too many");
+    let mut pass = encoder.begin_compute_pass(&Default::default());
+    let batch = RayBatch {
+        rays: &ray_buffer,
+        ray_count: &count,
+    };
+    let refused = small.record_batch(
+        gpu,
+        &mut pass,
+        tracer.grid(),
+        tracer.setup(),
+        batch,
+        &hits,
+        TraceQuery::default(),
+    );
+    assert!(refused.unwrap_err().to_string().contains("300 rays"));
+}

@@ -48,6 +48,22 @@ fn reflect_about(d: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     return d - mul3(n, 2.0 * dot3(d, n));
 }
 
+// Whether `hit` meets a material that mirrors or transmits: `children_of` gives no child
+// otherwise (its weights are products of the clamped mirror and transmission read here, so
+// with neither above zero no weight is), whatever the ray and the surface.
+fn may_spawn_children(hit: RayHit) -> bool {
+    if hit.triangle >= params.triangle_count {
+        return false;
+    }
+    let index = triangles[hit.triangle].material;
+    if index >= params.material_count {
+        return false;
+    }
+    let material = materials[index];
+    let mirror = clamp(material.mirror, vec3<f32>(0.0), vec3<f32>(1.0));
+    return any(mirror > vec3<f32>(0.0)) || clamp(material.transmission, 0.0, 1.0) > 0.0;
+}
+
 // The children of a hit of a ray with unit direction `d` carrying `weight`: the mirror ray
 // weighted by the mirror reflectance plus, for a dielectric, the transmission times the
 // Fresnel reflectance (all of it under total internal reflection); the refracted ray by the

@@ -107,6 +107,16 @@ fn encode_pixel(radiance: vec3<f32>) -> u32 {
 
 // The surface a ray with direction `direction` meets at `hit` (`hit == false` for a miss).
 fn surface_at(hit: RayHit, direction: vec3<f32>) -> Surface {
+    return surface_of(hit, direction, true);
+}
+
+// `surface_at` without the base colour's texture lookup (`base` is the material's colour):
+// what the spawning of secondary rays and their shadow rays read, which never use `base`.
+fn surface_shape_at(hit: RayHit, direction: vec3<f32>) -> Surface {
+    return surface_of(hit, direction, false);
+}
+
+fn surface_of(hit: RayHit, direction: vec3<f32>, textured: bool) -> Surface {
     var s: Surface;
     s.hit = hit.triangle < params.triangle_count;
     if !s.hit {
@@ -148,7 +158,7 @@ fn surface_at(hit: RayHit, direction: vec3<f32>) -> Surface {
     if triangle.material < params.material_count {
         let material = materials[triangle.material];
         s.base = material.base_color;
-        if material.texture != NO_TEXTURE && material.texture < params.texture_count {
+        if textured && material.texture != NO_TEXTURE && material.texture < params.texture_count {
             s.base *= sample_texture(material.texture, uv);
         }
         s.emission = material.emission;

@@ -50,6 +50,9 @@ pub enum PassKind {
     UniformGridBuild,
     /// The secondary rays of a bounce (1-based): children of the previous bounce's hits.
     BounceSpawn(u32),
+    /// The bounces' outputs (first-ray AOV, counters) of a frame whose scene spawns no
+    /// secondary ray ([`FrameShape::opaque`]), which traces none.
+    NoBounces,
     /// Closest hits of a bounce's rays through the uniform grid.
     BounceTrace(u32),
     /// Shadow rays of a bounce's hits, any-hit through the uniform grid.
@@ -67,6 +70,10 @@ pub struct FrameShape {
     pub bounces: u32,
     /// What primary and shadow rays are traced through.
     pub accel: Accel,
+    /// No material of the scene mirrors or transmits, at any time: no hit spawns a secondary
+    /// ray, so the bounces are left out (and the uniform grid with them, unless `accel`
+    /// traces through it); their outputs are those of bounces without rays.
+    pub opaque: bool,
 }
 
 /// One pass of the frame and what it does with the frame's named resources.
@@ -129,7 +136,8 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
             "scene bounds",
         ],
     )];
-    if shape.bounces > 0 || shape.accel == Accel::Uniform {
+    let traces_bounces = shape.bounces > 0 && !shape.opaque;
+    if traces_bounces || shape.accel == Accel::Uniform {
         passes.push(pass(
             PassKind::UniformGridBuild,
             "uniform grid build".into(),
@@ -202,7 +210,18 @@ pub fn frame_passes(shape: &FrameShape) -> Vec<Pass> {
         &shading_reads,
         &["radiance", "image", "normal aov"],
     ));
-    passes.extend(bounce_passes(shape));
+    if traces_bounces {
+        passes.extend(bounce_passes(shape));
+    } else if shape.bounces > 0 {
+        // The image is the shading's: with no mirror or transmission, a hit that would
+        // spawn keeps all of its local term, as one that does not.
+        passes.push(pass(
+            PassKind::NoBounces,
+            "no bounces".into(),
+            &[],
+            &["bounce1 aov"],
+        ));
+    }
     passes
 }
 
@@ -421,7 +440,7 @@ mod tests {
         FrameShape {
             lights,
             accel,
-            bounces: 0,
+            ..Default::default()
         }
     }
 
@@ -516,6 +535,36 @@ mod tests {
             assert_eq!(passes[1].kind, PassKind::UniformGridBuild);
             assert_eq!(passes.last().unwrap().kind, PassKind::BounceShade(bounces));
         }
+    }
+
+    #[test]
+    fn an_opaque_scene_traces_no_bounces_and_builds_the_uniform_grid_only_to_trace_through_it() {
+        for accel in [Accel::Grids, Accel::Uniform, Accel::Bvh] {
+            let opaque = FrameShape {
+                lights: 2,
+                bounces: 3,
+                accel,
+                opaque: true,
+            };
+            let passes = kinds(&opaque);
+            validate(FRAME_INPUTS, &frame_passes(&opaque)).unwrap();
+            let plain = kinds(&FrameShape {
+                bounces: 0,
+                ..opaque
+            });
+            assert_eq!(passes[..passes.len() - 1], plain[..], "{accel:?}");
+            assert_eq!(passes.last(), Some(&PassKind::NoBounces));
+            assert_eq!(
+                passes.contains(&PassKind::UniformGridBuild),
+                accel == Accel::Uniform
+            );
+        }
+        let still = FrameShape {
+            lights: 1,
+            opaque: true,
+            ..Default::default()
+        };
+        assert!(!kinds(&still).contains(&PassKind::NoBounces));
     }
 
     #[test]

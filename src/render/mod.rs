@@ -846,6 +846,10 @@ impl<'g> Renderer<'g> {
             lights: light_count,
             bounces: self.options.bounces,
             accel: self.options.accel,
+            opaque: !scene
+                .materials
+                .iter()
+                .any(crate::scene::Material::spawns_secondary_rays),
         });
         if self.passes.len() > self.timer_passes {
             self.timer = PassTimer::new(gpu, self.passes.len() as u32);
@@ -1008,6 +1012,7 @@ impl<'g> Renderer<'g> {
             ),
             PassKind::UniformGridBuild => self.uniform_grid.record(gpu, pass, &self.setup),
             PassKind::BounceSpawn(_)
+            | PassKind::NoBounces
             | PassKind::BounceTrace(_)
             | PassKind::BounceShadows(_)
             | PassKind::BounceShade(_) => self.record_bounce(kind, pass),
@@ -1214,6 +1219,7 @@ impl<'g> Renderer<'g> {
         };
         match kind {
             PassKind::BounceSpawn(b) => bounces.record_spawn(gpu, pass, b, inputs),
+            PassKind::NoBounces => bounces.record_no_rays(gpu, pass, inputs),
             PassKind::BounceTrace(b) => bounces.record_trace(gpu, pass, b, inputs),
             PassKind::BounceShadows(b) => bounces.record_shadows(gpu, pass, b, inputs),
             PassKind::BounceShade(b) => bounces.record_shade(gpu, pass, b, inputs),
@@ -1248,6 +1254,15 @@ impl<'g> Renderer<'g> {
             stats,
         );
         let overflow_at = layout.bounce_stats + stats;
+        let traced = self
+            .passes
+            .iter()
+            .any(|p| matches!(p.kind, PassKind::BounceTrace(_)));
+        if !traced {
+            // Without bounces the words are an earlier frame's (or none), not this frame's.
+            encoder.clear_buffer(readback, overflow_at, Some(8));
+            return;
+        }
         encoder.copy_buffer_to_buffer(
             self.uniform_grid.overflow_buffer(),
             0,

@@ -87,6 +87,16 @@ impl Material {
     pub fn fallback() -> Self {
         Self::diffuse("default", [0.8, 0.8, 0.8])
     }
+
+    /// Whether a hit on it may spawn secondary rays: some mirror channel or the
+    /// transmission is above zero (or NaN, which the GPU's clamp may not zero), as
+    /// `may_spawn_children` in `shaders/shared/bounce.wgsl` decides per hit.
+    pub fn spawns_secondary_rays(&self) -> bool {
+        self.mirror
+            .iter()
+            .chain([&self.transmission])
+            .any(|c| *c > 0.0 || c.is_nan())
+    }
 }
 
 /// A material as the GPU reads it: 80 bytes, laid out like the WGSL struct

@@ -8,9 +8,8 @@
 //! its radiance (`shaders/bounce_shade.wgsl`).
 //!
 //! Every kernel of a bounce is dispatched indirectly over its list, sized on the GPU from the
-//! count the spawning wrote (the first bounce's parents are the pixels), and IVW takes that
-//! count as its batch's; for EC, whose count is a CPU number, rays past the count are
-//! emptied and EC is given the capacity. A list that would exceed the capacity, or IVW walks still running after the rounds
+//! count the spawning wrote (the first bounce's parents are the pixels), and IVW and EC take
+//! that count as their batch's. A list that would exceed the capacity, or IVW walks still running after the rounds
 //! recorded, show in [`BounceStats`]; the renderer grows ([`Bounces::grow_for`]) and redoes
 //! the frame. [`cpu`] mirrors the spawning of children.
 //!
@@ -125,7 +124,6 @@ pub struct Bounces {
     begin_bounce: Kernel,
     count_children: Kernel,
     emit_children: Kernel,
-    clear_tail: Kernel,
     spawn_shadow_rays: Kernel,
     count_shadow_rays: Kernel,
     note_walks_left: Kernel,
@@ -200,7 +198,6 @@ impl Bounces {
             begin_bounce: k("bounce_spawn.wgsl", "begin_bounce")?,
             count_children: k("bounce_spawn.wgsl", "count_children")?,
             emit_children: k("bounce_spawn.wgsl", "emit_children")?,
-            clear_tail: k("bounce_spawn.wgsl", "clear_tail")?,
             spawn_shadow_rays: k("bounce_shadow_rays.wgsl", "spawn_shadow_rays")?,
             count_shadow_rays: k("bounce_shadow_rays.wgsl", "count_shadow_rays")?,
             note_walks_left: k("bounce_shadow_rays.wgsl", "note_walks_left")?,
@@ -482,12 +479,19 @@ impl Bounces {
             &self.child_offsets,
             parent_count,
         )?;
-        self.run_over_parents(gpu, pass, &self.emit_children, &all, depth)?;
-        if self.tracer == SecondaryTracer::Ec {
-            // EC is given the whole capacity (its ray count is a CPU number).
-            self.run(gpu, pass, &self.clear_tail, &all, self.capacity)?;
-        }
-        Ok(())
+        self.run_over_parents(gpu, pass, &self.emit_children, &all, depth)
+    }
+
+    /// Records the outputs of a frame that traces no secondary ray (its scene spawns none):
+    /// the counters and the bounce1 AOV as bounces without rays leave them.
+    pub fn record_no_rays(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        inputs: BounceInputs<'_>,
+    ) -> GpuResult<()> {
+        let all = self.all_buffers(1, inputs);
+        self.run(gpu, pass, &self.begin_frame, &all, self.pixels)
     }
 
     /// Records the closest hits of bounce `depth`'s rays through the uniform grid.
@@ -504,22 +508,21 @@ impl Bounces {
             cull_back_faces: false,
             cull_front_faces: false,
         };
+        let batch = RayBatch {
+            rays: &self.rays[child],
+            ray_count: &self.counts[child],
+        };
         match (self.tracer, &self.ec) {
-            (SecondaryTracer::Ec, Some(ec)) => ec.record(
+            (SecondaryTracer::Ec, Some(ec)) => ec.record_batch(
                 gpu,
                 pass,
                 inputs.grid,
                 inputs.setup,
-                &self.rays[child],
+                batch,
                 &self.hits[child],
-                self.capacity,
                 query,
             ),
             _ => {
-                let batch = RayBatch {
-                    rays: &self.rays[child],
-                    ray_count: &self.counts[child],
-                };
                 self.closest.record_batch(
                     gpu,
                     pass,

@@ -6,11 +6,13 @@
 //! per ray is reduced with atomics on the order-preserving key of t and then on the triangle
 //! id, so it does not depend on scheduling and ties go to the lower id. A batch that needs
 //! more pairs than the capacity records it in the overflow word and traces nothing; the
-//! caller grows ([`EcTracer::grow_for`]) and redoes it.
+//! caller grows ([`EcTracer::grow_for`]) and redoes it. The batch's ray count is read on the
+//! GPU (`begin_batch` sizes the dispatches over the rays from it), so a count an earlier pass
+//! wrote needs no readback ([`EcTracer::record_batch`]).
 
-use super::build::{bind_used, GROUP_SIZE};
+use super::build::bind_used;
 use super::ivw::TraceQuery;
-use super::UniformGrid;
+use super::{RayBatch, UniformGrid};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -20,7 +22,8 @@ use crate::primitives::{RadixSort, Scan};
 crate::gpu_struct! {
     /// Parameters of the `ec_*.wgsl` kernels.
     pub struct EcParams {
-        pub ray_count: u32,
+        /// Rays the tracer holds: a batch's count is clamped to it.
+        pub ray_capacity: u32,
         pub mode: u32,
         /// The face of single-sided triangles the test ignores ([`TraceQuery::culled_face`]).
         pub culled_face: u32,
@@ -42,6 +45,7 @@ pub struct EcTracer {
     ray_capacity: u32,
     pair_capacity: u32,
     max_cells: u32,
+    begin_batch: Kernel,
     count_cells: Kernel,
     prepare_pairs: Kernel,
     emit_cells: Kernel,
@@ -75,12 +79,14 @@ impl EcTracer {
         let rays = 4 * u64::from(ray_capacity);
         let pairs = 4 * u64::from(pair_capacity);
         let cells = 4 * u64::from(max_cells);
-        let sizes: [(&'static str, u64, wgpu::BufferUsages); 16] = [
+        let sizes: [(&'static str, u64, wgpu::BufferUsages); 18] = [
             ("ray_cell_counts", rays, none),
             ("ray_cell_offsets", rays, none),
             ("best_keys", rays, none),
             ("best_ids", rays, none),
+            ("given_count", 4, none),
             ("ray_len", 4, none),
+            ("ray_args", 12, indirect),
             ("pair_len", 4, indirect),
             ("dispatch_args", 12, indirect),
             ("overflow", 4, none),
@@ -110,6 +116,7 @@ impl EcTracer {
             ray_capacity,
             pair_capacity,
             max_cells,
+            begin_batch: k("ec_enumerate.wgsl", "begin_batch")?,
             count_cells: k("ec_enumerate.wgsl", "count_cells")?,
             prepare_pairs: k("ec_enumerate.wgsl", "prepare_pairs")?,
             emit_cells: k("ec_enumerate.wgsl", "emit_cells")?,
@@ -192,13 +199,64 @@ impl EcTracer {
                 grid.max_cells()
             )));
         }
+        gpu.queue.write_buffer(
+            self.buffer("given_count"),
+            0,
+            bytemuck::bytes_of(&ray_count),
+        );
+        let batch = RayBatch {
+            rays,
+            ray_count: self.buffer("given_count"),
+        };
+        self.record_counted(gpu, pass, grid, setup, batch, hits, query)
+    }
+
+    /// Records the trace of a batch whose ray count lives on the GPU (word 0 of
+    /// `batch.ray_count`, written by an earlier pass), with no readback. The ray buffer may
+    /// hold at most the tracer's ray capacity, so no count it can hold is cut short.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record_batch(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        grid: &UniformGrid,
+        setup: &FrameSetup,
+        batch: RayBatch<'_>,
+        hits: &wgpu::Buffer,
+        query: TraceQuery,
+    ) -> GpuResult<()> {
+        let ray_bytes = std::mem::size_of::<super::Ray>() as u64;
+        let buffer_rays = batch.rays.size() / ray_bytes;
+        if buffer_rays > u64::from(self.ray_capacity) || grid.max_cells() != self.max_cells {
+            return Err(GpuError::InvalidArgument(format!(
+                "EC tracer for {} rays and {} cells given a ray buffer of {buffer_rays} rays and {} cells",
+                self.ray_capacity,
+                self.max_cells,
+                grid.max_cells()
+            )));
+        }
+        self.record_counted(gpu, pass, grid, setup, batch, hits, query)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_counted(
+        &self,
+        gpu: &Gpu,
+        pass: &mut wgpu::ComputePass<'_>,
+        grid: &UniformGrid,
+        setup: &FrameSetup,
+        batch: RayBatch<'_>,
+        hits: &wgpu::Buffer,
+        query: TraceQuery,
+    ) -> GpuResult<()> {
+        let rays = batch.rays;
         for (buffer, mode) in self
             .params
             .iter()
             .zip([MODE_CLOSEST_T, MODE_LOWEST_ID, MODE_ANY_HIT])
         {
             let params = EcParams {
-                ray_count,
+                ray_capacity: self.ray_capacity,
                 mode,
                 culled_face: query.culled_face(),
                 contraction_guard: 0,
@@ -208,8 +266,6 @@ impl EcTracer {
             gpu.queue
                 .write_buffer(buffer, 0, bytemuck::bytes_of(&params));
         }
-        gpu.queue
-            .write_buffer(self.buffer("ray_len"), 0, bytemuck::bytes_of(&ray_count));
         let mut all: Vec<(&str, &wgpu::Buffer)> =
             self.buffers.iter().map(|(n, b)| (*n, b)).collect();
         all.extend([
@@ -220,6 +276,7 @@ impl EcTracer {
             ("triangle_flags", setup.triangle_flags()),
             ("rays", rays),
             ("hits", hits),
+            ("ray_count", batch.ray_count),
         ]);
         let with_params = |mode: usize| {
             let mut list = all.clone();
@@ -236,10 +293,12 @@ impl EcTracer {
             ("cell_ranges", self.buffer("ray_cell_ranges")),
             ("valid_pairs", self.buffer("valid_pairs")),
         ];
-        let ray_groups = ray_count.div_ceil(GROUP_SIZE);
+        let ray_args = self.buffer("ray_args");
         let b = |kernel: &Kernel, list: &[(&str, &wgpu::Buffer)]| bind_used(kernel, gpu, list);
+        self.begin_batch
+            .dispatch(pass, &b(&self.begin_batch, &enumerate)?, 1);
         self.count_cells
-            .dispatch(pass, &b(&self.count_cells, &enumerate)?, ray_groups);
+            .dispatch_indirect(pass, &b(&self.count_cells, &enumerate)?, ray_args, 0);
         self.ray_scan.record(
             gpu,
             pass,
@@ -251,7 +310,7 @@ impl EcTracer {
         self.prepare_pairs
             .dispatch(pass, &b(&self.prepare_pairs, &enumerate)?, 1);
         self.emit_cells
-            .dispatch(pass, &b(&self.emit_cells, &enumerate)?, ray_groups);
+            .dispatch_indirect(pass, &b(&self.emit_cells, &enumerate)?, ray_args, 0);
         self.sort.record(
             gpu,
             pass,
@@ -297,7 +356,7 @@ impl EcTracer {
             );
         }
         self.resolve_hits
-            .dispatch(pass, &b(&self.resolve_hits, &enumerate)?, ray_groups);
+            .dispatch_indirect(pass, &b(&self.resolve_hits, &enumerate)?, ray_args, 0);
         Ok(())
     }
 }
