@@ -91,7 +91,7 @@ fn walk_cells(grid: UniformGridInfo, r: u32, emit: bool, base: u32) -> u32 {
             }
             cell[axis] -= 1u;
         }
-        exits = cell_exits(grid, ray, cell);
+        exits[axis] = cell_exit(grid, ray, cell, axis);
     }
     return n;
 }

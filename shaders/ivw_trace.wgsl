@@ -114,48 +114,55 @@ fn walk(
     var exits = cell_exits(grid, ray, s.cell);
     var best = s.best;
     var done = false;
+    // Each iteration finishes the cell when its list is done (stepping to the next cell),
+    // then tests one triangle of the cell it is in: entering a non-empty cell costs no
+    // iteration of its own, so a walk takes about (tests + empty cells) iterations, and the
+    // lanes of a SIMD group, which run both halves whenever some lane needs each, waste less.
     for (var step = 0u; step < params.budget; step++) {
-        if s.cursor < end {
-            let triangle = pair_triangles[s.cursor];
-            s.cursor += 1u;
-            let hit = test_triangle(triangle, wray, ray, cull);
-            offer_hit(&best, triangle, hit);
-            if params.any_hit != 0u && hit.w != 0.0 {
+        if s.cursor >= end {
+            // The cell is done: every triangle the ray meets before it leaves the cell has
+            // been tested (triangles are binned into widened cells), so a hit before the exit
+            // is final.
+            let t_exit = min(min(exits.x, exits.y), exits.z);
+            if best.t <= t_exit || t_exit >= t_end {
                 done = true;
                 break;
             }
-            continue;
+            var axis = 2u;
+            if exits.x <= exits.y && exits.x <= exits.z {
+                axis = 0u;
+            } else if exits.y <= exits.z {
+                axis = 1u;
+            }
+            if ray.direction[axis] > 0.0 {
+                if s.cell[axis] + 1u >= grid.dims[axis] {
+                    done = true;
+                    break;
+                }
+                s.cell[axis] += 1u;
+            } else {
+                if s.cell[axis] == 0u {
+                    done = true;
+                    break;
+                }
+                s.cell[axis] -= 1u;
+            }
+            exits[axis] = cell_exit(grid, ray, s.cell, axis);
+            let range = cell_ranges[linear_cell(grid, s.cell)];
+            s.cursor = range.x;
+            end = range.y;
+            if s.cursor >= end {
+                continue;
+            }
         }
-        // The cell is done: every triangle the ray meets before it leaves the cell has been
-        // tested (triangles are binned into widened cells), so a hit before the exit is final.
-        let t_exit = min(min(exits.x, exits.y), exits.z);
-        if best.t <= t_exit || t_exit >= t_end {
+        let triangle = pair_triangles[s.cursor];
+        s.cursor += 1u;
+        let hit = test_triangle(triangle, wray, ray, cull);
+        offer_hit(&best, triangle, hit);
+        if params.any_hit != 0u && hit.w != 0.0 {
             done = true;
             break;
         }
-        var axis = 2u;
-        if exits.x <= exits.y && exits.x <= exits.z {
-            axis = 0u;
-        } else if exits.y <= exits.z {
-            axis = 1u;
-        }
-        if ray.direction[axis] > 0.0 {
-            if s.cell[axis] + 1u >= grid.dims[axis] {
-                done = true;
-                break;
-            }
-            s.cell[axis] += 1u;
-        } else {
-            if s.cell[axis] == 0u {
-                done = true;
-                break;
-            }
-            s.cell[axis] -= 1u;
-        }
-        exits = cell_exits(grid, ray, s.cell);
-        let range = cell_ranges[linear_cell(grid, s.cell)];
-        s.cursor = range.x;
-        end = range.y;
     }
     if done {
         hits[r] = best;

@@ -32,16 +32,19 @@ fn clip_to_grid(grid: UniformGridInfo, ray: Ray) -> vec2<f32> {
 
 // Where the ray leaves cell coordinate `cell` along each axis (+inf on axes it is parallel to).
 fn cell_exits(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>) -> vec3<f32> {
-    var exits = vec3<f32>(f32_infinity());
-    for (var k = 0u; k < 3u; k++) {
-        let d = ray.direction[k];
-        if d != 0.0 {
-            let plane = cell[k] + select(0u, 1u, d > 0.0);
-            let p = grid.origin[k] + mul(f32(plane), grid.cell_size[k]);
-            exits[k] = (p - ray.origin[k]) / d;
-        }
+    return vec3<f32>(cell_exit(grid, ray, cell, 0u), cell_exit(grid, ray, cell, 1u), cell_exit(grid, ray, cell, 2u));
+}
+
+// `cell_exits` along axis `k` alone: a step along one axis leaves the other exits as they
+// were, so walks recompute only the axis they stepped along (the same bits).
+fn cell_exit(grid: UniformGridInfo, ray: Ray, cell: vec3<u32>, k: u32) -> f32 {
+    let d = ray.direction[k];
+    if d == 0.0 {
+        return f32_infinity();
     }
-    return exits;
+    let plane = cell[k] + select(0u, 1u, d > 0.0);
+    let p = grid.origin[k] + mul(f32(plane), grid.cell_size[k]);
+    return (p - ray.origin[k]) / d;
 }
 
 // The ray test of the uniform-grid tracers (watertight; `wray` is
