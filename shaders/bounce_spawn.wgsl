@@ -119,7 +119,7 @@ fn emit_children(
     contraction_guard = bounce.contraction_guard;
     let i = element(wid, nwg, lid);
     let parents = parent_count[0];
-    if i >= parents {
+    if i >= parents || (i + 1u < parents && !may_spawn_children(parent_hits[i])) {
         return;
     }
     let c = parent_children(i);
@@ -140,8 +140,14 @@ fn emit_children(
         return;
     }
     let pixel = parent_path(i).pixel;
-    for (var k = 0u; k < c.count; k++) {
-        child_rays[first + k] = c.rays[k];
-        child_paths[first + k] = PathInfo(c.weights[k], pixel);
+    // Constant indices: the children stay in registers (an indexed local array would live
+    // in per-invocation memory, written for every parent).
+    if c.count > 0u {
+        child_rays[first] = c.rays[0];
+        child_paths[first] = PathInfo(c.weights[0], pixel);
+    }
+    if c.count > 1u {
+        child_rays[first + 1u] = c.rays[1];
+        child_paths[first + 1u] = PathInfo(c.weights[1], pixel);
     }
 }

@@ -103,14 +103,21 @@ fn children_of(d: vec3<f32>, weight: vec3<f32>, s: Surface) -> Children {
         if !(dot3(r, s.facing) > 0.0) {
             r = unit3(reflect_about(d, s.facing));
         }
-        c.rays[c.count] = Ray(offset_ray_origin(s.point, s.facing), 0.0, r, f32_infinity());
-        c.weights[c.count] = reflect_w;
-        c.count += 1u;
+        c.rays[0] = Ray(offset_ray_origin(s.point, s.facing), 0.0, r, f32_infinity());
+        c.weights[0] = reflect_w;
+        c.count = 1u;
     }
     let refract_w = weight * refracted_weight;
     if max(max(refract_w.x, refract_w.y), refract_w.z) > 0.0 {
-        c.rays[c.count] = Ray(offset_ray_origin(s.point, -s.facing), 0.0, refracted, f32_infinity());
-        c.weights[c.count] = refract_w;
+        // Second after a mirror ray, else first (constant indices, kept in registers).
+        let ray = Ray(offset_ray_origin(s.point, -s.facing), 0.0, refracted, f32_infinity());
+        if c.count == 0u {
+            c.rays[0] = ray;
+            c.weights[0] = refract_w;
+        } else {
+            c.rays[1] = ray;
+            c.weights[1] = refract_w;
+        }
         c.count += 1u;
     }
     return c;
