@@ -507,7 +507,7 @@ impl<'g> Renderer<'g> {
             grid,
             uniform_grid: crate::uniform_grid::UniformGrid::new(
                 gpu,
-                crate::uniform_grid::Resolution::Density(crate::uniform_grid::FRAME_DENSITY),
+                crate::uniform_grid::Resolution::default(),
                 1,
                 1 << 12,
             )?,

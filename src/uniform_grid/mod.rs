@@ -26,10 +26,6 @@ pub use ivw::IvwTracer;
 
 /// Cells per triangle by default (the paper's lambda): measured in BENCHMARKS.md.
 pub const DEFAULT_DENSITY: f32 = 2.0;
-/// Cells per triangle of the renderer's per-frame grid (bounces, `--accel uniform`): twice
-/// [`DEFAULT_DENSITY`]'s, whose walks test about a third fewer triangles for a few more,
-/// mostly empty, cells, which pays on lavapipe (BENCHMARKS.md, "Frames with one bounce").
-pub const FRAME_DENSITY: f32 = 4.0;
 /// Most cells along one axis.
 pub const MAX_AXIS_CELLS: u32 = 1024;
 /// Most cells of a grid (a cell range is 8 bytes).
