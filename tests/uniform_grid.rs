@@ -7,7 +7,9 @@ mod common;
 use common::{gpu, rng};
 use glam::Vec3;
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
-use gridrt::internals::uniform_grid::{cpu, Ray, Resolution, UniformGridParams, MAX_AXIS_CELLS};
+use gridrt::internals::uniform_grid::{
+    cpu, Ray, RayBatch, Resolution, UniformGridParams, MAX_AXIS_CELLS,
+};
 use gridrt::trace::{Secondary, Tracer, TracerOptions};
 use rand::Rng;
 
@@ -714,62 +716,73 @@ fn rays_on_cell_planes_edges_and_corners() {
     check_tracers("cell planes", &triangles, &rays, TracerOptions::default());
 }
 
-/// IVW over a batch whose count an earlier pass wrote on the GPU (as the renderer's stages
-/// do): exactly the counted rays are traced, the rest of the hit buffer keeps its garbage,
-/// and a ray buffer larger than the tracer's capacity is refused.
-#[test]
-fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
-    use gridrt::internals::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
-    use gridrt::internals::uniform_grid::{IvwTracer, RayBatch};
-    let gpu = gpu();
-    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
-    let triangles = soup(70, 600, lo, hi, 0.2);
-    let rays = rays_for(71, &triangles, lo, hi, 300);
-    let (closest, _) = reference_hits(&triangles, &rays);
-    let mut tracer = Tracer::new(gpu, TracerOptions::default()).unwrap();
-    tracer.load_triangles(&triangles).unwrap();
-    let none = wgpu::BufferUsages::empty();
-    let ivw = IvwTracer::new(gpu, rays.len() as u32, DEFAULT_STEP_BUDGET).unwrap();
-    let ray_buffer = gpu.upload("rays", &rays, none).unwrap();
-    const GARBAGE: u32 = 0xdead_beef;
-    for counted in [0u32, 1, 257, rays.len() as u32] {
-        let hits = gpu
-            .upload("hits", &vec![GARBAGE; 4 * rays.len()], none)
+const GARBAGE: u32 = 0xdead_beef;
+
+/// 300 rays into a 600-triangle soup, the Tracer that holds the soup, and the rays' CPU BVH
+/// hits: the fixture of the GPU-counted batch tests.
+struct CountedBatch<'g> {
+    triangles: Vec<[Vec3; 3]>,
+    rays: Vec<Ray>,
+    closest: Vec<RayHit>,
+    tracer: Tracer<'g>,
+    ray_buffer: wgpu::Buffer,
+}
+
+impl CountedBatch<'static> {
+    fn new(seed: u64) -> Self {
+        let gpu = gpu();
+        let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
+        let triangles = soup(seed, 600, lo, hi, 0.2);
+        let rays = rays_for(seed + 1, &triangles, lo, hi, 300);
+        let (closest, _) = reference_hits(&triangles, &rays);
+        let mut tracer = Tracer::new(gpu, TracerOptions::default()).unwrap();
+        tracer.load_triangles(&triangles).unwrap();
+        let ray_buffer = gpu
+            .upload("rays", &rays, wgpu::BufferUsages::empty())
             .unwrap();
-        // An earlier "pass": the count is copied into place on the GPU in the same commands.
+        Self {
+            triangles,
+            rays,
+            closest,
+            tracer,
+            ray_buffer,
+        }
+    }
+
+    /// Records `record` over a batch of `counted` rays, the count written by an earlier "pass"
+    /// (a copy in the same commands), into a garbage-filled hit buffer, and checks that exactly
+    /// the first `min(counted, capacity)` rays were traced, as the CPU BVH traces them.
+    fn check(
+        &self,
+        counted: u32,
+        capacity: u32,
+        prepare: impl FnOnce(&mut wgpu::CommandEncoder),
+        record: impl FnOnce(&mut wgpu::ComputePass<'_>, RayBatch<'_>, &wgpu::Buffer),
+    ) {
+        let gpu = gpu();
+        let none = wgpu::BufferUsages::empty();
+        let hits = gpu
+            .upload("hits", &vec![GARBAGE; 4 * self.rays.len()], none)
+            .unwrap();
         let source = gpu.upload("count source", &[counted], none).unwrap();
         let count = gpu.storage_buffer("count", 4, none).unwrap();
         let mut encoder = gpu.encoder("batch");
+        prepare(&mut encoder);
         encoder.copy_buffer_to_buffer(&source, 0, &count, 0, 4);
-        let rounds = 64;
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             let batch = RayBatch {
-                rays: &ray_buffer,
+                rays: &self.ray_buffer,
                 ray_count: &count,
             };
-            ivw.record_batch(
-                gpu,
-                &mut pass,
-                tracer.grid(),
-                tracer.setup(),
-                batch,
-                &hits,
-                TraceQuery::default(),
-                rounds,
-            )
-            .unwrap();
+            record(&mut pass, batch, &hits);
         }
         gpu.submit_and_wait(encoder).unwrap();
-        assert_eq!(
-            gpu.read_buffer::<u32>(ivw.remaining(rounds), 1).unwrap(),
-            [0]
-        );
-        let got = gpu.read_buffer::<RayHit>(&hits, rays.len()).unwrap();
-        let counted = counted as usize;
-        for (i, (g, c)) in got[..counted].iter().zip(&closest).enumerate() {
+        let got = gpu.read_buffer::<RayHit>(&hits, self.rays.len()).unwrap();
+        let counted = counted.min(capacity) as usize;
+        for (i, (g, c)) in got[..counted].iter().zip(&self.closest).enumerate() {
             assert!(
-                agrees(&triangles, &rays[i], g, c),
+                agrees(&self.triangles, &self.rays[i], g, c),
                 "ray {i}: GPU {g:?}, BVH {c:?}"
             );
         }
@@ -779,26 +792,78 @@ fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
             "{counted} counted"
         );
     }
+
+    /// Runs `record` (a tracer of capacity 10) over all 300 rays and returns its error.
+    fn refused(
+        &self,
+        record: impl FnOnce(
+            &mut wgpu::ComputePass<'_>,
+            RayBatch<'_>,
+            &wgpu::Buffer,
+        ) -> gridrt::GpuResult<()>,
+    ) -> String {
+        let gpu = gpu();
+        let none = wgpu::BufferUsages::empty();
+        let count = gpu.upload("count", &[5u32], none).unwrap();
+        let hits = gpu.storage_buffer("hits", 16 * 300, none).unwrap();
+        let mut encoder = gpu.encoder("too many");
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        let batch = RayBatch {
+            rays: &self.ray_buffer,
+            ray_count: &count,
+        };
+        record(&mut pass, batch, &hits).unwrap_err().to_string()
+    }
+}
+
+/// IVW over a batch whose count an earlier pass wrote on the GPU (as the renderer's stages
+/// do): exactly the counted rays are traced, the rest of the hit buffer keeps its garbage,
+/// and a ray buffer larger than the tracer's capacity is refused.
+#[test]
+fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
+    use gridrt::internals::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
+    use gridrt::internals::uniform_grid::IvwTracer;
+    let gpu = gpu();
+    let fixture = CountedBatch::new(70);
+    let capacity = fixture.rays.len() as u32;
+    let ivw = IvwTracer::new(gpu, capacity, DEFAULT_STEP_BUDGET).unwrap();
+    let (grid, setup) = (fixture.tracer.grid(), fixture.tracer.setup());
+    let rounds = 64;
+    for counted in [0u32, 1, 257, capacity] {
+        let record =
+            |pass: &mut wgpu::ComputePass<'_>, batch: RayBatch<'_>, hits: &wgpu::Buffer| {
+                ivw.record_batch(
+                    gpu,
+                    pass,
+                    grid,
+                    setup,
+                    batch,
+                    hits,
+                    TraceQuery::default(),
+                    rounds,
+                )
+                .unwrap()
+            };
+        fixture.check(counted, capacity, |_| {}, record);
+        assert_eq!(
+            gpu.read_buffer::<u32>(ivw.remaining(rounds), 1).unwrap(),
+            [0]
+        );
+    }
     let small = IvwTracer::new(gpu, 10, DEFAULT_STEP_BUDGET).unwrap();
-    let count = gpu.upload("count", &[5u32], none).unwrap();
-    let hits = gpu.storage_buffer("hits", 16 * 300, none).unwrap();
-    let mut encoder = gpu.encoder("too many");
-    let mut pass = encoder.begin_compute_pass(&Default::default());
-    let batch = RayBatch {
-        rays: &ray_buffer,
-        ray_count: &count,
-    };
-    let refused = small.record_batch(
-        gpu,
-        &mut pass,
-        tracer.grid(),
-        tracer.setup(),
-        batch,
-        &hits,
-        TraceQuery::default(),
-        1,
-    );
-    assert!(refused.unwrap_err().to_string().contains("300 rays"));
+    let refused = fixture.refused(|pass, batch, hits| {
+        small.record_batch(
+            gpu,
+            pass,
+            grid,
+            setup,
+            batch,
+            hits,
+            TraceQuery::default(),
+            1,
+        )
+    });
+    assert!(refused.contains("300 rays"), "{refused}");
 }
 
 /// EC over a batch whose count an earlier pass wrote on the GPU (the renderer's bounces):
@@ -808,83 +873,32 @@ fn ivw_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
 #[test]
 fn ec_batch_counted_on_the_gpu_traces_only_the_counted_rays() {
     use gridrt::internals::uniform_grid::ivw::TraceQuery;
-    use gridrt::internals::uniform_grid::{EcTracer, RayBatch};
+    use gridrt::internals::uniform_grid::EcTracer;
     let gpu = gpu();
-    let (lo, hi) = (Vec3::splat(-1.0), Vec3::splat(1.0));
-    let triangles = soup(72, 600, lo, hi, 0.2);
-    let rays = rays_for(73, &triangles, lo, hi, 300);
-    let (closest, _) = reference_hits(&triangles, &rays);
-    let mut tracer = Tracer::new(gpu, TracerOptions::default()).unwrap();
-    tracer.load_triangles(&triangles).unwrap();
-    let none = wgpu::BufferUsages::empty();
-    let capacity = rays.len() as u32;
-    let ec = EcTracer::new(gpu, tracer.grid(), capacity, capacity * 64).unwrap();
-    let ray_buffer = gpu.upload("rays", &rays, none).unwrap();
-    const GARBAGE: u32 = 0xdead_beef;
+    let fixture = CountedBatch::new(72);
+    let capacity = fixture.rays.len() as u32;
+    let (grid, setup) = (fixture.tracer.grid(), fixture.tracer.setup());
+    let ec = EcTracer::new(gpu, grid, capacity, capacity * 64).unwrap();
     // The same tracer after a batch of all the rays, then fewer: nothing of the earlier
     // batch's count remains.
     for counted in [capacity, 0, 1, 257, u32::MAX] {
-        let hits = gpu
-            .upload("hits", &vec![GARBAGE; 4 * rays.len()], none)
-            .unwrap();
-        let source = gpu.upload("count source", &[counted], none).unwrap();
-        let count = gpu.storage_buffer("count", 4, none).unwrap();
-        let mut encoder = gpu.encoder("batch");
-        encoder.clear_buffer(ec.overflow_buffer(), 0, None);
-        encoder.copy_buffer_to_buffer(&source, 0, &count, 0, 4);
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            let batch = RayBatch {
-                rays: &ray_buffer,
-                ray_count: &count,
+        let clear = |encoder: &mut wgpu::CommandEncoder| {
+            encoder.clear_buffer(ec.overflow_buffer(), 0, None)
+        };
+        let record =
+            |pass: &mut wgpu::ComputePass<'_>, batch: RayBatch<'_>, hits: &wgpu::Buffer| {
+                ec.record_batch(gpu, pass, grid, setup, batch, hits, TraceQuery::default())
+                    .unwrap()
             };
-            ec.record_batch(
-                gpu,
-                &mut pass,
-                tracer.grid(),
-                tracer.setup(),
-                batch,
-                &hits,
-                TraceQuery::default(),
-            )
-            .unwrap();
-        }
-        gpu.submit_and_wait(encoder).unwrap();
+        fixture.check(counted, capacity, clear, record);
         assert_eq!(
             gpu.read_buffer::<u32>(ec.overflow_buffer(), 1).unwrap(),
             [0]
         );
-        let got = gpu.read_buffer::<RayHit>(&hits, rays.len()).unwrap();
-        let counted = counted.min(capacity) as usize;
-        for (i, (g, c)) in got[..counted].iter().zip(&closest).enumerate() {
-            assert!(
-                agrees(&triangles, &rays[i], g, c),
-                "ray {i}: GPU {g:?}, BVH {c:?}"
-            );
-        }
-        let untouched: RayHit = bytemuck::cast([GARBAGE; 4]);
-        assert!(
-            got[counted..].iter().all(|h| *h == untouched),
-            "{counted} counted"
-        );
     }
-    let small = EcTracer::new(gpu, tracer.grid(), 10, 640).unwrap();
-    let count = gpu.upload("count", &[5u32], none).unwrap();
-    let hits = gpu.storage_buffer("hits", 16 * 300, none).unwrap();
-    let mut encoder = gpu.encoder("too many");
-    let mut pass = encoder.begin_compute_pass(&Default::default());
-    let batch = RayBatch {
-        rays: &ray_buffer,
-        ray_count: &count,
-    };
-    let refused = small.record_batch(
-        gpu,
-        &mut pass,
-        tracer.grid(),
-        tracer.setup(),
-        batch,
-        &hits,
-        TraceQuery::default(),
-    );
-    assert!(refused.unwrap_err().to_string().contains("300 rays"));
+    let small = EcTracer::new(gpu, grid, 10, 640).unwrap();
+    let refused = fixture.refused(|pass, batch, hits| {
+        small.record_batch(gpu, pass, grid, setup, batch, hits, TraceQuery::default())
+    });
+    assert!(refused.contains("300 rays"), "{refused}");
 }
