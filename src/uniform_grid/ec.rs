@@ -225,8 +225,7 @@ impl EcTracer {
         hits: &wgpu::Buffer,
         query: TraceQuery,
     ) -> GpuResult<()> {
-        let ray_bytes = std::mem::size_of::<super::Ray>() as u64;
-        let buffer_rays = batch.rays.size() / ray_bytes;
+        let buffer_rays = batch.rays_held();
         if buffer_rays > u64::from(self.ray_capacity) || grid.max_cells() != self.max_cells {
             return Err(GpuError::InvalidArgument(format!(
                 "EC tracer for {} rays and {} cells given a ray buffer of {buffer_rays} rays and {} cells",

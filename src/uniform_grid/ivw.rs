@@ -170,8 +170,7 @@ impl IvwTracer {
         query: TraceQuery,
         rounds: u32,
     ) -> GpuResult<()> {
-        let ray_bytes = std::mem::size_of::<super::Ray>() as u64;
-        let buffer_rays = batch.rays.size() / ray_bytes;
+        let buffer_rays = batch.rays_held();
         if buffer_rays > u64::from(self.ray_capacity) {
             return Err(GpuError::InvalidArgument(format!(
                 "a ray buffer of {buffer_rays} rays given to an IVW tracer for {}",

@@ -52,6 +52,13 @@ pub struct RayBatch<'a> {
     pub ray_count: &'a wgpu::Buffer,
 }
 
+impl RayBatch<'_> {
+    /// How many rays the ray buffer holds: the most any count on the GPU can ask for.
+    pub fn rays_held(&self) -> u64 {
+        self.rays.size() / std::mem::size_of::<Ray>() as u64
+    }
+}
+
 crate::gpu_struct! {
     /// The grid the build resolves on the GPU (`shaders/shared/uniform_grid.wgsl`).
     pub struct UniformGridInfo {
