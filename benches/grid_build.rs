@@ -13,31 +13,14 @@
 mod common;
 
 use common::report::{log_log_slope, median, Table};
+use common::views::{builtin_mid_animation, Scene, View};
 use common::{load_obj, scenes_root};
-use glam::Vec3;
-use gridrt::internals::camera_grid::{
-    GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, PinholeProjection,
-};
+use gridrt::internals::camera_grid::{GpuCameraGrid, GpuGridConfig, GpuTriangles};
 use gridrt::internals::reference::TriangleSet;
 use gridrt::internals::timing::PassTimer;
-use gridrt::scene::Scene as RenderScene;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
-
-struct Scene {
-    name: String,
-    set: TriangleSet,
-    /// The camera for an image of `size`².
-    view: View,
-}
-
-enum View {
-    /// Eye and target, 50 degree field of view.
-    LookAt(Vec3, Vec3),
-    /// The built-in scene's own camera.
-    Camera(gridrt::scene::Camera),
-}
 
 fn list(var: &str, default: &str) -> Vec<String> {
     std::env::var(var)
@@ -54,14 +37,7 @@ fn scenes() -> Vec<Scene> {
     );
     let mut scenes = Vec::new();
     if wanted.iter().any(|w| w == "builtin") {
-        let scene = RenderScene::builtin();
-        let time = scene.frame_time(scene.frame_count() / 2);
-        let tris = scene.world_triangles(time);
-        scenes.push(Scene {
-            name: format!("built-in {}k", tris.len() / 1000),
-            set: TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle"),
-            view: View::Camera(scene.frame_inputs(time).camera),
-        });
+        scenes.push(builtin_mid_animation());
     }
     // (name, file, eye inside): the `primary` bench's views.
     for (name, file, inside) in [
@@ -82,18 +58,6 @@ fn scenes() -> Vec<Scene> {
             );
             continue;
         };
-        let (lo, hi) = tris.iter().flatten().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), &p| (lo.min(p), hi.max(p)),
-        );
-        let (centre, extent) = ((lo + hi) * 0.5, hi - lo);
-        let (eye, target) = if inside {
-            let eye = centre - Vec3::new(0.4 * extent.x, 0.15 * extent.y, 0.0);
-            (eye, eye + Vec3::new(1.0, 0.05, 0.0))
-        } else {
-            let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * 1.1;
-            (eye, centre)
-        };
         let prefix = if name.starts_with("dragon") {
             "dragon"
         } else {
@@ -102,25 +66,10 @@ fn scenes() -> Vec<Scene> {
         scenes.push(Scene {
             name: format!("{prefix} {}k", tris.len() / 1000),
             set: TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle"),
-            view: View::LookAt(eye, target),
+            view: View::of_model(&tris, inside, 1.1),
         });
     }
     scenes
-}
-
-fn projection(view: &View, size: u32) -> GpuProjection {
-    match view {
-        View::LookAt(eye, target) => {
-            PinholeProjection::look_at(*eye, *target, Vec3::Y, 50f32.to_radians(), size, size)
-                .expect("valid camera")
-                .into()
-        }
-        View::Camera(camera) => camera
-            .with_resolution(size, size)
-            .projection()
-            .expect("valid camera")
-            .into(),
-    }
 }
 
 /// One build's GPU milliseconds.
@@ -165,7 +114,7 @@ fn main() {
                 let triangles = GpuTriangles::upload(&gpu, &scene.set).unwrap();
                 let config = GpuGridConfig::new(size, size, NEAR_CLIP, scene.set.len() as u32);
                 let mut grid = GpuCameraGrid::new(&gpu, config).unwrap();
-                grid.set_projection(&gpu, &projection(&scene.view, size))
+                grid.set_projection(&gpu, &scene.view.projection(size))
                     .unwrap();
                 // Grow until the frame fits, then warm up.
                 loop {

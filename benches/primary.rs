@@ -20,16 +20,16 @@ use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use common::views::{builtin_mid_animation, Scene, View};
 use common::{load_obj, scenes_root, sphere_field};
 use criterion::Criterion;
 use glam::Vec3;
 use gridrt::internals::camera_grid::{
-    GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles, GridInputs,
-    GridParams, PinholeProjection, SliceSpacing, TraceVariant,
+    GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles, GridInputs, GridParams,
+    SliceSpacing, TraceVariant,
 };
 use gridrt::internals::reference::TriangleSet;
 use gridrt::internals::timing::PassTimer;
-use gridrt::scene::Scene as RenderScene;
 use gridrt::Gpu;
 
 const NEAR_CLIP: f32 = 1e-3;
@@ -52,27 +52,6 @@ type SampleKey = (String, u32, u32, u32, &'static str, &'static str, u32);
 /// Per [`SampleKey`]: build seconds, trace seconds.
 type Samples = BTreeMap<SampleKey, Vec<(f64, f64)>>;
 static SAMPLES: Mutex<Samples> = Mutex::new(BTreeMap::new());
-
-struct Scene {
-    name: String,
-    set: TriangleSet,
-    /// The camera for an image of `size`².
-    view: View,
-}
-
-enum View {
-    /// Eye and target, 50 degree field of view.
-    LookAt(Vec3, Vec3),
-    /// The built-in scene's own camera.
-    Camera(gridrt::scene::Camera),
-}
-
-fn bounds(tris: &[[Vec3; 3]]) -> (Vec3, Vec3) {
-    tris.iter().flatten().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    )
-}
 
 fn scenes() -> Vec<Scene> {
     let root = scenes_root();
@@ -102,21 +81,11 @@ fn scenes() -> Vec<Scene> {
             );
             continue;
         };
-        let (lo, hi) = bounds(&tris);
-        let (centre, extent) = ((lo + hi) * 0.5, hi - lo);
-        let view = if inside {
-            // Inside the nave, looking along its long axis.
-            let eye = centre - Vec3::new(0.4 * extent.x, 0.15 * extent.y, 0.0);
-            (eye, eye + Vec3::new(1.0, 0.05, 0.0))
-        } else {
-            let eye = centre + Vec3::new(0.3, 0.25, 1.0).normalize() * extent.length() * distance;
-            (eye, centre)
-        };
         let set = TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle");
         scenes.push(Scene {
             name: format!("{name} {}k", tris.len() / 1000),
             set,
-            view: View::LookAt(view.0, view.1),
+            view: View::of_model(&tris, inside, distance),
         });
     }
     if wants("spheres") {
@@ -128,32 +97,9 @@ fn scenes() -> Vec<Scene> {
         });
     }
     if wants("builtin") {
-        // Mid-animation: the shattering mesh has spread its triangles through the room.
-        let scene = RenderScene::builtin();
-        let time = scene.frame_time(scene.frame_count() / 2);
-        let tris = scene.world_triangles(time);
-        scenes.push(Scene {
-            name: format!("built-in {}k", tris.len() / 1000),
-            set: TriangleSet::new(&tris, &vec![true; tris.len()]).expect("one flag per triangle"),
-            view: View::Camera(scene.frame_inputs(time).camera),
-        });
+        scenes.push(builtin_mid_animation());
     }
     scenes
-}
-
-fn projection(view: &View, size: u32) -> GpuProjection {
-    match view {
-        View::LookAt(eye, target) => {
-            PinholeProjection::look_at(*eye, *target, Vec3::Y, 50f32.to_radians(), size, size)
-                .expect("valid camera")
-                .into()
-        }
-        View::Camera(camera) => camera
-            .with_resolution(size, size)
-            .projection()
-            .expect("valid camera")
-            .into(),
-    }
 }
 
 /// A comma-separated list from `var`, or `default`.
@@ -256,7 +202,7 @@ fn brute_force_ceiling(gpu: &Gpu, timer: &mut PassTimer, size: u32) -> (f64, f64
     tracer
         .set_projection(
             gpu,
-            &projection(&View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO), size),
+            &View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO).projection(size),
         )
         .unwrap();
     let mut samples = Vec::new();
@@ -337,7 +283,7 @@ fn bench(c: &mut Criterion) {
                 )
                 .unwrap();
                 grid.set_trace_variant(&gpu, variant).unwrap();
-                grid.set_projection(&gpu, &projection(&scene.view, size))
+                grid.set_projection(&gpu, &scene.view.projection(size))
                     .unwrap();
                 // Warm-up frames until the capacities fit.
                 loop {

@@ -1,9 +1,10 @@
 //! What the benches share: the scene folder, a plain OBJ reader, a procedural scene and the
 //! report helpers (`report`: markdown tables, log-log slopes, dates) and the counting walks
-//! of the reproduction bench (`walk`).
+//! of the reproduction bench (`walk`), the camera-grid benches' scenes and views (`views`).
 #![allow(dead_code)]
 
 pub mod report;
+pub mod views;
 pub mod walk;
 
 use std::path::{Path, PathBuf};
