@@ -34,9 +34,7 @@ impl Texture {
             rgba8: rgba.into_raw(),
         }
     }
-}
 
-impl Texture {
     /// The image shrunk `2^level` times in each direction (at least 1 x 1), each texel the
     /// mean of the block it covers.
     fn reduced(&self, level: u32) -> Texture {
@@ -292,9 +290,10 @@ pub fn gpu_materials(materials: &[Material]) -> (Vec<GpuMaterial>, Vec<Arc<Textu
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn textures_beyond_the_budget_shrink_largest_first_by_block_means() {
-        use super::*;
         let texture = |name: &str, width: u32, height: u32| {
             let rgba8 = (0..width * height)
                 .flat_map(|i| [(i * 10) as u8, 0, 0, 255])
@@ -329,8 +328,6 @@ mod tests {
         // Texels 0, 1, 4, 5 (red 0, 10, 40, 50) average to 25; 2, 3, 6, 7 to 45.
         assert_eq!(reduced.rgba8, [25, 0, 0, 255, 45, 0, 0, 255]);
     }
-
-    use super::*;
 
     #[test]
     fn gpu_materials_share_textures_and_have_the_documented_size() {
