@@ -385,6 +385,22 @@ fn load_scene(path: Option<&Path>) -> Result<Scene, String> {
     }
 }
 
+/// Why `--out` names no PNG or EXR file: a bare `.png` is a hidden file with no extension.
+fn out_format_problem(out: &str) -> String {
+    let name = Path::new(out)
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("");
+    let bare_extension = name
+        .strip_prefix('.')
+        .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("exr"));
+    if bare_extension {
+        format!("--out {out:?} has no file name before {name:?} (for example frame_####{name})")
+    } else {
+        format!("--out {out:?} must end in .png or .exr")
+    }
+}
+
 fn render(args: RenderArgs) -> Result<(), String> {
     use gridrt::export::{self, ExportOptions, FrameEvent, FrameRequest, Shard};
     let mut scene = load_scene(args.scene.as_deref())?;
@@ -399,7 +415,7 @@ fn render(args: RenderArgs) -> Result<(), String> {
         None => 0..scene.frame_count().max(1),
     };
     if export::ImageFormat::from_path(&args.out).is_none() {
-        return Err(format!("--out {:?} must end in .png or .exr", args.out));
+        return Err(out_format_problem(&args.out));
     }
     if frames.len() > 1 && !args.out.contains('#') {
         return Err(format!(

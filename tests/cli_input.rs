@@ -93,6 +93,30 @@ fn grid_flags_reject_zero_and_values_past_the_workgroup_limits() {
 }
 
 #[test]
+fn out_names_a_png_or_exr_file_or_says_what_is_missing() {
+    let dir = folder("out");
+    for (out, expected) in [
+        ("frame_####.jpg", "must end in .png or .exr"),
+        ("frames/", "must end in .png or .exr"),
+        (
+            "frames/.png",
+            "has no file name before \".png\" (for example frame_####.png)",
+        ),
+        ("frames/.EXR", "has no file name before \".EXR\""),
+    ] {
+        let out = dir.join(out).display().to_string();
+        let output = gridrt(&["render", "--quiet", "--out", &out]);
+        let message = stderr(&output);
+        assert!(!output.status.success(), "--out {out} was accepted");
+        assert!(message.contains(expected), "--out {out}: {message}");
+    }
+    assert!(
+        !dir.join("frames").exists(),
+        "a rejected --out created its folder"
+    );
+}
+
+#[test]
 fn size_and_frames_reject_zero_overflow_and_unbounded_runs() {
     for size in [
         "0x64",
