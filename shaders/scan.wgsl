@@ -1,11 +1,17 @@
 // Exclusive scan of u32 (plain, or segmented by head flags when SEGMENTED), reduce-then-scan
-// with no workgroup barrier: the data is cut into chunks of ITEMS consecutive elements, one
-// chunk per invocation. `reduce` writes every chunk's aggregate to the next level; levels
-// shrink by ITEMS until one chunk holds a whole level; `rescan` walks back down, each
-// invocation scanning its chunk serially from the carry the level above left for it. Kernels
+// with no workgroup barrier. Each level is cut into blocks of STRIPE * ITEMS elements.
+// `reduce` gives every invocation ITEMS elements of a block, read striped (neighbouring
+// invocations read neighbouring vec4, the copy kernel's order, ~1.4x faster than each
+// invocation reading its own contiguous run on llvmpipe), and writes the invocation's sum to
+// the next level at index block * STRIPE + lane: integer addition is associative and
+// commutative, so the next level's exclusive prefix at block * STRIPE is the sum of every
+// element before the block, whichever lane summed which. Levels shrink by ITEMS until one
+// block holds a whole level; `rescan` walks back down, one invocation per block scanning it
+// serially from that carry. The segmented operator is not commutative, so segmented scans
+// use STRIPE = 1: each invocation reduces its own contiguous chunk, in order. Kernels
 // without barriers run on llvmpipe without its coroutine machinery (a barrier costs about
-// 1.3 us per workgroup there), and no workgroup waits on another. Whole chunks are read as
-// vec4 when ITEMS is a multiple of 4; every loop runs at most ITEMS times.
+// 1.3 us per workgroup there), and no workgroup waits on another. Loops per invocation: at
+// most ITEMS (`reduce`) and STRIPE * ITEMS (`rescan`), whatever the length.
 // Segmented: out[i] = sum of in[s..i) where s is the last head at or before i.
 // CPU mirror: `primitives::cpu::exclusive_scan` / `segmented_exclusive_scan`.
 
@@ -15,11 +21,14 @@
 override SEGMENTED: bool = false;
 override ITEMS: u32 = 32u;
 override WORKGROUP_SIZE: u32 = 256u;
+// Invocations that share a block in `reduce` (`Scan` sets it: 8 for plain scans, 1 for
+// segmented ones).
+override STRIPE: u32 = 1u;
 
 struct ScanLevel {
     // This dispatch's level (0 = the caller's data).
     level: u32,
-    // Number of levels; the last one is a single chunk.
+    // Number of levels; the last one is a single block.
     level_count: u32,
     // Elements the level-0 buffers hold.
     capacity: u32,
@@ -34,12 +43,12 @@ struct ScanLevel {
 @group(0) @binding(3) var<storage, read> value_quads_in: array<vec4<u32>>;
 @group(0) @binding(4) var<storage, read> flags_in: array<u32>;
 @group(0) @binding(5) var<storage, read> flag_quads_in: array<vec4<u32>>;
-// `reduce`: per-chunk aggregates, the next level's input.
+// `reduce`: per-invocation aggregates, the next level's input.
 @group(0) @binding(6) var<storage, read_write> sums_out: array<u32>;
 @group(0) @binding(7) var<storage, read_write> flags_out: array<u32>;
-// `rescan`: exclusive prefix of each chunk, from the level above.
+// `rescan`: the level above's exclusive prefix, read at each block's first lane.
 @group(0) @binding(8) var<storage, read> carries_in: array<u32>;
-// The output, and the same buffer written four words at a time (whole chunks only; each
+// The output, and the same buffer written four words at a time (whole blocks only; each
 // word has one writer).
 @group(0) @binding(9) var<storage, read_write> values_out: array<u32>;
 @group(0) @binding(14) var<storage, read_write> value_quads_out: array<vec4<u32>>;
@@ -49,7 +58,9 @@ struct ScanLevel {
 @group(0) @binding(12) var<storage, read_write> dispatch_args: array<u32>;
 @group(0) @binding(13) var<storage, read_write> overflow: array<u32>;
 
-// Reads the caller's length and sizes every level; a length over capacity is recorded in
+// Reads the caller's length and sizes every level: `reduce` of level k dispatches by
+// `dispatch_args[3k..3k + 3]` (an invocation per ITEMS elements), `rescan` by the words
+// `3 (level_count + k)` on (an invocation per block). A length over capacity is recorded in
 // `overflow` (the length asked for) and nothing is scanned.
 @compute @workgroup_size(1)
 fn prepare() {
@@ -61,12 +72,21 @@ fn prepare() {
     for (var level = 0u; level < params.level_count; level++) {
         level_counts_out[level] = n;
         let chunks = div_ceil(n, ITEMS);
-        let args = fold_dispatch(div_ceil(chunks, WORKGROUP_SIZE));
-        dispatch_args[3u * level] = args.x;
-        dispatch_args[3u * level + 1u] = args.y;
-        dispatch_args[3u * level + 2u] = args.z;
+        let reduce_args = fold_dispatch(div_ceil(chunks, WORKGROUP_SIZE));
+        dispatch_args[3u * level] = reduce_args.x;
+        dispatch_args[3u * level + 1u] = reduce_args.y;
+        dispatch_args[3u * level + 2u] = reduce_args.z;
+        let rescan_args = fold_dispatch(div_ceil(div_ceil(n, block_items()), WORKGROUP_SIZE));
+        let rescan_slot = 3u * (params.level_count + level);
+        dispatch_args[rescan_slot] = rescan_args.x;
+        dispatch_args[rescan_slot + 1u] = rescan_args.y;
+        dispatch_args[rescan_slot + 2u] = rescan_args.z;
         n = chunks;
     }
+}
+
+fn block_items() -> u32 {
+    return STRIPE * ITEMS;
 }
 
 // The segmented operator: (f1, v1) + (f2, v2) = (f1 | f2, f2 ? v2 : v1 + v2).
@@ -96,14 +116,19 @@ fn reduce(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let n = level_counts[params.level];
-    let chunk = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
-    if chunk >= div_ceil(n, ITEMS) {
+    let invocation = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
+    // The next level holds ceil(n / ITEMS) sums. Lanes of the last block past that may still
+    // hold elements (striping interleaves them), but no carry reads their sums: only later
+    // blocks' carries would, and there are none.
+    if invocation >= div_ceil(n, ITEMS) {
         return;
     }
-    let first = chunk * ITEMS;
+    let lane = invocation % STRIPE;
+    let first = invocation / STRIPE * block_items();
     var total = vec2<u32>(0u, 0u);
-    if whole_quad_chunk(first, n, ITEMS) {
-        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+    if ITEMS % 4u == 0u && whole_quad_chunk(first, n, block_items()) {
+        for (var k = 0u; k < ITEMS / 4u; k++) {
+            let q = first / 4u + k * STRIPE + lane;
             let v = value_quads_in[q];
             if SEGMENTED {
                 let f = quad_heads(q);
@@ -116,13 +141,17 @@ fn reduce(
             }
         }
     } else {
-        for (var i = first; i < min(first + ITEMS, n); i++) {
-            total = combine(total, head(i), values_in[i]);
+        // Striped by element (in order where STRIPE is 1).
+        for (var k = 0u; k < ITEMS; k++) {
+            let i = first + k * STRIPE + lane;
+            if i < n {
+                total = combine(total, head(i), values_in[i]);
+            }
         }
     }
-    sums_out[chunk] = total.y;
+    sums_out[invocation] = total.y;
     if SEGMENTED {
-        flags_out[chunk] = total.x;
+        flags_out[invocation] = total.x;
     }
 }
 
@@ -144,17 +173,17 @@ fn rescan(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     let n = level_counts[params.level];
-    let chunk = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
-    if chunk >= div_ceil(n, ITEMS) {
+    let block = linear_workgroup_id(wid, nwg) * WORKGROUP_SIZE + lid;
+    if block >= div_ceil(n, block_items()) {
         return;
     }
-    let first = chunk * ITEMS;
+    let first = block * block_items();
     var running = 0u;
     if params.level + 1u < params.level_count {
-        running = carries_in[chunk];
+        running = carries_in[block * STRIPE];
     }
-    if whole_quad_chunk(first, n, ITEMS) {
-        for (var q = first / 4u; q < (first + ITEMS) / 4u; q++) {
+    if whole_quad_chunk(first, n, block_items()) {
+        for (var q = first / 4u; q < (first + block_items()) / 4u; q++) {
             let v = value_quads_in[q];
             let f = quad_heads(q);
             var out: vec4<u32>;
@@ -171,7 +200,7 @@ fn rescan(
             value_quads_out[q] = out;
         }
     } else {
-        for (var i = first; i < min(first + ITEMS, n); i++) {
+        for (var i = first; i < min(first + block_items(), n); i++) {
             let flag = head(i);
             values_out[i] = output(flag, running);
             running = advance(flag, values_in[i], running);

@@ -8,6 +8,11 @@ use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
 
+/// `STRIPE` of a plain chunked scan (`shaders/scan.wgsl`; segmented scans use 1): the
+/// invocations that read one block striped in `reduce`, one llvmpipe SIMD row of 8 lanes, so
+/// that a row's vec4 loads touch two cache lines, as the copy kernel's do.
+const CHUNKED_STRIPE: u32 = 8;
+
 crate::gpu_struct! {
     /// Per-dispatch parameters of `shaders/scan.wgsl` and `shaders/scan_subgroup.wgsl`.
     pub struct ScanLevel {
@@ -40,6 +45,9 @@ pub struct Scan {
     upper: Vec<UpperLevel>,
     level_counts: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
+    /// Byte offset in `dispatch_args` of level 0's `rescan` arguments: the chunked `rescan`
+    /// has an invocation per block, not per chunk, so its arguments follow `reduce`'s.
+    rescan_args: u64,
     overflow: wgpu::Buffer,
     unused_read: wgpu::Buffer,
     unused_write: wgpu::Buffer,
@@ -156,7 +164,8 @@ impl Scan {
     }
 
     /// The scan's buffers and kernels; a level is one chunk (chunked) or one tile (subgroup)
-    /// shorter per element of the level above.
+    /// shorter per element of the level above, and the top level fits one block (chunked:
+    /// `STRIPE * items` elements, `shaders/scan.wgsl`) or one tile.
     fn build(
         gpu: &Gpu,
         capacity: u32,
@@ -166,18 +175,27 @@ impl Scan {
         workgroup_size: u32,
     ) -> GpuResult<Self> {
         check_capacity(gpu, "scan input", u64::from(capacity))?;
-        let (shader, shrink) = match kernels {
-            ScanKernels::Chunked => ("scan.wgsl", items),
-            ScanKernels::Subgroup => ("scan_subgroup.wgsl", items * workgroup_size),
-        };
-        let constants = [
+        let mut constants = vec![
             ("SEGMENTED", if segmented { 1.0 } else { 0.0 }),
             ("ITEMS", f64::from(items)),
             ("WORKGROUP_SIZE", f64::from(workgroup_size)),
         ];
-        // Level sizes at capacity; the top level fits one chunk (or tile).
+        let (shader, shrink, top) = match kernels {
+            ScanKernels::Chunked => {
+                // The segmented operator is not commutative: its invocations reduce their own
+                // chunks in order.
+                let stripe = if segmented { 1 } else { CHUNKED_STRIPE };
+                constants.push(("STRIPE", f64::from(stripe)));
+                ("scan.wgsl", items, stripe * items)
+            }
+            ScanKernels::Subgroup => {
+                let tile = items * workgroup_size;
+                ("scan_subgroup.wgsl", tile, tile)
+            }
+        };
+        // Level sizes at capacity.
         let mut sizes = vec![capacity.max(1)];
-        while *sizes.last().expect("non-empty") > shrink {
+        while *sizes.last().expect("non-empty") > top {
             let next = sizes.last().expect("non-empty").div_ceil(shrink);
             sizes.push(next);
         }
@@ -213,7 +231,11 @@ impl Scan {
             params,
             upper,
             level_counts: count_buffer(gpu, "scan level counts", u64::from(level_count))?,
-            dispatch_args: count_buffer(gpu, "scan dispatch", 3 * u64::from(level_count))?,
+            dispatch_args: count_buffer(gpu, "scan dispatch", 6 * u64::from(level_count))?,
+            rescan_args: match kernels {
+                ScanKernels::Chunked => 12 * u64::from(level_count),
+                ScanKernels::Subgroup => 0,
+            },
             overflow: count_buffer(gpu, "scan overflow", 1)?,
             unused_read: count_buffer(gpu, "scan unused (read)", 1)?,
             unused_write: count_buffer(gpu, "scan unused (write)", 1)?,
@@ -282,7 +304,7 @@ impl Scan {
                         pass,
                         &groups[1 + top + i],
                         &self.dispatch_args,
-                        12 * level as u64,
+                        self.rescan_args + 12 * level as u64,
                     );
                 }
                 Ok(())
