@@ -16,6 +16,12 @@ const BEYOND_ONE_DIMENSION: usize = 65_536 * 256 + 1;
 /// Elements per invocation and invocations per workgroup of the folding tests.
 const FOLD_ITEMS: u32 = 4;
 const FOLD_WORKGROUP: u32 = 64;
+/// The plain scan's `rescan` and compaction's `scatter` run an invocation per block of 8
+/// invocations' elements, so their dispatches fold only at smaller workgroups: 8 for the
+/// scan at FOLD_ITEMS, 1 for compaction at STRIPED_ITEMS.
+const STRIPED_FOLD_SCAN_WORKGROUP: u32 = 8;
+/// The smallest compaction chunk that reads blocks striped (a multiple of 32).
+const STRIPED_ITEMS: u32 = 32;
 
 fn assert_same(what: &str, got: &[u32], want: &[u32]) {
     assert_eq!(got.len(), want.len(), "{what}: length");
@@ -63,7 +69,14 @@ fn exclusive_scan_matches_cpu() {
 #[test]
 fn exclusive_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::with_shape(gpu(), n as u32, false, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
+    let scan = Scan::with_shape(
+        gpu(),
+        n as u32,
+        false,
+        FOLD_ITEMS,
+        STRIPED_FOLD_SCAN_WORKGROUP,
+    )
+    .unwrap();
     check_scan(&scan, &random_u32(77, n, 1000), 77);
 }
 
@@ -150,8 +163,12 @@ fn compaction_matches_cpu() {
 #[test]
 fn compaction_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
+    let predicate = random_u32(9, n, 2);
+    // Contiguous chunks (FOLD_ITEMS is no multiple of 32), then striped blocks.
     let compaction = Compaction::with_shape(gpu(), n as u32, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
-    check_compaction(&compaction, &random_u32(9, n, 2), 9);
+    check_compaction(&compaction, &predicate, 9);
+    let compaction = Compaction::with_shape(gpu(), n as u32, STRIPED_ITEMS, 1).unwrap();
+    check_compaction(&compaction, &predicate, 10);
 }
 
 fn check_sort(sort: &RadixSort, keys: &[u32], seed: u64) {

@@ -2,7 +2,7 @@
 
 use super::{
     check_capacity, check_items, count_buffer, quad_view, words_buffer, PrimitiveConfig, Scan,
-    WORKGROUP_SIZE,
+    STRIPE, WORKGROUP_SIZE,
 };
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
@@ -60,21 +60,24 @@ impl Compaction {
         check_capacity(gpu, "compaction input", u64::from(capacity))?;
         check_items(items, 1, 1024)?;
         check_items(workgroup_size, 1, WORKGROUP_SIZE)?;
-        let chunks = capacity.div_ceil(items).max(1);
-        // The shader's MASK_WORDS words (one bit a predicate) a chunk: never more words
-        // than predicates.
-        let mask_words = chunks * items.div_ceil(32);
+        // The shader's lanes a block: striped rows of 8 nibbles, a mask word each, need ITEMS
+        // a multiple of 32.
+        let stripe = if items % 32 == 0 { STRIPE } else { 1 };
+        let lanes = capacity.div_ceil(stripe * items).max(1) * stripe;
+        // The shader's MASK_WORDS words (one bit a predicate) a lane.
+        let mask_words = lanes * items.div_ceil(32);
         let shader = "compact.wgsl";
         let constants = [
             ("ITEMS", f64::from(items)),
             ("WORKGROUP_SIZE", f64::from(workgroup_size)),
+            ("STRIPE", f64::from(stripe)),
         ];
         Ok(Compaction {
             capacity,
             prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
             count_chunks: Kernel::new(gpu, shader, "count_chunks", &constants)?,
             scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
-            chunk_scan: Scan::exclusive(gpu, chunks)?,
+            chunk_scan: Scan::exclusive(gpu, lanes)?,
             params: gpu.uniform(
                 "compaction params",
                 &CompactParams {
@@ -83,10 +86,10 @@ impl Compaction {
                 },
             ),
             sizes: count_buffer(gpu, "compaction sizes", 2)?,
-            dispatch_args: count_buffer(gpu, "compaction dispatch", 3)?,
+            dispatch_args: count_buffer(gpu, "compaction dispatch", 6)?,
             overflow: count_buffer(gpu, "compaction overflow", 1)?,
-            chunk_counts: words_buffer(gpu, "compaction chunk counts", chunks)?,
-            chunk_offsets: words_buffer(gpu, "compaction chunk offsets", chunks)?,
+            chunk_counts: words_buffer(gpu, "compaction lane counts", lanes)?,
+            chunk_offsets: words_buffer(gpu, "compaction lane offsets", lanes)?,
             masks: words_buffer(gpu, "compaction chunk bit masks", mask_words)?,
             small_input: words_buffer(gpu, "compaction vec4 view of a small input", 4)?,
         })
@@ -138,7 +141,7 @@ impl Compaction {
         )?;
         self.count_chunks
             .dispatch_indirect(pass, &count, &self.dispatch_args, 0);
-        // Word 0 of `sizes` is the chunk count: the scan's length.
+        // Word 0 of `sizes` is the lane count: the scan's length.
         self.chunk_scan.record(
             gpu,
             pass,
@@ -152,14 +155,13 @@ impl Compaction {
             &[
                 ("sizes", &self.sizes),
                 ("masks", &self.masks),
-                ("chunk_counts", &self.chunk_counts),
                 ("chunk_offsets", &self.chunk_offsets),
                 ("indices_out", indices_out),
                 ("count_out", count_out),
             ],
         )?;
         self.scatter
-            .dispatch_indirect(pass, &scatter, &self.dispatch_args, 0);
+            .dispatch_indirect(pass, &scatter, &self.dispatch_args, 12);
         Ok(())
     }
 }

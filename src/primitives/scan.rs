@@ -2,16 +2,11 @@
 
 use super::{
     check_capacity, check_items, count_buffer, quad_view, words_buffer, PrimitiveConfig,
-    ScanKernels, WORKGROUP_SIZE,
+    ScanKernels, STRIPE, WORKGROUP_SIZE,
 };
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
-
-/// `STRIPE` of a plain chunked scan (`shaders/scan.wgsl`; segmented scans use 1): the
-/// invocations that read one block striped in `reduce`, one llvmpipe SIMD row of 8 lanes, so
-/// that a row's vec4 loads touch two cache lines, as the copy kernel's do.
-const CHUNKED_STRIPE: u32 = 8;
 
 crate::gpu_struct! {
     /// Per-dispatch parameters of `shaders/scan.wgsl` and `shaders/scan_subgroup.wgsl`.
@@ -184,7 +179,7 @@ impl Scan {
             ScanKernels::Chunked => {
                 // The segmented operator is not commutative: its invocations reduce their own
                 // chunks in order.
-                let stripe = if segmented { 1 } else { CHUNKED_STRIPE };
+                let stripe = if segmented { 1 } else { STRIPE };
                 constants.push(("STRIPE", f64::from(stripe)));
                 ("scan.wgsl", items, stripe * items)
             }
