@@ -1,16 +1,23 @@
 // Shadow-ray reordering and load balancing, the paper's Algorithm 1 (CPU model of the chunks:
-// `shadow::shadow_reorder::chunk_starts`). Between these kernels the primitives run:
+// `shadow::shadow_reorder::chunk_starts`), as a counting sort by light tile (like the camera
+// grid's counting sort by cell). Between these kernels the primitives run:
 //
-//   map_rays            each ray's light-grid tile (clamped to the grid) as its sort key
-//   RadixSort           (tile, pixel) pairs by tile
-//   mark_tiles          head flag where the tile changes
-//   Scan (segmented)    of ones: each ray's rank within its tile
-//   mark_chunks         a chunk starts at every r-th ray of a tile; per tile head, the
-//                       tile's triangle pairs, reduced to the largest
-//   Compaction          the chunk heads: one entry per chunk, its first sorted ray
+//   clear_tiles         every tile's ray count to 0
+//   map_rays            each ray's light-grid tile (clamped to the grid); its rank in the tile
+//                       is the tile counter's atomicAdd
+//   count_chunks        per tile: its chunks (ceil(rays / r)); per non-empty tile, its
+//                       triangle pairs, reduced to the largest
+//   Scan (twice)        of the tile counts (where each tile's rays start) and of the tile
+//                       chunks (where each tile's chunks start)
+//   scatter_rays        each ray to its tile's start plus its rank; every r-th rank of a
+//                       tile starts a chunk
 //   prepare_trace       one workgroup per chunk and triangle range, indirect
 //
 // A chunk ends where the next one starts (or at the last ray), so it holds at most r rays.
+// The sorted tiles, the chunk starts and every count are those of a stable sort; only the
+// order of a tile's rays follows the atomics' interleaving, and nothing reads it: each ray's
+// shadow test is its own (any-hit against its own tile's cells up to its own slice), so the
+// shadow mask does not depend on which rays share a chunk.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
@@ -35,17 +42,24 @@ const INFO_LARGEST_TILE: u32 = 3u;
 @group(0) @binding(3) var<storage, read> ray_count: array<u32>;
 @group(0) @binding(4) var<storage, read> ray_pixels: array<u32>;
 @group(0) @binding(5) var<storage, read> rays: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> tile_keys: array<u32>;
-@group(0) @binding(7) var<storage, read_write> tile_rays: array<u32>;
-@group(0) @binding(8) var<storage, read_write> tile_heads: array<u32>;
-@group(0) @binding(9) var<storage, read> ranks: array<u32>;
-@group(0) @binding(10) var<storage, read_write> chunk_heads: array<u32>;
-@group(0) @binding(11) var<storage, read> cell_ranges: array<vec2<u32>>;
-@group(0) @binding(12) var<storage, read_write> trace_info: array<atomic<u32>>;
-@group(0) @binding(13) var<storage, read> chunk_count: array<u32>;
-@group(0) @binding(14) var<storage, read_write> dispatch_args: array<u32>;
+// Per ray (in the order of `ray_pixels`): its tile and its rank among the tile's rays.
+@group(0) @binding(6) var<storage, read_write> ray_tiles: array<u32>;
+@group(0) @binding(7) var<storage, read_write> ray_ranks: array<u32>;
+// Per tile: its rays (counted by `map_rays`), its chunks, and the exclusive scans of both.
+@group(0) @binding(8) var<storage, read_write> tile_counts: array<atomic<u32>>;
+@group(0) @binding(9) var<storage, read_write> tile_chunks: array<u32>;
+@group(0) @binding(10) var<storage, read> tile_starts: array<u32>;
+@group(0) @binding(11) var<storage, read> tile_chunk_starts: array<u32>;
+// Per sorted ray: its tile and its pixel; per chunk, its first sorted ray.
+@group(0) @binding(12) var<storage, read_write> tile_keys: array<u32>;
+@group(0) @binding(13) var<storage, read_write> tile_rays: array<u32>;
+@group(0) @binding(14) var<storage, read_write> chunk_starts: array<u32>;
+@group(0) @binding(15) var<storage, read> cell_ranges: array<vec2<u32>>;
+@group(0) @binding(16) var<storage, read_write> trace_info: array<atomic<u32>>;
+@group(0) @binding(17) var<storage, read_write> chunk_count: array<u32>;
+@group(0) @binding(18) var<storage, read_write> dispatch_args: array<u32>;
 
-fn ray_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
 }
 
@@ -60,36 +74,35 @@ fn tile_of(position: f32, tile_count: u32) -> u32 {
 }
 
 @compute @workgroup_size(GROUP_SIZE)
+fn clear_tiles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let tile = global_index(lid, wid, nwg);
+    if tile < config.tiles_x * config.tiles_y {
+        atomicStore(&tile_counts[tile], 0u);
+    }
+}
+
+@compute @workgroup_size(GROUP_SIZE)
 fn map_rays(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = params.contraction_guard;
-    let i = ray_index(lid, wid, nwg);
+    let i = global_index(lid, wid, nwg);
     if i >= ray_count[0] {
         return;
     }
-    let pixel = ray_pixels[i];
     // Every point of the ray lies in this direction from the light.
-    let angles = spherical_angles(camera, rays[pixel].xyz - camera.eye);
+    let angles = spherical_angles(camera, rays[ray_pixels[i]].xyz - camera.eye);
     let tile_x = tile_of(x_of_azimuth(camera, angles.x), config.tiles_x);
     let tile_y = tile_of(y_of_elevation(camera, angles.y), config.tiles_y);
-    tile_keys[i] = tile_y * config.tiles_x + tile_x;
-    tile_rays[i] = pixel;
-}
-
-@compute @workgroup_size(GROUP_SIZE)
-fn mark_tiles(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let i = ray_index(lid, wid, nwg);
-    if i >= ray_count[0] {
-        return;
-    }
-    tile_heads[i] = select(0u, 1u, i == 0u || tile_keys[i] != tile_keys[i - 1u]);
+    let tile = tile_y * config.tiles_x + tile_x;
+    ray_tiles[i] = tile;
+    ray_ranks[i] = atomicAdd(&tile_counts[tile], 1u);
 }
 
 // Pairs of a tile over all its slices: its cells are consecutive keys, so consecutive runs.
@@ -107,18 +120,39 @@ fn tile_pairs(tile: u32) -> u32 {
 }
 
 @compute @workgroup_size(GROUP_SIZE)
-fn mark_chunks(
+fn count_chunks(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let i = ray_index(lid, wid, nwg);
+    let tile = global_index(lid, wid, nwg);
+    if tile >= config.tiles_x * config.tiles_y {
+        return;
+    }
+    let rays_in_tile = atomicLoad(&tile_counts[tile]);
+    tile_chunks[tile] = div_ceil(rays_in_tile, CHUNK);
+    if rays_in_tile != 0u {
+        atomicMax(&trace_info[INFO_LARGEST_TILE], tile_pairs(tile));
+    }
+}
+
+@compute @workgroup_size(GROUP_SIZE)
+fn scatter_rays(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let i = global_index(lid, wid, nwg);
     if i >= ray_count[0] {
         return;
     }
-    chunk_heads[i] = select(0u, 1u, ranks[i] % CHUNK == 0u);
-    if tile_heads[i] != 0u {
-        atomicMax(&trace_info[INFO_LARGEST_TILE], tile_pairs(tile_keys[i]));
+    let tile = ray_tiles[i];
+    let rank = ray_ranks[i];
+    let sorted = tile_starts[tile] + rank;
+    tile_keys[sorted] = tile;
+    tile_rays[sorted] = ray_pixels[i];
+    if rank % CHUNK == 0u {
+        chunk_starts[tile_chunk_starts[tile] + rank / CHUNK] = sorted;
     }
 }
 
@@ -126,7 +160,9 @@ fn mark_chunks(
 // dimension); a workgroup past its own tile's triangles returns at once.
 @compute @workgroup_size(1)
 fn prepare_trace() {
-    let chunks = chunk_count[0];
+    let last = config.tiles_x * config.tiles_y - 1u;
+    let chunks = tile_chunk_starts[last] + tile_chunks[last];
+    chunk_count[0] = chunks;
     let ranges = max(1u, div_ceil(atomicLoad(&trace_info[INFO_LARGEST_TILE]), TRIANGLE_RANGE));
     atomicStore(&trace_info[INFO_RANGES], ranges);
     atomicStore(&trace_info[INFO_CHUNKS], chunks);

@@ -228,14 +228,28 @@ fn algorithm_1_chunks_match_the_cpu_model() {
     };
     let mut renderer = Renderer::new(gpu(), options).unwrap();
     let frame = renderer.render(&s, 0.0).unwrap();
-    let [count, keys, pixels, chunk_count, starts] = renderer.shadows().reorder_buffers();
+    let [count, ray_pixels, ray_tiles, keys, pixels, chunk_count, starts] =
+        renderer.shadows().reorder_buffers();
     let rays = common::read_u32(count, 1)[0] as usize;
     assert_eq!(rays as u32, frame.stats.lights[0].shadow_rays);
     let keys = common::read_u32(keys, rays);
     let pixels = common::read_u32(pixels, rays);
-    assert!(keys.windows(2).all(|w| w[0] <= w[1]), "sorted by tile");
-    // Stable: within a tile the pixels keep their increasing order.
-    assert!((1..rays).all(|i| keys[i - 1] != keys[i] || pixels[i - 1] < pixels[i]));
+    // The counting sort against a CPU stable sort of the rays' (tile, pixel) pairs: the same
+    // tiles in the same places, each tile with the same pixels (in any order: the trace
+    // tests each ray on its own).
+    let mut expected: Vec<(u32, u32)> = common::read_u32(ray_tiles, rays)
+        .into_iter()
+        .zip(common::read_u32(ray_pixels, rays))
+        .collect();
+    expected.sort_by_key(|&(tile, _)| tile);
+    assert_eq!(
+        keys,
+        expected.iter().map(|&(tile, _)| tile).collect::<Vec<_>>()
+    );
+    let mut sorted: Vec<(u32, u32)> = keys.iter().copied().zip(pixels).collect();
+    sorted.sort_unstable();
+    expected.sort_unstable();
+    assert_eq!(sorted, expected);
     let chunks = common::read_u32(chunk_count, 1)[0] as usize;
     assert_eq!(common::read_u32(starts, chunks), chunk_starts(&keys, 16));
     assert!(chunks > 16, "several tiles and chunks ({chunks})");

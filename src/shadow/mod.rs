@@ -10,7 +10,7 @@
 //!    projection (copied into the grid's camera uniform on the GPU), culling back faces as
 //!    seen from the light for single-sided triangles only;
 //! 3. [`shadow_reorder`] (`shaders/shadow_reorder.wgsl`): Algorithm 1, rays sorted by light
-//!    tile and split into chunks of at most r;
+//!    tile (a counting sort) and split into chunks of at most r;
 //! 4. [`shadow_trace`] (`shaders/shadow_trace.wgsl`): one workgroup per chunk (and triangle
 //!    range), any-hit against the tile's triangles staged in workgroup memory.
 //!
@@ -29,7 +29,7 @@ use crate::camera_grid::gpu::{
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
 use crate::gpu::Gpu;
-use crate::primitives::{Compaction, RadixSort, Scan};
+use crate::primitives::{Compaction, Scan};
 use crate::scene::GpuLight;
 
 crate::gpu_struct! {
@@ -127,21 +127,23 @@ pub(crate) struct ShadowBuffers {
     pub fit_atomics: wgpu::Buffer,
     pub light_camera: wgpu::Buffer,
     pub dispatch_args: wgpu::Buffer,
+    pub ray_tiles: wgpu::Buffer,
+    pub ray_ranks: wgpu::Buffer,
+    pub tile_counts: wgpu::Buffer,
+    pub tile_chunks: wgpu::Buffer,
+    pub tile_starts: wgpu::Buffer,
+    pub tile_chunk_starts: wgpu::Buffer,
+    pub tile_total: wgpu::Buffer,
     pub tile_keys: wgpu::Buffer,
     pub tile_rays: wgpu::Buffer,
-    pub tile_heads: wgpu::Buffer,
-    pub ones: wgpu::Buffer,
-    pub ranks: wgpu::Buffer,
-    pub chunk_heads: wgpu::Buffer,
     pub chunk_starts: wgpu::Buffer,
     pub chunk_count: wgpu::Buffer,
     pub trace_info: wgpu::Buffer,
     pub shadow_mask: wgpu::Buffer,
     pub light_stats: wgpu::Buffer,
     pub ray_compaction: Compaction,
-    pub chunk_compaction: Compaction,
-    pub sort: RadixSort,
-    pub rank_scan: Scan,
+    pub tile_scan: Scan,
+    pub chunk_scan: Scan,
 }
 
 /// The shadow passes of a renderer: one light grid reused light after light, the stage
@@ -201,9 +203,9 @@ impl Shadows {
         light_grid.set_cell_order(gpu, CellOrder::Any);
         let dims = light_grid.dims();
         let tiles = dims.tiles_x * dims.tiles_y;
-        let tile_bits = (u32::BITS - (tiles.max(2) - 1).leading_zeros()).max(1);
         let pixels = width * height;
         let n = u64::from(pixels);
+        let t = u64::from(tiles);
         let none = wgpu::BufferUsages::empty();
         let indirect = wgpu::BufferUsages::INDIRECT;
         let buffers = ShadowBuffers {
@@ -217,21 +219,23 @@ impl Shadows {
             fit_atomics: gpu.storage_buffer("light fit atomics", 32, none)?,
             light_camera: gpu.upload("light camera", &[GpuCamera::default()], none)?,
             dispatch_args: gpu.storage_buffer("shadow dispatch", 36, indirect)?,
+            ray_tiles: gpu.storage_buffer("shadow ray tiles", 4 * n, none)?,
+            ray_ranks: gpu.storage_buffer("shadow ray ranks", 4 * n, none)?,
+            tile_counts: gpu.storage_buffer("shadow tile counts", 4 * t, none)?,
+            tile_chunks: gpu.storage_buffer("shadow tile chunks", 4 * t, none)?,
+            tile_starts: gpu.storage_buffer("shadow tile starts", 4 * t, none)?,
+            tile_chunk_starts: gpu.storage_buffer("shadow tile chunk starts", 4 * t, none)?,
+            tile_total: gpu.upload("shadow tile total", &[tiles], none)?,
             tile_keys: gpu.storage_buffer("shadow tile keys", 4 * n, none)?,
             tile_rays: gpu.storage_buffer("shadow tile rays", 4 * n, none)?,
-            tile_heads: gpu.storage_buffer("shadow tile heads", 4 * n, none)?,
-            ones: gpu.upload("ones", &vec![1u32; pixels as usize], none)?,
-            ranks: gpu.storage_buffer("shadow ray ranks", 4 * n, none)?,
-            chunk_heads: gpu.storage_buffer("shadow chunk heads", 4 * n, none)?,
             chunk_starts: gpu.storage_buffer("shadow chunk starts", 4 * n, none)?,
             chunk_count: gpu.storage_buffer("shadow chunk count", 4, none)?,
             trace_info: gpu.storage_buffer("shadow trace info", 16, none)?,
             shadow_mask: gpu.storage_buffer("shadow mask", 4 * n, none)?,
             light_stats: gpu.storage_buffer("light stats", 4 * STATS_ROW_START as u64, none)?,
             ray_compaction: Compaction::new(gpu, pixels)?,
-            chunk_compaction: Compaction::new(gpu, pixels)?,
-            sort: RadixSort::new(gpu, pixels, tile_bits)?,
-            rank_scan: Scan::segmented(gpu, pixels)?,
+            tile_scan: Scan::exclusive(gpu, tiles)?,
+            chunk_scan: Scan::exclusive(gpu, tiles)?,
         };
         Ok(Shadows {
             width,
@@ -496,12 +500,15 @@ impl Shadows {
         self.light_grid.grow_for(gpu, overflow)
     }
 
-    /// The sorted tile keys of the last light's rays, their pixels, and the chunk starts
-    /// (for tests of Algorithm 1 against [`shadow_reorder::chunk_starts`]).
-    pub fn reorder_buffers(&self) -> [&wgpu::Buffer; 5] {
+    /// The last light's ray count, its rays' pixels and tiles in ray order, the sorted tile
+    /// keys and pixels, the chunk count and the chunk starts (for tests of Algorithm 1 against
+    /// a CPU sort and [`shadow_reorder::chunk_starts`]).
+    pub fn reorder_buffers(&self) -> [&wgpu::Buffer; 7] {
         let b = &self.buffers;
         [
             &b.ray_count,
+            &b.ray_pixels,
+            &b.ray_tiles,
             &b.tile_keys,
             &b.tile_rays,
             &b.chunk_count,

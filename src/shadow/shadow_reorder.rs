@@ -1,6 +1,6 @@
 //! Shadow-ray reordering and load balancing, the paper's Algorithm 1
-//! (`shaders/shadow_reorder.wgsl` with the radix sort, the segmented scan and the
-//! compaction); [`chunk_starts`] is its CPU model.
+//! (`shaders/shadow_reorder.wgsl`: a counting sort by light tile with two scans over the
+//! tiles); [`chunk_starts`] is its CPU model.
 
 use super::ShadowBuffers;
 use crate::camera_grid::gpu::GpuCameraGrid;
@@ -25,12 +25,16 @@ pub fn chunk_starts(sorted_tiles: &[u32], r: u32) -> Vec<u32> {
     starts
 }
 
+/// Invocations of the per-ray and per-tile kernels (`GROUP_SIZE` in the shader).
+const GROUP_SIZE: u32 = 256;
+
 /// The reorder kernels.
 pub(crate) struct ShadowReorder {
     begin_reorder: Kernel,
+    clear_tiles: Kernel,
     map_rays: Kernel,
-    mark_tiles: Kernel,
-    mark_chunks: Kernel,
+    count_chunks: Kernel,
+    scatter_rays: Kernel,
     prepare_trace: Kernel,
     bind_groups: BindGroupCache,
 }
@@ -42,9 +46,10 @@ impl ShadowReorder {
         let kernel = |entry| Kernel::new(gpu, shader, entry, &[]);
         Ok(ShadowReorder {
             begin_reorder: kernel("begin_reorder")?,
+            clear_tiles: kernel("clear_tiles")?,
             map_rays: kernel("map_rays")?,
-            mark_tiles: kernel("mark_tiles")?,
-            mark_chunks: Kernel::new(gpu, shader, "mark_chunks", &constants)?,
+            count_chunks: Kernel::new(gpu, shader, "count_chunks", &constants)?,
+            scatter_rays: Kernel::new(gpu, shader, "scatter_rays", &constants)?,
             prepare_trace: kernel("prepare_trace")?,
             bind_groups: BindGroupCache::new(),
         })
@@ -57,6 +62,8 @@ impl ShadowReorder {
         b: &ShadowBuffers,
         grid: &GpuCameraGrid,
     ) -> GpuResult<()> {
+        let dims = grid.dims();
+        let tiles = dims.tiles_x * dims.tiles_y;
         let key = [
             grid.camera_buffer(),
             grid.config_buffer(),
@@ -69,6 +76,13 @@ impl ShadowReorder {
                 Ok(vec![
                     self.begin_reorder
                         .bind(gpu, &[("trace_info", &b.trace_info)])?,
+                    self.clear_tiles.bind(
+                        gpu,
+                        &[
+                            ("config", grid.config_buffer()),
+                            ("tile_counts", &b.tile_counts),
+                        ],
+                    )?,
                     self.map_rays.bind(
                         gpu,
                         &[
@@ -78,35 +92,42 @@ impl ShadowReorder {
                             ("ray_count", &b.ray_count),
                             ("ray_pixels", &b.ray_pixels),
                             ("rays", &b.rays),
-                            ("tile_keys", &b.tile_keys),
-                            ("tile_rays", &b.tile_rays),
+                            ("ray_tiles", &b.ray_tiles),
+                            ("ray_ranks", &b.ray_ranks),
+                            ("tile_counts", &b.tile_counts),
                         ],
                     )?,
-                    self.mark_tiles.bind(
-                        gpu,
-                        &[
-                            ("ray_count", &b.ray_count),
-                            ("tile_keys", &b.tile_keys),
-                            ("tile_heads", &b.tile_heads),
-                        ],
-                    )?,
-                    self.mark_chunks.bind(
+                    self.count_chunks.bind(
                         gpu,
                         &[
                             ("config", grid.config_buffer()),
-                            ("ray_count", &b.ray_count),
-                            ("tile_keys", &b.tile_keys),
-                            ("tile_heads", &b.tile_heads),
-                            ("ranks", &b.ranks),
-                            ("chunk_heads", &b.chunk_heads),
+                            ("tile_counts", &b.tile_counts),
+                            ("tile_chunks", &b.tile_chunks),
                             ("cell_ranges", grid.cell_ranges()),
                             ("trace_info", &b.trace_info),
+                        ],
+                    )?,
+                    self.scatter_rays.bind(
+                        gpu,
+                        &[
+                            ("ray_count", &b.ray_count),
+                            ("ray_pixels", &b.ray_pixels),
+                            ("ray_tiles", &b.ray_tiles),
+                            ("ray_ranks", &b.ray_ranks),
+                            ("tile_starts", &b.tile_starts),
+                            ("tile_chunk_starts", &b.tile_chunk_starts),
+                            ("tile_keys", &b.tile_keys),
+                            ("tile_rays", &b.tile_rays),
+                            ("chunk_starts", &b.chunk_starts),
                         ],
                     )?,
                     self.prepare_trace.bind(
                         gpu,
                         &[
+                            ("config", grid.config_buffer()),
                             ("ray_count", &b.ray_count),
+                            ("tile_chunks", &b.tile_chunks),
+                            ("tile_chunk_starts", &b.tile_chunk_starts),
                             ("trace_info", &b.trace_info),
                             ("chunk_count", &b.chunk_count),
                             ("dispatch_args", &b.dispatch_args),
@@ -116,32 +137,31 @@ impl ShadowReorder {
             },
             |groups| {
                 let per_ray = &b.dispatch_args;
+                let tile_groups = tiles.div_ceil(GROUP_SIZE);
                 self.begin_reorder.dispatch(pass, &groups[0], 1);
+                self.clear_tiles.dispatch(pass, &groups[1], tile_groups);
                 self.map_rays
-                    .dispatch_indirect(pass, &groups[1], per_ray, 0);
-                b.sort
-                    .record(gpu, pass, &b.tile_keys, &b.tile_rays, &b.ray_count)?;
-                self.mark_tiles
                     .dispatch_indirect(pass, &groups[2], per_ray, 0);
-                b.rank_scan.record(
+                self.count_chunks.dispatch(pass, &groups[3], tile_groups);
+                b.tile_scan.record(
                     gpu,
                     pass,
-                    &b.ones,
-                    Some(&b.tile_heads),
-                    &b.ranks,
-                    &b.ray_count,
+                    &b.tile_counts,
+                    None,
+                    &b.tile_starts,
+                    &b.tile_total,
                 )?;
-                self.mark_chunks
-                    .dispatch_indirect(pass, &groups[3], per_ray, 0);
-                b.chunk_compaction.record(
+                b.chunk_scan.record(
                     gpu,
                     pass,
-                    &b.chunk_heads,
-                    &b.ray_count,
-                    &b.chunk_starts,
-                    &b.chunk_count,
+                    &b.tile_chunks,
+                    None,
+                    &b.tile_chunk_starts,
+                    &b.tile_total,
                 )?;
-                self.prepare_trace.dispatch(pass, &groups[4], 1);
+                self.scatter_rays
+                    .dispatch_indirect(pass, &groups[4], per_ray, 0);
+                self.prepare_trace.dispatch(pass, &groups[5], 1);
                 Ok(())
             },
         )
