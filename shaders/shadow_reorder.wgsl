@@ -15,9 +15,10 @@
 //
 // A chunk ends where the next one starts (or at the last ray), so it holds at most r rays.
 // The sorted tiles, the chunk starts and every count are those of a stable sort; only the
-// order of a tile's rays follows the atomics' interleaving, and nothing reads it: each ray's
-// shadow test is its own (any-hit against its own tile's cells up to its own slice), so the
-// shadow mask does not depend on which rays share a chunk.
+// order of a tile's rays follows the atomics' interleaving, and no result depends on it: a
+// ray's shadow test is its own any-hit against its tile's triangles, none of which past its
+// own origin's slice can occlude it, so the shadow mask does not depend on which rays share
+// a chunk.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
