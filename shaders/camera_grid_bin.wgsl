@@ -1,7 +1,7 @@
 // Camera grid build, per-triangle stages (CPU model: `camera_grid::CameraGrid::build`):
 // `begin_frame` checks the triangle count and resets the frame's counters, `bin_triangles`
-// culls, clips and bounds each triangle, counts its pairs (one per tile it covers: no slice
-// is needed for that) and reduces the depth extent, the binned count and the pair total in
+// culls, clips and bounds each triangle, writes a binned one's tiles and nearest depth
+// (`spans`), counts its pairs (one per tile it covers: no slice is needed for that) and reduces the depth extent, the binned count and the pair total in
 // registers over `BIN_TRIANGLES` triangles before its atomics, `finish_depth_extent` turns the
 // extent into the slice layout (adaptive slices: then `histogram_depths` and `place_slices`
 // place the boundaries) and checks the pair total against capacity. A triangle covering more
@@ -14,6 +14,7 @@
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
 #import "shared/cell_span.wgsl"
+#import "shared/slices.wgsl"
 #import "shared/triangle_corners.wgsl"
 
 // Back-face margin of the CPU model (`camera_grid` module docs).
@@ -54,7 +55,8 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(7) var<storage, read_write> overflow: array<u32>;
 @group(0) @binding(8) var<storage, read_write> counters: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> dispatch_args: array<u32>;
-@group(0) @binding(10) var<storage, read_write> footprints: array<GpuFootprint>;
+// Per binned triangle (pair count > 0): what the histogram and the emission read of it.
+@group(0) @binding(10) var<storage, read_write> spans: array<GpuBinnedSpan>;
 @group(0) @binding(11) var<storage, read_write> slice_bounds: SliceBounds;
 @group(0) @binding(13) var<storage, read_write> pair_counts: array<u32>;
 // Word 0: pairs to emit, sort and scan for cell ranges (0 after an overflow).
@@ -118,10 +120,7 @@ fn bin_triangle(id: u32) -> GpuFootprint {
     if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
         let eye = camera.eye;
         let n = cross3(v[1] - v[0], v[2] - v[0]);
-        var farthest_squared = 0.0;
-        for (var i = 0u; i < 3u; i++) {
-            farthest_squared = max(farthest_squared, dot3(v[i] - eye, v[i] - eye));
-        }
+        let farthest_squared = max(max(max(0.0, dot3(v[0] - eye, v[0] - eye)), dot3(v[1] - eye, v[1] - eye)), dot3(v[2] - eye, v[2] - eye));
         if dot3(n, v[0] - eye) > BACK_FACE_MARGIN * sqrt(dot3(n, n)) * sqrt(farthest_squared) {
             return none;
         }
@@ -164,15 +163,16 @@ fn bin_triangles(
             break;
         }
         let f = bin_triangle(id);
-        footprints[id] = f;
         var count = 0u;
         if f.binned != 0u {
+            let tiles = binned_tiles(f);
+            spans[id] = tiles.span;
             // Padded depths are positive (depth_min >= near_clip > 0), and positive floats
             // order like their bit patterns.
-            min_bits = min(min_bits, bitcast<u32>(padded_depth_min(f)));
+            min_bits = min(min_bits, bitcast<u32>(tiles.span.depth_min));
             max_bits = max(max_bits, bitcast<u32>(padded_depth_max(f)));
             // One pair per tile, in the first slice (`stages::emit_pairs`).
-            count = footprint_tile_count(f);
+            count = tiles.count;
             binned += 1u;
             // A wrapping add means the true total is at least 2^32: the pair indices would
             // not fit.
@@ -283,8 +283,7 @@ fn histogram_depths(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    contraction_guard = config.contraction_guard;
-    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+        let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;
     }
@@ -293,7 +292,7 @@ fn histogram_depths(
     if pairs == 0u {
         return;
     }
-    let bin = depth_bin(padded_depth_min(footprints[id]), slice_bounds.near, slice_bounds.depth_bin_step);
+    let bin = depth_bin(spans[id].depth_min, slice_bounds.near, slice_bounds.depth_bin_step);
     atomicAdd(&depth_histogram[bin], pairs);
 }
 

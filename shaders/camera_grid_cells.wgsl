@@ -2,8 +2,8 @@
 // `stages::sort_pairs_by_cell`): `clear_cells` zeroes the per-cell counters that the emission
 // (`camera_grid_emit.wgsl`) increments, an exclusive scan of the counts gives every cell its
 // first sorted slot, and `finish_cells`, one invocation per tile (its cells are contiguous:
-// keys are tile-major), writes every cell's range [start, start + count) and the tile's,
-// counts the non-empty cells and the largest, and flags the frame when a tile holds more than
+// keys are tile-major), writes every cell's range [start, start + count) and the tile's
+// (with one tile per tracing group, the group's work items too), counts the non-empty cells and the largest, and flags the frame when a tile holds more than
 // `config.stable_tile_pairs` pairs; `prepare_scatter` then sizes the stable sort (0 elements
 // unless flagged) and the scatter, and `scatter_pairs` puts each pair at its cell's start
 // plus its rank, or, in a flagged frame, copies the stably sorted pairs.
@@ -42,6 +42,9 @@ const STABLE_SORT_NEEDED: u32 = 1u;
 @group(0) @binding(11) var<storage, read_write> pair_keys: array<u32>;
 @group(0) @binding(12) var<storage, read_write> pair_triangles: array<u32>;
 @group(0) @binding(13) var<storage, read_write> dispatch_args: array<u32>;
+// Per tile group: its work items (`camera_grid_work_items.wgsl`), written here when a group
+// is one tile.
+@group(0) @binding(14) var<storage, read_write> group_items: array<u32>;
 
 fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
@@ -86,6 +89,11 @@ fn finish_cells(
         largest = max(largest, count);
     }
     tile_ranges[tile] = range;
+    // One tile per group: the group's longest tile is this one, so its work items are
+    // counted here rather than by `count_work_items`, one pass over the tiles fewer.
+    if config.tiles_per_group == 1u {
+        group_items[tile] = group_work_items(config, range.y - range.x);
+    }
     // One atomic of each kind per tile with pairs, not per cell.
     if non_empty > 0u {
         atomicAdd(&counters[COUNTER_NON_EMPTY_CELLS], non_empty);

@@ -1,6 +1,7 @@
 // Camera grid build, work items of the trace (CPU model: `CameraGrid::trace`, runs of
 // `WORK_ITEM_PAIRS`): `count_work_items` gives every tile group whose longest tile has more
-// pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole), and
+// pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole;
+// with one tile per group `finish_cells` does, and this kernel is not dispatched), and
 // after their exclusive scan `prepare_work_items` sizes the work-item dispatches. The items
 // always fit the candidate buffers, which are sized from the pair capacity (see
 // `work_item_capacity` in `camera_grid::gpu`), so nothing here can overflow.
@@ -38,8 +39,7 @@ fn count_work_items(
             longest = max(longest, range.y - range.x);
         }
     }
-    let runs = div_ceil(longest, config.work_item_pairs);
-    group_items[group] = select(0u, runs, runs > 1u);
+    group_items[group] = group_work_items(config, longest);
 }
 
 @compute @workgroup_size(1)

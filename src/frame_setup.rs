@@ -391,8 +391,7 @@ impl FrameSetup {
 
 /// Bytes a triangle of the corner buffer (3 x vec4), bound as two windows of one buffer.
 const CORNER_BYTES: u64 = 48;
-/// Bytes a triangle of the largest per-triangle buffers bound whole (bounds and camera-grid
-/// footprints: 2 x vec4).
+/// Bytes a triangle of the largest per-triangle buffers bound whole (bounds: 2 x vec4).
 const WHOLE_TRIANGLE_BYTES: u64 = 32;
 /// Bytes a vertex of the rest-vertex buffer, bound as two windows of one buffer.
 const VERTEX_BYTES: u64 = std::mem::size_of::<crate::scene::DeformVertex>() as u64;

@@ -2,6 +2,8 @@
 // CPU model in `camera_grid`: cell key (tile_y * tiles_x + tile_x) * slices + slice, slices
 // between the binned geometry's near and far depth.
 
+#import "shared/dispatch.wgsl"
+
 // `GridConfig::spacing` (`SliceSpacing`): uniform, geometric (1) or adaptive slices.
 const SPACING_UNIFORM: u32 = 0u;
 const SPACING_ADAPTIVE: u32 = 2u;
@@ -43,16 +45,15 @@ struct SliceBounds {
     _pad2: u32,
 }
 
-// Inclusive tile and slice ranges of one binned triangle (`CellSpan`).
-struct GpuCellSpan {
+// What the histogram and the emission need of a binned triangle, written at binning (16
+// bytes where its footprint took 32): its first and last tile column and first tile row (its
+// pair count gives the rows) and its padded nearest depth, whose slice its pairs go to once
+// the slices are placed (`CellSpan`).
+struct GpuBinnedSpan {
     tile_x0: u32,
     tile_x1: u32,
     tile_y0: u32,
-    tile_y1: u32,
-    slice0: u32,
-    slice1: u32,
-    _pad0: u32,
-    _pad1: u32,
+    depth_min: f32,
 }
 
 // Words of the `counters` buffer (`BuildStats` order).
@@ -93,11 +94,11 @@ fn cell_key(config: GridConfig, tile_x: u32, tile_y: u32, slice: u32) -> u32 {
     return (tile_y * config.tiles_x + tile_x) * config.slices + slice;
 }
 
-// The cell of tile `tile` (row-major in the span's tile rectangle) of a triangle's span: its
-// first slice there (`stages::emit_pairs`).
-fn span_cell_key(config: GridConfig, span: GpuCellSpan, tile: u32) -> u32 {
-    let columns = span.tile_x1 - span.tile_x0 + 1u;
-    return cell_key(config, span.tile_x0 + tile % columns, span.tile_y0 + tile / columns, span.slice0);
+// Work items of a tile group whose longest tile holds `longest` pairs: its runs of
+// `config.work_item_pairs`, or 0 for one run (traced whole by `trace_tiles`).
+fn group_work_items(config: GridConfig, longest: u32) -> u32 {
+    let runs = div_ceil(longest, config.work_item_pairs);
+    return select(0u, runs, runs > 1u);
 }
 
 // Tiles [x, y) of chunk `chunk` of a triangle of `count` tiles.

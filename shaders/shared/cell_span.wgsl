@@ -1,11 +1,10 @@
-// A binned footprint's cell span (`camera_grid::cell_span` of the CPU model): the tiles of its
-// padded screen rectangle and the slices of its padded depth range. Reads the importer's
-// `config: GridConfig` (and, through `slice_of`, its slice bindings); kernels set
-// `contraction_guard` first.
+// A binned footprint's tiles (`camera_grid::cell_span` of the CPU model): those of its padded
+// screen rectangle, and its padded depth range. Reads the importer's `config: GridConfig`;
+// kernels set `contraction_guard` first.
 
 #import "shared/intersect.wgsl"
 #import "shared/projection.wgsl"
-#import "shared/slices.wgsl"
+#import "shared/camera_grid.wgsl"
 
 // Rounding margins of the CPU model (`camera_grid` module docs).
 const PIXEL_PAD: f32 = 0.01;
@@ -36,15 +35,16 @@ fn tile_range(lo: f32, hi: f32, tile_count: u32) -> vec2<u32> {
     );
 }
 
-// Tiles covered (the triangle's pairs, one per tile).
-fn footprint_tile_count(f: GpuFootprint) -> u32 {
-    let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
-    let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    return (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
+// The binned span of a footprint (`camera_grid::cell_span` but for the slices and the last
+// row) and its tile count, the triangle's pairs.
+struct BinnedTiles {
+    span: GpuBinnedSpan,
+    count: u32,
 }
 
-fn cell_span(f: GpuFootprint) -> GpuCellSpan {
+fn binned_tiles(f: GpuFootprint) -> BinnedTiles {
     let tx = tile_range(f.x_min, f.x_max, config.tiles_x);
     let ty = tile_range(f.y_min, f.y_max, config.tiles_y);
-    return GpuCellSpan(tx.x, tx.y, ty.x, ty.y, slice_of(padded_depth_min(f)), slice_of(padded_depth_max(f)), 0u, 0u);
+    let count = (tx.y - tx.x + 1u) * (ty.y - ty.x + 1u);
+    return BinnedTiles(GpuBinnedSpan(tx.x, tx.y, ty.x, padded_depth_min(f)), count);
 }

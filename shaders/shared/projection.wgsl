@@ -276,31 +276,34 @@ fn add_to_footprint(f: ptr<function, GpuFootprint>, camera: GpuCamera, c: vec3<f
     (*f).binned = 1u;
 }
 
-// Pinhole footprint: Sutherland-Hodgman clip of the camera-space triangle to z >= near_clip
-// (`clip_to_near_plane`, cut points get z = near exactly) and the bounds of the projected
-// polygon. `binned` stays 0 when nothing is in front of the near plane.
-fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
-    var c = array<vec3<f32>, 3>(
-        camera_space(camera, v[0]),
-        camera_space(camera, v[1]),
-        camera_space(camera, v[2]),
-    );
-    var f = empty_footprint();
-    for (var i = 0u; i < 3u; i++) {
-        let a = c[i];
-        let b = c[(i + 1u) % 3u];
-        let a_in = a.z >= near_clip;
-        let b_in = b.z >= near_clip;
-        if a_in {
-            add_to_footprint(&f, camera, a);
-        }
-        if a_in != b_in {
-            let s = (near_clip - a.z) / (b.z - a.z);
-            var p = a + mul3(b - a, s);
-            p.z = near_clip;
-            add_to_footprint(&f, camera, p);
-        }
+// Edge a..b of the Sutherland-Hodgman clip to z >= near_clip: a if it is in front, and the
+// cut point (z = near exactly) if the edge crosses the plane.
+fn add_clipped_edge(f: ptr<function, GpuFootprint>, camera: GpuCamera, a: vec3<f32>, b: vec3<f32>, near_clip: f32) {
+    let a_in = a.z >= near_clip;
+    let b_in = b.z >= near_clip;
+    if a_in {
+        add_to_footprint(f, camera, a);
     }
+    if a_in != b_in {
+        let s = (near_clip - a.z) / (b.z - a.z);
+        var p = a + mul3(b - a, s);
+        p.z = near_clip;
+        add_to_footprint(f, camera, p);
+    }
+}
+
+// Pinhole footprint: Sutherland-Hodgman clip of the camera-space triangle to z >= near_clip
+// (`clip_to_near_plane`) and the bounds of the projected polygon. `binned` stays 0 when
+// nothing is in front of the near plane. The edges are spelled out rather than looped over
+// a private array, whose dynamic indexing llvmpipe turns into memory accesses.
+fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
+    let c0 = camera_space(camera, v[0]);
+    let c1 = camera_space(camera, v[1]);
+    let c2 = camera_space(camera, v[2]);
+    var f = empty_footprint();
+    add_clipped_edge(&f, camera, c0, c1, near_clip);
+    add_clipped_edge(&f, camera, c1, c2, near_clip);
+    add_clipped_edge(&f, camera, c2, c0, near_clip);
     return f;
 }
 

@@ -12,8 +12,8 @@
 //!    depth histogram by atomic adds, and `place_slices`, one invocation turning it into
 //!    boundaries);
 //! 2. the [`Scan`] of the pair counts (each triangle's first pair slot);
-//!    `camera_grid_emit.wgsl`: `emit_pairs`, one invocation per triangle, takes its cell span
-//!    and writes the pairs of its first chunk, and `emit_rest_pairs` one listed chunk per
+//!    `camera_grid_emit.wgsl`: `emit_pairs`, one invocation per triangle, takes the tiles and
+//!    nearest depth binning wrote and writes the pairs of its first chunk, and `emit_rest_pairs` one listed chunk per
 //!    invocation; each pair also takes its rank in its cell from the cell's counter (atomic
 //!    add);
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
@@ -201,16 +201,14 @@ crate::gpu_struct! {
 }
 
 crate::gpu_struct! {
-    /// A binned triangle's inclusive tile and slice ranges (`CellSpan`).
-    pub struct GpuCellSpan {
+    /// What the histogram and the emission read of a binned triangle, written at binning: its
+    /// first and last tile column, first tile row (its pair count gives the rows) and padded
+    /// nearest depth (whose slice its pairs go to).
+    pub struct GpuBinnedSpan {
         pub tile_x0: u32,
         pub tile_x1: u32,
         pub tile_y0: u32,
-        pub tile_y1: u32,
-        pub slice0: u32,
-        pub slice1: u32,
-        pub _pad0: u32,
-        pub _pad1: u32,
+        pub depth_min: f32,
     }
 }
 
@@ -463,7 +461,6 @@ impl GpuGridConfig {
 /// Buffers and primitives sized by the triangle capacity.
 struct TriangleStage {
     capacity: u32,
-    footprints: wgpu::Buffer,
     spans: wgpu::Buffer,
     pair_counts: wgpu::Buffer,
     pair_offsets: wgpu::Buffer,
@@ -476,8 +473,7 @@ impl TriangleStage {
         let none = wgpu::BufferUsages::empty();
         Ok(TriangleStage {
             capacity,
-            footprints: gpu.storage_buffer("grid footprints", 32 * n, none)?,
-            spans: gpu.storage_buffer("grid spans", 32 * n, none)?,
+            spans: gpu.storage_buffer("grid spans", 16 * n, none)?,
             pair_counts: gpu.storage_buffer("grid pair counts", 4 * n, none)?,
             pair_offsets: gpu.storage_buffer("grid pair offsets", 4 * n, none)?,
             scan: Scan::exclusive(gpu, capacity.max(1))?,
@@ -1020,7 +1016,7 @@ impl GpuCameraGrid {
                     ("triangle_flags", inputs.triangle_flags),
                     ("triangle_len", &self.triangle_len),
                     ("build_atomics", &self.build_atomics),
-                    ("footprints", &t.footprints),
+                    ("spans", &t.spans),
                     ("pair_counts", &t.pair_counts),
                     ("rest_chunks", &p.rest_chunks),
                 ],
@@ -1042,9 +1038,8 @@ impl GpuCameraGrid {
             histogram_depths: k.histogram_depths.bind(
                 gpu,
                 &[
-                    ("config", &self.grid_config),
                     ("triangle_len", &self.triangle_len),
-                    ("footprints", &t.footprints),
+                    ("spans", &t.spans),
                     ("pair_counts", &t.pair_counts),
                     ("slice_bounds", &self.slice_bounds),
                     ("depth_histogram", &self.depth_histogram),
@@ -1072,7 +1067,6 @@ impl GpuCameraGrid {
                     ("emitted_ranks", &p.emitted_ranks),
                     ("cell_counts", &self.cell_counts),
                     ("pair_counts", &t.pair_counts),
-                    ("footprints", &t.footprints),
                     ("slice_bounds", &self.slice_bounds),
                     ("slice_boundaries", &self.slice_boundaries),
                 ],
@@ -1088,6 +1082,8 @@ impl GpuCameraGrid {
                     ("emitted_ranks", &p.emitted_ranks),
                     ("cell_counts", &self.cell_counts),
                     ("pair_counts", &t.pair_counts),
+                    ("slice_bounds", &self.slice_bounds),
+                    ("slice_boundaries", &self.slice_boundaries),
                     ("rest_len", &self.rest_len),
                     ("rest_chunks", &p.rest_chunks),
                 ],
@@ -1110,6 +1106,7 @@ impl GpuCameraGrid {
                     ("tile_ranges", &self.tile_ranges),
                     ("counters", &self.counters),
                     ("stable_sort", &self.stable_sort_len),
+                    ("group_items", &self.group_items),
                 ],
             )?,
             prepare_scatter: k.prepare_scatter.bind(
@@ -1221,9 +1218,15 @@ impl GpuCameraGrid {
         )?;
         k.scatter_pairs
             .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
-        let group_count = self.groups[0] * self.groups[1];
-        k.count_work_items
-            .dispatch(pass, &b.count_work_items, group_count.div_ceil(GROUP_SIZE));
+        // With one tile per group `finish_cells` counted the work items.
+        if self.config.tiles_per_group > 1 {
+            let group_count = self.groups[0] * self.groups[1];
+            k.count_work_items.dispatch(
+                pass,
+                &b.count_work_items,
+                group_count.div_ceil(GROUP_SIZE),
+            );
+        }
         self.group_scan.record(
             gpu,
             pass,
@@ -1297,8 +1300,8 @@ impl GpuCameraGrid {
             return Ok(false);
         }
         if overflow.triangles > 0 {
-            // Footprints and spans: 32 bytes per triangle, the largest per-triangle buffer.
-            let limit = (gpu.max_storage_binding() / 32).min(u64::from(u32::MAX)) as u32;
+            // Spans: 16 bytes per triangle, the largest per-triangle buffer.
+            let limit = (gpu.max_storage_binding() / 16).min(u64::from(u32::MAX)) as u32;
             let capacity = grown(self.triangle_stage.capacity, overflow.triangles, limit);
             self.triangle_stage = TriangleStage::new(gpu, capacity)?;
         }
