@@ -2,8 +2,8 @@
 // (inverse-square falloff, glTF KHR_lights_punctual range window and smooth cone falloff),
 // each light counted where its bit in the shadow mask says it reaches the point unoccluded,
 // diffuse textures sampled with UVs, smooth vertex normals where given, emission and a small
-// ambient term. Writes linear HDR radiance and the tonemapped sRGB RGBA8 image. One
-// invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
+// ambient term. Writes the tonemapped sRGB RGBA8 image and, where the frame reads them (back
+// or in its bounces), the linear HDR radiance and the shading normal. One invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
 
 #import "shared/surface.wgsl"
 
@@ -32,7 +32,9 @@
 // Radiance towards the camera; also stores the shading normal of `pixel`.
 fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     let s = surface_at(hit, direction);
-    normal_out[pixel] = vec4<f32>(s.normal, 0.0);
+    if params.write_normals != 0u {
+        normal_out[pixel] = vec4<f32>(s.normal, 0.0);
+    }
     if !s.hit {
         return params.background;
     }
@@ -54,6 +56,8 @@ fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let pixel = id.y * camera.width + id.x;
     let radiance = shade_hit(pixel, hits[pixel], pixel_ray(camera, id.x, id.y));
-    radiance_out[pixel] = vec4<f32>(radiance, 1.0);
+    if params.write_radiance != 0u {
+        radiance_out[pixel] = vec4<f32>(radiance, 1.0);
+    }
     rgba8_out[pixel] = encode_pixel(radiance);
 }

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use common::gpu;
-use gridrt::render::{RenderOptions, Renderer, SliceSpacing};
+use gridrt::render::{Readback, RenderOptions, Renderer, SliceSpacing};
 use gridrt::scene::Scene;
 
 fn options(size: u32) -> RenderOptions {
@@ -38,6 +38,50 @@ fn two_renders_of_a_frame_are_bit_identical() {
         first.aovs.prim.iter().any(|&p| p != u32::MAX),
         "the camera sees geometry"
     );
+}
+
+/// A frame that reads back only the image skips the radiance and the shading normals (unless
+/// it bounces, which adds to the radiance); a later frame that reads them back writes them.
+#[test]
+fn frames_write_the_radiance_and_normals_they_read_back() {
+    let scene = Scene::builtin();
+    for bounces in [0, 1] {
+        let reference = Renderer::new(
+            gpu(),
+            RenderOptions {
+                bounces,
+                ..options(64)
+            },
+        )
+        .unwrap()
+        .render(&scene, 2.0)
+        .unwrap();
+        let mut renderer = Renderer::new(
+            gpu(),
+            RenderOptions {
+                bounces,
+                ..options(64)
+            },
+        )
+        .unwrap();
+        renderer.set_readback(Readback {
+            image: true,
+            ..Readback::NONE
+        });
+        let image_only = renderer.render(&scene, 2.0).unwrap();
+        assert_eq!(
+            image_only.rgba8, reference.rgba8,
+            "{bounces} bounces: image"
+        );
+        assert!(image_only.linear.is_empty() && image_only.aovs.normal.is_empty());
+        renderer.set_readback(Readback::ALL);
+        let everything = renderer.render(&scene, 2.0).unwrap();
+        assert_eq!(
+            everything.linear, reference.linear,
+            "{bounces} bounces: radiance"
+        );
+        assert_eq!(everything.aovs, reference.aovs, "{bounces} bounces: AOVs");
+    }
 }
 
 #[test]

@@ -233,7 +233,8 @@ pub struct Frame {
 }
 
 /// Which outputs a frame copies back to the CPU; what is left out comes back as empty vectors
-/// in [`Frame`] (the GPU buffers still hold it: [`Renderer::outputs`]). Counters, overflow
+/// in [`Frame`] (the GPU buffers still hold it, [`Renderer::outputs`], except the radiance and
+/// the shading normals, which frames that neither read them back nor bounce skip). Counters, overflow
 /// words and pass timings always come back (a few bytes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Readback {
@@ -277,11 +278,13 @@ impl Default for Readback {
 pub struct FrameOutputs<'a> {
     /// 8-bit sRGB RGBA packed in one `u32` per pixel (red in the lowest byte).
     pub rgba8: &'a wgpu::Buffer,
-    /// Linear radiance, `vec4<f32>` per pixel.
+    /// Linear radiance, `vec4<f32>` per pixel; written only by frames that read it back
+    /// ([`Readback::radiance`]) or bounce.
     pub radiance: &'a wgpu::Buffer,
     /// Closest hits, `RayHit` (t, triangle, u, v; 16 bytes) per pixel.
     pub hits: &'a wgpu::Buffer,
-    /// Shading normals, `vec4<f32>` per pixel.
+    /// Shading normals, `vec4<f32>` per pixel; written only by frames that read the AOVs back
+    /// ([`Readback::aovs`]).
     pub normals: &'a wgpu::Buffer,
     /// Triangles tested, `u32` per pixel.
     pub heat: &'a wgpu::Buffer,
@@ -824,6 +827,11 @@ impl<'g> Renderer<'g> {
         let projection = GpuProjection::Pinhole(self.tiles.projection(&projection, tile)?);
         self.grid.set_projection(gpu, &projection)?;
         self.shading.set_bounces(self.options.bounces);
+        // The bounces add to the primary radiance; nothing else reads these two on the GPU.
+        self.shading.set_outputs(
+            self.readback.radiance || self.options.bounces > 0,
+            self.readback.aovs,
+        );
         self.shading.upload_frame(
             gpu,
             &projection.uniform(),
