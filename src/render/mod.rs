@@ -257,7 +257,8 @@ impl Readback {
         aovs: true,
         heat: true,
     };
-    /// Nothing per pixel: the frame stays on the GPU.
+    /// Nothing per pixel: the frame stays on the GPU ([`Renderer::outputs`]), less the
+    /// radiance and the shading normals, which only frames that read them back or bounce write.
     pub const NONE: Readback = Readback {
         image: false,
         radiance: false,
