@@ -133,7 +133,8 @@ pub(crate) struct ShadowBuffers {
     pub tile_chunks: wgpu::Buffer,
     pub tile_starts: wgpu::Buffer,
     pub tile_chunk_starts: wgpu::Buffer,
-    pub tile_total: wgpu::Buffer,
+    /// The light grid's tile count: the element count of the two scans over the tiles.
+    pub tile_count: wgpu::Buffer,
     pub tile_keys: wgpu::Buffer,
     pub tile_rays: wgpu::Buffer,
     pub chunk_starts: wgpu::Buffer,
@@ -225,7 +226,7 @@ impl Shadows {
             tile_chunks: gpu.storage_buffer("shadow tile chunks", 4 * t, none)?,
             tile_starts: gpu.storage_buffer("shadow tile starts", 4 * t, none)?,
             tile_chunk_starts: gpu.storage_buffer("shadow tile chunk starts", 4 * t, none)?,
-            tile_total: gpu.upload("shadow tile total", &[tiles], none)?,
+            tile_count: gpu.upload("shadow tile count", &[tiles], none)?,
             tile_keys: gpu.storage_buffer("shadow tile keys", 4 * n, none)?,
             tile_rays: gpu.storage_buffer("shadow tile rays", 4 * n, none)?,
             chunk_starts: gpu.storage_buffer("shadow chunk starts", 4 * n, none)?,

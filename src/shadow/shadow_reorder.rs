@@ -149,7 +149,7 @@ impl ShadowReorder {
                     &b.tile_counts,
                     None,
                     &b.tile_starts,
-                    &b.tile_total,
+                    &b.tile_count,
                 )?;
                 b.chunk_scan.record(
                     gpu,
@@ -157,7 +157,7 @@ impl ShadowReorder {
                     &b.tile_chunks,
                     None,
                     &b.tile_chunk_starts,
-                    &b.tile_total,
+                    &b.tile_count,
                 )?;
                 self.scatter_rays
                     .dispatch_indirect(pass, &groups[4], per_ray, 0);
