@@ -1,8 +1,9 @@
 // Camera grid build, per-triangle stages (CPU model: `camera_grid::CameraGrid::build`):
 // `begin_frame` checks the triangle count and resets the frame's counters, `bin_triangles`
 // culls, clips and bounds each triangle, writes a binned one's tiles and nearest depth
-// (`spans`), counts its pairs (one per tile it covers: no slice is needed for that) and reduces the depth extent, the binned count and the pair total in
-// registers over `BIN_TRIANGLES` triangles before its atomics, `finish_depth_extent` turns the
+// (`spans`), counts its pairs (one per tile it covers: no slice is needed for that) and
+// reduces the depth extent, the binned count and the pair total in registers over
+// `BIN_TRIANGLES` triangles before its atomics, `finish_depth_extent` turns the
 // extent into the slice layout (adaptive slices: then `histogram_depths` and `place_slices`
 // place the boundaries) and checks the pair total against capacity. A triangle covering more
 // than `config.chunk_tiles` tiles lists its further chunks of that many tiles in
@@ -120,7 +121,10 @@ fn bin_triangle(id: u32) -> GpuFootprint {
     if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
         let eye = camera.eye;
         let n = cross3(v[1] - v[0], v[2] - v[0]);
-        let farthest_squared = max(max(max(0.0, dot3(v[0] - eye, v[0] - eye)), dot3(v[1] - eye, v[1] - eye)), dot3(v[2] - eye, v[2] - eye));
+        let farthest_squared = max(
+            max(max(0.0, dot3(v[0] - eye, v[0] - eye)), dot3(v[1] - eye, v[1] - eye)),
+            dot3(v[2] - eye, v[2] - eye),
+        );
         if dot3(n, v[0] - eye) > BACK_FACE_MARGIN * sqrt(dot3(n, n)) * sqrt(farthest_squared) {
             return none;
         }
@@ -283,7 +287,7 @@ fn histogram_depths(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-        let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
     if id >= triangle_len[0] {
         return;
     }

@@ -3,7 +3,8 @@
 // (`camera_grid_emit.wgsl`) increments, an exclusive scan of the counts gives every cell its
 // first sorted slot, and `finish_cells`, one invocation per tile (its cells are contiguous:
 // keys are tile-major), writes every cell's range [start, start + count) and the tile's
-// (with one tile per tracing group, the group's work items too), counts the non-empty cells and the largest, and flags the frame when a tile holds more than
+// (with one tile per tracing group, the group's work items too), counts the non-empty cells
+// and the largest, and flags the frame when a tile holds more than
 // `config.stable_tile_pairs` pairs; `prepare_scatter` then sizes the stable sort (0 elements
 // unless flagged) and the scatter, and `scatter_pairs` puts each pair at its cell's start
 // plus its rank, or, in a flagged frame, copies the stably sorted pairs.
@@ -45,10 +46,6 @@ const STABLE_SORT_NEEDED: u32 = 1u;
 // Per tile group: its work items (`camera_grid_work_items.wgsl`), written here when a group
 // is one tile.
 @group(0) @binding(14) var<storage, read_write> group_items: array<u32>;
-
-fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-}
 
 @compute @workgroup_size(GROUP_SIZE)
 fn clear_cells(

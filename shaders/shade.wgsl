@@ -2,8 +2,9 @@
 // (inverse-square falloff, glTF KHR_lights_punctual range window and smooth cone falloff),
 // each light counted where its bit in the shadow mask says it reaches the point unoccluded,
 // diffuse textures sampled with UVs, smooth vertex normals where given, emission and a small
-// ambient term. Writes the tonemapped sRGB RGBA8 image and, where the frame reads them (back
-// or in its bounces), the linear HDR radiance and the shading normal. One invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
+// ambient term. Writes the tonemapped sRGB RGBA8 image and, where the frame reads them, the
+// linear HDR radiance (read back or added to by the bounces) and the shading normal (read
+// back). One invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
 
 #import "shared/surface.wgsl"
 
@@ -29,7 +30,7 @@
 // and nothing occludes it (written by the shadow passes).
 @group(0) @binding(14) var<storage, read> shadow_mask: array<u32>;
 
-// Radiance towards the camera; also stores the shading normal of `pixel`.
+// Radiance towards the camera; also stores the shading normal of `pixel` when asked to.
 fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     let s = surface_at(hit, direction);
     if params.write_normals != 0u {

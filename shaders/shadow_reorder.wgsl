@@ -60,10 +60,6 @@ const INFO_LARGEST_TILE: u32 = 3u;
 @group(0) @binding(17) var<storage, read_write> chunk_count: array<u32>;
 @group(0) @binding(18) var<storage, read_write> dispatch_args: array<u32>;
 
-fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-}
-
 @compute @workgroup_size(1)
 fn begin_reorder() {
     atomicStore(&trace_info[INFO_LARGEST_TILE], 0u);

@@ -122,7 +122,6 @@ pub fn all_gpu_structs() -> Vec<StructLayout> {
         StructLayout::of::<crate::camera_grid::gpu::GpuCamera>(),
         StructLayout::of::<crate::camera_grid::gpu::GridConfig>(),
         StructLayout::of::<crate::camera_grid::gpu::SliceBounds>(),
-        StructLayout::of::<crate::camera_grid::gpu::GpuFootprint>(),
         StructLayout::of::<crate::camera_grid::gpu::GpuBinnedSpan>(),
         StructLayout::of::<crate::camera_grid::gpu::BruteForceParams>(),
         StructLayout::of::<crate::uniform_grid::Ray>(),

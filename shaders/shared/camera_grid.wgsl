@@ -76,6 +76,11 @@ const DISPATCH_REST_CHUNKS: u32 = 12u;
 
 const GROUP_SIZE: u32 = 256u;
 
+// Invocation `lid` of a (possibly 2D-folded) dispatch of GROUP_SIZE-invocation workgroups.
+fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+}
+
 const NO_PIXEL: u32 = 0xffffffffu;
 
 // The image pixel of invocation `lid` of a tracing workgroup covering tile group `group`

@@ -12,10 +12,10 @@
 //!    depth histogram by atomic adds, and `place_slices`, one invocation turning it into
 //!    boundaries);
 //! 2. the [`Scan`] of the pair counts (each triangle's first pair slot);
-//!    `camera_grid_emit.wgsl`: `emit_pairs`, one invocation per triangle, takes the tiles and
-//!    nearest depth binning wrote and writes the pairs of its first chunk, and `emit_rest_pairs` one listed chunk per
-//!    invocation; each pair also takes its rank in its cell from the cell's counter (atomic
-//!    add);
+//!    `camera_grid_emit.wgsl`: `emit_pairs`, one invocation per triangle, takes the tiles
+//!    and nearest depth binning wrote and writes the pairs of its first chunk, and
+//!    `emit_rest_pairs` one listed chunk per invocation; each pair also takes its rank in its
+//!    cell from the cell's counter (atomic add);
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
 //!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
 //!    ranges and the counters, and `scatter_pairs` places each pair at its cell's start plus
@@ -25,8 +25,10 @@
 //!    such a tile sorts its pairs with the stable [`RadixSort`] instead (ids ascending in
 //!    each cell, as in the CPU model; a GPU-side length of 0 in other frames), unless the
 //!    grid's consumers never depend on the order ([`CellOrder`]);
-//! 4. `camera_grid_work_items.wgsl`: per tile group, the work items of its longest tile
-//!    (runs of [`WORK_ITEM_PAIRS`] pairs), their [`Scan`], the work-item dispatch size;
+//! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
+//!    counted by `finish_cells` when a group is one tile (the default), else by
+//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size
+//!    (`camera_grid_work_items.wgsl`);
 //! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
@@ -82,7 +84,7 @@ pub const PROJECTION_SPHERICAL: u32 = 1;
 pub const MAX_TILES_PER_GROUP: u32 = 4;
 
 /// Invocations of the per-element kernels (`GROUP_SIZE` in `shaders/shared/camera_grid.wgsl`).
-const GROUP_SIZE: u32 = 256;
+pub(crate) const GROUP_SIZE: u32 = 256;
 
 /// Loop iterations lavapipe (llvmpipe) lets one shader invocation run, all its loops counted
 /// together; after that every loop exits after one iteration, with no error.
@@ -183,20 +185,6 @@ crate::gpu_struct! {
         pub _pad0: u32,
         pub _pad1: u32,
         pub _pad2: u32,
-    }
-}
-
-crate::gpu_struct! {
-    /// A triangle's footprint as binned on the GPU (`binned` = 0: culled).
-    pub struct GpuFootprint {
-        pub x_min: f32,
-        pub x_max: f32,
-        pub y_min: f32,
-        pub y_max: f32,
-        pub depth_min: f32,
-        pub depth_max: f32,
-        pub binned: u32,
-        pub _pad: u32,
     }
 }
 

@@ -90,7 +90,7 @@ impl Compaction {
             overflow: count_buffer(gpu, "compaction overflow", 1)?,
             chunk_counts: words_buffer(gpu, "compaction lane counts", lanes)?,
             chunk_offsets: words_buffer(gpu, "compaction lane offsets", lanes)?,
-            masks: words_buffer(gpu, "compaction chunk bit masks", mask_words)?,
+            masks: words_buffer(gpu, "compaction lane bit masks", mask_words)?,
             small_input: words_buffer(gpu, "compaction vec4 view of a small input", 4)?,
         })
     }

@@ -233,9 +233,10 @@ pub struct Frame {
 }
 
 /// Which outputs a frame copies back to the CPU; what is left out comes back as empty vectors
-/// in [`Frame`] (the GPU buffers still hold it, [`Renderer::outputs`], except the radiance and
-/// the shading normals, which frames that neither read them back nor bounce skip). Counters, overflow
-/// words and pass timings always come back (a few bytes).
+/// in [`Frame`] (the GPU buffers still hold it, [`Renderer::outputs`], except the radiance,
+/// written only by frames that read it back or bounce, and the shading normals, written only by
+/// frames that read the AOVs back). Counters, overflow words and pass timings always come back
+/// (a few bytes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Readback {
     /// `Frame::rgba8` (4 bytes a pixel).
@@ -258,7 +259,7 @@ impl Readback {
         heat: true,
     };
     /// Nothing per pixel: the frame stays on the GPU ([`Renderer::outputs`]), less the
-    /// radiance and the shading normals, which only frames that read them back or bounce write.
+    /// shading normals and, unless the frame bounces, the radiance (see [`Readback`]).
     pub const NONE: Readback = Readback {
         image: false,
         radiance: false,

@@ -147,7 +147,8 @@ impl Shading {
     }
 
     /// Sets whether later frames write the linear radiance and the shading normals besides
-    /// the RGBA8 image: frames that neither read them back nor bounce skip their 32 bytes a
+    /// the RGBA8 image (the renderer asks for the radiance when it is read back or the frame
+    /// bounces, for the normals when the AOVs are read back): skipping both saves 32 bytes a
     /// pixel, about a quarter of the pass's time at 1024x1024 on lavapipe.
     pub fn set_outputs(&mut self, radiance: bool, normals: bool) {
         self.counts.write_radiance = u32::from(radiance);

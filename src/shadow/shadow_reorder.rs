@@ -3,7 +3,7 @@
 //! tiles); [`chunk_starts`] is its CPU model.
 
 use super::ShadowBuffers;
-use crate::camera_grid::gpu::GpuCameraGrid;
+use crate::camera_grid::gpu::{GpuCameraGrid, GROUP_SIZE};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -24,9 +24,6 @@ pub fn chunk_starts(sorted_tiles: &[u32], r: u32) -> Vec<u32> {
     }
     starts
 }
-
-/// Invocations of the per-ray and per-tile kernels (`GROUP_SIZE` in the shader).
-const GROUP_SIZE: u32 = 256;
 
 /// The reorder kernels.
 pub(crate) struct ShadowReorder {
