@@ -57,7 +57,6 @@ const INFO_LARGEST_TILE: u32 = 3u;
 @group(0) @binding(14) var<storage, read_write> chunk_starts: array<u32>;
 @group(0) @binding(15) var<storage, read> cell_ranges: array<vec2<u32>>;
 @group(0) @binding(16) var<storage, read_write> trace_info: array<atomic<u32>>;
-@group(0) @binding(17) var<storage, read_write> chunk_count: array<u32>;
 @group(0) @binding(18) var<storage, read_write> dispatch_args: array<u32>;
 
 @compute @workgroup_size(1)
@@ -159,7 +158,6 @@ fn scatter_rays(
 fn prepare_trace() {
     let last = config.tiles_x * config.tiles_y - 1u;
     let chunks = tile_chunk_starts[last] + tile_chunks[last];
-    chunk_count[0] = chunks;
     let ranges = max(1u, div_ceil(atomicLoad(&trace_info[INFO_LARGEST_TILE]), TRIANGLE_RANGE));
     atomicStore(&trace_info[INFO_RANGES], ranges);
     atomicStore(&trace_info[INFO_CHUNKS], chunks);

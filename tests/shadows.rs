@@ -228,8 +228,7 @@ fn algorithm_1_chunks_match_the_cpu_model() {
     };
     let mut renderer = Renderer::new(gpu(), options).unwrap();
     let frame = renderer.render(&s, 0.0).unwrap();
-    let [count, ray_pixels, ray_tiles, keys, pixels, chunk_count, starts] =
-        renderer.shadows().reorder_buffers();
+    let [count, ray_pixels, ray_tiles, keys, pixels, starts] = renderer.shadows().reorder_buffers();
     let rays = common::read_u32(count, 1)[0] as usize;
     assert_eq!(rays as u32, frame.stats.lights[0].shadow_rays);
     let keys = common::read_u32(keys, rays);
@@ -250,7 +249,7 @@ fn algorithm_1_chunks_match_the_cpu_model() {
     sorted.sort_unstable();
     expected.sort_unstable();
     assert_eq!(sorted, expected);
-    let chunks = common::read_u32(chunk_count, 1)[0] as usize;
+    let chunks = frame.stats.lights[0].chunks as usize;
     assert_eq!(common::read_u32(starts, chunks), chunk_starts(&keys, 16));
     assert!(chunks > 16, "several tiles and chunks ({chunks})");
 }

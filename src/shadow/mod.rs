@@ -138,7 +138,6 @@ pub(crate) struct ShadowBuffers {
     pub tile_keys: wgpu::Buffer,
     pub tile_rays: wgpu::Buffer,
     pub chunk_starts: wgpu::Buffer,
-    pub chunk_count: wgpu::Buffer,
     pub trace_info: wgpu::Buffer,
     pub shadow_mask: wgpu::Buffer,
     pub light_stats: wgpu::Buffer,
@@ -230,7 +229,6 @@ impl Shadows {
             tile_keys: gpu.storage_buffer("shadow tile keys", 4 * n, none)?,
             tile_rays: gpu.storage_buffer("shadow tile rays", 4 * n, none)?,
             chunk_starts: gpu.storage_buffer("shadow chunk starts", 4 * n, none)?,
-            chunk_count: gpu.storage_buffer("shadow chunk count", 4, none)?,
             trace_info: gpu.storage_buffer("shadow trace info", 16, none)?,
             shadow_mask: gpu.storage_buffer("shadow mask", 4 * n, none)?,
             light_stats: gpu.storage_buffer("light stats", 4 * STATS_ROW_START as u64, none)?,
@@ -502,9 +500,9 @@ impl Shadows {
     }
 
     /// The last light's ray count, its rays' pixels and tiles in ray order, the sorted tile
-    /// keys and pixels, the chunk count and the chunk starts (for tests of Algorithm 1 against
-    /// a CPU sort and [`shadow_reorder::chunk_starts`]).
-    pub fn reorder_buffers(&self) -> [&wgpu::Buffer; 7] {
+    /// keys and pixels and the chunk starts (as many as its [`LightStats::chunks`]), for tests
+    /// of Algorithm 1 against a CPU sort and [`shadow_reorder::chunk_starts`].
+    pub fn reorder_buffers(&self) -> [&wgpu::Buffer; 6] {
         let b = &self.buffers;
         [
             &b.ray_count,
@@ -512,7 +510,6 @@ impl Shadows {
             &b.ray_tiles,
             &b.tile_keys,
             &b.tile_rays,
-            &b.chunk_count,
             &b.chunk_starts,
         ]
     }

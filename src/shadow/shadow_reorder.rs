@@ -126,7 +126,6 @@ impl ShadowReorder {
                             ("tile_chunks", &b.tile_chunks),
                             ("tile_chunk_starts", &b.tile_chunk_starts),
                             ("trace_info", &b.trace_info),
-                            ("chunk_count", &b.chunk_count),
                             ("dispatch_args", &b.dispatch_args),
                         ],
                     )?,
