@@ -25,17 +25,10 @@
 #import "shared/projection.wgsl"
 #import "shared/camera_grid.wgsl"
 #import "shared/shadow_ray.wgsl"
+#import "shared/shadow_trace_info.wgsl"
 
 // Rays per chunk (the paper's r).
 override CHUNK: u32 = 64u;
-// Triangles one trace workgroup tests at most (`shadow_trace.wgsl`'s loop bound).
-const TRIANGLE_RANGE: u32 = 4096u;
-
-// Words of `trace_info`.
-const INFO_RANGES: u32 = 0u;
-const INFO_CHUNKS: u32 = 1u;
-const INFO_RAYS: u32 = 2u;
-const INFO_LARGEST_TILE: u32 = 3u;
 
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> config: GridConfig;

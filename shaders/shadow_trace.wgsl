@@ -15,16 +15,11 @@
 #import "shared/camera_grid.wgsl"
 #import "shared/slices.wgsl"
 #import "shared/shadow_ray.wgsl"
+#import "shared/shadow_trace_info.wgsl"
 #import "shared/triangle_corners.wgsl"
 
 override CHUNK: u32 = 64u;
 const BATCH: u32 = 64u;
-// `shadow_reorder.wgsl`'s TRIANGLE_RANGE.
-const TRIANGLE_RANGE: u32 = 4096u;
-
-const INFO_RANGES: u32 = 0u;
-const INFO_CHUNKS: u32 = 1u;
-const INFO_RAYS: u32 = 2u;
 
 // Words of `light_stats`: the frame's light-grid overflow, then one row per light.
 const STATS_OVERFLOW: u32 = 0u;
