@@ -287,7 +287,7 @@ fn histogram_depths(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let id = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let id = global_index(lid, wid, nwg);
     if id >= triangle_len[0] {
         return;
     }

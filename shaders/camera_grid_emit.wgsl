@@ -63,7 +63,7 @@ fn emit_pairs(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let triangle = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let triangle = global_index(lid, wid, nwg);
     if triangle >= triangle_len[0] || pair_len[0] == 0u {
         return;
     }
@@ -80,7 +80,7 @@ fn emit_rest_pairs(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let entry = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let entry = global_index(lid, wid, nwg);
     if entry >= rest_len[0] {
         return;
     }

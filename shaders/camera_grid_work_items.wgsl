@@ -22,7 +22,7 @@ fn count_work_items(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let group = linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
+    let group = global_index(lid, wid, nwg);
     if group >= config.groups_x * config.groups_y {
         return;
     }

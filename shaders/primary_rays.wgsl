@@ -17,10 +17,6 @@
 @group(0) @binding(3) var<storage, read> traced_hits: array<RayHit>;
 @group(0) @binding(4) var<storage, read_write> hits: array<RayHit>;
 
-fn pixel_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    return linear_workgroup_id(wid, nwg) * GROUP_SIZE + lid;
-}
-
 @compute @workgroup_size(GROUP_SIZE)
 fn generate_primary_rays(
     @builtin(local_invocation_index) lid: u32,
@@ -28,7 +24,7 @@ fn generate_primary_rays(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let pixel = pixel_index(lid, wid, nwg);
+    let pixel = global_index(lid, wid, nwg);
     if pixel >= camera.width * camera.height {
         return;
     }
@@ -43,7 +39,7 @@ fn store_primary_hits(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let pixel = pixel_index(lid, wid, nwg);
+    let pixel = global_index(lid, wid, nwg);
     if pixel >= camera.width * camera.height {
         return;
     }
