@@ -16,9 +16,9 @@ const BEYOND_ONE_DIMENSION: usize = 65_536 * 256 + 1;
 /// Elements per invocation and invocations per workgroup of the folding tests.
 const FOLD_ITEMS: u32 = 4;
 const FOLD_WORKGROUP: u32 = 64;
-/// The plain scan's `rescan` and compaction's `scatter` run an invocation per block of 8
+/// The scans' `rescan` and compaction's `scatter` run an invocation per block of 8
 /// invocations' elements, so their dispatches fold only at smaller workgroups: 8 for the
-/// scan at FOLD_ITEMS, 1 for compaction at STRIPED_ITEMS.
+/// scans at FOLD_ITEMS, 1 for compaction at STRIPED_ITEMS.
 const STRIPED_FOLD_SCAN_WORKGROUP: u32 = 8;
 /// The smallest compaction chunk that reads blocks striped (a multiple of 32).
 const STRIPED_ITEMS: u32 = 32;
@@ -108,7 +108,14 @@ fn segmented_scan_matches_cpu() {
 #[test]
 fn segmented_scan_beyond_65535_workgroups() {
     let n = BEYOND_ONE_DIMENSION;
-    let scan = Scan::with_shape(gpu(), n as u32, true, FOLD_ITEMS, FOLD_WORKGROUP).unwrap();
+    let scan = Scan::with_shape(
+        gpu(),
+        n as u32,
+        true,
+        FOLD_ITEMS,
+        STRIPED_FOLD_SCAN_WORKGROUP,
+    )
+    .unwrap();
     let values = random_u32(5, n, 100);
     let flags: Vec<u32> = random_u32(6, n, 100_000)
         .iter()

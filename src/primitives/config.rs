@@ -30,9 +30,9 @@ impl ScanKernels {
 pub struct PrimitiveConfig {
     /// The scan kernels.
     pub scan_kernels: ScanKernels,
-    /// Elements per invocation of the chunked scan and of compaction (2..=1024): consecutive
-    /// for segmented scans, striped over blocks of 8 invocations for plain scans and for
-    /// compaction where a multiple of 32 (`shaders/scan.wgsl`, `shaders/compact.wgsl`).
+    /// Elements per invocation of the chunked scan and of compaction (2..=1024), striped over
+    /// blocks of 8 invocations (for compaction where a multiple of 32; `shaders/scan.wgsl`,
+    /// `shaders/compact.wgsl`).
     pub chunk_items: u32,
     /// Consecutive elements per invocation of the subgroup scan (a multiple of 4, 4..=64).
     pub subgroup_items: u32,

@@ -44,9 +44,9 @@ use crate::gpu::Gpu;
 /// barriers, so the size only sets how many chunks one workgroup launch covers.
 pub const WORKGROUP_SIZE: u32 = 256;
 
-/// Invocations that read one block striped (the `STRIPE` override of the plain chunked scan's
-/// `reduce` and of compaction's `count_chunks`): one llvmpipe SIMD row of 8 lanes, so that a
-/// row's vec4 loads touch two cache lines, as the copy kernel's do.
+/// Invocations that read one block striped (the `STRIPE` override of the chunked scan's
+/// `last_heads` and `reduce` and of compaction's `count_chunks`): one llvmpipe SIMD row of 8
+/// lanes, so that a row's vec4 loads touch two cache lines, as the copy kernel's do.
 const STRIPE: u32 = 8;
 
 /// Checks a per-invocation count or workgroup size against the shader's limits.

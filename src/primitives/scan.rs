@@ -32,12 +32,17 @@ struct UpperLevel {
 /// or before `i`. The output buffer must not be the input buffer.
 pub struct Scan {
     segmented: bool,
+    kernels: ScanKernels,
     capacity: u32,
     prepare: Kernel,
+    /// Segmented scans only: each lane's last head, which `reduce` needs first.
+    last_heads: Option<Kernel>,
     reduce: Kernel,
     rescan: Kernel,
     params: Vec<wgpu::Buffer>,
     upper: Vec<UpperLevel>,
+    /// Segmented (chunked) scans: one word a lane of level 0, reused by every level.
+    lane_last_heads: wgpu::Buffer,
     level_counts: wgpu::Buffer,
     dispatch_args: wgpu::Buffer,
     /// Byte offset in `dispatch_args` of level 0's `rescan` arguments: the chunked `rescan`
@@ -177,11 +182,8 @@ impl Scan {
         ];
         let (shader, shrink, top) = match kernels {
             ScanKernels::Chunked => {
-                // The segmented operator is not commutative: its invocations reduce their own
-                // chunks in order.
-                let stripe = if segmented { 1 } else { STRIPE };
-                constants.push(("STRIPE", f64::from(stripe)));
-                ("scan.wgsl", items, stripe * items)
+                constants.push(("STRIPE", f64::from(STRIPE)));
+                ("scan.wgsl", items, STRIPE * items)
             }
             ScanKernels::Subgroup => {
                 let tile = items * workgroup_size;
@@ -195,6 +197,13 @@ impl Scan {
             sizes.push(next);
         }
         let level_count = sizes.len() as u32;
+        let segmented_chunks = segmented && kernels == ScanKernels::Chunked;
+        // Every lane of level 0's blocks; the upper levels have fewer.
+        let lanes = if segmented_chunks {
+            sizes[0].div_ceil(STRIPE * items) * STRIPE
+        } else {
+            1
+        };
         let mut upper = Vec::new();
         for (level, &size) in sizes.iter().enumerate().skip(1) {
             let label = |what: &str| format!("scan level {level} {what}");
@@ -219,12 +228,19 @@ impl Scan {
             .collect();
         Ok(Scan {
             segmented,
+            kernels,
             capacity,
             prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
+            last_heads: if segmented_chunks {
+                Some(Kernel::new(gpu, shader, "last_heads", &constants)?)
+            } else {
+                None
+            },
             reduce: Kernel::new(gpu, shader, "reduce", &constants)?,
             rescan: Kernel::new(gpu, shader, "rescan", &constants)?,
             params,
             upper,
+            lane_last_heads: words_buffer(gpu, "scan lane last heads", lanes)?,
             level_counts: count_buffer(gpu, "scan level counts", u64::from(level_count))?,
             dispatch_args: count_buffer(gpu, "scan dispatch", 6 * u64::from(level_count))?,
             rescan_args: match kernels {
@@ -283,21 +299,25 @@ impl Scan {
             &[input, flags, output, len],
             || self.make_bind_groups(gpu, input, head_flags, output, len),
             |groups| {
-                // prepare, then reduce per level upwards, then rescan per level downwards.
+                // prepare, then (last_heads and) reduce per level upwards, then rescan per
+                // level downwards.
                 let top = self.upper.len();
                 self.prepare.dispatch(pass, &groups[0], 1);
+                let mut group = groups[1..].iter();
                 for level in 0..top {
-                    self.reduce.dispatch_indirect(
-                        pass,
-                        &groups[1 + level],
-                        &self.dispatch_args,
-                        12 * level as u64,
-                    );
+                    let args = 12 * level as u64;
+                    if let Some(last_heads) = &self.last_heads {
+                        let lanes = group.next().expect("a group per dispatch");
+                        last_heads.dispatch_indirect(pass, lanes, &self.dispatch_args, args);
+                    }
+                    let reduce = group.next().expect("a group per dispatch");
+                    self.reduce
+                        .dispatch_indirect(pass, reduce, &self.dispatch_args, args);
                 }
-                for (i, level) in (0..=top).rev().enumerate() {
+                for level in (0..=top).rev() {
                     self.rescan.dispatch_indirect(
                         pass,
-                        &groups[1 + top + i],
+                        group.next().expect("a group per dispatch"),
                         &self.dispatch_args,
                         self.rescan_args + 12 * level as u64,
                     );
@@ -342,19 +362,38 @@ impl Scan {
         for level in 0..top {
             let (values_in, flags_in) = input_of(level);
             let next = &self.upper[level];
-            groups.push(self.reduce.bind(
-                gpu,
-                &[
-                    ("params", &self.params[level]),
-                    ("level_counts", &self.level_counts),
-                    ("values_in", values_in),
-                    ("value_quads_in", quad_view(values_in, small)),
+            if let Some(last_heads) = &self.last_heads {
+                groups.push(last_heads.bind(
+                    gpu,
+                    &[
+                        ("params", &self.params[level]),
+                        ("level_counts", &self.level_counts),
+                        ("flags_in", flags_in),
+                        ("flag_quads_in", quad_view(flags_in, small)),
+                        ("last_heads_out", &self.lane_last_heads),
+                    ],
+                )?);
+            }
+            let mut reduce = vec![
+                ("params", &self.params[level]),
+                ("level_counts", &self.level_counts),
+                ("values_in", values_in),
+                ("value_quads_in", quad_view(values_in, small)),
+                ("sums_out", &next.sums),
+                ("flags_out", self.level_flags(level + 1, &self.unused_write)),
+            ];
+            // The chunked `reduce` takes the heads as the lanes' last heads, the subgroup
+            // one reads them itself.
+            match self.kernels {
+                ScanKernels::Chunked => {
+                    reduce.push(("last_head_quads", quad_view(&self.lane_last_heads, small)))
+                }
+                ScanKernels::Subgroup => reduce.extend([
                     ("flags_in", flags_in),
                     ("flag_quads_in", quad_view(flags_in, small)),
-                    ("sums_out", &next.sums),
-                    ("flags_out", self.level_flags(level + 1, &self.unused_write)),
-                ],
-            )?);
+                ]),
+            }
+            groups.push(self.reduce.bind(gpu, &reduce)?);
         }
         for level in (0..=top).rev() {
             let (values_in, flags_in) = input_of(level);
