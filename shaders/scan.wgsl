@@ -135,7 +135,8 @@ fn last_heads(
 ) {
     let n = level_counts[params.level];
     let l = lane_of(lid, wid, nwg);
-    if l.first >= n {
+    // Every lane of every block, those of the last block past ceil(n / ITEMS) included.
+    if l.index >= div_ceil(n, block_items()) * STRIPE {
         return;
     }
     var last = 0u;
