@@ -21,6 +21,13 @@
 // Back-face margin of the CPU model (`camera_grid` module docs).
 const BACK_FACE_MARGIN: f32 = 1e-4;
 
+// `BINNED_PROJECTION`: bin under the camera's projection kind, read at run time.
+const PROJECTION_ANY: u32 = 0xffffffffu;
+// The projection kind `bin_triangles` bins (`PROJECTION_PINHOLE`, `PROJECTION_SPHERICAL`),
+// or `PROJECTION_ANY`. A pipeline for one kind leaves the other kind's footprint out: on
+// lavapipe the untaken spherical code still cost 2-4 ms a pinhole build (BENCHMARKS.md).
+override BINNED_PROJECTION: u32 = PROJECTION_ANY;
+
 // `build_atomics` holds REDUCTION_SLOTS slots of these words, one 64-byte line each; workgroup
 // w adds into slot w % REDUCTION_SLOTS, and the one-invocation kernels after the pass reduce
 // the slots. Every triangle adding to the same few words made those atomics contend: without
@@ -70,6 +77,8 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(19) var<storage, read_write> rest_chunks: array<vec2<u32>>;
 // Word 0: entries of `rest_chunks` this frame (0 after an overflow).
 @group(0) @binding(20) var<storage, read_write> rest_len: array<u32>;
+// Word 0: pairs the stable sort sorts, 0 until `finish_cells` finds a crowded tile.
+@group(0) @binding(21) var<storage, read_write> stable_sort: array<u32>;
 
 fn write_dispatch(offset: u32, workgroups: u32) {
     let args = fold_dispatch(workgroups);
@@ -109,6 +118,21 @@ fn rest_chunk_capacity() -> u32 {
     return config.pair_capacity / config.chunk_tiles + 1u;
 }
 
+// The footprint under `BINNED_PROJECTION`; a camera of another kind bins nothing (the grid
+// compiles the pipeline for the kind it is given, `GpuCameraGrid::set_projection_kind`).
+fn binned_footprint(v: array<vec3<f32>, 3>) -> GpuFootprint {
+    if BINNED_PROJECTION == PROJECTION_ANY {
+        return projection_footprint(camera, v, config.near_clip);
+    }
+    if camera.projection_kind != BINNED_PROJECTION {
+        return empty_footprint();
+    }
+    if BINNED_PROJECTION == PROJECTION_PINHOLE {
+        return pinhole_footprint(camera, v, config.near_clip);
+    }
+    return spherical_footprint(camera, v, config.near_clip);
+}
+
 // `bin_triangle` of the CPU model: the footprint, or binned = 0 if the triangle is never hit,
 // a clear back face of a single-sided triangle, behind the near clip or off screen.
 fn bin_triangle(id: u32) -> GpuFootprint {
@@ -129,7 +153,7 @@ fn bin_triangle(id: u32) -> GpuFootprint {
             return none;
         }
     }
-    let f = projection_footprint(camera, v, config.near_clip);
+    let f = binned_footprint(v);
     if f.binned == 0u {
         return none;
     }
@@ -222,7 +246,8 @@ fn bin_triangles(
 // `depth_extent` + `SliceLayout::new`: near clamped to near_clip; the scale is computed once
 // here, so binning and tracing slice with the same value. Adaptive slices: the histogram's
 // bin step, and the histogram cleared for `histogram_depths`. Then the pair total against
-// capacity (recorded in `overflow`, then nothing is emitted) and the per-chunk dispatch size.
+// capacity (recorded in `overflow`, then nothing is emitted), the per-chunk and per-pair
+// dispatch sizes, and no stable sort yet.
 @compute @workgroup_size(1)
 fn finish_depth_extent() {
     if config.spacing == SPACING_ADAPTIVE {
@@ -253,6 +278,8 @@ fn finish_depth_extent() {
         total = 0u;
     }
     pair_len[0] = total;
+    write_dispatch(DISPATCH_PER_PAIR, div_ceil(total, GROUP_SIZE));
+    stable_sort[0] = 0u;
     atomicStore(&counters[COUNTER_PAIRS], total);
     // Within capacity whenever the pairs are (`rest_chunk_capacity`).
     let rest = select(0u, atomicLoad(&build_atomics[slot_word(0u, REST_CHUNKS)]), total > 0u);

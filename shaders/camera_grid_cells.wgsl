@@ -1,13 +1,14 @@
 // Camera grid build, the counting sort of the pairs by cell (CPU model:
-// `stages::sort_pairs_by_cell`): `clear_cells` zeroes the per-cell counters that the emission
-// (`camera_grid_emit.wgsl`) increments, an exclusive scan of the counts gives every cell its
-// first sorted slot, and `finish_cells`, one invocation per tile (its cells are contiguous:
-// keys are tile-major), writes every cell's range [start, start + count) and the tile's
-// (with one tile per tracing group, the group's work items too), counts the non-empty cells
-// and the largest, and flags the frame when a tile holds more than
-// `config.stable_tile_pairs` pairs; `prepare_scatter` then sizes the stable sort (0 elements
-// unless flagged) and the scatter, and `scatter_pairs` puts each pair at its cell's start
-// plus its rank, or, in a flagged frame, copies the stably sorted pairs.
+// `stages::sort_pairs_by_cell`): the emission (`camera_grid_emit.wgsl`) increments the
+// per-cell counters, an exclusive scan of the counts gives every cell its first sorted slot,
+// and `finish_cells`, one invocation per tile (its cells are contiguous: keys are
+// tile-major), writes every cell's range [start, start + count) and the tile's (with one tile
+// per tracing group, the group's work items too), counts the non-empty cells and the
+// largest, clears the tile's counters for the next frame (the grid's buffers start zeroed),
+// and flags the frame when a tile holds more than `config.stable_tile_pairs` pairs by giving
+// the stable sort the frame's pairs to sort (`finish_depth_extent` set it to 0 and sized
+// the scatter); `scatter_pairs` then puts each pair's triangle at its cell's start plus its
+// rank, or, in a flagged frame, copies the stably sorted ones.
 //
 // Why the flag: a tile longer than one run (`config.work_item_pairs`) is traced in runs that
 // cut its cells, so which of a cut cell's triangles fall in which run, and with it each run's
@@ -15,16 +16,11 @@
 // frame the stable radix sort orders each cell by triangle id, as the CPU model does. Grids
 // whose consumers never depend on the order (light grids: any-hit) set the limit to u32::MAX.
 
-#import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
-
-// Words of `stable_sort`.
-const STABLE_SORT_LEN: u32 = 0u;
-const STABLE_SORT_NEEDED: u32 = 1u;
 
 @group(0) @binding(0) var<uniform> config: GridConfig;
 @group(0) @binding(1) var<storage, read> pair_len: array<u32>;
-// Per cell key: its pairs (counted by the emission).
+// Per cell key: its pairs (counted by the emission; cleared here for the next frame).
 @group(0) @binding(2) var<storage, read_write> cell_counts: array<u32>;
 // Exclusive scan of `cell_counts`.
 @group(0) @binding(3) var<storage, read> cell_starts: array<u32>;
@@ -33,34 +29,17 @@ const STABLE_SORT_NEEDED: u32 = 1u;
 // Per tile (tile_y * tiles_x + tile_x): [start, end) into the sorted pairs.
 @group(0) @binding(5) var<storage, read_write> tile_ranges: array<vec2<u32>>;
 @group(0) @binding(6) var<storage, read_write> counters: array<atomic<u32>>;
-// Word 0: pairs the stable sort sorts (0 unless needed); word 1: 1 when it is needed.
+// Word 0: pairs the stable sort sorts (0 unless a tile is crowded).
 @group(0) @binding(7) var<storage, read_write> stable_sort: array<atomic<u32>>;
 // The emission's pairs in pair order (stably sorted in place in a flagged frame).
 @group(0) @binding(8) var<storage, read> emitted_keys: array<u32>;
 @group(0) @binding(9) var<storage, read> emitted_triangles: array<u32>;
 @group(0) @binding(10) var<storage, read> emitted_ranks: array<u32>;
-// The pairs sorted by cell key.
-@group(0) @binding(11) var<storage, read_write> pair_keys: array<u32>;
+// The pairs' triangles sorted by cell key (`cell_ranges` gives each cell's).
 @group(0) @binding(12) var<storage, read_write> pair_triangles: array<u32>;
-@group(0) @binding(13) var<storage, read_write> dispatch_args: array<u32>;
 // Per tile group: its work items (`camera_grid_work_items.wgsl`), written here when a group
 // is one tile.
 @group(0) @binding(14) var<storage, read_write> group_items: array<u32>;
-
-@compute @workgroup_size(GROUP_SIZE)
-fn clear_cells(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let cell = global_index(lid, wid, nwg);
-    if cell < config.cell_count {
-        cell_counts[cell] = 0u;
-    }
-    if cell == 0u {
-        atomicStore(&stable_sort[STABLE_SORT_NEEDED], 0u);
-    }
-}
 
 @compute @workgroup_size(GROUP_SIZE)
 fn finish_cells(
@@ -82,6 +61,7 @@ fn finish_cells(
         let start = cell_starts[cell];
         range.y = start + count;
         cell_ranges[cell] = vec2<u32>(start, range.y);
+        cell_counts[cell] = 0u;
         non_empty += select(0u, 1u, count > 0u);
         largest = max(largest, count);
     }
@@ -97,20 +77,8 @@ fn finish_cells(
         atomicMax(&counters[COUNTER_LARGEST_CELL], largest);
     }
     if range.y - range.x > config.stable_tile_pairs {
-        atomicStore(&stable_sort[STABLE_SORT_NEEDED], 1u);
+        atomicStore(&stable_sort[0], pair_len[0]);
     }
-}
-
-// Sizes the stable sort (its GPU-side length: 0 unless `finish_cells` flagged the frame) and
-// the scatter.
-@compute @workgroup_size(1)
-fn prepare_scatter() {
-    let needed = atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) != 0u;
-    atomicStore(&stable_sort[STABLE_SORT_LEN], select(0u, pair_len[0], needed));
-    let args = fold_dispatch(div_ceil(pair_len[0], GROUP_SIZE));
-    dispatch_args[DISPATCH_PER_PAIR] = args.x;
-    dispatch_args[DISPATCH_PER_PAIR + 1u] = args.y;
-    dispatch_args[DISPATCH_PER_PAIR + 2u] = args.z;
 }
 
 @compute @workgroup_size(GROUP_SIZE)
@@ -123,11 +91,10 @@ fn scatter_pairs(
     if pair >= pair_len[0] {
         return;
     }
-    let key = emitted_keys[pair];
     var slot = pair;
-    if atomicLoad(&stable_sort[STABLE_SORT_NEEDED]) == 0u {
-        slot = cell_starts[key] + emitted_ranks[pair];
+    // A crowded tile has more than one pair: a sorted frame's length is not 0.
+    if atomicLoad(&stable_sort[0]) == 0u {
+        slot = cell_starts[emitted_keys[pair]] + emitted_ranks[pair];
     }
-    pair_keys[slot] = key;
     pair_triangles[slot] = emitted_triangles[pair];
 }

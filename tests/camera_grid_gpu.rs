@@ -71,7 +71,6 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
             grid.hits(),
             grid.triangles_tested(),
             grid.cell_ranges(),
-            grid.pair_keys(),
             grid.pair_triangles(),
             grid.counters(),
             grid.slice_boundaries(),
@@ -88,18 +87,6 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
         }
         redone += 1;
     }
-}
-
-/// The GPU's sorted pairs with each cell's triangles put in id order, the CPU model's order
-/// (the counting sort places them in scheduling order).
-fn read_pairs_by_cell<P: Projection>(grid: &GpuCameraGrid, cpu: &CameraGrid<P>) -> Vec<(u32, u32)> {
-    let n = cpu.pairs().len();
-    let keys = read_u32(grid.pair_keys(), n);
-    let mut triangles = read_u32(grid.pair_triangles(), n);
-    for r in cpu.cell_ranges() {
-        triangles[r.start as usize..r.end as usize].sort_unstable();
-    }
-    keys.into_iter().zip(triangles).collect()
 }
 
 /// Hits agree (`common::hits`); on a bit-exact adapter also the per-pixel test counts.
@@ -227,7 +214,7 @@ fn check_scene(
         if let Some((i, g, w)) = first_mismatch(&ranges, &want) {
             panic!("{what}: cell range word {i}: GPU {g}, CPU {w}");
         }
-        let got_pairs = read_pairs_by_cell(&grid, &cpu);
+        let got_pairs = read_cell_pairs(&grid, cpu.cell_ranges().len(), cpu.pairs().len(), true);
         let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
         assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
@@ -797,7 +784,7 @@ fn invalid_configurations_are_errors() {
         Err(e) => panic!("another error: {e}"),
         Ok(_) => panic!("a grid of 16M tiles was made"),
     }
-    let grid = GpuCameraGrid::new(gpu, ok).unwrap();
+    let mut grid = GpuCameraGrid::new(gpu, ok).unwrap();
     let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
     assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());
 }

@@ -278,14 +278,12 @@ fn a_crowded_tile_sorts_its_cells_stably_unless_no_consumer_depends_on_the_order
         grid.set_cell_order(gpu, order);
         run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
         assert!(!grid.grow_if_overflowed(gpu).unwrap());
-        let keys = read_u32(grid.pair_keys(), want.len());
-        let mut ids = read_u32(grid.pair_triangles(), want.len());
-        if order == CellOrder::Any {
-            for r in cpu.cell_ranges() {
-                ids[r.start as usize..r.end as usize].sort_unstable();
-            }
-        }
-        let got: Vec<(u32, u32)> = keys.into_iter().zip(ids).collect();
+        let got = read_cell_pairs(
+            &grid,
+            cpu.cell_ranges().len(),
+            want.len(),
+            order == CellOrder::Any,
+        );
         assert!(got == want, "{order:?}: pairs differ from the CPU model's");
         let traced = grid.read_trace(gpu).unwrap();
         let rays = pixel_rays(&cam);

@@ -7,7 +7,8 @@
 //!    `bin_triangles` (8 triangles per invocation: cull, near clip, footprint, pair count =
 //!    tiles covered; the depth extent, binned count and pair total reduced in registers,
 //!    then one atomic each per invocation; triangles of more than one [`chunk_tiles`] chunk
-//!    list their further chunks), `finish_depth_extent` (slice layout, pair total against
+//!    list their further chunks; compiled for the grid's [`ProjectionKind`] alone where it is
+//!    known), `finish_depth_extent` (slice layout, pair total against
 //!    capacity, dispatch sizes; for [`SliceSpacing::Adaptive`] then `histogram_depths`, the
 //!    depth histogram by atomic adds, and `place_slices`, one invocation turning it into
 //!    boundaries);
@@ -18,13 +19,13 @@
 //!    cell from the cell's counter (atomic add);
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
 //!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
-//!    ranges and the counters, and `scatter_pairs` places each pair at its cell's start plus
-//!    its rank. The order within a cell then follows scheduling, which no output depends on
+//!    ranges and the counters and clears the cell counts for the next frame, and
+//!    `scatter_pairs` places each pair's triangle at its cell's start plus its rank. The order within a cell then follows scheduling, which no output depends on
 //!    (the hit rule is lexicographic in (t, triangle id); a ray tests whole cells before its
 //!    finality check), except the test counts of tiles traced in several runs: a frame with
 //!    such a tile sorts its pairs with the stable [`RadixSort`] instead (ids ascending in
 //!    each cell, as in the CPU model; a GPU-side length of 0 in other frames), unless the
-//!    grid's consumers never depend on the order ([`CellOrder`]);
+//!    grid's consumers never depend on the order ([`CellOrder`]: then it is not recorded);
 //! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
 //!    counted by `finish_cells` when a group is one tile (the default), else by
 //!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size
@@ -211,7 +212,35 @@ pub enum GpuProjection {
     Spherical(SphericalProjection),
 }
 
+/// The kind of a [`GpuProjection`], which binning can be compiled for alone
+/// ([`GpuCameraGrid::set_projection_kind`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProjectionKind {
+    /// [`GpuProjection::Pinhole`].
+    Pinhole,
+    /// [`GpuProjection::Spherical`].
+    Spherical,
+}
+
+impl ProjectionKind {
+    /// `GpuCamera::projection_kind` of the kind.
+    fn uniform_value(self) -> u32 {
+        match self {
+            ProjectionKind::Pinhole => PROJECTION_PINHOLE,
+            ProjectionKind::Spherical => PROJECTION_SPHERICAL,
+        }
+    }
+}
+
 impl GpuProjection {
+    /// Its kind.
+    pub fn kind(&self) -> ProjectionKind {
+        match self {
+            GpuProjection::Pinhole(_) => ProjectionKind::Pinhole,
+            GpuProjection::Spherical(_) => ProjectionKind::Spherical,
+        }
+    }
+
     /// `(width, height)` of the image.
     pub fn size(&self) -> (u32, u32) {
         match self {
@@ -480,8 +509,7 @@ struct PairStage {
     /// (triangle, chunk) of every chunk of a triangle after its first
     /// ([`rest_chunk_capacity`] entries).
     rest_chunks: wgpu::Buffer,
-    /// The pairs sorted by cell key.
-    keys: wgpu::Buffer,
+    /// The pairs' triangles sorted by cell key.
     triangles: wgpu::Buffer,
     /// Sorts the emitted pairs in place in frames that need a stable order.
     stable_sort: RadixSort,
@@ -551,7 +579,6 @@ impl PairStage {
                 8 * u64::from(rest_chunk_capacity(capacity, chunk_tiles)),
                 none,
             )?,
-            keys: gpu.storage_buffer("grid pair keys", bytes, none)?,
             triangles: gpu.storage_buffer("grid pair triangles", bytes, none)?,
             stable_sort: RadixSort::new(gpu, capacity.max(1), key_bits)?,
             candidates: gpu.storage_buffer("grid trace candidates", 16 * slots, none)?,
@@ -574,9 +601,7 @@ struct Kernels {
     place_slices: Kernel,
     emit_pairs: Kernel,
     emit_rest_pairs: Kernel,
-    clear_cells: Kernel,
     finish_cells: Kernel,
-    prepare_scatter: Kernel,
     scatter_pairs: Kernel,
     count_work_items: Kernel,
     prepare_work_items: Kernel,
@@ -597,9 +622,7 @@ struct FrameBindings {
     place_slices: wgpu::BindGroup,
     emit_pairs: wgpu::BindGroup,
     emit_rest_pairs: wgpu::BindGroup,
-    clear_cells: wgpu::BindGroup,
     finish_cells: wgpu::BindGroup,
-    prepare_scatter: wgpu::BindGroup,
     scatter_pairs: wgpu::BindGroup,
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
@@ -620,6 +643,9 @@ pub struct GpuCameraGrid {
     /// [`chunk_tiles`] of the grid.
     chunk_tiles: u32,
     kernels: Kernels,
+    /// The projection kind `bin_triangles` is compiled for (`None`: the camera's, read on the
+    /// GPU).
+    binned_projection: Option<ProjectionKind>,
     camera: wgpu::Buffer,
     grid_config: wgpu::Buffer,
     triangle_len: wgpu::Buffer,
@@ -643,7 +669,7 @@ pub struct GpuCameraGrid {
     /// Word 0: the cell count (the scan's length).
     cell_len: wgpu::Buffer,
     cell_scan: Scan,
-    /// Word 0: pairs the stable sort sorts this frame (0 unless needed); word 1: needed.
+    /// Word 0: pairs the stable sort sorts this frame (0 unless a tile is crowded).
     stable_sort_len: wgpu::Buffer,
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
@@ -708,15 +734,13 @@ impl GpuCameraGrid {
         let emit = "camera_grid_emit.wgsl";
         let kernels = Kernels {
             begin_frame: kernel(bin, "begin_frame")?,
-            bin_triangles: kernel(bin, "bin_triangles")?,
+            bin_triangles: bin_kernel(gpu, None)?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
             histogram_depths: kernel(bin, "histogram_depths")?,
             place_slices: kernel(bin, "place_slices")?,
             emit_pairs: kernel(emit, "emit_pairs")?,
             emit_rest_pairs: kernel(emit, "emit_rest_pairs")?,
-            clear_cells: kernel(cells, "clear_cells")?,
             finish_cells: kernel(cells, "finish_cells")?,
-            prepare_scatter: kernel(cells, "prepare_scatter")?,
             scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
@@ -743,6 +767,7 @@ impl GpuCameraGrid {
             groups,
             chunk_tiles,
             kernels,
+            binned_projection: None,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
             grid_config: gpu.uniform("grid config", &GridConfig::default()),
             triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
@@ -782,7 +807,7 @@ impl GpuCameraGrid {
             )?,
             cell_len: gpu.upload("grid cell len", &[dims.cell_count()], none)?,
             cell_scan: Scan::exclusive(gpu, dims.cell_count())?,
-            stable_sort_len: gpu.storage_buffer("grid stable sort len", 8, none)?,
+            stable_sort_len: gpu.storage_buffer("grid stable sort len", 4, none)?,
             cell_ranges: gpu.storage_buffer(
                 "grid cell ranges",
                 8 * u64::from(dims.cell_count()),
@@ -905,8 +930,9 @@ impl GpuCameraGrid {
     }
 
     /// Sets the projection of the next frames (written to the camera uniform before the next
-    /// submission). Its image size must be the grid's.
-    pub fn set_projection(&self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
+    /// submission) and compiles binning for its kind ([`GpuCameraGrid::set_projection_kind`]).
+    /// Its image size must be the grid's.
+    pub fn set_projection(&mut self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
         let size = projection.size();
         if size != (self.config.width, self.config.height) {
             return Err(GpuError::InvalidArgument(format!(
@@ -914,9 +940,33 @@ impl GpuCameraGrid {
                 size.0, size.1, self.config.width, self.config.height
             )));
         }
+        self.set_projection_kind(gpu, Some(projection.kind()))?;
         gpu.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(&projection.uniform()));
         Ok(())
+    }
+
+    /// Compiles binning for projections of `kind` alone (`None`: any kind, read from the camera
+    /// on the GPU), for the frames recorded from now on; a no-op if it already is. Callers
+    /// that write the camera buffer themselves (light grids) name the kind they write: a
+    /// camera of another kind then bins nothing. Binning for one kind leaves the other's code
+    /// out, which on lavapipe costs even untaken (BENCHMARKS.md).
+    pub fn set_projection_kind(
+        &mut self,
+        gpu: &Gpu,
+        kind: Option<ProjectionKind>,
+    ) -> GpuResult<()> {
+        if kind != self.binned_projection {
+            self.kernels.bin_triangles = bin_kernel(gpu, kind)?;
+            self.binned_projection = kind;
+            self.bindings = None;
+        }
+        Ok(())
+    }
+
+    /// The projection kind binning is compiled for ([`GpuCameraGrid::set_projection_kind`]).
+    pub fn projection_kind(&self) -> Option<ProjectionKind> {
+        self.binned_projection
     }
 
     /// Records the build and the trace of one frame.
@@ -1021,6 +1071,7 @@ impl GpuCameraGrid {
                     ("dispatch_args", &self.dispatch_args),
                     ("pair_len", &self.pair_len),
                     ("rest_len", &self.rest_len),
+                    ("stable_sort", &self.stable_sort_len),
                 ],
             )?,
             histogram_depths: k.histogram_depths.bind(
@@ -1076,18 +1127,11 @@ impl GpuCameraGrid {
                     ("rest_chunks", &p.rest_chunks),
                 ],
             )?,
-            clear_cells: k.clear_cells.bind(
-                gpu,
-                &[
-                    ("config", &self.grid_config),
-                    ("cell_counts", &self.cell_counts),
-                    ("stable_sort", &self.stable_sort_len),
-                ],
-            )?,
             finish_cells: k.finish_cells.bind(
                 gpu,
                 &[
                     ("config", &self.grid_config),
+                    ("pair_len", &self.pair_len),
                     ("cell_counts", &self.cell_counts),
                     ("cell_starts", &self.cell_starts),
                     ("cell_ranges", &self.cell_ranges),
@@ -1095,14 +1139,6 @@ impl GpuCameraGrid {
                     ("counters", &self.counters),
                     ("stable_sort", &self.stable_sort_len),
                     ("group_items", &self.group_items),
-                ],
-            )?,
-            prepare_scatter: k.prepare_scatter.bind(
-                gpu,
-                &[
-                    ("pair_len", &self.pair_len),
-                    ("stable_sort", &self.stable_sort_len),
-                    ("dispatch_args", &self.dispatch_args),
                 ],
             )?,
             scatter_pairs: k.scatter_pairs.bind(
@@ -1114,7 +1150,6 @@ impl GpuCameraGrid {
                     ("emitted_keys", &p.emitted_keys),
                     ("emitted_triangles", &p.emitted_triangles),
                     ("emitted_ranks", &p.emitted_ranks),
-                    ("pair_keys", &p.keys),
                     ("pair_triangles", &p.triangles),
                 ],
             )?,
@@ -1161,10 +1196,8 @@ impl GpuCameraGrid {
         let args = &self.dispatch_args;
         // Byte offsets of the dispatch arguments (`DISPATCH_*` words).
         let (per_triangle, per_pair, per_bin, per_rest_chunk) = (0, 12, 36, 48);
-        let cell_groups = self.dims.cell_count().div_ceil(GROUP_SIZE);
         let tile_groups = (self.dims.tiles_x * self.dims.tiles_y).div_ceil(GROUP_SIZE);
         k.begin_frame.dispatch(pass, &b.begin_frame, 1);
-        k.clear_cells.dispatch(pass, &b.clear_cells, cell_groups);
         k.bin_triangles
             .dispatch_indirect(pass, &b.bin_triangles, args, per_bin);
         k.finish_depth_extent
@@ -1195,15 +1228,16 @@ impl GpuCameraGrid {
             &self.cell_len,
         )?;
         k.finish_cells.dispatch(pass, &b.finish_cells, tile_groups);
-        k.prepare_scatter.dispatch(pass, &b.prepare_scatter, 1);
-        // Empty unless `finish_cells` flagged the frame.
-        p.stable_sort.record(
-            gpu,
-            pass,
-            &p.emitted_keys,
-            &p.emitted_triangles,
-            &self.stable_sort_len,
-        )?;
+        // Empty unless `finish_cells` flagged the frame; never needed in any order.
+        if self.cell_order == CellOrder::StableInCrowdedTiles {
+            p.stable_sort.record(
+                gpu,
+                pass,
+                &p.emitted_keys,
+                &p.emitted_triangles,
+                &self.stable_sort_len,
+            )?;
+        }
         k.scatter_pairs
             .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
         // With one tile per group `finish_cells` counted the work items.
@@ -1338,11 +1372,6 @@ impl GpuCameraGrid {
         &self.counters
     }
 
-    /// Sorted pair keys (`array<u32>`, the first `counters[1]` valid).
-    pub fn pair_keys(&self) -> &wgpu::Buffer {
-        &self.pair_stage.keys
-    }
-
     /// Triangle ids of the sorted pairs (`array<u32>`).
     pub fn pair_triangles(&self) -> &wgpu::Buffer {
         &self.pair_stage.triangles
@@ -1389,6 +1418,17 @@ impl GpuCameraGrid {
             triangles_tested: gpu.read_buffer(&self.triangles_tested, pixels)?,
         })
     }
+}
+
+/// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any).
+fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>) -> GpuResult<Kernel> {
+    let binned = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
+    Kernel::new(
+        gpu,
+        "camera_grid_bin.wgsl",
+        "bin_triangles",
+        &[("BINNED_PROJECTION", f64::from(binned))],
+    )
 }
 
 /// The capacity after an overflow that needed `needed`: at least double, at least `needed`.

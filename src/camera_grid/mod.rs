@@ -47,7 +47,7 @@ pub mod stages;
 
 pub use gpu::{
     CellOrder, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles,
-    GridInputs, TraceVariant,
+    GridInputs, ProjectionKind, TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,

@@ -24,7 +24,8 @@ pub mod shadow_reorder;
 pub mod shadow_trace;
 
 use crate::camera_grid::gpu::{
-    CellOrder, GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, TraceVariant,
+    CellOrder, GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, ProjectionKind,
+    TraceVariant,
 };
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
@@ -201,6 +202,8 @@ impl Shadows {
         // Shadow rays are any-hit: no order within a cell shows, so the light grid never
         // needs the stable sort.
         light_grid.set_cell_order(gpu, CellOrder::Any);
+        // `prepare_build` copies a spherical projection into the grid's camera.
+        light_grid.set_projection_kind(gpu, Some(ProjectionKind::Spherical))?;
         let dims = light_grid.dims();
         let tiles = dims.tiles_x * dims.tiles_y;
         let pixels = width * height;

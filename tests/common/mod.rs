@@ -73,6 +73,29 @@ pub fn read_u32(buffer: &wgpu::Buffer, count: usize) -> Vec<u32> {
     gpu().read_buffer(buffer, count).expect("readback")
 }
 
+/// A camera grid's sorted pairs as (cell key, triangle), the keys from its `cell_count`
+/// cell ranges (the grid lists each cell's triangles there); with `id_order` each cell's
+/// triangles put in id order, the CPU model's (the counting sort places them in scheduling
+/// order).
+pub fn read_cell_pairs(
+    grid: &gridrt::internals::camera_grid::GpuCameraGrid,
+    cell_count: usize,
+    pair_count: usize,
+    id_order: bool,
+) -> Vec<(u32, u32)> {
+    let ranges = read_u32(grid.cell_ranges(), 2 * cell_count);
+    let mut triangles = read_u32(grid.pair_triangles(), pair_count);
+    let mut pairs = Vec::with_capacity(pair_count);
+    for (key, range) in ranges.chunks(2).enumerate() {
+        let cell = &mut triangles[range[0] as usize..range[1] as usize];
+        if id_order {
+            cell.sort_unstable();
+        }
+        pairs.extend(cell.iter().map(|&t| (key as u32, t)));
+    }
+    pairs
+}
+
 /// The first index where two sequences differ, for short failure messages.
 pub fn first_mismatch(a: &[u32], b: &[u32]) -> Option<(usize, u32, u32)> {
     a.iter()
