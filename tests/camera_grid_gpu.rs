@@ -10,9 +10,9 @@ use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, pixel_test_ra
 use common::*;
 use glam::Vec3;
 use gridrt::internals::camera_grid::{
-    CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
-    GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput, TraceVariant,
-    WORK_ITEM_PAIRS,
+    CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection,
+    GpuTriangles, GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
+    TraceVariant, WORK_ITEM_PAIRS,
 };
 use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -913,6 +913,63 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
             let hits = got.iter().filter(|h| h.is_hit()).count();
             assert!(hits > min_hits, "{light}: {hits} hits");
         }
+    }
+}
+
+#[test]
+fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
+    use gridrt::internals::camera_grid::{ProjectionKind, SphericalProjection};
+    let gpu = gpu();
+    let set = random_soup(15, 1500, 0.2);
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    let mut grid = grid_for(64, 32, params(8, 8, SliceSpacing::Adaptive), 1);
+    let frame = |grid: &mut GpuCameraGrid| {
+        loop {
+            fill_garbage(grid.hits(), 4);
+            fill_garbage(grid.counters(), 5);
+            run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+            if !grid.grow_if_overflowed(gpu).unwrap() {
+                break;
+            }
+        }
+        let hits: Vec<[u32; 4]> = grid
+            .read_trace(gpu)
+            .unwrap()
+            .hits
+            .iter()
+            .map(hit_bits)
+            .collect();
+        (grid.read_stats(gpu).unwrap(), hits)
+    };
+    let pinhole = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 64, 32);
+    let spherical = SphericalProjection::new(
+        Vec3::new(0.05, -0.1, 0.02),
+        Vec3::Z,
+        Vec3::X,
+        -Vec3::Y,
+        64,
+        32,
+    )
+    .unwrap();
+    for (projection, kind) in [
+        (GpuProjection::from(pinhole), ProjectionKind::Pinhole),
+        (spherical.into(), ProjectionKind::Spherical),
+    ] {
+        grid.set_projection(gpu, &projection).unwrap();
+        assert_eq!(grid.projection_kind(), Some(kind));
+        let (stats, hits) = frame(&mut grid);
+        assert!(stats.binned_triangles > 1000, "{kind:?}: {stats:?}");
+        grid.set_projection_kind(gpu, None).unwrap();
+        let (any_stats, any_hits) = frame(&mut grid);
+        assert_eq!(stats, any_stats, "{kind:?}: counters");
+        assert!(hits == any_hits, "{kind:?}: hits differ");
+        // Binning for the other kind bins nothing of this camera.
+        let other = match kind {
+            ProjectionKind::Pinhole => ProjectionKind::Spherical,
+            ProjectionKind::Spherical => ProjectionKind::Pinhole,
+        };
+        grid.set_projection_kind(gpu, Some(other)).unwrap();
+        assert_eq!(frame(&mut grid).0.binned_triangles, 0, "{kind:?}");
     }
 }
 
