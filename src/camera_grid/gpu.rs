@@ -20,9 +20,10 @@
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
 //!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
 //!    ranges and the counters and clears the cell counts for the next frame, and
-//!    `scatter_pairs` places each pair's triangle at its cell's start plus its rank. The order within a cell then follows scheduling, which no output depends on
-//!    (the hit rule is lexicographic in (t, triangle id); a ray tests whole cells before its
-//!    finality check), except the test counts of tiles traced in several runs: a frame with
+//!    `scatter_pairs` places each pair's triangle at its cell's start plus its rank. The
+//!    order within a cell then follows scheduling, which no output depends on (the hit rule
+//!    is lexicographic in (t, triangle id); a ray tests whole cells before its finality
+//!    check), except the test counts of tiles traced in several runs: a frame with
 //!    such a tile sorts its pairs with the stable [`RadixSort`] instead (ids ascending in
 //!    each cell, as in the CPU model; a GPU-side length of 0 in other frames), unless the
 //!    grid's consumers never depend on the order ([`CellOrder`]: then it is not recorded);
@@ -662,7 +663,8 @@ pub struct GpuCameraGrid {
     /// Adaptive slices: the `slices + 1` boundaries (f32).
     slice_boundaries: wgpu::Buffer,
     cell_order: CellOrder,
-    /// Per cell key: its pairs (counted by the emission).
+    /// Per cell key: its pairs (counted by the emission). Zero when a frame starts: created
+    /// zeroed, and each frame's `finish_cells` clears what its emission counted.
     cell_counts: wgpu::Buffer,
     /// Exclusive scan of `cell_counts`.
     cell_starts: wgpu::Buffer,
