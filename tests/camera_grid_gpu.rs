@@ -10,9 +10,9 @@ use common::hits::{assert_hits_agree, bit_exact_adapter, hit_bits, pixel_test_ra
 use common::*;
 use glam::Vec3;
 use gridrt::internals::camera_grid::{
-    CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuTriangles,
-    GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput, TraceVariant,
-    WORK_ITEM_PAIRS,
+    CameraGrid, CameraGridError, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection,
+    GpuTriangles, GridParams, PinholeProjection, Projection, SliceSpacing, TraceOutput,
+    TraceVariant, WORK_ITEM_PAIRS,
 };
 use gridrt::internals::reference::{Bvh, RayHit, TriangleSet};
 use gridrt::GpuError;
@@ -71,7 +71,6 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
             grid.hits(),
             grid.triangles_tested(),
             grid.cell_ranges(),
-            grid.pair_keys(),
             grid.pair_triangles(),
             grid.counters(),
             grid.slice_boundaries(),
@@ -88,18 +87,6 @@ fn gpu_frame(grid: &mut GpuCameraGrid, camera: &PinholeProjection, set: &Triangl
         }
         redone += 1;
     }
-}
-
-/// The GPU's sorted pairs with each cell's triangles put in id order, the CPU model's order
-/// (the counting sort places them in scheduling order).
-fn read_pairs_by_cell<P: Projection>(grid: &GpuCameraGrid, cpu: &CameraGrid<P>) -> Vec<(u32, u32)> {
-    let n = cpu.pairs().len();
-    let keys = read_u32(grid.pair_keys(), n);
-    let mut triangles = read_u32(grid.pair_triangles(), n);
-    for r in cpu.cell_ranges() {
-        triangles[r.start as usize..r.end as usize].sort_unstable();
-    }
-    keys.into_iter().zip(triangles).collect()
 }
 
 /// Hits agree (`common::hits`); on a bit-exact adapter also the per-pixel test counts.
@@ -227,7 +214,7 @@ fn check_scene(
         if let Some((i, g, w)) = first_mismatch(&ranges, &want) {
             panic!("{what}: cell range word {i}: GPU {g}, CPU {w}");
         }
-        let got_pairs = read_pairs_by_cell(&grid, &cpu);
+        let got_pairs = read_cell_pairs(&grid, cpu.cell_ranges().len(), cpu.pairs().len(), true);
         let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
         assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
@@ -797,7 +784,7 @@ fn invalid_configurations_are_errors() {
         Err(e) => panic!("another error: {e}"),
         Ok(_) => panic!("a grid of 16M tiles was made"),
     }
-    let grid = GpuCameraGrid::new(gpu, ok).unwrap();
+    let mut grid = GpuCameraGrid::new(gpu, ok).unwrap();
     let wrong_size = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 16, 32);
     assert!(grid.set_projection(gpu, &wrong_size.into()).is_err());
 }
@@ -926,6 +913,63 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
             let hits = got.iter().filter(|h| h.is_hit()).count();
             assert!(hits > min_hits, "{light}: {hits} hits");
         }
+    }
+}
+
+#[test]
+fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
+    use gridrt::internals::camera_grid::{ProjectionKind, SphericalProjection};
+    let gpu = gpu();
+    let set = random_soup(15, 1500, 0.2);
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+    let mut grid = grid_for(64, 32, params(8, 8, SliceSpacing::Adaptive), 1);
+    let frame = |grid: &mut GpuCameraGrid| {
+        loop {
+            fill_garbage(grid.hits(), 4);
+            fill_garbage(grid.counters(), 5);
+            run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+            if !grid.grow_if_overflowed(gpu).unwrap() {
+                break;
+            }
+        }
+        let hits: Vec<[u32; 4]> = grid
+            .read_trace(gpu)
+            .unwrap()
+            .hits
+            .iter()
+            .map(hit_bits)
+            .collect();
+        (grid.read_stats(gpu).unwrap(), hits)
+    };
+    let pinhole = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 64, 32);
+    let spherical = SphericalProjection::new(
+        Vec3::new(0.05, -0.1, 0.02),
+        Vec3::Z,
+        Vec3::X,
+        -Vec3::Y,
+        64,
+        32,
+    )
+    .unwrap();
+    for (projection, kind) in [
+        (GpuProjection::from(pinhole), ProjectionKind::Pinhole),
+        (spherical.into(), ProjectionKind::Spherical),
+    ] {
+        grid.set_projection(gpu, &projection).unwrap();
+        assert_eq!(grid.projection_kind(), Some(kind));
+        let (stats, hits) = frame(&mut grid);
+        assert!(stats.binned_triangles > 1000, "{kind:?}: {stats:?}");
+        grid.set_projection_kind(gpu, None).unwrap();
+        let (any_stats, any_hits) = frame(&mut grid);
+        assert_eq!(stats, any_stats, "{kind:?}: counters");
+        assert!(hits == any_hits, "{kind:?}: hits differ");
+        // Binning for the other kind bins nothing of this camera.
+        let other = match kind {
+            ProjectionKind::Pinhole => ProjectionKind::Spherical,
+            ProjectionKind::Spherical => ProjectionKind::Pinhole,
+        };
+        grid.set_projection_kind(gpu, Some(other)).unwrap();
+        assert_eq!(frame(&mut grid).0.binned_triangles, 0, "{kind:?}");
     }
 }
 
