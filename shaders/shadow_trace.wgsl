@@ -73,6 +73,51 @@ fn tile_span(tile: u32, last: u32) -> vec2<u32> {
     return select(vec2<u32>(0u, 0u), vec2<u32>(lo, hi), hi > lo);
 }
 
+// Rays each invocation of `trace_shadows_direct` tests a triangle against. On lavapipe a
+// storage load at per-lane addresses is a loop over the lanes for every component, and a
+// triangle's pair, flags and corners cost more than a ray's test of it, so four rays share
+// one load of each triangle (traces 1.25-1.7x faster than with one ray; eight: no faster).
+const RAYS_PER_INVOCATION: u32 = 4u;
+
+// One ray of a direct-trace invocation: its pixel, its ray and its part of the tile's pairs,
+// [start, stop) (start = NO_PAIR, stop = 0 when it has none).
+struct ChunkRay {
+    pixel: u32,
+    ray: WatertightRay,
+    start: u32,
+    stop: u32,
+}
+
+const NO_PAIR: u32 = 0xffffffffu;
+
+// Sorted ray `i` of the chunk ending at `end` (none past it), in `tile`, for triangle range
+// `part`.
+fn chunk_ray(i: u32, end: u32, tile: u32, part: u32) -> ChunkRay {
+    var result = ChunkRay(0u, WatertightRay(vec3<f32>(0.0), vec3<u32>(0u), vec3<f32>(0.0)), NO_PAIR, 0u);
+    if i < end {
+        let pixel = tile_rays[i];
+        let origin = rays[pixel].xyz;
+        let to_light = params.light_position - origin;
+        let span = tile_span(tile, slice_of(sqrt(dot3(to_light, to_light))));
+        let start = span.x + min(part * TRIANGLE_RANGE, span.y - span.x);
+        let stop = min(start + TRIANGLE_RANGE, span.y);
+        if start < stop {
+            result = ChunkRay(pixel, watertight_ray(origin, to_light), start, stop);
+        }
+    }
+    return result;
+}
+
+fn in_part(r: ChunkRay, q: u32) -> bool {
+    return q >= r.start && q < r.stop;
+}
+
+fn clear_if_occluded(r: ChunkRay, occluded: bool) {
+    if occluded {
+        atomicAnd(&shadow_mask[params.mask_offset + r.pixel], ~params.mask_bit);
+    }
+}
+
 @compute @workgroup_size(CHUNK)
 fn trace_shadows(
     @builtin(local_invocation_index) lid: u32,
@@ -155,14 +200,15 @@ fn trace_shadows(
     }
 }
 
-// The direct variant (`TraceVariant::Direct`): the same dispatch, but every invocation walks
-// its own ray's part of the tile's triangles straight from storage, with no workgroup memory
-// and no barrier, and stops at its first occluder. A ray needs only the cells up to the slice
-// of its own origin (a triangle listed in a later slice starts beyond it), which the
-// workgroup's farthest ray bounds, so it tests a subset of what `trace_shadows` gives it; the
-// part ranges start at the same pair (the tile's first non-empty cell), so every occluder is
-// in one of the ray's parts. Same mask bits.
-@compute @workgroup_size(CHUNK)
+// The direct variant (`TraceVariant::Direct`): the same dispatch, but with no workgroup
+// memory and no barrier: every invocation walks the tile's triangles straight from storage
+// for RAYS_PER_INVOCATION consecutive rays of the chunk at once, each ray up to the slice of
+// its own origin (a triangle listed in a later slice starts beyond it) and until its first
+// occluder, so it tests a subset of what `trace_shadows` gives it. Every ray's part starts at
+// the same pair (the tile's first non-empty cell, plus the part's offset), so the rays of an
+// invocation walk one run of at most TRIANGLE_RANGE pairs, and every occluder is in one of a
+// ray's parts. Same mask bits.
+@compute @workgroup_size((CHUNK + RAYS_PER_INVOCATION - 1u) / RAYS_PER_INVOCATION)
 fn trace_shadows_direct(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -175,32 +221,42 @@ fn trace_shadows_direct(
     if chunk >= chunks || part >= trace_info[INFO_RANGES] {
         return;
     }
-    let first = chunk_starts[chunk];
-    let end = select(trace_info[INFO_RAYS], chunk_starts[chunk + 1u], chunk + 1u < chunks);
-    let i = first + lid;
     let bounds = slice_bounds;
-    if i >= end || bounds.visible == 0u {
+    if bounds.visible == 0u {
         return;
     }
-    let pixel = tile_rays[i];
-    let origin = rays[pixel].xyz;
-    let to_light = params.light_position - origin;
-    let last = slice_of(sqrt(dot3(to_light, to_light)));
-    let tile = tile_span(tile_keys[first], last);
-    let start = tile.x + min(part * TRIANGLE_RANGE, tile.y - tile.x);
-    let stop = min(start + TRIANGLE_RANGE, tile.y);
-    let ray = watertight_ray(origin, to_light);
+    let first = chunk_starts[chunk];
+    let end = select(trace_info[INFO_RAYS], chunk_starts[chunk + 1u], chunk + 1u < chunks);
+    let tile = tile_keys[first];
+    // Written out: the same four rays as arrays walked by loops measured slower on lavapipe
+    // than two rays written out.
+    let i = first + RAYS_PER_INVOCATION * lid;
+    let a = chunk_ray(i, end, tile, part);
+    let b = chunk_ray(i + 1u, end, tile, part);
+    let c = chunk_ray(i + 2u, end, tile, part);
+    let d = chunk_ray(i + 3u, end, tile, part);
+    var occluded = vec4<bool>(false);
+    let start = min(min(a.start, b.start), min(c.start, d.start));
+    let stop = max(max(a.stop, b.stop), max(c.stop, d.stop));
     for (var q = start; q < stop; q++) {
         let triangle = pair_triangles[q];
         let single_sided = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
         let p0 = triangle_corner(triangle, 0u).xyz;
         let p1 = triangle_corner(triangle, 1u).xyz;
         let p2 = triangle_corner(triangle, 2u).xyz;
-        if shadow_hit(ray, p0, p1, p2, single_sided) {
-            atomicAnd(&shadow_mask[params.mask_offset + pixel], ~params.mask_bit);
-            return;
+        occluded.x = occluded.x || (in_part(a, q) && shadow_hit(a.ray, p0, p1, p2, single_sided));
+        occluded.y = occluded.y || (in_part(b, q) && shadow_hit(b.ray, p0, p1, p2, single_sided));
+        occluded.z = occluded.z || (in_part(c, q) && shadow_hit(c.ray, p0, p1, p2, single_sided));
+        occluded.w = occluded.w || (in_part(d, q) && shadow_hit(d.ray, p0, p1, p2, single_sided));
+        let past = vec4<u32>(q + 1u) >= vec4<u32>(a.stop, b.stop, c.stop, d.stop);
+        if all(occluded | past) {
+            break;
         }
     }
+    clear_if_occluded(a, occluded.x);
+    clear_if_occluded(b, occluded.y);
+    clear_if_occluded(c, occluded.z);
+    clear_if_occluded(d, occluded.w);
 }
 
 // After the light's trace: its row of counters (shadow rays, light-grid pairs, non-empty

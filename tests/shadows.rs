@@ -193,7 +193,8 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
     // An 8x8 light grid is a single tile: every ray crowds into it.
     let body = format!("{FLOOR}{BOX}{BALL}{}", point([3.0, 6.0, 4.0]));
     let s = scene("crowded", [0.0, 4.0, 7.0], [0.0, 0.0, 0.0], &body);
-    for r in [64, 256] {
+    // r = 5: the direct trace's invocations take four rays each, so one holds a single ray.
+    for r in [5, 64, 256] {
         let options = ShadowOptions {
             light_grid_size: [8, 8],
             chunk_rays: r,
@@ -209,6 +210,29 @@ fn crowded_tiles_are_split_into_chunks_of_r() {
             "one tile: {stats:?}"
         );
     }
+}
+
+#[test]
+fn a_light_tile_of_several_triangle_ranges_is_traced_whole() {
+    // A double-sided ball of 16k triangles in a single light-grid tile: its pairs span
+    // several of the trace's triangle ranges (4096 pairs), each a workgroup of its own.
+    let ball = "[[objects]]\nsphere = { radius = 0.5, segments = 128, rings = 64 }\n\
+                translate = [0, 1, 0]\nmaterial = \"two\"\n";
+    let body = format!("{FLOOR}{ball}{}", point([0.5, 4.0, 1.0]));
+    let s = scene("ranges", [0.0, 3.0, 4.0], [0.0, 0.5, 0.0], &body);
+    let options = ShadowOptions {
+        light_grid_size: [8, 8],
+        ..Default::default()
+    };
+    let c = check_variants("ranges", &s, options);
+    let stats = c.frame.stats.lights[0];
+    assert!(stats.light_grid_pairs > 3 * 4096, "{stats:?}");
+    assert!(
+        c.lit > 0 && c.shadowed > 0,
+        "{} lit, {} shadowed",
+        c.lit,
+        c.shadowed
+    );
 }
 
 #[test]
