@@ -340,6 +340,15 @@ fn work_item_group_of(item: u32) -> u32 {
 // storage, with no workgroup memory and no barrier, so its outputs are bit-identical to the
 // staged variant's. On a cached device (lavapipe) this saves the staging barriers, which
 // cost more than the tests (BENCHMARKS.md).
+//
+// The tile's cells are contiguous and front to back (`camera_grid_cells.wgsl`), so each cell
+// starts where the one before ends: the walk reads only cell ends, starts at the first cell
+// ending after the run begins (a binary search over the ends: leading empty slices and the
+// earlier runs' cells cost no loads) and stops at the run's end, which is at most the tile's
+// last pair (trailing empty slices are not visited). The visited cells, tests and stopping
+// slice are those of the walk over every slice, whose skipped slices test nothing. Loop
+// trips: log2(slices) + 1 search steps, at most `slices` cells and one run of tests, well
+// within `trace_loop_bound`.
 fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
     var best = ray_miss();
     var tested = 0u;
@@ -358,23 +367,38 @@ fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
     let tile_x = x / tile_size;
     let tile_y = y / tile_size;
     let tile_range = tile_ranges[tile_y * config.tiles_x + tile_x];
+    let tile_pairs = tile_range.y - tile_range.x;
     let run_begin = part * config.work_item_pairs;
-    if part > 0u && tile_range.y - tile_range.x <= run_begin {
+    if tile_pairs <= run_begin {
         return TraceResult(best, tested);
     }
-    let run_end = run_begin + min(config.work_item_pairs, 0xffffffffu - run_begin);
+    // The run's pairs, [run_first, run_end) in `pair_triangles`.
+    let run_first = tile_range.x + run_begin;
+    let run_end = run_first + min(config.work_item_pairs, tile_pairs - run_begin);
     let dir = pixel_ray(camera, x, y);
     let ray = watertight_ray(camera.eye, dir);
     let depth_per_t = depth_per_unit_t(camera, dir);
     let t_min = config.near_clip / depth_per_t;
-    // Positions of the tile's pair list before the current slice.
-    var position = 0u;
-    for (var slice = 0u; slice < config.slices; slice++) {
-        let cell = cell_ranges[cell_key(config, tile_x, tile_y, slice)];
-        let length = cell.y - cell.x;
-        let first = clamp(run_begin, position, position + length);
-        let end = clamp(run_end, position, position + length);
-        for (var q = cell.x + first - position; q < cell.x + end - position; q++) {
+    let tile_cells = cell_key(config, tile_x, tile_y, 0u);
+    // The first slice whose cell ends after run_first (one does: the last cell ends at
+    // tile_range.y > run_first).
+    var slice = 0u;
+    var last = config.slices - 1u;
+    while slice < last {
+        let mid = slice + (last - slice) / 2u;
+        if cell_ranges[tile_cells + mid].y <= run_first {
+            slice = mid + 1u;
+        } else {
+            last = mid;
+        }
+    }
+    var cell_start = tile_range.x;
+    if slice > 0u {
+        cell_start = cell_ranges[tile_cells + slice - 1u].y;
+    }
+    for (; slice < config.slices; slice++) {
+        let cell_end = cell_ranges[tile_cells + slice].y;
+        for (var q = max(run_first, cell_start); q < min(run_end, cell_end); q++) {
             let triangle = pair_triangles[q];
             let hit = intersect_triangle(
                 ray,
@@ -388,9 +412,9 @@ fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
             offer_hit(&best, triangle, hit);
             tested++;
         }
-        position += length;
+        cell_start = cell_end;
         let final_hit = best.triangle != NO_TRIANGLE && slice_ends_at_or_before(mul(best.t, depth_per_t), slice);
-        if final_hit || position >= run_end {
+        if final_hit || cell_end >= run_end {
             break;
         }
     }
