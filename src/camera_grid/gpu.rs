@@ -112,8 +112,8 @@ const TRACE_BATCH: u64 = 64;
 ///
 /// Total: `33 + (S + 1) + 2·S·(T + 1) + S + N·(ceil(B/G)·(T + 1) + 3) + C`; with the default
 /// 8x8 tiles, one per workgroup and 8 slices, 4538. The direct variant runs at most
-/// `33 + (ceil(log2(S)) + 1) + (S + 1) + S + C` (group search, first-slice search, slices, one exit
-/// per slice's test loop, tests), less.
+/// `33 + (ceil(log2(S)) + 1) + (S + 1) + S + C` (group search, first-slice search, slices,
+/// one exit per slice's test loop, tests), less.
 pub fn trace_loop_bound(tile_size: u32, tiles_per_group: u32, slices: u32) -> u64 {
     let tiles = u64::from(tiles_per_group).pow(2);
     let invocations = (u64::from(tiles_per_group) * u64::from(tile_size))
