@@ -8,9 +8,9 @@
 
 mod common;
 
-use common::gpu;
 use common::hits::{bit_exact_adapter, check_hit, hit_bits, pixel_test_ray};
 use common::shadows::{check_shadows, ShadowCounts};
+use common::{gpu, ScratchDir};
 use gridrt::internals::reference::{Bvh, RayHit};
 use gridrt::render::{Accel, Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
@@ -34,16 +34,20 @@ fn render(scene: &Scene, time: f32, accel: Accel) -> Frame {
         .unwrap()
 }
 
-fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt_accel_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+fn temp_file(dir: &ScratchDir, name: &str, text: &str) -> std::path::PathBuf {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
     path
 }
 
 fn load(name: &str, toml: &str) -> Scene {
-    Scene::load(temp_file(&format!("{name}.toml"), toml)).unwrap_or_else(|e| panic!("{name}: {e}"))
+    load_in(&ScratchDir::new("accel"), name, toml)
+}
+
+/// Loads `toml` from `dir`, where the files it names may be.
+fn load_in(dir: &ScratchDir, name: &str, toml: &str) -> Scene {
+    Scene::load(temp_file(dir, &format!("{name}.toml"), toml))
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 fn primary_hits(frame: &Frame) -> Vec<RayHit> {
@@ -242,14 +246,19 @@ fn hedgehog(count: usize, radius: f32) -> String {
 }
 
 fn hedgehog_scene(radius: f32) -> Scene {
-    let obj = temp_file(&format!("hedgehog_{radius}.obj"), &hedgehog(20_000, radius));
+    let dir = ScratchDir::new("accel-hedgehog");
+    let obj = temp_file(
+        &dir,
+        &format!("hedgehog_{radius}.obj"),
+        &hedgehog(20_000, radius),
+    );
     let toml = format!(
         "[camera]\neye = [0.3, 1.2, 4]\ntarget = [0, 1, 0]\nfov_degrees = 40\n\
          [[objects]]\nmesh = {:?}\n\
          [[lights]]\nkind = \"point\"\nposition = [2, 4, 3]\nintensity = 10\n",
         obj.to_str().unwrap()
     );
-    let scene = load(&format!("hedgehog_{radius}"), &toml);
+    let scene = load_in(&dir, &format!("hedgehog_{radius}"), &toml);
     assert_eq!(scene.triangle_count(), 20_002);
     scene
 }
@@ -301,8 +310,7 @@ fn an_overflowing_uniform_grid_grows_and_redoes_the_frame_with_the_grids_hits() 
 
 #[test]
 fn the_command_line_selects_the_accelerator_and_reports_it() {
-    let dir = std::env::temp_dir().join(format!("gridrt_accel_cli_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ScratchDir::new("accel-cli");
     let mut images = Vec::new();
     for accel in ["grids", "uniform", "bvh"] {
         let out = dir.join(format!("{accel}.png"));

@@ -5,8 +5,8 @@
 
 mod common;
 
-use common::gpu;
 use common::hits::check_hit;
+use common::{gpu, ScratchDir};
 use glam::{DVec3, Vec3};
 use gridrt::internals::camera_grid::Projection;
 use gridrt::internals::reference::{Bvh, TriangleSet};
@@ -25,8 +25,7 @@ fn options(size: u32, bounces: u32) -> RenderOptions {
 }
 
 fn toml_scene(name: &str, body: &str) -> Scene {
-    let dir = std::env::temp_dir().join(format!("gridrt-bounces-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ScratchDir::new("bounces");
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, body).unwrap();
     Scene::load(&path).unwrap()

@@ -2,8 +2,12 @@
 //! before any GPU work, and errors in files that a scene refers to name the file the user
 //! passed, the reference as written, the file it resolves to and why.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use common::ScratchDir;
 
 fn gridrt(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gridrt"))
@@ -17,11 +21,8 @@ fn stderr(output: &Output) -> String {
 }
 
 /// A fresh folder for one test's files.
-fn folder(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt-cli-input-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn folder(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("cli-input-{name}"))
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

@@ -2,18 +2,19 @@
 //! failures, `info --json`, and the render-farm recipes in deploy/.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output};
+
+use common::ScratchDir;
 
 fn gridrt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gridrt"))
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt-export-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn temp_dir(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("export-{name}"))
 }
 
 fn run(args: &[&str]) -> Output {

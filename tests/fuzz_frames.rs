@@ -44,9 +44,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use common::gpu;
 use common::hits::{check_hit, pixel_test_ray, TestRay};
 use common::shadows::{is_tie, reach_tie};
+use common::{gpu, ScratchDir};
 use glam::{Quat, Vec3};
 use gridrt::internals::camera_grid::gpu::{trace_loop_bound, LOOP_ITERATION_LIMIT};
 use gridrt::internals::camera_grid::{Projection, SliceSpacing, TraceVariant};
@@ -1227,7 +1227,7 @@ fn single_sided_gltf(
 /// by pixel against the CPU BVH.
 #[test]
 fn single_sided_gltf_quads_from_front_behind_and_edge_on() {
-    let dir = std::env::temp_dir().join(format!("gridrt-fuzz-views-{}", std::process::id()));
+    let dir = ScratchDir::new("fuzz-views");
     let half_turn_y = [0.0, 1.0, 0.0, 0.0];
     let quarter_turn_y = [
         0.0,

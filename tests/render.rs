@@ -11,7 +11,7 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
-use common::gpu;
+use common::{gpu, ScratchDir};
 use gridrt::render::{Readback, RenderOptions, Renderer, SliceSpacing};
 use gridrt::scene::Scene;
 
@@ -326,10 +326,8 @@ fn gridrt() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gridrt"))
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn temp_dir(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("cli-{name}"))
 }
 
 #[test]

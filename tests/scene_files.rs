@@ -2,13 +2,16 @@
 //! on is a typed error, and valid but unusual forms (one-value MTL colours, percent-encoded
 //! URIs, mirrored nodes) load as the specs say.
 
+mod common;
+
 use std::path::PathBuf;
+
+use common::ScratchDir;
 
 use gridrt::scene::{Scene, SceneError};
 
-fn temp_file(name: &str, contents: &[u8]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt-bad-input-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+/// Writes `contents` to `name` in the test's own scratch directory.
+fn temp_file(dir: &ScratchDir, name: &str, contents: &[u8]) -> PathBuf {
     let path = dir.join(name);
     std::fs::write(&path, contents).unwrap();
     path
@@ -18,8 +21,9 @@ const TRIANGLE_OBJ: &str = "mtllib short.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl 
 
 #[test]
 fn mtl_colours_with_one_value_mean_grey() {
-    temp_file("short.mtl", b"newmtl paint\nKd 0.25\nKs 0.5\n");
-    let scene = Scene::load(temp_file("short.obj", TRIANGLE_OBJ.as_bytes())).unwrap();
+    let scratch = ScratchDir::new("bad-input");
+    temp_file(&scratch, "short.mtl", b"newmtl paint\nKd 0.25\nKs 0.5\n");
+    let scene = Scene::load(temp_file(&scratch, "short.obj", TRIANGLE_OBJ.as_bytes())).unwrap();
     let paint = scene.materials.iter().find(|m| m.name == "paint").unwrap();
     assert_eq!(paint.base_color, [0.25; 3]);
     assert_eq!(paint.specular, [0.5; 3]);
@@ -27,7 +31,8 @@ fn mtl_colours_with_one_value_mean_grey() {
 
 #[test]
 fn an_mtl_colour_with_two_values_is_an_error_not_a_crash() {
-    let dir = temp_file("two.mtl", b"newmtl paint\nKd 0.25 0.5\n");
+    let scratch = ScratchDir::new("bad-input");
+    let dir = temp_file(&scratch, "two.mtl", b"newmtl paint\nKd 0.25 0.5\n");
     let obj = TRIANGLE_OBJ.replace("short.mtl", "two.mtl");
     let error = Scene::load(dir.with_file_name("two.obj").tap_write(obj.as_bytes())).unwrap_err();
     assert!(matches!(error, SceneError::InReference { .. }), "{error}");
@@ -104,7 +109,9 @@ fn gltf_json(index_type: u32, index_count: u32, len: usize, uri: &str) -> String
 
 #[test]
 fn the_same_gltf_with_u32_indices_loads() {
+    let scratch = ScratchDir::new("bad-input");
     let path = temp_file(
+        &scratch,
         "control.gltf",
         gltf_with_index_type(UNSIGNED_INT, 3).as_bytes(),
     );
@@ -113,7 +120,9 @@ fn the_same_gltf_with_u32_indices_loads() {
 
 #[test]
 fn gltf_float_indices_are_an_error_not_a_crash() {
+    let scratch = ScratchDir::new("bad-input");
     let path = temp_file(
+        &scratch,
         "float_indices.gltf",
         gltf_with_index_type(FLOAT, 3).as_bytes(),
     );
@@ -125,7 +134,9 @@ fn gltf_float_indices_are_an_error_not_a_crash() {
 
 #[test]
 fn gltf_accessor_with_no_elements_is_an_error_not_a_crash() {
+    let scratch = ScratchDir::new("bad-input");
     let path = temp_file(
+        &scratch,
         "empty_accessor.gltf",
         gltf_with_index_type(UNSIGNED_INT, 0).as_bytes(),
     );
@@ -146,7 +157,8 @@ impl TapWrite for PathBuf {
 
 #[test]
 fn percent_encoded_buffer_uris_name_their_files() {
-    let bin = temp_file("tri mesh.bin", &triangle_buffer(UNSIGNED_INT));
+    let scratch = ScratchDir::new("bad-input");
+    let bin = temp_file(&scratch, "tri mesh.bin", &triangle_buffer(UNSIGNED_INT));
     let json = gltf_json(UNSIGNED_INT, 3, 48, "tri%20mesh.bin");
     let scene = Scene::load(
         bin.with_file_name("encoded.gltf")
@@ -158,6 +170,7 @@ fn percent_encoded_buffer_uris_name_their_files() {
 
 #[test]
 fn mirrored_nodes_keep_their_front_faces() {
+    let scratch = ScratchDir::new("bad-input");
     // The triangle is counter-clockwise seen from +z in mesh space; the node mirrors x.
     // glTF then makes the clockwise world-space order the front, which the loader stores as
     // counter-clockwise so that culling keeps the side facing +z.
@@ -166,7 +179,7 @@ fn mirrored_nodes_keep_their_front_faces() {
         r#""nodes":[{"mesh":0,"scale":[-1,1,1]}]"#,
     );
     assert!(json.contains("scale"));
-    let scene = Scene::load(temp_file("mirrored.gltf", json.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "mirrored.gltf", json.as_bytes())).unwrap();
     let [a, b, c] = scene.world_triangles(0.0)[0];
     let normal = (b - a).cross(c - a);
     assert!(normal.z > 0.0, "front face turned away: {normal}");
@@ -203,6 +216,7 @@ fn square_gltf(mode: u32, extra: &str) -> String {
 
 #[test]
 fn gltf_triangle_strips_and_fans_load_with_the_specs_winding() {
+    let scratch = ScratchDir::new("bad-input");
     use glam::Vec3;
     let v = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
     // glTF 2.0, 3.7.2.1: strip triangle i is (i, i + 1 + i % 2, i + 2 - i % 2), fan
@@ -212,6 +226,7 @@ fn gltf_triangle_strips_and_fans_load_with_the_specs_winding() {
         (6, [[v[1], v[2], v[0]], [v[2], v[3], v[0]]]),
     ] {
         let path = temp_file(
+            &scratch,
             &format!("mode{mode}.gltf"),
             square_gltf(mode, "").as_bytes(),
         );
@@ -223,12 +238,21 @@ fn gltf_triangle_strips_and_fans_load_with_the_specs_winding() {
 
 #[test]
 fn gltf_points_and_lines_beside_triangles_are_skipped_with_a_warning() {
+    let scratch = ScratchDir::new("bad-input");
     let lines = r#",{"attributes":{"POSITION":0},"indices":1,"mode":1}"#;
-    let path = temp_file("with_lines.gltf", square_gltf(4, lines).as_bytes());
+    let path = temp_file(
+        &scratch,
+        "with_lines.gltf",
+        square_gltf(4, lines).as_bytes(),
+    );
     let error = Scene::load(&path).unwrap_err();
     // Four indices are no triangle list: the triangles primitive itself is checked.
     assert!(error.to_string().contains("not a multiple of 3"), "{error}");
-    let path = temp_file("fan_and_lines.gltf", square_gltf(6, lines).as_bytes());
+    let path = temp_file(
+        &scratch,
+        "fan_and_lines.gltf",
+        square_gltf(6, lines).as_bytes(),
+    );
     let scene = Scene::load(&path).unwrap();
     assert_eq!(scene.triangle_count(), 2);
     let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
@@ -238,7 +262,7 @@ fn gltf_points_and_lines_beside_triangles_are_skipped_with_a_warning() {
         "{warnings:?}"
     );
     // With nothing but points the file has nothing to render, and says why.
-    let path = temp_file("points.gltf", square_gltf(0, "").as_bytes());
+    let path = temp_file(&scratch, "points.gltf", square_gltf(0, "").as_bytes());
     let error = Scene::load(&path).unwrap_err();
     assert!(
         matches!(error, SceneError::UnsupportedGltf { .. }),
@@ -249,10 +273,11 @@ fn gltf_points_and_lines_beside_triangles_are_skipped_with_a_warning() {
 
 #[test]
 fn obj_faces_of_two_corners_and_undefined_materials_are_warnings_naming_the_line() {
-    temp_file("defined.mtl", b"newmtl paint\nKd 0.5 0.5 0.5\n");
+    let scratch = ScratchDir::new("bad-input");
+    temp_file(&scratch, "defined.mtl", b"newmtl paint\nKd 0.5 0.5 0.5\n");
     let obj = "mtllib defined.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl paint\nf 1 2 3\nf 1 2\n\
                usemtl nowhere\nf 3 2 1\nusemtl nowhere\nf 1 3 2\n";
-    let scene = Scene::load(temp_file("dropped.obj", obj.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "dropped.obj", obj.as_bytes())).unwrap();
     assert_eq!(scene.triangle_count(), 3);
     let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
     assert_eq!(warnings.len(), 2, "{warnings:?}");
@@ -268,9 +293,10 @@ fn obj_faces_of_two_corners_and_undefined_materials_are_warnings_naming_the_line
 
 #[test]
 fn obj_sequences_with_a_missing_frame_name_it() {
+    let scratch = ScratchDir::new("bad-input");
     let triangle = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
     let folder = |name: &str| {
-        let dir = temp_file("folder_marker", b"").with_file_name(name);
+        let dir = temp_file(&scratch, "folder_marker", b"").with_file_name(name);
         std::fs::create_dir_all(&dir).unwrap();
         dir
     };
@@ -303,6 +329,7 @@ fn obj_sequences_with_a_missing_frame_name_it() {
 
 #[test]
 fn toml_materials_and_lights_that_cannot_be_shaded_are_errors_naming_the_line() {
+    let scratch = ScratchDir::new("bad-input");
     let shape = "[[objects]]\nbox = { size = [1, 1, 1] }\nmaterial = \"m\"\n";
     for (body, line, expected) in [
         ("[[materials]]\nname = \"m\"\nbase_color = [0.5, nan, 0.5]\n", 4, "finite"),
@@ -327,7 +354,7 @@ fn toml_materials_and_lights_that_cannot_be_shaded_are_errors_naming_the_line() 
         ),
     ] {
         let text = format!("{shape}{body}");
-        let error = Scene::load(temp_file("shade.toml", text.as_bytes())).unwrap_err();
+        let error = Scene::load(temp_file(&scratch, "shade.toml", text.as_bytes())).unwrap_err();
         let message = error.to_string();
         assert!(matches!(error, SceneError::Invalid { .. }), "{message}");
         assert!(message.contains(&format!("shade.toml:{line}:")), "{message}");
@@ -360,10 +387,11 @@ fn caller_materials_that_cannot_be_shaded_are_typed_errors() {
 
 #[test]
 fn geometry_too_large_to_frame_names_the_generated_camera() {
+    let scratch = ScratchDir::new("bad-input");
     // Bounds of 1e19: the camera framing them would stand beyond the 1e15 that f32 keeps
     // in the camera's basis (it used to be refused as "eye and target coincide").
     let obj = "v 0 0 0\nv 1e19 0 0\nv 0 1e19 0\nf 1 2 3\n";
-    let error = Scene::load(temp_file("vast.obj", obj.as_bytes())).unwrap_err();
+    let error = Scene::load(temp_file(&scratch, "vast.obj", obj.as_bytes())).unwrap_err();
     let message = error.to_string();
     assert!(matches!(error, SceneError::Invalid { .. }), "{message}");
     assert!(
@@ -373,18 +401,19 @@ fn geometry_too_large_to_frame_names_the_generated_camera() {
     );
     // Within the bound it loads.
     let obj = obj.replace("1e19", "1e14");
-    assert!(Scene::load(temp_file("large.obj", obj.as_bytes())).is_ok());
+    assert!(Scene::load(temp_file(&scratch, "large.obj", obj.as_bytes())).is_ok());
 }
 
 #[test]
 fn gltf_alpha_modes_are_warnings_not_silently_opaque() {
+    let scratch = ScratchDir::new("bad-input");
     let json = square_gltf(6, "")
         .replace(r#""mode":6}"#, r#""mode":6,"material":0}"#)
         .replace(
             r#""meshes""#,
             r#""materials":[{"alphaMode":"MASK","alphaCutoff":0.5}],"meshes""#,
         );
-    let scene = Scene::load(temp_file("masked.gltf", json.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "masked.gltf", json.as_bytes())).unwrap();
     let warnings: Vec<String> = scene.warnings.iter().map(|w| w.to_string()).collect();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     assert!(
@@ -395,13 +424,14 @@ fn gltf_alpha_modes_are_warnings_not_silently_opaque() {
 
 #[test]
 fn toml_values_of_the_wrong_shape_name_the_forms_they_may_take() {
+    let scratch = ScratchDir::new("bad-input");
     for (field, value, expected) in [
         ("translate", "\"up\"", "[x, y, z]"),
         ("translate", "[1, 2]", "list of keys"),
         ("scale", "{ x = 1 }", "[x, y, z]"),
     ] {
         let text = format!("[[objects]]\nbox = {{ size = [1, 1, 1] }}\n{field} = {value}\n");
-        let error = Scene::load(temp_file("shape.toml", text.as_bytes())).unwrap_err();
+        let error = Scene::load(temp_file(&scratch, "shape.toml", text.as_bytes())).unwrap_err();
         let message = error.to_string();
         assert!(message.contains("shape.toml:3:"), "{message}");
         assert!(message.contains(expected), "{text}\n{message}");
@@ -409,7 +439,7 @@ fn toml_values_of_the_wrong_shape_name_the_forms_they_may_take() {
     }
     let text = "[[objects]]\nbox = { size = [1, 1, 1] }\nmaterial = \"m\"\n\
                 [[materials]]\nname = \"m\"\nmirror = \"shiny\"\n";
-    let message = Scene::load(temp_file("mirror.toml", text.as_bytes()))
+    let message = Scene::load(temp_file(&scratch, "mirror.toml", text.as_bytes()))
         .unwrap_err()
         .to_string();
     assert!(
@@ -420,9 +450,14 @@ fn toml_values_of_the_wrong_shape_name_the_forms_they_may_take() {
 
 #[test]
 fn obj_statements_separated_by_tabs_load() {
-    temp_file("tabbed.mtl", b"newmtl\tpaint\nKd\t0.25 0.5 0.75\n");
+    let scratch = ScratchDir::new("bad-input");
+    temp_file(
+        &scratch,
+        "tabbed.mtl",
+        b"newmtl\tpaint\nKd\t0.25 0.5 0.75\n",
+    );
     let obj = "mtllib\ttabbed.mtl\nv\t0 0 0\nv 1\t0 0\nv 0 1 0\nusemtl\tpaint\nf\t1 2 3\n";
-    let scene = Scene::load(temp_file("tabbed.obj", obj.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "tabbed.obj", obj.as_bytes())).unwrap();
     assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
     let paint = scene.materials.iter().find(|m| m.name == "paint").unwrap();
     assert_eq!(paint.base_color, [0.25, 0.5, 0.75]);
@@ -430,11 +465,12 @@ fn obj_statements_separated_by_tabs_load() {
 
 #[test]
 fn obj_mtllib_lines_may_name_several_libraries() {
-    temp_file("first.mtl", b"newmtl red\nKd 1 0 0\n");
-    temp_file("second.mtl", b"newmtl blue\nKd 0 0 1\n");
+    let scratch = ScratchDir::new("bad-input");
+    temp_file(&scratch, "first.mtl", b"newmtl red\nKd 1 0 0\n");
+    temp_file(&scratch, "second.mtl", b"newmtl blue\nKd 0 0 1\n");
     let obj = "mtllib first.mtl second.mtl absent.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n\
                usemtl blue\nf 1 2 3\nusemtl red\nf 1 3 2\n";
-    let scene = Scene::load(temp_file("libraries.obj", obj.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "libraries.obj", obj.as_bytes())).unwrap();
     let colour = |name: &str| {
         scene
             .materials
@@ -458,13 +494,15 @@ fn obj_mtllib_lines_may_name_several_libraries() {
 
 #[test]
 fn mtl_ni_zero_on_glass_is_warned_of_and_replaced() {
+    let scratch = ScratchDir::new("bad-input");
     temp_file(
+        &scratch,
         "glass.mtl",
         b"newmtl glass\nKd 1 1 1\nd 0.5\nNi 0\nnewmtl opaque\nNi 0\n",
     );
     let obj = "mtllib glass.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glass\nf 1 2 3\n\
                usemtl opaque\nf 1 3 2\n";
-    let scene = Scene::load(temp_file("glass.obj", obj.as_bytes())).unwrap();
+    let scene = Scene::load(temp_file(&scratch, "glass.obj", obj.as_bytes())).unwrap();
     let glass = scene.materials.iter().find(|m| m.name == "glass").unwrap();
     assert_eq!((glass.transmission, glass.ior), (0.5, 1.5));
     assert_eq!(glass.problem(), None);

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::gpu;
+use common::{gpu, ScratchDir};
 use glam::Vec3;
 use gridrt::internals::camera_grid::gpu::GpuProjection;
 use gridrt::internals::frame_setup::FrameSetup;
@@ -37,8 +37,7 @@ plane = {{ size = [20, 20], subdivisions = 3 }}
 material = "matte"
 "#
     );
-    let dir = std::env::temp_dir().join(format!("gridrt-shading-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ScratchDir::new("shading");
     let path = dir.join(format!("plane-{}.toml", light.len()));
     std::fs::write(&path, toml).unwrap();
     Scene::load(&path).unwrap()

@@ -3,8 +3,8 @@
 
 mod common;
 
-use common::gpu;
 use common::shadows::{check_shadows, ShadowCounts};
+use common::{gpu, ScratchDir};
 use gridrt::internals::camera_grid::{SliceSpacing, TraceVariant};
 use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Frame, RenderOptions, Renderer};
@@ -13,8 +13,7 @@ use gridrt::scene::Scene;
 const SIZE: u32 = 64;
 
 fn load(name: &str, toml: &str) -> Scene {
-    let dir = std::env::temp_dir().join(format!("gridrt_shadows_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = ScratchDir::new("shadows");
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, toml).unwrap();
     Scene::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"))

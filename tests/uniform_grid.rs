@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{gpu, rng};
+use common::{gpu, rng, ScratchDir};
 use glam::Vec3;
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
 use gridrt::internals::uniform_grid::{
@@ -429,10 +429,8 @@ fn build_matches_the_cpu_mirror() {
     }
 }
 
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("gridrt-trace-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn temp_dir(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("trace-{name}"))
 }
 
 fn ray_bytes(rays: &[Ray]) -> Vec<u8> {

@@ -13,6 +13,34 @@ fn asset(relative: &str) -> PathBuf {
         .join(relative)
 }
 
+/// A fresh scratch folder in the system temp dir, removed with its contents on drop.
+struct ScratchDir(PathBuf);
+
+impl ScratchDir {
+    fn new(name: &str) -> ScratchDir {
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("gridrt-{name}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        ScratchDir(path)
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 fn close3(a: Vec3, b: [f32; 3]) -> bool {
     (a - Vec3::from(b)).abs().max_element() < 1e-5
 }
@@ -585,8 +613,7 @@ fn glb_from_json(json: &[u8]) -> Vec<u8> {
 
 #[test]
 fn garbage_and_truncated_inputs_are_errors_not_panics() {
-    let folder = std::env::temp_dir().join(format!("gridrt-scene-garbage-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).unwrap();
+    let folder = ScratchDir::new("scene-garbage");
     let gltf_text = std::fs::read(asset("gltf/animated.gltf")).unwrap();
     let glb = glb_from_json(&gltf_text);
     // The GLB form of the test asset loads like the .gltf.
@@ -626,7 +653,6 @@ fn garbage_and_truncated_inputs_are_errors_not_panics() {
             assert!(!error.to_string().is_empty());
         }
     }
-    std::fs::remove_dir_all(&folder).unwrap();
 }
 
 #[test]
@@ -635,9 +661,7 @@ fn shared_glb_truncated_anywhere_is_an_error_not_a_panic() {
         return;
     };
     let bytes = std::fs::read(path).unwrap();
-    let folder =
-        std::env::temp_dir().join(format!("gridrt-scene-truncated-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).unwrap();
+    let folder = ScratchDir::new("scene-truncated");
     for fraction in [1, 10, 30, 50, 70, 90, 99] {
         let cut = folder.join(format!("cut{fraction}.glb"));
         std::fs::write(&cut, &bytes[..bytes.len() * fraction / 100]).unwrap();
@@ -646,13 +670,11 @@ fn shared_glb_truncated_anywhere_is_an_error_not_a_panic() {
             "a GLB cut to {fraction}% must not load"
         );
     }
-    std::fs::remove_dir_all(&folder).unwrap();
 }
 
 #[test]
 fn a_material_library_named_twice_is_read_once() {
-    let folder = std::env::temp_dir().join(format!("gridrt-mtllib-twice-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).unwrap();
+    let folder = ScratchDir::new("mtllib-twice");
     std::fs::copy(asset("obj/shapes.mtl"), folder.join("shapes.mtl")).unwrap();
     let triangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glass\nf 1 2 3\n";
     std::fs::write(
@@ -667,13 +689,11 @@ fn a_material_library_named_twice_is_read_once() {
     assert_eq!(once.materials, twice.materials);
     let glass = twice.geometry.triangles[0].material as usize;
     assert_eq!(twice.materials[glass].name, "glass");
-    std::fs::remove_dir_all(&folder).unwrap();
 }
 
 #[test]
 fn mtl_tr_black_mirrors_and_plain_illum_map_as_documented() {
-    let folder = std::env::temp_dir().join(format!("gridrt-mtl-whitted-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).unwrap();
+    let folder = ScratchDir::new("mtl-whitted");
     let mtl = "newmtl tinted\nKd 1 1 1\nTr 0.4\nNi 1.7\n\
                newmtl chrome\nKd 0 0 0\nKs 0 0 0\nillum 3\n\
                newmtl plastic\nKd 0.5 0.5 0.5\nKs 1 1 1\nillum 2\n";
@@ -696,5 +716,4 @@ fn mtl_tr_black_mirrors_and_plain_illum_map_as_documented() {
         (material(2).mirror, material(2).transmission),
         ([0.0; 3], 0.0)
     );
-    std::fs::remove_dir_all(&folder).unwrap();
 }
