@@ -13,33 +13,9 @@ fn asset(relative: &str) -> PathBuf {
         .join(relative)
 }
 
-/// A fresh scratch folder in the system temp dir, removed with its contents on drop.
-struct ScratchDir(PathBuf);
-
-impl ScratchDir {
-    fn new(name: &str) -> ScratchDir {
-        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("gridrt-{name}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        ScratchDir(path)
-    }
-}
-
-impl std::ops::Deref for ScratchDir {
-    type Target = Path;
-
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for ScratchDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+#[path = "../../tests/common/scratch_dir.rs"]
+mod scratch_dir;
+use scratch_dir::ScratchDir;
 
 fn close3(a: Vec3, b: [f32; 3]) -> bool {
     (a - Vec3::from(b)).abs().max_element() < 1e-5

@@ -1,58 +1,20 @@
-//! Shared test helpers: one GPU per test binary, seeded data, garbage-filled buffers.
+//! Shared test helpers: one GPU per test binary, seeded data, garbage-filled buffers, scratch
+//! directories.
 #![allow(dead_code)]
 
 pub mod bounces;
 pub mod hits;
+mod scratch_dir;
 pub mod shadows;
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+// Not every test binary makes scratch directories.
+#[allow(unused_imports)]
+pub use scratch_dir::ScratchDir;
+
 use std::sync::OnceLock;
 
 use gridrt::Gpu;
 use rand::{Rng, SeedableRng};
-
-/// A fresh scratch directory in the system temp dir, removed with its contents on drop;
-/// derefs to its `Path`.
-pub struct ScratchDir {
-    path: PathBuf,
-}
-
-impl ScratchDir {
-    /// `gridrt-<name>-<pid>-<n>`: unique per test process and per call within it.
-    pub fn new(name: &str) -> ScratchDir {
-        static NEXT: AtomicUsize = AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("gridrt-{name}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        ScratchDir { path }
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl std::ops::Deref for ScratchDir {
-    type Target = Path;
-
-    fn deref(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl AsRef<Path> for ScratchDir {
-    fn as_ref(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl Drop for ScratchDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.path);
-    }
-}
 
 /// The test GPU (lavapipe in CI), created once.
 pub fn gpu() -> &'static Gpu {
