@@ -959,7 +959,7 @@ fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
         assert_eq!(grid.projection_kind(), Some(kind));
         let (stats, hits) = frame(&mut grid);
         assert!(stats.binned_triangles > 1000, "{kind:?}: {stats:?}");
-        grid.set_projection_kind(gpu, None).unwrap();
+        grid.set_projection_kind(None);
         let (any_stats, any_hits) = frame(&mut grid);
         assert_eq!(stats, any_stats, "{kind:?}: counters");
         assert!(hits == any_hits, "{kind:?}: hits differ");
@@ -968,7 +968,7 @@ fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
             ProjectionKind::Pinhole => ProjectionKind::Spherical,
             ProjectionKind::Spherical => ProjectionKind::Pinhole,
         };
-        grid.set_projection_kind(gpu, Some(other)).unwrap();
+        grid.set_projection_kind(Some(other));
         assert_eq!(frame(&mut grid).0.binned_triangles, 0, "{kind:?}");
     }
 }

@@ -597,7 +597,6 @@ impl PairStage {
 /// The kernels of the build and trace.
 struct Kernels {
     begin_frame: Kernel,
-    bin_triangles: Kernel,
     finish_depth_extent: Kernel,
     histogram_depths: Kernel,
     place_slices: Kernel,
@@ -645,9 +644,12 @@ pub struct GpuCameraGrid {
     /// [`chunk_tiles`] of the grid.
     chunk_tiles: u32,
     kernels: Kernels,
-    /// The projection kind `bin_triangles` is compiled for (`None`: the camera's, read on the
-    /// GPU).
+    /// The projection kind `bin_triangles` bins (`None`: the camera's, read on the GPU).
     binned_projection: Option<ProjectionKind>,
+    /// `bin_triangles` compiled for `binned_projection`: made with the first frame's bindings
+    /// after the kind changes, so a grid whose kind is set before its first frame compiles
+    /// binning once.
+    bin_triangles: Option<Kernel>,
     camera: wgpu::Buffer,
     grid_config: wgpu::Buffer,
     triangle_len: wgpu::Buffer,
@@ -737,7 +739,6 @@ impl GpuCameraGrid {
         let emit = "camera_grid_emit.wgsl";
         let kernels = Kernels {
             begin_frame: kernel(bin, "begin_frame")?,
-            bin_triangles: bin_kernel(gpu, None)?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
             histogram_depths: kernel(bin, "histogram_depths")?,
             place_slices: kernel(bin, "place_slices")?,
@@ -771,6 +772,7 @@ impl GpuCameraGrid {
             chunk_tiles,
             kernels,
             binned_projection: None,
+            bin_triangles: None,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
             grid_config: gpu.uniform("grid config", &GridConfig::default()),
             triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
@@ -933,7 +935,7 @@ impl GpuCameraGrid {
     }
 
     /// Sets the projection of the next frames (written to the camera uniform before the next
-    /// submission) and compiles binning for its kind ([`GpuCameraGrid::set_projection_kind`]).
+    /// submission) and bins for its kind alone ([`GpuCameraGrid::set_projection_kind`]).
     /// Its image size must be the grid's.
     pub fn set_projection(&mut self, gpu: &Gpu, projection: &GpuProjection) -> GpuResult<()> {
         let size = projection.size();
@@ -943,31 +945,27 @@ impl GpuCameraGrid {
                 size.0, size.1, self.config.width, self.config.height
             )));
         }
-        self.set_projection_kind(gpu, Some(projection.kind()))?;
+        self.set_projection_kind(Some(projection.kind()));
         gpu.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(&projection.uniform()));
         Ok(())
     }
 
-    /// Compiles binning for projections of `kind` alone (`None`: any kind, read from the camera
-    /// on the GPU), for the frames recorded from now on; a no-op if it already is. Callers
-    /// that write the camera buffer themselves (light grids) name the kind they write: a
-    /// camera of another kind then bins nothing. Binning for one kind leaves the other's code
-    /// out, which on lavapipe costs even untaken (BENCHMARKS.md).
-    pub fn set_projection_kind(
-        &mut self,
-        gpu: &Gpu,
-        kind: Option<ProjectionKind>,
-    ) -> GpuResult<()> {
+    /// Bins projections of `kind` alone (`None`: any kind, read from the camera on the GPU)
+    /// in the frames recorded from now on, compiling binning for it when the next frame is
+    /// recorded; a no-op if it already does. Callers that write the camera buffer themselves
+    /// (light grids) name the kind they write: a camera of another kind then bins nothing.
+    /// Binning for one kind leaves the other's code out, which on lavapipe costs even untaken
+    /// (BENCHMARKS.md).
+    pub fn set_projection_kind(&mut self, kind: Option<ProjectionKind>) {
         if kind != self.binned_projection {
-            self.kernels.bin_triangles = bin_kernel(gpu, kind)?;
             self.binned_projection = kind;
+            self.bin_triangles = None;
             self.bindings = None;
         }
-        Ok(())
     }
 
-    /// The projection kind binning is compiled for ([`GpuCameraGrid::set_projection_kind`]).
+    /// The projection kind binning bins ([`GpuCameraGrid::set_projection_kind`]).
     pub fn projection_kind(&self) -> Option<ProjectionKind> {
         self.binned_projection
     }
@@ -991,10 +989,21 @@ impl GpuCameraGrid {
             inputs.triangle_flags.clone(),
             inputs.triangle_count.clone(),
         ];
+        if self.bin_triangles.is_none() {
+            self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection)?);
+            self.bindings = None;
+        }
         if !matches!(&self.bindings, Some(b) if b.inputs == key) {
             self.bindings = Some(self.make_bindings(gpu, inputs, key)?);
         }
         Ok(self.bindings.as_ref().expect("just made"))
+    }
+
+    /// `bin_triangles`, compiled by [`GpuCameraGrid::bindings`].
+    fn binning(&self) -> &Kernel {
+        self.bin_triangles
+            .as_ref()
+            .expect("compiled with the bindings")
     }
 
     fn make_bindings(
@@ -1048,7 +1057,7 @@ impl GpuCameraGrid {
                     ("dispatch_args", &self.dispatch_args),
                 ],
             )?,
-            bin_triangles: k.bin_triangles.bind(
+            bin_triangles: self.binning().bind(
                 gpu,
                 &[
                     ("camera", &self.camera),
@@ -1201,7 +1210,7 @@ impl GpuCameraGrid {
         let (per_triangle, per_pair, per_bin, per_rest_chunk) = (0, 12, 36, 48);
         let tile_groups = (self.dims.tiles_x * self.dims.tiles_y).div_ceil(GROUP_SIZE);
         k.begin_frame.dispatch(pass, &b.begin_frame, 1);
-        k.bin_triangles
+        self.binning()
             .dispatch_indirect(pass, &b.bin_triangles, args, per_bin);
         k.finish_depth_extent
             .dispatch(pass, &b.finish_depth_extent, 1);

@@ -203,7 +203,7 @@ impl Shadows {
         // needs the stable sort.
         light_grid.set_cell_order(gpu, CellOrder::Any);
         // `prepare_build` copies a spherical projection into the grid's camera.
-        light_grid.set_projection_kind(gpu, Some(ProjectionKind::Spherical))?;
+        light_grid.set_projection_kind(Some(ProjectionKind::Spherical));
         let dims = light_grid.dims();
         let tiles = dims.tiles_x * dims.tiles_y;
         let pixels = width * height;
