@@ -92,6 +92,7 @@ fn begin_frame() {
     var n = triangle_count[0];
     overflow[OVERFLOW_PAIRS] = 0u;
     overflow[OVERFLOW_TRIANGLES] = 0u;
+    overflow[OVERFLOW_UNSORTED] = 0u;
     if n > config.triangle_capacity {
         overflow[OVERFLOW_TRIANGLES] = n;
         n = 0u;

@@ -5,10 +5,13 @@
 // tile-major), writes every cell's range [start, start + count) and the tile's (with one tile
 // per tracing group, the group's work items too), counts the non-empty cells and the
 // largest, clears the tile's counters for the next frame (the grid's buffers start zeroed),
-// and flags the frame when a tile holds more than `config.stable_tile_pairs` pairs by giving
+// and flags the frame when a tile holds more than `config.stable_tile_pairs` pairs: by giving
 // the stable sort the frame's pairs to sort (`finish_depth_extent` set it to 0 and sized
-// the scatter); `scatter_pairs` then puts each pair's triangle at its cell's start plus its
-// rank, or, in a flagged frame, copies the stably sorted ones.
+// the scatter) where the frame records it, else by the `OVERFLOW_UNSORTED` word, and the
+// frame is redone with the sort (recorded in every later frame, as grown capacities stay:
+// the sort's 13-17 dispatches cost 0.4-0.6 ms even at length 0); `scatter_pairs` then puts
+// each pair's triangle at its cell's start plus its rank, or, in a frame that sorted, copies
+// the stably sorted ones.
 //
 // Why the flag: a tile longer than one run (`config.work_item_pairs`) is traced in runs that
 // cut its cells, so which of a cut cell's triangles fall in which run, and with it each run's
@@ -40,6 +43,7 @@
 // Per tile group: its work items (`camera_grid_work_items.wgsl`), written here when a group
 // is one tile.
 @group(0) @binding(14) var<storage, read_write> group_items: array<u32>;
+@group(0) @binding(15) var<storage, read_write> overflow: array<atomic<u32>>;
 
 @compute @workgroup_size(GROUP_SIZE)
 fn finish_cells(
@@ -77,7 +81,11 @@ fn finish_cells(
         atomicMax(&counters[COUNTER_LARGEST_CELL], largest);
     }
     if range.y - range.x > config.stable_tile_pairs {
-        atomicStore(&stable_sort[0], pair_len[0]);
+        if config.stable_sort_recorded != 0u {
+            atomicStore(&stable_sort[0], pair_len[0]);
+        } else {
+            atomicStore(&overflow[OVERFLOW_UNSORTED], 1u);
+        }
     }
 }
 

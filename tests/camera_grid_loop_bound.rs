@@ -250,8 +250,10 @@ fn runs_of_a_crowded_tile_keep_the_hit_of_the_nearest_run_and_count_every_run() 
 fn a_crowded_tile_sorts_its_cells_stably_unless_no_consumer_depends_on_the_order() {
     // Tile (1, 1) holds more than one run of pairs, so by default the frame's pairs are
     // sorted stably: the GPU's pair list is the CPU model's, order within cells included.
-    // Under `CellOrder::Any` the counting sort's scatter places them: the same triangles in
-    // every cell, and the same hits.
+    // The grid records the sort only once a frame needed it: the first such frame flags
+    // itself for a redo, and later frames sort without one. Under `CellOrder::Any` the
+    // counting sort's scatter places them: the same triangles in every cell, and the same
+    // hits.
     let cam = camera(16, 16);
     // Many workgroups of pairs, so that lavapipe's threads interleave their atomic adds.
     let set = dense_tile(&cam, 50_000);
@@ -277,6 +279,18 @@ fn a_crowded_tile_sorts_its_cells_stably_unless_no_consumer_depends_on_the_order
     for order in [CellOrder::StableInCrowdedTiles, CellOrder::Any] {
         grid.set_cell_order(gpu, order);
         run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+        if order == CellOrder::StableInCrowdedTiles {
+            let overflow = grid.read_overflow(gpu).unwrap();
+            assert!(
+                overflow.unsorted,
+                "the first crowded frame asks for the sort"
+            );
+            assert!(grid.grow_if_overflowed(gpu).unwrap());
+            for _ in 0..2 {
+                run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
+                assert!(!grid.grow_if_overflowed(gpu).unwrap());
+            }
+        }
         assert!(!grid.grow_if_overflowed(gpu).unwrap());
         let got = read_cell_pairs(
             &grid,

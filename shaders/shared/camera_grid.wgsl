@@ -30,6 +30,11 @@ struct GridConfig {
     stable_tile_pairs: u32,
     // Tiles of a triangle one emission invocation writes (its chunks; `camera_grid_bin.wgsl`).
     chunk_tiles: u32,
+    // 1 when the frame records the stable sort (`camera_grid_cells.wgsl`), else 0.
+    stable_sort_recorded: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // The frame's depth slicing (`SliceLayout`); visible = 0 when nothing was binned.
@@ -62,9 +67,11 @@ const COUNTER_PAIRS: u32 = 1u;
 const COUNTER_NON_EMPTY_CELLS: u32 = 2u;
 const COUNTER_LARGEST_CELL: u32 = 3u;
 
-// Words of the `overflow` buffer: what a frame asked for beyond capacity (0: it fitted).
+// Words of the `overflow` buffer: what a frame asked for beyond capacity (0: it fitted), and
+// 1 if it had a crowded tile but no stable sort recorded (then it is redone with the sort).
 const OVERFLOW_PAIRS: u32 = 0u;
 const OVERFLOW_TRIANGLES: u32 = 1u;
+const OVERFLOW_UNSORTED: u32 = 2u;
 
 // Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
 // per `BIN_TRIANGLES` triangles, per listed chunk.

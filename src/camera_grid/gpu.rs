@@ -26,7 +26,9 @@
 //!    check), except the test counts of tiles traced in several runs: a frame with
 //!    such a tile sorts its pairs with the stable [`RadixSort`] instead (ids ascending in
 //!    each cell, as in the CPU model; a GPU-side length of 0 in other frames), unless the
-//!    grid's consumers never depend on the order ([`CellOrder`]: then it is not recorded);
+//!    grid's consumers never depend on the order ([`CellOrder`]: then it is not recorded).
+//!    The sort is recorded only from the first frame with such a tile on: that frame flags
+//!    itself ([`GridOverflow::unsorted`]) and is redone, as an overflowed one is;
 //! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
 //!    counted by `finish_cells` when a group is one tile (the default), else by
 //!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size
@@ -173,6 +175,12 @@ crate::gpu_struct! {
         pub stable_tile_pairs: u32,
         /// Tiles of a triangle one build invocation enumerates ([`chunk_tiles`]).
         pub chunk_tiles: u32,
+        /// 1 when the frame records the stable sort, else 0 (a crowded tile then flags the
+        /// frame for a redo, [`GridOverflow::unsorted`]).
+        pub stable_sort_recorded: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
     }
 }
 
@@ -666,6 +674,10 @@ pub struct GpuCameraGrid {
     /// Adaptive slices: the `slices + 1` boundaries (f32).
     slice_boundaries: wgpu::Buffer,
     cell_order: CellOrder,
+    /// Whether frames record the stable sort: from the first frame that had a crowded tile
+    /// on ([`GpuCameraGrid::grow_for`]), as grown capacities stay; its 13-17 dispatches cost
+    /// 0.4-0.6 ms a frame even when they sort nothing.
+    stable_sort_recorded: bool,
     /// Per cell key: its pairs (counted by the emission). Zero when a frame starts: created
     /// zeroed, and each frame's `finish_cells` clears what its emission counted.
     cell_counts: wgpu::Buffer,
@@ -710,13 +722,35 @@ pub enum CellOrder {
     Any,
 }
 
-/// Reads of the overflow buffer: what a frame asked for beyond capacity.
+/// Words of the overflow buffer (`OVERFLOW_*` in `shaders/shared/camera_grid.wgsl`).
+pub(crate) const OVERFLOW_WORDS: u64 = 3;
+
+/// Reads of the overflow buffer: what a frame asked for beyond capacity or beyond what it
+/// recorded.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct GridOverflow {
     /// Pairs the frame needed (`u32::MAX`: at least 2^32), or 0 if they fitted.
     pub pairs: u32,
     /// Triangles the frame held, or 0 if they fitted.
     pub triangles: u32,
+    /// The frame had a tile of more than [`WORK_ITEM_PAIRS`] pairs under
+    /// [`CellOrder::StableInCrowdedTiles`] but did not record the stable sort: its grid is
+    /// valid, but the order within such a tile's cells (and with it the test counts) followed
+    /// scheduling. [`GpuCameraGrid::grow_for`] turns the sort on; redo the frame.
+    pub unsorted: bool,
+}
+
+impl GridOverflow {
+    /// The overflow words as the GPU wrote them (`[pairs, triangles, unsorted]`; missing
+    /// words read as 0).
+    pub fn from_words(words: &[u32]) -> Self {
+        let word = |i: usize| words.get(i).copied().unwrap_or(0);
+        GridOverflow {
+            pairs: word(0),
+            triangles: word(1),
+            unsorted: word(2) != 0,
+        }
+    }
 }
 
 impl GpuCameraGrid {
@@ -780,7 +814,7 @@ impl GpuCameraGrid {
             rest_len: gpu.storage_buffer("grid rest len", 4, none)?,
             // `REDUCTION_SLOTS` x `SLOT_WORDS` words (`camera_grid_bin.wgsl`).
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
-            overflow: gpu.storage_buffer("grid overflow", 8, none)?,
+            overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
             // Five sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
             dispatch_args: gpu.storage_buffer("grid dispatch", 60, indirect)?,
@@ -800,6 +834,7 @@ impl GpuCameraGrid {
                 none,
             )?,
             cell_order: CellOrder::StableInCrowdedTiles,
+            stable_sort_recorded: false,
             cell_counts: gpu.storage_buffer(
                 "grid cell counts",
                 4 * u64::from(dims.cell_count()),
@@ -878,6 +913,10 @@ impl GpuCameraGrid {
                 CellOrder::Any => u32::MAX,
             },
             chunk_tiles: self.chunk_tiles,
+            stable_sort_recorded: u32::from(self.stable_sort_recorded),
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
         };
         gpu.queue
             .write_buffer(&self.grid_config, 0, bytemuck::bytes_of(&uniform));
@@ -1151,6 +1190,7 @@ impl GpuCameraGrid {
                     ("counters", &self.counters),
                     ("stable_sort", &self.stable_sort_len),
                     ("group_items", &self.group_items),
+                    ("overflow", &self.overflow),
                 ],
             )?,
             scatter_pairs: k.scatter_pairs.bind(
@@ -1240,8 +1280,9 @@ impl GpuCameraGrid {
             &self.cell_len,
         )?;
         k.finish_cells.dispatch(pass, &b.finish_cells, tile_groups);
-        // Empty unless `finish_cells` flagged the frame; never needed in any order.
-        if self.cell_order == CellOrder::StableInCrowdedTiles {
+        // Empty unless `finish_cells` flagged the frame; never needed in any order, nor before
+        // a frame had a crowded tile.
+        if self.cell_order == CellOrder::StableInCrowdedTiles && self.stable_sort_recorded {
             p.stable_sort.record(
                 gpu,
                 pass,
@@ -1307,23 +1348,22 @@ impl GpuCameraGrid {
 
     /// Reads the overflow words of the last frame (a readback: after the frame, not inside it).
     pub fn read_overflow(&self, gpu: &Gpu) -> GpuResult<GridOverflow> {
-        let words: Vec<u32> = gpu.read_buffer(&self.overflow, 2)?;
-        Ok(GridOverflow {
-            pairs: words[0],
-            triangles: words[1],
-        })
+        let words: Vec<u32> = gpu.read_buffer(&self.overflow, OVERFLOW_WORDS as usize)?;
+        Ok(GridOverflow::from_words(&words))
     }
 
     /// After a frame: if it overflowed a capacity, grows that capacity to what the frame
-    /// needed (at least doubling) and returns `true`; the caller then redoes the frame.
-    /// Fails if the needed size exceeds what the device can bind.
+    /// needed (at least doubling), and if it had a crowded tile without the stable sort,
+    /// records the sort in every later frame; then returns `true` and the caller redoes the
+    /// frame. Fails if the needed size exceeds what the device can bind.
     pub fn grow_if_overflowed(&mut self, gpu: &Gpu) -> GpuResult<bool> {
         let overflow = self.read_overflow(gpu)?;
         self.grow_for(gpu, overflow)
     }
 
-    /// The `[pairs, triangles]` overflow words (u32 each) of the last frame, for callers that
-    /// read them back together with other outputs and then call [`GpuCameraGrid::grow_for`].
+    /// The `[pairs, triangles, unsorted]` overflow words (u32 each) of the last frame, for
+    /// callers that read them back together with other outputs and then call
+    /// [`GpuCameraGrid::grow_for`].
     pub fn overflow_buffer(&self) -> &wgpu::Buffer {
         &self.overflow
     }
@@ -1332,6 +1372,9 @@ impl GpuCameraGrid {
     pub fn grow_for(&mut self, gpu: &Gpu, overflow: GridOverflow) -> GpuResult<bool> {
         if overflow == GridOverflow::default() {
             return Ok(false);
+        }
+        if overflow.unsorted {
+            self.stable_sort_recorded = true;
         }
         if overflow.triangles > 0 {
             // Spans: 16 bytes per triangle, the largest per-triangle buffer.

@@ -29,7 +29,7 @@ use std::time::Instant;
 pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
 
 use crate::camera_grid::gpu::{
-    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow,
+    GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow, OVERFLOW_WORDS,
 };
 /// The camera grid's defaults and bounds, as [`RenderOptions`] takes them.
 pub use crate::camera_grid::gpu::{
@@ -393,7 +393,7 @@ impl ReadbackLayout {
         let shadow_mask = normals + size(readback.aovs, 16);
         let counters = shadow_mask + size(readback.aovs, 4 * mask_words);
         let overflow = counters + 16;
-        let light_stats_at = overflow + 8;
+        let light_stats_at = overflow + 4 * OVERFLOW_WORDS;
         let bounce1 = light_stats_at + light_stats;
         let bounce_stats_at = bounce1 + size(readback.aovs && bounce_stats.is_some(), 8);
         let accel_status_at = bounce_stats_at + bounce_stats.unwrap_or(0);
@@ -789,6 +789,7 @@ impl<'g> Renderer<'g> {
                 } else {
                     0
                 },
+                unsorted: false,
             };
             self.grid.grow_for(gpu, wanted)?;
             self.shadows.reserve(gpu, triangles)?;
@@ -1157,10 +1158,7 @@ impl<'g> Renderer<'g> {
                 .unwrap_or_default(),
             trace_variant: self.grid.trace_variant().name(),
         };
-        let overflow = GridOverflow {
-            pairs: overflow[0],
-            triangles: overflow[1],
-        };
+        let overflow = GridOverflow::from_words(&overflow);
         let (width, height) = self.tiles.tile_size();
         let frame = Frame {
             width,

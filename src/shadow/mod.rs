@@ -283,6 +283,7 @@ impl Shadows {
             } else {
                 0
             },
+            unsorted: false,
         };
         self.light_grid.grow_for(gpu, wanted)?;
         Ok(())
@@ -478,10 +479,8 @@ impl Shadows {
     /// Splits stats words read back from [`Shadows::stats_buffer`] into the overflow and
     /// the per-light counters.
     pub fn parse_stats(words: &[u32]) -> (GridOverflow, Vec<LightStats>) {
-        let overflow = GridOverflow {
-            pairs: words.first().copied().unwrap_or(0),
-            triangles: words.get(1).copied().unwrap_or(0),
-        };
+        // Two words: light grids (`CellOrder::Any`) never flag an unsorted frame.
+        let overflow = GridOverflow::from_words(words.get(..2).unwrap_or(words));
         let lights = words
             .get(STATS_ROW_START..)
             .unwrap_or(&[])
