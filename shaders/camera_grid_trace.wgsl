@@ -336,49 +336,139 @@ fn work_item_group_of(item: u32) -> u32 {
 }
 
 // The direct variant (`TraceVariant::Direct`): the same runs, tests, order and early exit
-// per ray as `trace_item`, but every invocation reads its own tile's triangles straight from
-// storage, with no workgroup memory and no barrier, so its outputs are bit-identical to the
-// staged variant's. On a cached device (lavapipe) this saves the staging barriers, which
-// cost more than the tests (BENCHMARKS.md).
+// per ray as `trace_item`, but read straight from storage, with no workgroup memory and no
+// barrier, so its outputs are bit-identical to the staged variant's. On a cached device
+// (lavapipe) this saves the staging barriers, which cost more than the tests (BENCHMARKS.md).
+// Each invocation traces PIXELS_PER_INVOCATION pixels of one tile, which walk the same pairs:
+// every triangle is loaded once for all of them (on lavapipe the loads, lane by lane, cost
+// more than the test), each pixel tests it until its own hit is final, and the walk ends
+// when all of them are.
 //
 // The tile's cells are contiguous and front to back (`camera_grid_cells.wgsl`), so each cell
 // starts where the one before ends: the walk reads only cell ends, starts at the first cell
 // ending after the run begins (a binary search over the ends: leading empty slices and the
 // earlier runs' cells cost no loads) and stops at the run's end, which is at most the tile's
 // last pair (trailing empty slices are not visited). The visited cells, tests and stopping
-// slice are those of the walk over every slice, whose skipped slices test nothing. Loop
-// trips: log2(slices) + 1 search steps, at most `slices` cells and one run of tests, well
-// within `trace_loop_bound`.
-fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
-    var best = ray_miss();
-    var tested = 0u;
+// slice of each pixel are those of the walk over every slice, whose skipped slices test
+// nothing. Loop trips: log2(slices) + 1 search steps, at most `slices` cells and one run of
+// tests, well within `trace_loop_bound`.
+
+// Pixels of a tile, tile_size^2.
+override TILE_PIXELS: u32 = 64u;
+// Pixels one invocation of the direct variant traces, written out (arrays walked by loops
+// traced slower in the shadow trace); on lavapipe two were slower than four, and eight no
+// faster (BENCHMARKS.md).
+const PIXELS_PER_INVOCATION: u32 = 4u;
+// Invocations per tile: tile pixel p is traced by its tile's invocation
+// p / PIXELS_PER_INVOCATION.
+override TILE_INVOCATIONS: u32 = (TILE_PIXELS + PIXELS_PER_INVOCATION - 1u) / PIXELS_PER_INVOCATION;
+override DIRECT_GROUP_INVOCATIONS: u32 = GROUP_PIXELS / TILE_PIXELS * TILE_INVOCATIONS;
+
+// One pixel of a direct-trace invocation.
+struct PixelTrace {
+    // Its index in the tile group (row-major over the group's pixels, as `lid` of
+    // `trace_tiles`), or NO_PIXEL past the tile's last pixel.
+    group_pixel: u32,
+    // Its image pixel (row-major), or NO_PIXEL outside the image.
+    pixel: u32,
+    ray: WatertightRay,
+    depth_per_t: f32,
+    t_min: f32,
+    best: RayHit,
+    tested: u32,
+    // Tests nothing more: outside the image, or its hit is final.
+    done: bool,
+}
+
+// Pixel `p` (row-major) of tile `tile` (row-major) of tile group (group_x, group_y).
+fn start_pixel(group_x: u32, group_y: u32, tile: u32, p: u32) -> PixelTrace {
+    var pixel = PixelTrace(NO_PIXEL, NO_PIXEL, WatertightRay(), 1.0, 0.0, ray_miss(), 0u, true);
+    if p >= TILE_PIXELS {
+        return pixel;
+    }
     let k = config.tiles_per_group;
     let tile_size = config.tile_size;
-    let side = k * tile_size;
-    let local_x = lid % side;
-    let local_y = lid / side;
-    let x = (group % config.groups_x) * side + local_x;
-    let y = (group / config.groups_x) * side + local_y;
-    let bounds = slice_bounds;
-    if x >= camera.width || y >= camera.height || bounds.visible == 0u {
-        return TraceResult(best, tested);
+    let local_x = (tile % k) * tile_size + p % tile_size;
+    let local_y = (tile / k) * tile_size + p / tile_size;
+    pixel.group_pixel = local_y * k * tile_size + local_x;
+    let x = group_x * k * tile_size + local_x;
+    let y = group_y * k * tile_size + local_y;
+    if x >= camera.width || y >= camera.height {
+        return pixel;
     }
-    // In the image, so inside the grid.
-    let tile_x = x / tile_size;
-    let tile_y = y / tile_size;
+    pixel.pixel = y * camera.width + x;
+    let dir = pixel_ray(camera, x, y);
+    pixel.ray = watertight_ray(camera.eye, dir);
+    pixel.depth_per_t = depth_per_unit_t(camera, dir);
+    pixel.t_min = config.near_clip / pixel.depth_per_t;
+    pixel.done = false;
+    return pixel;
+}
+
+// The one place the direct variant tests a triangle.
+fn test_pixel(
+    pixel: ptr<function, PixelTrace>,
+    triangle: u32,
+    p0: vec3<f32>,
+    p1: vec3<f32>,
+    p2: vec3<f32>,
+    cull_back_face: bool,
+) {
+    if !(*pixel).done {
+        let hit = intersect_triangle((*pixel).ray, p0, p1, p2, (*pixel).t_min, f32_infinity(), cull_back_face);
+        var best = (*pixel).best;
+        offer_hit(&best, triangle, hit);
+        (*pixel).best = best;
+        (*pixel).tested++;
+    }
+}
+
+// After `slice` is searched: final once the hit's slice has been searched (anything at
+// smaller or equal depth starts in a slice no later than it).
+fn finish_slice(pixel: ptr<function, PixelTrace>, slice: u32) {
+    let best = (*pixel).best;
+    let final_hit = best.triangle != NO_TRIANGLE && slice_ends_at_or_before(mul(best.t, (*pixel).depth_per_t), slice);
+    (*pixel).done = (*pixel).done || final_hit;
+}
+
+struct DirectPixels {
+    a: PixelTrace,
+    b: PixelTrace,
+    c: PixelTrace,
+    d: PixelTrace,
+}
+
+// Invocation `invocation` of run `part` of tile group `group`: its PIXELS_PER_INVOCATION
+// pixels (consecutive in its tile's row-major order), traced, or left misses with no tests
+// unless `traced`.
+fn trace_item_direct(invocation: u32, group: u32, part: u32, traced: bool) -> DirectPixels {
+    let group_x = group % config.groups_x;
+    let group_y = group / config.groups_x;
+    let tile = invocation / TILE_INVOCATIONS;
+    let first = (invocation % TILE_INVOCATIONS) * PIXELS_PER_INVOCATION;
+    // Separate variables: naga 30's SPIR-V output panics on a struct member's pointer
+    // passed to a function.
+    var a = start_pixel(group_x, group_y, tile, first);
+    var b = start_pixel(group_x, group_y, tile, first + 1u);
+    var c = start_pixel(group_x, group_y, tile, first + 2u);
+    var d = start_pixel(group_x, group_y, tile, first + 3u);
+    // All outside the image (the four may wrap to the tile's next row).
+    let outside = a.done && b.done && c.done && d.done;
+    if !traced || outside || slice_bounds.visible == 0u {
+        return DirectPixels(a, b, c, d);
+    }
+    let k = config.tiles_per_group;
+    let tile_x = group_x * k + tile % k;
+    let tile_y = group_y * k + tile / k;
     let tile_range = tile_ranges[tile_y * config.tiles_x + tile_x];
     let tile_pairs = tile_range.y - tile_range.x;
     let run_begin = part * config.work_item_pairs;
     if tile_pairs <= run_begin {
-        return TraceResult(best, tested);
+        return DirectPixels(a, b, c, d);
     }
     // The run's pairs, [run_first, run_end) in `pair_triangles`.
     let run_first = tile_range.x + run_begin;
     let run_end = run_first + min(config.work_item_pairs, tile_pairs - run_begin);
-    let dir = pixel_ray(camera, x, y);
-    let ray = watertight_ray(camera.eye, dir);
-    let depth_per_t = depth_per_unit_t(camera, dir);
-    let t_min = config.near_clip / depth_per_t;
     let tile_cells = cell_key(config, tile_x, tile_y, 0u);
     // The first slice whose cell ends after run_first (one does: the last cell ends at
     // tile_range.y > run_first).
@@ -400,29 +490,37 @@ fn trace_item_direct(lid: u32, group: u32, part: u32) -> TraceResult {
         let cell_end = cell_ranges[tile_cells + slice].y;
         for (var q = max(run_first, cell_start); q < min(run_end, cell_end); q++) {
             let triangle = pair_triangles[q];
-            let hit = intersect_triangle(
-                ray,
-                triangle_corner(triangle, 0u).xyz,
-                triangle_corner(triangle, 1u).xyz,
-                triangle_corner(triangle, 2u).xyz,
-                t_min,
-                f32_infinity(),
-                (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u,
-            );
-            offer_hit(&best, triangle, hit);
-            tested++;
+            let p0 = triangle_corner(triangle, 0u).xyz;
+            let p1 = triangle_corner(triangle, 1u).xyz;
+            let p2 = triangle_corner(triangle, 2u).xyz;
+            let cull = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
+            test_pixel(&a, triangle, p0, p1, p2, cull);
+            test_pixel(&b, triangle, p0, p1, p2, cull);
+            test_pixel(&c, triangle, p0, p1, p2, cull);
+            test_pixel(&d, triangle, p0, p1, p2, cull);
         }
         cell_start = cell_end;
-        let final_hit = best.triangle != NO_TRIANGLE && slice_ends_at_or_before(mul(best.t, depth_per_t), slice);
-        if final_hit || cell_end >= run_end {
+        finish_slice(&a, slice);
+        finish_slice(&b, slice);
+        finish_slice(&c, slice);
+        finish_slice(&d, slice);
+        if (a.done && b.done && c.done && d.done) || cell_end >= run_end {
             break;
         }
     }
-    return TraceResult(best, tested);
+    return DirectPixels(a, b, c, d);
+}
+
+// A traced pixel into the outputs.
+fn store_hit(pixel: PixelTrace) {
+    if pixel.pixel != NO_PIXEL {
+        hits[pixel.pixel] = pixel.best;
+        triangles_tested[pixel.pixel] = pixel.tested;
+    }
 }
 
 // `trace_tiles` with `trace_item_direct`.
-@compute @workgroup_size(GROUP_PIXELS)
+@compute @workgroup_size(DIRECT_GROUP_INVOCATIONS)
 fn trace_tiles_direct(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -433,20 +531,24 @@ fn trace_tiles_direct(
     if group >= config.groups_x * config.groups_y {
         return;
     }
-    let pixel = group_pixel(config, group, lid, camera.width, camera.height);
-    if pixel == NO_PIXEL {
-        return;
+    // A group traced as work items starts as misses with no tests, for the resolve.
+    let pixels = trace_item_direct(lid, group, 0u, group_items[group] == 0u);
+    store_hit(pixels.a);
+    store_hit(pixels.b);
+    store_hit(pixels.c);
+    store_hit(pixels.d);
+}
+
+// A traced pixel into its work item's candidate slot.
+fn store_candidate(item: u32, pixel: PixelTrace) {
+    if pixel.group_pixel != NO_PIXEL {
+        candidates[item * GROUP_PIXELS + pixel.group_pixel] = pixel.best;
+        candidate_tested[item * GROUP_PIXELS + pixel.group_pixel] = pixel.tested;
     }
-    var result = TraceResult(ray_miss(), 0u);
-    if group_items[group] == 0u {
-        result = trace_item_direct(lid, group, 0u);
-    }
-    hits[pixel] = result.best;
-    triangles_tested[pixel] = result.tested;
 }
 
 // `trace_work_items` with `trace_item_direct`.
-@compute @workgroup_size(GROUP_PIXELS)
+@compute @workgroup_size(DIRECT_GROUP_INVOCATIONS)
 fn trace_work_items_direct(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -461,7 +563,9 @@ fn trace_work_items_direct(
     if lid == 0u {
         work_item_group[item] = group;
     }
-    let result = trace_item_direct(lid, group, item - group_item_offsets[group]);
-    candidates[item * GROUP_PIXELS + lid] = result.best;
-    candidate_tested[item * GROUP_PIXELS + lid] = result.tested;
+    let pixels = trace_item_direct(lid, group, item - group_item_offsets[group], true);
+    store_candidate(item, pixels.a);
+    store_candidate(item, pixels.b);
+    store_candidate(item, pixels.c);
+    store_candidate(item, pixels.d);
 }

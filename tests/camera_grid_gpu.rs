@@ -566,6 +566,69 @@ fn triangles_of_many_chunks_beside_a_crowded_tile() {
 }
 
 #[test]
+fn direct_trace_pixel_groups_in_every_tile_shape() {
+    // The direct trace's invocations trace four consecutive pixels of a tile each (the last of
+    // a tile fewer when its pixels are not a multiple of four), which stop testing at their own
+    // final slices. Specks stacked in depth within a pixel of pixel (22, 22), inside one tile
+    // for every tile size below, make that tile longer than a trace run (work items) and stop
+    // its pixels at different slices; a soup in front of a far wall fills the other tiles.
+    // The image is no multiple of any tile size.
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 61, 43);
+    let mut triangles = random_soup(91, 500, 0.15).vertices().to_vec();
+    triangles.extend([
+        [
+            Vec3::new(-9.0, -9.0, -2.0),
+            Vec3::new(9.0, -9.0, -2.0),
+            Vec3::new(9.0, 9.0, -2.0),
+        ],
+        [
+            Vec3::new(-9.0, -9.0, -2.0),
+            Vec3::new(9.0, 9.0, -2.0),
+            Vec3::new(-9.0, 9.0, -2.0),
+        ],
+    ]);
+    let mut r = rng(92);
+    let at = |x: f32, y: f32, t: f32| {
+        let dx = cam.pixel_ray(23, 22) - cam.pixel_ray(22, 22);
+        let dy = cam.pixel_ray(22, 23) - cam.pixel_ray(22, 22);
+        cam.eye() + (cam.pixel_ray(22, 22) + dx * x + dy * y) * t
+    };
+    triangles.extend((0..WORK_ITEM_PAIRS + 1000).map(|_| {
+        let (x, y) = (r.random_range(-0.7..0.5), r.random_range(-0.7..0.5));
+        let t = r.random_range(1.5..2.5);
+        [at(x, y, t), at(x + 0.3, y, t), at(x, y + 0.3, t)]
+    }));
+    let set = set_of(&triangles, true);
+    for (tile, k) in [(8, 1), (8, 2), (3, 1), (3, 3), (5, 2), (7, 2)] {
+        let what = format!("{tile}x{tile} tiles, k={k}");
+        let grid_params = params(tile, 8, SliceSpacing::Adaptive);
+        let cpu = CameraGrid::build(cam, &set, grid_params).unwrap();
+        let dims = cpu.dims();
+        let slices = dims.slices() as usize;
+        let crowded = (dims.tiles_x() * (22 / tile) + 22 / tile) as usize * slices;
+        let ranges = cpu.cell_ranges();
+        let crowded_pairs = ranges[crowded + slices - 1].end - ranges[crowded].start;
+        assert!(
+            crowded_pairs > WORK_ITEM_PAIRS,
+            "{what}: {crowded_pairs} pairs"
+        );
+        let got = check_scene(&what, &cam, &set, grid_params, k);
+        assert_matches_bvh(&what, &got, &cam, &set);
+        // Some four pixels of one invocation stop after different numbers of tests.
+        let tested = |p: u32| {
+            let (x, y) = (16 + p % 8, 16 + p / 8);
+            got.triangles_tested[(y * cam.width() + x) as usize]
+        };
+        if tile == 8 {
+            assert!(
+                (0..16).any(|i| (4 * i + 1..4 * i + 4).any(|p| tested(p) != tested(4 * i))),
+                "{what}: the crowded tile's pixels all stop alike"
+            );
+        }
+    }
+}
+
+#[test]
 fn single_and_double_sided_culling() {
     // The same quad facing away from the camera, once single- and once double-sided.
     let quad = [

@@ -34,7 +34,8 @@
 //! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
-//!    (`*_direct`, no barrier), by [`TraceVariant`], with bit-identical outputs.
+//!    (`*_direct`, no barrier, four pixels of a tile per invocation), by [`TraceVariant`],
+//!    with bit-identical outputs.
 //!
 //! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
@@ -427,7 +428,9 @@ pub enum TraceVariant {
     /// barriers and every ray tests them there (the paper's tracer, for uncached memory).
     Staged,
     /// Every ray reads its tile's triangles straight from storage: no workgroup memory, no
-    /// barrier (the paper measured staging only ~5% faster on a cached GPU).
+    /// barrier (the paper measured staging only ~5% faster on a cached GPU). Each invocation
+    /// traces four pixels of a tile, one load of each triangle for all of them (on lavapipe
+    /// 1.2-1.6x faster than one pixel per invocation, BENCHMARKS.md).
     Direct,
 }
 
@@ -727,6 +730,7 @@ impl GpuCameraGrid {
         let side = config.tiles_per_group * config.params.tile_size;
         let groups = [config.width.div_ceil(side), config.height.div_ceil(side)];
         let trace_constants = [("GROUP_PIXELS", f64::from(side * side))];
+        let tracer_constants = trace_kernel_constants(&config);
         let trace = "camera_grid_trace.wgsl";
         let trace_variant = TraceVariant::for_adapter(&gpu.adapter_info);
         let (tiles_entry, items_entry) = trace_variant.entry_points();
@@ -748,8 +752,8 @@ impl GpuCameraGrid {
             scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
-            trace_tiles: Kernel::new(gpu, trace, tiles_entry, &trace_constants)?,
-            trace_work_items: Kernel::new(gpu, trace, items_entry, &trace_constants)?,
+            trace_tiles: Kernel::new(gpu, trace, tiles_entry, &tracer_constants)?,
+            trace_work_items: Kernel::new(gpu, trace, items_entry, &tracer_constants)?,
             resolve_depth: Kernel::new(gpu, resolve, "resolve_depth", &trace_constants)?,
             resolve_triangle: Kernel::new(gpu, resolve, "resolve_triangle", &trace_constants)?,
             resolve_barycentrics: Kernel::new(
@@ -907,8 +911,7 @@ impl GpuCameraGrid {
         if variant == self.trace_variant {
             return Ok(());
         }
-        let side = self.config.tiles_per_group * self.config.params.tile_size;
-        let constants = [("GROUP_PIXELS", f64::from(side * side))];
+        let constants = trace_kernel_constants(&self.config);
         let (tiles, items) = variant.entry_points();
         let trace = "camera_grid_trace.wgsl";
         self.kernels.trace_tiles = Kernel::new(gpu, trace, tiles, &constants)?;
@@ -1448,6 +1451,16 @@ fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>) -> GpuResult<Kernel> {
 /// `needed` itself fits; a `needed` beyond it is refused by the allocation.
 fn grown(current: u32, needed: u32, limit: u32) -> u32 {
     needed.max(current.saturating_mul(2).min(limit))
+}
+
+/// The pipeline constants of `camera_grid_trace.wgsl`: pixels of a tile group and of a tile.
+fn trace_kernel_constants(config: &GpuGridConfig) -> [(&'static str, f64); 2] {
+    let tile_size = config.params.tile_size;
+    let side = config.tiles_per_group * tile_size;
+    [
+        ("GROUP_PIXELS", f64::from(side * side)),
+        ("TILE_PIXELS", f64::from(tile_size * tile_size)),
+    ]
 }
 
 /// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.
