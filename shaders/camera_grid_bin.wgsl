@@ -21,8 +21,6 @@
 // Back-face margin of the CPU model (`camera_grid` module docs).
 const BACK_FACE_MARGIN: f32 = 1e-4;
 
-// `BINNED_PROJECTION`: bin under the camera's projection kind, read at run time.
-const PROJECTION_ANY: u32 = 0xffffffffu;
 // The projection kind `bin_triangles` bins (`PROJECTION_PINHOLE`, `PROJECTION_SPHERICAL`),
 // or `PROJECTION_ANY`. A pipeline for one kind leaves the other kind's footprint out: on
 // lavapipe the untaken spherical code still cost 2-4 ms a pinhole build (BENCHMARKS.md).

@@ -25,6 +25,12 @@
 
 // (tiles_per_group * tile_size)^2, at most 256.
 override GROUP_PIXELS: u32 = 64u;
+// The projection kind the trace is compiled for (`PROJECTION_PINHOLE`,
+// `PROJECTION_SPHERICAL`) or `PROJECTION_ANY`: the grid's binned kind (`BINNED_PROJECTION`,
+// which bins nothing for a camera of another kind, so such a camera's rays meet an empty
+// grid). One kind leaves the other's ray setup out: on lavapipe every invocation runs the
+// untaken spherical trigonometry too (BENCHMARKS.md).
+override TRACED_PROJECTION: u32 = PROJECTION_ANY;
 // Triangles per workgroup-memory batch (3 KiB of corners).
 const BATCH: u32 = 64u;
 // tiles_per_group is at most 4.
@@ -80,6 +86,17 @@ var<workgroup> slice_table: SliceTable;
 var<workgroup> cell_start: array<u32, MAX_GROUP_TILES>;
 var<workgroup> cell_length: array<u32, MAX_GROUP_TILES>;
 var<workgroup> cell_first: array<u32, MAX_GROUP_TILES>;
+
+// `pixel_ray` for `TRACED_PROJECTION`.
+fn traced_pixel_ray(x: u32, y: u32) -> vec3<f32> {
+    if TRACED_PROJECTION == PROJECTION_PINHOLE {
+        return pinhole_pixel_ray(camera, x, y);
+    }
+    if TRACED_PROJECTION == PROJECTION_SPHERICAL {
+        return spherical_pixel_ray(camera, x, y);
+    }
+    return pixel_ray(camera, x, y);
+}
 
 struct TraceResult {
     best: RayHit,
@@ -194,7 +211,7 @@ fn trace_item(lid: u32, group: u32, part: u32) -> TraceResult {
         tile_position[lid] = 0u;
     }
     workgroupBarrier();
-    let dir = pixel_ray(camera, x, y);
+    let dir = traced_pixel_ray(x, y);
     let ray = watertight_ray(camera.eye, dir);
     let depth_per_t = depth_per_unit_t(camera, dir);
     let t_min = config.near_clip / depth_per_t;
@@ -397,7 +414,7 @@ fn start_pixel(group_x: u32, group_y: u32, tile: u32, p: u32) -> PixelTrace {
         return pixel;
     }
     pixel.pixel = y * camera.width + x;
-    let dir = pixel_ray(camera, x, y);
+    let dir = traced_pixel_ray(x, y);
     pixel.ray = watertight_ray(camera.eye, dir);
     pixel.depth_per_t = depth_per_unit_t(camera, dir);
     pixel.t_min = config.near_clip / pixel.depth_per_t;

@@ -980,7 +980,7 @@ fn spherical_light_grid_matches_the_cpu_model_within_trigonometry_rounding() {
 }
 
 #[test]
-fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
+fn binning_and_tracing_for_one_projection_kind_give_what_any_kind_gives() {
     use gridrt::internals::camera_grid::{ProjectionKind, SphericalProjection};
     let gpu = gpu();
     let set = random_soup(15, 1500, 0.2);
@@ -1026,13 +1026,19 @@ fn binning_for_one_projection_kind_builds_what_binning_for_any_kind_builds() {
         let (any_stats, any_hits) = frame(&mut grid);
         assert_eq!(stats, any_stats, "{kind:?}: counters");
         assert!(hits == any_hits, "{kind:?}: hits differ");
-        // Binning for the other kind bins nothing of this camera.
         let other = match kind {
             ProjectionKind::Pinhole => ProjectionKind::Spherical,
             ProjectionKind::Spherical => ProjectionKind::Pinhole,
         };
+        // Binning and tracing for the other kind bin nothing of this camera, and its rays
+        // (set up as the other kind's) meet an empty grid.
         grid.set_projection_kind(Some(other));
-        assert_eq!(frame(&mut grid).0.binned_triangles, 0, "{kind:?}");
+        let (other_stats, other_hits) = frame(&mut grid);
+        assert_eq!(other_stats.binned_triangles, 0, "{kind:?}");
+        assert!(
+            other_hits.iter().all(|h| *h == hit_bits(&RayHit::MISS)),
+            "{kind:?}"
+        );
     }
 }
 

@@ -6,6 +6,8 @@
 
 const PROJECTION_PINHOLE: u32 = 0u;
 const PROJECTION_SPHERICAL: u32 = 1u;
+// A kernel compiled for a projection kind: any, the camera's, read at run time.
+const PROJECTION_ANY: u32 = 0xffffffffu;
 
 const PI: f32 = 3.14159265358979323846;
 const HALF_PI: f32 = 1.57079632679489661923;
@@ -57,6 +59,11 @@ fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     if camera.projection_kind == PROJECTION_SPHERICAL {
         return spherical_pixel_ray(camera, x, y);
     }
+    return pinhole_pixel_ray(camera, x, y);
+}
+
+// `pixel_ray` of a pinhole camera.
+fn pinhole_pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     // The whole image's pixel (x0 + x, y0 + y): the sums are exact.
     let w = camera.window.z;
     let h = camera.window.w;

@@ -609,11 +609,43 @@ struct Kernels {
     scatter_pairs: Kernel,
     count_work_items: Kernel,
     prepare_work_items: Kernel,
-    trace_tiles: Kernel,
-    trace_work_items: Kernel,
     resolve_depth: Kernel,
     resolve_triangle: Kernel,
     resolve_barycentrics: Kernel,
+}
+
+/// The tracer of one [`TraceVariant`] for one projection kind.
+struct TraceKernels {
+    /// Whole tile groups.
+    tiles: Kernel,
+    /// Work items.
+    work_items: Kernel,
+}
+
+impl TraceKernels {
+    /// `variant`'s kernels for `config`, for projections of `kind` (`TRACED_PROJECTION` in the
+    /// shader; `None`: any).
+    fn new(
+        gpu: &Gpu,
+        config: &GpuGridConfig,
+        variant: TraceVariant,
+        kind: Option<ProjectionKind>,
+    ) -> GpuResult<Self> {
+        let tile_size = config.params.tile_size;
+        let side = config.tiles_per_group * tile_size;
+        let traced = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
+        let constants = [
+            ("GROUP_PIXELS", f64::from(side * side)),
+            ("TILE_PIXELS", f64::from(tile_size * tile_size)),
+            ("TRACED_PROJECTION", f64::from(traced)),
+        ];
+        let (tiles, work_items) = variant.entry_points();
+        let trace = "camera_grid_trace.wgsl";
+        Ok(TraceKernels {
+            tiles: Kernel::new(gpu, trace, tiles, &constants)?,
+            work_items: Kernel::new(gpu, trace, work_items, &constants)?,
+        })
+    }
 }
 
 /// Bind groups of one set of input buffers.
@@ -653,6 +685,9 @@ pub struct GpuCameraGrid {
     /// after the kind changes, so a grid whose kind is set before its first frame compiles
     /// binning once.
     bin_triangles: Option<Kernel>,
+    /// The tracer of `trace_variant` compiled for `binned_projection`, made like
+    /// `bin_triangles` (a camera of another kind bins nothing, so it never meets the rays).
+    trace_kernels: Option<TraceKernels>,
     camera: wgpu::Buffer,
     grid_config: wgpu::Buffer,
     triangle_len: wgpu::Buffer,
@@ -730,10 +765,7 @@ impl GpuCameraGrid {
         let side = config.tiles_per_group * config.params.tile_size;
         let groups = [config.width.div_ceil(side), config.height.div_ceil(side)];
         let trace_constants = [("GROUP_PIXELS", f64::from(side * side))];
-        let tracer_constants = trace_kernel_constants(&config);
-        let trace = "camera_grid_trace.wgsl";
         let trace_variant = TraceVariant::for_adapter(&gpu.adapter_info);
-        let (tiles_entry, items_entry) = trace_variant.entry_points();
         let resolve = "camera_grid_resolve.wgsl";
         let work_items = "camera_grid_work_items.wgsl";
         let group_count = groups[0] * groups[1];
@@ -752,8 +784,6 @@ impl GpuCameraGrid {
             scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
             prepare_work_items: kernel(work_items, "prepare_work_items")?,
-            trace_tiles: Kernel::new(gpu, trace, tiles_entry, &tracer_constants)?,
-            trace_work_items: Kernel::new(gpu, trace, items_entry, &tracer_constants)?,
             resolve_depth: Kernel::new(gpu, resolve, "resolve_depth", &trace_constants)?,
             resolve_triangle: Kernel::new(gpu, resolve, "resolve_triangle", &trace_constants)?,
             resolve_barycentrics: Kernel::new(
@@ -777,6 +807,7 @@ impl GpuCameraGrid {
             kernels,
             binned_projection: None,
             bin_triangles: None,
+            trace_kernels: None,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
             grid_config: gpu.uniform("grid config", &GridConfig::default()),
             triangle_len: gpu.storage_buffer("grid triangle len", 4, none)?,
@@ -911,11 +942,12 @@ impl GpuCameraGrid {
         if variant == self.trace_variant {
             return Ok(());
         }
-        let constants = trace_kernel_constants(&self.config);
-        let (tiles, items) = variant.entry_points();
-        let trace = "camera_grid_trace.wgsl";
-        self.kernels.trace_tiles = Kernel::new(gpu, trace, tiles, &constants)?;
-        self.kernels.trace_work_items = Kernel::new(gpu, trace, items, &constants)?;
+        self.trace_kernels = Some(TraceKernels::new(
+            gpu,
+            &self.config,
+            variant,
+            self.binned_projection,
+        )?);
         self.trace_variant = variant;
         self.bindings = None;
         Ok(())
@@ -954,21 +986,23 @@ impl GpuCameraGrid {
         Ok(())
     }
 
-    /// Bins projections of `kind` alone (`None`: any kind, read from the camera on the GPU)
-    /// in the frames recorded from now on, compiling binning for it when the next frame is
-    /// recorded; a no-op if it already does. Callers that write the camera buffer themselves
-    /// (light grids) name the kind they write: a camera of another kind then bins nothing.
-    /// Binning for one kind leaves the other's code out, which on lavapipe costs even untaken
-    /// (BENCHMARKS.md).
+    /// Bins and traces projections of `kind` alone (`None`: any kind, read from the camera on
+    /// the GPU) in the frames recorded from now on, compiling binning and the tracer for it
+    /// when the next frame is recorded; a no-op if it already does. Callers that write the
+    /// camera buffer themselves (light grids) name the kind they write: a camera of another
+    /// kind then bins nothing, and its rays meet an empty grid. One kind leaves the other's
+    /// code out, which on lavapipe costs even untaken (BENCHMARKS.md).
     pub fn set_projection_kind(&mut self, kind: Option<ProjectionKind>) {
         if kind != self.binned_projection {
             self.binned_projection = kind;
             self.bin_triangles = None;
+            self.trace_kernels = None;
             self.bindings = None;
         }
     }
 
-    /// The projection kind binning bins ([`GpuCameraGrid::set_projection_kind`]).
+    /// The projection kind binning bins and the tracer traces
+    /// ([`GpuCameraGrid::set_projection_kind`]).
     pub fn projection_kind(&self) -> Option<ProjectionKind> {
         self.binned_projection
     }
@@ -996,10 +1030,23 @@ impl GpuCameraGrid {
             self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection)?);
             self.bindings = None;
         }
+        if self.trace_kernels.is_none() {
+            let kind = self.binned_projection;
+            let kernels = TraceKernels::new(gpu, &self.config, self.trace_variant, kind)?;
+            self.trace_kernels = Some(kernels);
+            self.bindings = None;
+        }
         if !matches!(&self.bindings, Some(b) if b.inputs == key) {
             self.bindings = Some(self.make_bindings(gpu, inputs, key)?);
         }
         Ok(self.bindings.as_ref().expect("just made"))
+    }
+
+    /// The tracer, compiled by [`GpuCameraGrid::bindings`].
+    fn tracer(&self) -> &TraceKernels {
+        self.trace_kernels
+            .as_ref()
+            .expect("compiled with the bindings")
     }
 
     /// `bin_triangles`, compiled by [`GpuCameraGrid::bindings`].
@@ -1186,8 +1233,8 @@ impl GpuCameraGrid {
                     ("dispatch_args", &self.dispatch_args),
                 ],
             )?,
-            trace_tiles: bind_trace(&k.trace_tiles)?,
-            trace_work_items: bind_trace(&k.trace_work_items)?,
+            trace_tiles: bind_trace(&self.tracer().tiles)?,
+            trace_work_items: bind_trace(&self.tracer().work_items)?,
             resolve_depth: bind_trace(&k.resolve_depth)?,
             resolve_triangle: bind_trace(&k.resolve_triangle)?,
             resolve_barycentrics: bind_trace(&k.resolve_barycentrics)?,
@@ -1291,9 +1338,12 @@ impl GpuCameraGrid {
         let args = &self.dispatch_args;
         // Byte offset of the per-work-item dispatch arguments (`DISPATCH_PER_WORK_ITEM` words).
         let per_work_item = 24;
-        k.trace_tiles
+        let tracer = self.tracer();
+        tracer
+            .tiles
             .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]);
-        k.trace_work_items
+        tracer
+            .work_items
             .dispatch_indirect(pass, &b.trace_work_items, args, per_work_item);
         k.resolve_depth
             .dispatch_indirect(pass, &b.resolve_depth, args, per_work_item);
@@ -1451,16 +1501,6 @@ fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>) -> GpuResult<Kernel> {
 /// `needed` itself fits; a `needed` beyond it is refused by the allocation.
 fn grown(current: u32, needed: u32, limit: u32) -> u32 {
     needed.max(current.saturating_mul(2).min(limit))
-}
-
-/// The pipeline constants of `camera_grid_trace.wgsl`: pixels of a tile group and of a tile.
-fn trace_kernel_constants(config: &GpuGridConfig) -> [(&'static str, f64); 2] {
-    let tile_size = config.params.tile_size;
-    let side = config.tiles_per_group * tile_size;
-    [
-        ("GROUP_PIXELS", f64::from(side * side)),
-        ("TILE_PIXELS", f64::from(tile_size * tile_size)),
-    ]
 }
 
 /// Checks `config` as the CPU model checks its parameters, plus the tracer's workgroup limits.
