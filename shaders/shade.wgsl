@@ -4,7 +4,14 @@
 // diffuse textures sampled with UVs, smooth vertex normals where given, emission and a small
 // ambient term. Writes the tonemapped sRGB RGBA8 image and, where the frame reads them, the
 // linear HDR radiance (read back or added to by the bounces) and the shading normal (read
-// back). One invocation per pixel. Checked against closed-form radiance in `tests/shading.rs`.
+// back). One invocation per pixel of the primary (pinhole) camera. Checked against
+// closed-form radiance in `tests/shading.rs`.
+//
+// llvmpipe runs every branch and loop body for every invocation and reads storage buffers one
+// lane at a time, so what the CPU knows of the frame is compiled in (`Shading` builds one
+// pipeline per case): which outputs are written, whether hits spawn secondary rays, whether
+// any material is textured, and, for a few lights, their count, the lights then read from a
+// uniform table at constant offsets (one scalar load each, not a load per lane).
 
 #import "shared/surface.wgsl"
 
@@ -29,25 +36,58 @@
 // Bit (light % 32) of word (light / 32) * pixels + pixel: the light reaches the pixel's point
 // and nothing occludes it (written by the shadow passes).
 @group(0) @binding(14) var<storage, read> shadow_mask: array<u32>;
+// The frame's lights again, the first `TABLE_LIGHTS` of them (`LIGHT_TABLE_CAPACITY` in
+// `src/render/shading.rs`).
+const LIGHT_TABLE_CAPACITY: u32 = 4u;
+@group(0) @binding(15) var<uniform> light_table: array<GpuLight, LIGHT_TABLE_CAPACITY>;
+
+// Whether the frame reads the linear radiance and the shading normals.
+override WRITE_RADIANCE: bool = true;
+override WRITE_NORMALS: bool = true;
+// `params.bounces > 0`: the local term leaves the mirror's and transmission's share.
+override SPAWNS: bool = false;
+// Whether any material has a texture.
+override TEXTURED: bool = true;
+// 1 to LIGHT_TABLE_CAPACITY: the frame has exactly that many lights, read from `light_table`; 0: any number
+// (`params.light_count`), read from `lights`.
+override TABLE_LIGHTS: u32 = 0u;
+
+// Adds light `i`'s irradiance where the shadow mask lets it reach the pixel's point.
+fn add_light(irradiance: ptr<function, vec3<f32>>, s: Surface, pixel: u32, i: u32, light: GpuLight) {
+    let pixels = camera.width * camera.height;
+    if (shadow_mask[(i / 32u) * pixels + pixel] & (1u << (i % 32u))) != 0u {
+        *irradiance += direct_light(s, light);
+    }
+}
 
 // Radiance towards the camera; also stores the shading normal of `pixel` when asked to.
 fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
-    let s = surface_at(hit, direction);
-    if params.write_normals != 0u {
+    let s = surface_of(hit, direction, TEXTURED);
+    if WRITE_NORMALS {
         normal_out[pixel] = vec4<f32>(s.normal, 0.0);
     }
     if !s.hit {
         return params.background;
     }
-    let pixels = camera.width * camera.height;
     var irradiance = vec3<f32>(0.0);
-    for (var i = 0u; i < params.light_count; i++) {
-        if (shadow_mask[(i / 32u) * pixels + pixel] & (1u << (i % 32u))) == 0u {
-            continue;
+    if TABLE_LIGHTS == 0u {
+        for (var i = 0u; i < params.light_count; i++) {
+            add_light(&irradiance, s, pixel, i, lights[i]);
         }
-        irradiance += direct_light(s, lights[i]);
+    } else {
+        // Spelled out, so each table index is a constant.
+        add_light(&irradiance, s, pixel, 0u, light_table[0]);
+        if TABLE_LIGHTS > 1u {
+            add_light(&irradiance, s, pixel, 1u, light_table[1]);
+        }
+        if TABLE_LIGHTS > 2u {
+            add_light(&irradiance, s, pixel, 2u, light_table[2]);
+        }
+        if TABLE_LIGHTS > 3u {
+            add_light(&irradiance, s, pixel, 3u, light_table[3]);
+        }
     }
-    return local_radiance(s, irradiance, params.bounces > 0u);
+    return local_radiance(s, irradiance, SPAWNS);
 }
 
 @compute @workgroup_size(8, 8)
@@ -56,8 +96,8 @@ fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = id.y * camera.width + id.x;
-    let radiance = shade_hit(pixel, hits[pixel], pixel_ray(camera, id.x, id.y));
-    if params.write_radiance != 0u {
+    let radiance = shade_hit(pixel, hits[pixel], pinhole_pixel_ray(camera, id.x, id.y));
+    if WRITE_RADIANCE {
         radiance_out[pixel] = vec4<f32>(radiance, 1.0);
     }
     rgba8_out[pixel] = encode_pixel(radiance);

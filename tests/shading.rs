@@ -8,7 +8,7 @@ use glam::Vec3;
 use gridrt::internals::camera_grid::gpu::GpuProjection;
 use gridrt::internals::frame_setup::FrameSetup;
 use gridrt::internals::reference::{Bvh, CullMode, RayHit, TriangleSet};
-use gridrt::render::{Shading, ShadingOptions};
+use gridrt::render::{Shading, ShadingOptions, LIGHT_TABLE_CAPACITY};
 use gridrt::scene::Scene;
 
 const SIZE: u32 = 48;
@@ -165,6 +165,46 @@ intensity = {intensity}"#
         // L = albedo/pi * I * cos(theta) / d^2 with cos(theta) = height / d.
         albedo / std::f32::consts::PI * intensity * (height / d) / (d * d)
     });
+}
+
+/// The plane under `count` point lights in a row: the shading kernel reads up to
+/// `LIGHT_TABLE_CAPACITY` lights from its uniform table (one pipeline per count) and more from
+/// the storage buffer, so this checks each count of the table and the loop beyond it.
+fn check_point_lights(count: usize) {
+    let position = |i: usize| Vec3::new(i as f32 - 2.0, 1.5 + 0.25 * i as f32, -0.5);
+    let intensity = |i: usize| 2.0 + i as f32;
+    let lights: Vec<String> = (0..count)
+        .map(|i| {
+            let p = position(i);
+            format!(
+                "name = \"bulb {i}\"\nkind = \"point\"\nposition = [{}, {}, {}]\nintensity = {}",
+                p.x,
+                p.y,
+                p.z,
+                intensity(i)
+            )
+        })
+        .collect();
+    let scene = plane_scene(&lights.join("\n\n[[lights]]\n"));
+    assert_eq!(scene.light_count(), count);
+    let albedo = Vec3::new(0.5, 0.25, 0.75);
+    check_against(&scene, |p| {
+        (0..count)
+            .map(|i| {
+                let to_light = position(i) - p;
+                let d = to_light.length();
+                albedo / std::f32::consts::PI * intensity(i) * (to_light.y / d) / (d * d)
+            })
+            .sum()
+    });
+}
+
+#[test]
+fn lambertian_plane_under_each_count_of_table_lights_and_beyond() {
+    assert_eq!(LIGHT_TABLE_CAPACITY, 4);
+    for count in 2..=LIGHT_TABLE_CAPACITY + 1 {
+        check_point_lights(count);
+    }
 }
 
 #[test]

@@ -57,6 +57,11 @@ fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     if camera.projection_kind == PROJECTION_SPHERICAL {
         return spherical_pixel_ray(camera, x, y);
     }
+    return pinhole_pixel_ray(camera, x, y);
+}
+
+// `pixel_ray` of a pinhole camera, for kernels that know their camera is one.
+fn pinhole_pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
     // The whole image's pixel (x0 + x, y0 + y): the sums are exact.
     let w = camera.window.z;
     let h = camera.window.w;

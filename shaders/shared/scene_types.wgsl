@@ -48,5 +48,6 @@ struct GpuLight {
     intensity: f32,
     cos_inner: f32,
     cos_outer: f32,
-    _padding: array<f32, 2>,
+    // A vector, not an array, so the struct may also live in a uniform buffer.
+    _padding: vec2<f32>,
 }

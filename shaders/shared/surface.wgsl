@@ -22,10 +22,9 @@ struct ShadeParams {
     vertex_count: u32,
     // `RenderOptions::bounces`: hits of rays shallower than this spawn secondary rays.
     bounces: u32,
-    // Whether the primary shading writes `radiance_out` and `normal_out` (nonzero: yes).
-    write_radiance: u32,
-    write_normals: u32,
-    _pad: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct TextureInfo {

@@ -26,7 +26,7 @@ mod tiles;
 
 use std::time::Instant;
 
-pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo};
+pub use shading::{ShadeParams, Shading, ShadingOptions, TextureInfo, LIGHT_TABLE_CAPACITY};
 
 use crate::camera_grid::gpu::{
     GpuCameraGrid, GpuGridConfig, GpuProjection, GridInputs, GridOverflow,

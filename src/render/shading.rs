@@ -1,10 +1,11 @@
 //! The shading pass (`shaders/shade.wgsl`), checked against closed forms in
 //! `tests/shading.rs`.
 
+use std::collections::hash_map::{Entry, HashMap};
 use std::sync::Arc;
 
-use crate::camera_grid::gpu::GpuCamera;
-use crate::error::GpuResult;
+use crate::camera_grid::gpu::{GpuCamera, PROJECTION_PINHOLE};
+use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -22,9 +23,36 @@ crate::gpu_struct! {
         pub texture_count: u32,
         pub vertex_count: u32,
         pub bounces: u32,
-        pub write_radiance: u32,
-        pub write_normals: u32,
-        pub _pad: u32,
+        pub _pad0: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
+    }
+}
+
+/// Lights a frame may have for the shading pass to read them from its uniform table
+/// (`light_table` in `shaders/shade.wgsl`) rather than from the storage buffer.
+pub const LIGHT_TABLE_CAPACITY: usize = 4;
+
+/// What `shaders/shade.wgsl` is compiled for: its `override` constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct ShadeCase {
+    write_radiance: bool,
+    write_normals: bool,
+    spawns: bool,
+    textured: bool,
+    /// The light count when the uniform table holds every light, else 0.
+    table_lights: u32,
+}
+
+impl ShadeCase {
+    fn constants(&self) -> [(&'static str, f64); 5] {
+        [
+            ("WRITE_RADIANCE", f64::from(u8::from(self.write_radiance))),
+            ("WRITE_NORMALS", f64::from(u8::from(self.write_normals))),
+            ("SPAWNS", f64::from(u8::from(self.spawns))),
+            ("TEXTURED", f64::from(u8::from(self.textured))),
+            ("TABLE_LIGHTS", f64::from(self.table_lights)),
+        ]
     }
 }
 
@@ -74,21 +102,27 @@ impl Default for ShadingOptions {
     }
 }
 
-/// Buffers and kernel of the shading pass.
+/// Buffers and kernels of the shading pass.
 pub struct Shading {
-    kernel: Kernel,
+    /// One pipeline per case met so far, with its bind groups.
+    kernels: HashMap<ShadeCase, (Kernel, BindGroupCache)>,
+    /// The case the last upload compiled, which `record` runs (none before the first).
+    case: Option<ShadeCase>,
     params: wgpu::Buffer,
     camera: wgpu::Buffer,
     materials: wgpu::Buffer,
     lights: wgpu::Buffer,
     light_capacity: usize,
+    light_table: wgpu::Buffer,
     textures: wgpu::Buffer,
     texels: wgpu::Buffer,
     radiance: wgpu::Buffer,
     rgba8: wgpu::Buffer,
     normals: wgpu::Buffer,
     counts: ShadeParams,
-    bind_groups: BindGroupCache,
+    write_radiance: bool,
+    write_normals: bool,
+    textured: bool,
     width: u32,
     height: u32,
 }
@@ -99,24 +133,24 @@ impl Shading {
         let pixels = u64::from(width) * u64::from(height);
         let none = wgpu::BufferUsages::empty();
         Ok(Shading {
-            kernel: Kernel::new(gpu, "shade.wgsl", "shade", &[])?,
+            kernels: HashMap::new(),
+            case: None,
             params: gpu.uniform("shade params", &ShadeParams::default()),
             camera: gpu.uniform("camera", &GpuCamera::default()),
             materials: gpu.upload("materials", &[GpuMaterial::default()], none)?,
             lights: gpu.upload("lights", &[GpuLight::default()], none)?,
             light_capacity: 1,
+            light_table: gpu.uniform("light table", &[GpuLight::default(); LIGHT_TABLE_CAPACITY]),
             textures: gpu.upload("textures", &[TextureInfo::default()], none)?,
             texels: gpu.storage_buffer("texels", 4, none)?,
             radiance: gpu.storage_buffer("radiance", 16 * pixels, none)?,
             rgba8: gpu.storage_buffer("rgba8", 4 * pixels, none)?,
             normals: gpu.storage_buffer("normal aov", 16 * pixels, none)?,
+            counts: ShadeParams::default(),
             // Every output until the renderer says which its frames read.
-            counts: ShadeParams {
-                write_radiance: 1,
-                write_normals: 1,
-                ..ShadeParams::default()
-            },
-            bind_groups: BindGroupCache::new(),
+            write_radiance: true,
+            write_normals: true,
+            textured: false,
             width,
             height,
         })
@@ -136,6 +170,7 @@ impl Shading {
         }
         self.counts.material_count = gpu_list.len() as u32;
         self.counts.texture_count = infos.len() as u32;
+        self.textured = !infos.is_empty();
         Ok(())
     }
 
@@ -151,8 +186,8 @@ impl Shading {
     /// bounces, for the normals when the AOVs are read back): skipping both saves 32 bytes a
     /// pixel, about a quarter of the pass's time at 1024x1024 on lavapipe.
     pub fn set_outputs(&mut self, radiance: bool, normals: bool) {
-        self.counts.write_radiance = u32::from(radiance);
-        self.counts.write_normals = u32::from(normals);
+        self.write_radiance = radiance;
+        self.write_normals = normals;
     }
 
     /// The parameter uniform (`ShadeParams`) of the last upload.
@@ -180,7 +215,8 @@ impl Shading {
         (&self.textures, &self.texels)
     }
 
-    /// Uploads the frame's camera (the primary grid's) and lights.
+    /// Uploads the frame's camera (the primary grid's, a pinhole) and lights, and compiles the
+    /// shading kernel for what is now known of the frames (first use of a case only).
     pub fn upload_frame(
         &mut self,
         gpu: &Gpu,
@@ -190,10 +226,15 @@ impl Shading {
         geometry: &FrameSetup,
     ) -> GpuResult<()> {
         if (camera.width, camera.height) != (self.width, self.height) {
-            return Err(crate::error::GpuError::InvalidArgument(format!(
+            return Err(GpuError::InvalidArgument(format!(
                 "camera is {}x{} but the shading pass was made for {}x{}",
                 camera.width, camera.height, self.width, self.height
             )));
+        }
+        if camera.projection_kind != PROJECTION_PINHOLE {
+            return Err(GpuError::InvalidArgument(
+                "the shading pass shades a pinhole camera's pixels".into(),
+            ));
         }
         let gpu_lights: Vec<GpuLight> = lights
             .iter()
@@ -209,6 +250,27 @@ impl Shading {
             gpu.queue
                 .write_buffer(&self.lights, 0, bytemuck::cast_slice(&gpu_lights));
         }
+        let table_lights = if gpu_lights.len() <= LIGHT_TABLE_CAPACITY {
+            let mut table = [GpuLight::default(); LIGHT_TABLE_CAPACITY];
+            table[..gpu_lights.len()].copy_from_slice(&gpu_lights);
+            gpu.queue
+                .write_buffer(&self.light_table, 0, bytemuck::cast_slice(&table));
+            gpu_lights.len() as u32
+        } else {
+            0
+        };
+        let case = ShadeCase {
+            write_radiance: self.write_radiance,
+            write_normals: self.write_normals,
+            spawns: self.counts.bounces > 0,
+            textured: self.textured,
+            table_lights,
+        };
+        if let Entry::Vacant(entry) = self.kernels.entry(case) {
+            let kernel = Kernel::new(gpu, "shade.wgsl", "shade", &case.constants())?;
+            entry.insert((kernel, BindGroupCache::new()));
+        }
+        self.case = Some(case);
         self.counts = ShadeParams {
             background: options.background,
             light_count: gpu_lights.len() as u32,
@@ -251,14 +313,21 @@ impl Shading {
             ("rgba8_out", &self.rgba8),
             ("normal_out", &self.normals),
             ("shadow_mask", shadow_mask),
+            ("light_table", &self.light_table),
         ];
+        let (kernel, bind_groups) = self
+            .case
+            .and_then(|case| self.kernels.get(&case))
+            .ok_or_else(|| {
+                GpuError::InvalidArgument("shading recorded before its first upload_frame".into())
+            })?;
         // Rebound only when a buffer was reallocated (scene change, growth).
         let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();
-        self.bind_groups.with_groups(
+        bind_groups.with_groups(
             &key,
-            || Ok(vec![self.kernel.bind(gpu, &buffers)?]),
+            || Ok(vec![kernel.bind(gpu, &buffers)?]),
             |groups| {
-                self.kernel.dispatch_grid(
+                kernel.dispatch_grid(
                     pass,
                     &groups[0],
                     [self.width.div_ceil(8), self.height.div_ceil(8), 1],
