@@ -10,8 +10,10 @@
 // llvmpipe runs every branch and loop body for every invocation and reads storage buffers one
 // lane at a time, so what the CPU knows of the frame is compiled in (`Shading` builds one
 // pipeline per case): which outputs are written, whether hits spawn secondary rays, whether
-// any material is textured, and, for a few lights, their count, the lights then read from a
-// uniform table at constant offsets (one scalar load each, not a load per lane).
+// any material is textured, whether any vertex has a normal (the dragon and the bunny have
+// none: their 9 normal components a pixel are not loaded), and, for a few lights, their count,
+// the lights then read from a uniform table at constant offsets (one scalar load each, not a
+// load per lane).
 
 #import "shared/surface.wgsl"
 
@@ -48,6 +50,8 @@ override WRITE_NORMALS: bool = true;
 override SPAWNS: bool = false;
 // Whether any material has a texture.
 override TEXTURED: bool = true;
+// Whether any vertex has a nonzero normal (rest or morph target).
+override SMOOTH_NORMALS: bool = true;
 // 1 to LIGHT_TABLE_CAPACITY: the frame has exactly that many lights, read from `light_table`; 0: any number
 // (`params.light_count`), read from `lights`.
 override TABLE_LIGHTS: u32 = 0u;
@@ -62,7 +66,7 @@ fn add_light(irradiance: ptr<function, vec3<f32>>, s: Surface, pixel: u32, i: u3
 
 // Radiance towards the camera; also stores the shading normal of `pixel` when asked to.
 fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
-    let s = surface_of(hit, direction, TEXTURED);
+    let s = surface_of(hit, direction, TEXTURED, SMOOTH_NORMALS);
     if WRITE_NORMALS {
         normal_out[pixel] = vec4<f32>(s.normal, 0.0);
     }

@@ -124,6 +124,7 @@ pub struct FrameSetup {
     scene_bounds: wgpu::Buffer,
     triangle_count: wgpu::Buffer,
     counts: SetupParams,
+    has_vertex_normals: bool,
     morph_delta_count: u32,
     groups: Option<[wgpu::BindGroup; 3]>,
 }
@@ -157,6 +158,7 @@ impl FrameSetup {
                 wgpu::BufferUsages::INDIRECT,
             )?,
             counts: SetupParams::default(),
+            has_vertex_normals: false,
             morph_delta_count: 0,
             groups: None,
         })
@@ -198,6 +200,9 @@ impl FrameSetup {
         if grown {
             self.groups = None;
         }
+        let zero = [0.0; 3];
+        self.has_vertex_normals = geometry.vertices.iter().any(|v| v.normal != zero)
+            || geometry.morph_deltas.iter().any(|d| d.normal != zero);
         self.counts = SetupParams {
             triangle_count: triangle_count as u32,
             vertex_count: vertex_count as u32,
@@ -346,6 +351,12 @@ impl FrameSetup {
     /// Vertices in the uploaded geometry.
     pub fn vertex_count(&self) -> u32 {
         self.counts.vertex_count
+    }
+
+    /// Whether any vertex of the uploaded geometry has a nonzero normal, at rest or in a morph
+    /// target (else every world normal is zero, or NaN under a non-finite transform).
+    pub fn has_vertex_normals(&self) -> bool {
+        self.has_vertex_normals
     }
 
     /// `vec4<f32>` world positions, one per vertex.

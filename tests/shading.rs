@@ -14,6 +14,11 @@ use gridrt::scene::Scene;
 const SIZE: u32 = 48;
 
 fn plane_scene(light: &str) -> Scene {
+    scene_with("plane = { size = [20, 20], subdivisions = 3 }", light)
+}
+
+/// The plane scene with `object` (a TOML shape or mesh) in place of the plane.
+fn scene_with(object: &str, light: &str) -> Scene {
     let toml = format!(
         r#"
 [camera]
@@ -33,12 +38,12 @@ base_color = [0.5, 0.25, 0.75]
 
 [[objects]]
 name = "floor"
-plane = {{ size = [20, 20], subdivisions = 3 }}
+{object}
 material = "matte"
 "#
     );
     let dir = ScratchDir::new("shading");
-    let path = dir.join(format!("plane-{}.toml", light.len()));
+    let path = dir.join(format!("plane-{}-{}.toml", light.len(), object.len()));
     std::fs::write(&path, toml).unwrap();
     Scene::load(&path).unwrap()
 }
@@ -205,6 +210,49 @@ fn lambertian_plane_under_each_count_of_table_lights_and_beyond() {
     for count in 2..=LIGHT_TABLE_CAPACITY + 1 {
         check_point_lights(count);
     }
+}
+
+/// The plane as an OBJ quad whose vertices have `normal` (none when `None`), under a point
+/// light at (0.5, 2, -0.25): the kernel skips the vertex normals when the scene has none, and
+/// must not when it has, so the tilted normal has to light the quad.
+fn check_obj_quad(normal: Option<Vec3>) {
+    let dir = ScratchDir::new("shading");
+    let mut obj = String::from("v -10 0 -10\nv -10 0 10\nv 10 0 10\nv 10 0 -10\n");
+    let faces = match normal {
+        Some(n) => {
+            obj += &format!("vn {} {} {}\n", n.x, n.y, n.z);
+            "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n"
+        }
+        None => "f 1 2 3\nf 1 3 4\n",
+    };
+    obj += faces;
+    let obj_path = dir.join(format!("quad-{}.obj", normal.is_some()));
+    std::fs::write(&obj_path, obj).unwrap();
+    let scene = scene_with(
+        &format!("mesh = {:?}", obj_path.to_str().unwrap()),
+        r#"name = "bulb"
+kind = "point"
+position = [0.5, 2, -0.25]
+intensity = 10"#,
+    );
+    let albedo = Vec3::new(0.5, 0.25, 0.75);
+    let shading_normal = normal.unwrap_or(Vec3::Y).normalize();
+    check_against(&scene, |p| {
+        let to_light = Vec3::new(0.5, 2.0, -0.25) - p;
+        let d = to_light.length();
+        let cosine = shading_normal.dot(to_light / d).max(0.0);
+        albedo / std::f32::consts::PI * 10.0 * cosine / (d * d)
+    });
+}
+
+#[test]
+fn obj_quad_without_normals_is_lit_by_its_geometric_normal() {
+    check_obj_quad(None);
+}
+
+#[test]
+fn obj_quad_with_tilted_normals_is_lit_by_them() {
+    check_obj_quad(Some(Vec3::new(0.5, 1.0, 0.0)));
 }
 
 #[test]

@@ -107,16 +107,19 @@ fn encode_pixel(radiance: vec3<f32>) -> u32 {
 
 // The surface a ray with direction `direction` meets at `hit` (`hit == false` for a miss).
 fn surface_at(hit: RayHit, direction: vec3<f32>) -> Surface {
-    return surface_of(hit, direction, true);
+    return surface_of(hit, direction, true, true);
 }
 
 // `surface_at` without the base colour's texture lookup (`base` is the material's colour):
 // what the spawning of secondary rays and their shadow rays read, which never use `base`.
 fn surface_shape_at(hit: RayHit, direction: vec3<f32>) -> Surface {
-    return surface_of(hit, direction, false);
+    return surface_of(hit, direction, false, true);
 }
 
-fn surface_of(hit: RayHit, direction: vec3<f32>, textured: bool) -> Surface {
+// `textured == false` skips the texture lookup; `smooth_normals == false` the vertex normals,
+// which may be done when every one is zero (a mesh without normals): their interpolation is
+// then zero or NaN, which leaves the geometric normal anyway.
+fn surface_of(hit: RayHit, direction: vec3<f32>, textured: bool, smooth_normals: bool) -> Surface {
     var s: Surface;
     s.hit = hit.triangle < params.triangle_count;
     if !s.hit {
@@ -136,10 +139,12 @@ fn surface_of(hit: RayHit, direction: vec3<f32>, textured: bool) -> Surface {
     var normal = geometric;
     var uv = vec2<f32>(0.0);
     if all(ids < vec3<u32>(params.vertex_count)) {
-        let interpolated = w * normals[ids.x].xyz + hit.u * normals[ids.y].xyz + hit.v * normals[ids.z].xyz;
-        let length_squared = dot3(interpolated, interpolated);
-        if length_squared > 1e-12 {
-            normal = interpolated / sqrt(length_squared);
+        if smooth_normals {
+            let interpolated = w * normals[ids.x].xyz + hit.u * normals[ids.y].xyz + hit.v * normals[ids.z].xyz;
+            let length_squared = dot3(interpolated, interpolated);
+            if length_squared > 1e-12 {
+                normal = interpolated / sqrt(length_squared);
+            }
         }
         uv = w * uvs[ids.x] + hit.u * uvs[ids.y] + hit.v * uvs[ids.z];
     }

@@ -40,17 +40,20 @@ struct ShadeCase {
     write_normals: bool,
     spawns: bool,
     textured: bool,
+    /// Whether any vertex has a nonzero normal (else the kernel skips the vertex normals).
+    smooth_normals: bool,
     /// The light count when the uniform table holds every light, else 0.
     table_lights: u32,
 }
 
 impl ShadeCase {
-    fn constants(&self) -> [(&'static str, f64); 5] {
+    fn constants(&self) -> [(&'static str, f64); 6] {
         [
             ("WRITE_RADIANCE", f64::from(u8::from(self.write_radiance))),
             ("WRITE_NORMALS", f64::from(u8::from(self.write_normals))),
             ("SPAWNS", f64::from(u8::from(self.spawns))),
             ("TEXTURED", f64::from(u8::from(self.textured))),
+            ("SMOOTH_NORMALS", f64::from(u8::from(self.smooth_normals))),
             ("TABLE_LIGHTS", f64::from(self.table_lights)),
         ]
     }
@@ -264,6 +267,7 @@ impl Shading {
             write_normals: self.write_normals,
             spawns: self.counts.bounces > 0,
             textured: self.textured,
+            smooth_normals: geometry.has_vertex_normals(),
             table_lights,
         };
         if let Entry::Vacant(entry) = self.kernels.entry(case) {
