@@ -4,7 +4,7 @@
     scripts/compare_frames.py [--rounds N] [--out DIR] [--scenes DIR] [--only a,b] BIN... NEW
 
 Renders frames 0..4 at 1024x1024 of the built-in scene, Sibenik, the bunny and the 203k dragon
-(`--stats`, `--bounces 0`; binaries from before `--bounces` existed are retried without it) with
+(`--stats`, and `--bounces 0` where the binary's `render --help` lists it) with
 each binary in turn per scene, for N rounds (default 3), so that load drifts hit every binary
 alike. Prints, per scene, each pass group's GPU ms (the mean over rounds of the median over
 frames 1-3; frame 0 warms the caches) and the last binary's speedup over each other one, then
@@ -38,15 +38,21 @@ def group(name):
     return "shadow passes" if name.startswith(("light grid", "shadow")) else name
 
 
-def render(binary, scene_path, stats, out_pattern):
-    base = [binary, "render"] + ([str(scene_path)] if scene_path else [])
-    base += ["--frames", "0..4", "--size", "1024x1024", "--stats", str(stats), "--quiet",
-             "--out", str(out_pattern)]
-    for args in (base + ["--bounces", "0"], base):
-        if subprocess.run(args, stderr=subprocess.DEVNULL).returncode == 0:
-            return True
-    print(f"note: {binary} failed on {scene_path or 'the built-in scene'}", file=sys.stderr)
-    return False
+def takes_bounces(binary):
+    """Whether `binary render` has `--bounces` (binaries from before it trace none)."""
+    help_text = subprocess.run([binary, "render", "--help"], capture_output=True, text=True)
+    return "--bounces" in help_text.stdout
+
+
+def render(binary, scene_path, stats, out_pattern, bounces_flag):
+    args = [binary, "render"] + ([str(scene_path)] if scene_path else [])
+    args += ["--frames", "0..4", "--size", "1024x1024", "--stats", str(stats), "--quiet",
+             "--out", str(out_pattern)] + (["--bounces", "0"] if bounces_flag else [])
+    run = subprocess.run(args, stderr=subprocess.PIPE, text=True)
+    if run.returncode != 0:
+        print(f"note: {binary} failed on {scene_path or 'the built-in scene'}:\n{run.stderr}",
+              file=sys.stderr)
+    return run.returncode == 0
 
 
 def frame_groups(stats):
@@ -88,13 +94,15 @@ def main():
             print(f"note: skipping {name}: {path} not found", file=sys.stderr)
             continue
         scenes[name] = path
+    bounces_flags = {binary: takes_bounces(binary) for binary in args.binaries}
     ran = collections.defaultdict(list)
     for r in range(args.rounds):
         for name, path in scenes.items():
             for binary, label in zip(args.binaries, labels):
                 stats = args.out / f"{name}_{label}_r{r}.jsonl"
                 stats.unlink(missing_ok=True)
-                if render(binary, path, stats, args.out / f"{name}_{label}_r{r}_####.png"):
+                out_pattern = args.out / f"{name}_{label}_r{r}_####.png"
+                if render(binary, path, stats, out_pattern, bounces_flags[binary]):
                     ran[(name, label)].append(frame_groups(stats))
     differ = compared = 0
     for name in scenes:
