@@ -6,12 +6,14 @@
 // invocation), packs its predicates into MASK_WORDS words of one bit a predicate (a nibble
 // per row) and counts them; the exclusive scan primitive turns the lanes' counts into
 // offsets, the one at a block's lane 0 being the block's (the lanes' order within a block
-// does not matter to a sum); and `scatter`, one invocation per block, reassembles each row
-// of STRIPE nibbles into element order and writes the selected indices from the block's
-// offset, one loop iteration and one store each. STRIPE is 1 (contiguous runs) where ITEMS
-// is not a multiple of 32. No workgroup barrier. An invocation runs at most ITEMS
-// (`count_chunks`) or MASK_WORDS * (9 STRIPE + 8) + STRIPE * ITEMS (`scatter`) loop
-// iterations.
+// does not matter to a sum); `count_row_trips` takes, for every row, the most selected elements
+// that row holds in any block of a group of TRIP_GROUP consecutive blocks; and `scatter`, one
+// invocation per block, reassembles each row of STRIPE nibbles into element order and writes
+// the selected indices from the block's offset, one loop iteration and one store each, for
+// as many iterations as the group's most (see `scatter`). STRIPE is 1 (contiguous runs) where
+// ITEMS is not a multiple of 32. No workgroup barrier. An invocation runs at most ITEMS
+// (`count_chunks`), TRIP_GROUP * (STRIPE + 1) (`count_row_trips`) or
+// MASK_WORDS * (41 STRIPE + 8) (`scatter`) loop iterations.
 // CPU mirror: `primitives::cpu::compact`.
 
 #import "shared/dispatch.wgsl"
@@ -24,6 +26,9 @@ override STRIPE: u32 = 1u;
 // 32-bit words of a lane's bit mask: bit b of word w is element c = b % 4 of the lane's row
 // k = 8 w + b / 4, element first + 4 (STRIPE k + lane) + c of the block.
 override MASK_WORDS: u32 = (ITEMS + 31u) / 32u;
+// Consecutive blocks whose `scatter` invocations loop the same number of times a row
+// (`Compaction` sets it: one llvmpipe SIMD row, 8 lanes of 32 bits).
+override TRIP_GROUP: u32 = 8u;
 // The most lanes a block.
 const MAX_STRIPE: u32 = 8u;
 
@@ -53,6 +58,11 @@ struct CompactParams {
 // The lanes' bit masks, MASK_WORDS a lane: written by `count_chunks`, read by `scatter`.
 @group(0) @binding(12) var<storage, read_write> masks_out: array<u32>;
 @group(0) @binding(13) var<storage, read> masks: array<u32>;
+// Per group of TRIP_GROUP blocks and mask word w, two words of a byte a row: the most
+// selected elements of rows 8 w + 2 i (word 0) and 8 w + 2 i + 1 (word 1) in any of the
+// group's blocks at byte i. Written by `count_row_trips`, read by `scatter`.
+@group(0) @binding(14) var<storage, read_write> row_trips_out: array<u32>;
+@group(0) @binding(15) var<storage, read> row_trips: array<u32>;
 
 @compute @workgroup_size(1)
 fn prepare() {
@@ -76,6 +86,12 @@ fn prepare() {
     dispatch_args[3] = scatter_args.x;
     dispatch_args[4] = scatter_args.y;
     dispatch_args[5] = scatter_args.z;
+    // `count_row_trips` one a group and mask word.
+    let trip_invocations = div_ceil(blocks, TRIP_GROUP) * MASK_WORDS;
+    let trips_args = fold_dispatch(div_ceil(trip_invocations, WORKGROUP_SIZE));
+    dispatch_args[6] = trips_args.x;
+    dispatch_args[7] = trips_args.y;
+    dispatch_args[8] = trips_args.z;
     // Stays 0 when there is nothing to scatter.
     count_out[0] = 0u;
 }
@@ -139,10 +155,61 @@ fn count_chunks(
     chunk_counts[lane_index] = count;
 }
 
-// Writes each block's selected indices from its offset, one loop iteration and one store per
-// selected element, found from the lanes' bits: no predicate is read again and nothing is
-// stored for an unselected element (the branch-free scatter that read the predicates and
-// stored at every element was 1.0-1.3x a copy kernel's time; BENCHMARKS.md, primitives).
+// The four bytes of `word`, lowest first.
+fn unpack_bytes(word: u32) -> vec4<u32> {
+    return (vec4<u32>(word) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(255u);
+}
+
+fn pack_bytes(bytes: vec4<u32>) -> u32 {
+    return bytes.x | (bytes.y << 8u) | (bytes.z << 16u) | (bytes.w << 24u);
+}
+
+// For one group of TRIP_GROUP blocks and one mask word, the most selected elements of each
+// of the word's 8 rows in any of the group's blocks (at most 4 STRIPE <= 32, a byte each).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn count_row_trips(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let index = invocation_index(lid, wid, nwg);
+    let blocks = sizes[0] / STRIPE;
+    if index >= div_ceil(blocks, TRIP_GROUP) * MASK_WORDS {
+        return;
+    }
+    let group_first = index / MASK_WORDS * TRIP_GROUP;
+    let w = index % MASK_WORDS;
+    // Byte i: rows 8 w + 2 i (even) and 8 w + 2 i + 1 (odd).
+    var even_most = vec4<u32>(0u);
+    var odd_most = vec4<u32>(0u);
+    let group_blocks = min(TRIP_GROUP, blocks - group_first);
+    for (var b = 0u; b < group_blocks; b++) {
+        var even = 0u;
+        var odd = 0u;
+        for (var j = 0u; j < STRIPE; j++) {
+            let word = masks[((group_first + b) * STRIPE + j) * MASK_WORDS + w];
+            // Every nibble's count of set bits in place, then summed over the lanes per
+            // row, even rows' and odd rows' in the bytes of their own word.
+            let pairs = word - ((word >> 1u) & 0x55555555u);
+            let nibbles = (pairs & 0x33333333u) + ((pairs >> 2u) & 0x33333333u);
+            even += nibbles & 0x0f0f0f0fu;
+            odd += (nibbles >> 4u) & 0x0f0f0f0fu;
+        }
+        even_most = max(even_most, unpack_bytes(even));
+        odd_most = max(odd_most, unpack_bytes(odd));
+    }
+    row_trips_out[2u * index] = pack_bytes(even_most);
+    row_trips_out[2u * index + 1u] = pack_bytes(odd_most);
+}
+
+// Writes each block's selected indices from its offset, found from the lanes' bits: no
+// predicate is read again. Every row loops as often as its group's most selected
+// (`count_row_trips`), so the invocations of an llvmpipe SIMD row (a group) run every
+// iteration together and all store: one that has stored its row's indices stores its last
+// index again at the same slot, which changes nothing. A store by only some lanes (each
+// invocation looping once per set bit of its own) costs about 1.6x one by all (a per-lane
+// branch that mispredicts; BENCHMARKS.md, primitives). An invocation stores nothing before
+// its first selected element (that slot is the previous block's).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn scatter(
     @builtin(local_invocation_index) lid: u32,
@@ -154,14 +221,20 @@ fn scatter(
     if block >= blocks {
         return;
     }
-    var slot = chunk_offsets[block * STRIPE];
+    let start = chunk_offsets[block * STRIPE];
+    // The next slot, and the index stored last (at slot - 1 once slot > start).
+    var slot = start;
+    var last = 0u;
     let first = block * block_items();
+    let group_trips = block / TRIP_GROUP * MASK_WORDS;
     for (var w = 0u; w < MASK_WORDS; w++) {
         // Word w of every lane: rows 8 w .. 8 w + 7 of the block.
         var lane_words: array<u32, MAX_STRIPE>;
         for (var j = 0u; j < STRIPE; j++) {
             lane_words[j] = masks[((block * STRIPE) + j) * MASK_WORDS + w];
         }
+        let even_trips = row_trips[2u * (group_trips + w)];
+        let odd_trips = row_trips[2u * (group_trips + w) + 1u];
         for (var r = 0u; r < 8u; r++) {
             // Row 8 w + r in element order: lane j's nibble at bits 4 j.
             var bits = 0u;
@@ -169,11 +242,16 @@ fn scatter(
                 bits |= ((lane_words[j] >> (4u * r)) & 15u) << (4u * j);
             }
             let row_first = first + 4u * STRIPE * (8u * w + r);
-            // At most 4 STRIPE iterations: one per set bit.
-            while bits != 0u {
-                indices_out[slot] = row_first + countTrailingZeros(bits);
-                slot += 1u;
+            let trips = (select(even_trips, odd_trips, r % 2u == 1u) >> (8u * (r / 2u))) & 255u;
+            // At most 4 STRIPE iterations, at least one per set bit.
+            for (var t = 0u; t < trips; t++) {
+                let selected = bits != 0u;
+                last = select(last, row_first + countTrailingZeros(bits), selected);
+                slot += select(0u, 1u, selected);
                 bits &= bits - 1u;
+                if slot != start {
+                    indices_out[slot - 1u] = last;
+                }
             }
         }
     }

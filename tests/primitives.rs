@@ -20,6 +20,9 @@ const FOLD_WORKGROUP: u32 = 64;
 /// invocations' elements, so their dispatches fold only at smaller workgroups: 8 for the
 /// scans at FOLD_ITEMS, 1 for compaction at STRIPED_ITEMS.
 const STRIPED_FOLD_SCAN_WORKGROUP: u32 = 8;
+/// Compaction's `count_row_trips` runs an invocation per 8 blocks (of FOLD_ITEMS elements
+/// where not striped), so its dispatch folds only at 8-invocation workgroups.
+const ROW_TRIPS_FOLD_WORKGROUP: u32 = 8;
 /// The smallest compaction chunk that reads blocks striped (a multiple of 32).
 const STRIPED_ITEMS: u32 = 32;
 
@@ -176,6 +179,9 @@ fn compaction_beyond_65535_workgroups() {
     check_compaction(&compaction, &predicate, 9);
     let compaction = Compaction::with_shape(gpu(), n as u32, STRIPED_ITEMS, 1).unwrap();
     check_compaction(&compaction, &predicate, 10);
+    let compaction =
+        Compaction::with_shape(gpu(), n as u32, FOLD_ITEMS, ROW_TRIPS_FOLD_WORKGROUP).unwrap();
+    check_compaction(&compaction, &predicate, 11);
 }
 
 fn check_sort(sort: &RadixSort, keys: &[u32], seed: u64) {

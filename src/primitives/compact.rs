@@ -8,6 +8,10 @@ use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 
+/// Consecutive blocks whose scatter invocations loop the same number of times a row
+/// (`TRIP_GROUP` in `shaders/compact.wgsl`): one SIMD row of llvmpipe's (8 lanes of 32 bits).
+const TRIP_GROUP: u32 = 8;
+
 crate::gpu_struct! {
     /// Parameters of `shaders/compact.wgsl`.
     pub struct CompactParams {
@@ -24,6 +28,7 @@ pub struct Compaction {
     capacity: u32,
     prepare: Kernel,
     count_chunks: Kernel,
+    count_row_trips: Kernel,
     scatter: Kernel,
     chunk_scan: Scan,
     params: wgpu::Buffer,
@@ -33,6 +38,7 @@ pub struct Compaction {
     chunk_counts: wgpu::Buffer,
     chunk_offsets: wgpu::Buffer,
     masks: wgpu::Buffer,
+    row_trips_words: wgpu::Buffer,
     small_input: wgpu::Buffer,
 }
 
@@ -66,16 +72,20 @@ impl Compaction {
         let lanes = capacity.div_ceil(stripe * items).max(1) * stripe;
         // The shader's MASK_WORDS words (one bit a predicate) a lane.
         let mask_words = lanes * items.div_ceil(32);
+        // The shader's `row_trips`: two words a group of TRIP_GROUP blocks and mask word.
+        let row_trip_words = 2 * (lanes / stripe).div_ceil(TRIP_GROUP) * items.div_ceil(32);
         let shader = "compact.wgsl";
         let constants = [
             ("ITEMS", f64::from(items)),
             ("WORKGROUP_SIZE", f64::from(workgroup_size)),
             ("STRIPE", f64::from(stripe)),
+            ("TRIP_GROUP", f64::from(TRIP_GROUP)),
         ];
         Ok(Compaction {
             capacity,
             prepare: Kernel::new(gpu, shader, "prepare", &constants)?,
             count_chunks: Kernel::new(gpu, shader, "count_chunks", &constants)?,
+            count_row_trips: Kernel::new(gpu, shader, "count_row_trips", &constants)?,
             scatter: Kernel::new(gpu, shader, "scatter", &constants)?,
             chunk_scan: Scan::exclusive(gpu, lanes)?,
             params: gpu.uniform(
@@ -86,11 +96,12 @@ impl Compaction {
                 },
             ),
             sizes: count_buffer(gpu, "compaction sizes", 2)?,
-            dispatch_args: count_buffer(gpu, "compaction dispatch", 6)?,
+            dispatch_args: count_buffer(gpu, "compaction dispatch", 9)?,
             overflow: count_buffer(gpu, "compaction overflow", 1)?,
             chunk_counts: words_buffer(gpu, "compaction lane counts", lanes)?,
             chunk_offsets: words_buffer(gpu, "compaction lane offsets", lanes)?,
             masks: words_buffer(gpu, "compaction lane bit masks", mask_words)?,
+            row_trips_words: words_buffer(gpu, "compaction row trips", row_trip_words)?,
             small_input: words_buffer(gpu, "compaction vec4 view of a small input", 4)?,
         })
     }
@@ -150,11 +161,22 @@ impl Compaction {
             &self.chunk_offsets,
             &self.sizes,
         )?;
+        let count_row_trips = self.count_row_trips.bind(
+            gpu,
+            &[
+                ("sizes", &self.sizes),
+                ("masks", &self.masks),
+                ("row_trips_out", &self.row_trips_words),
+            ],
+        )?;
+        self.count_row_trips
+            .dispatch_indirect(pass, &count_row_trips, &self.dispatch_args, 24);
         let scatter = self.scatter.bind(
             gpu,
             &[
                 ("sizes", &self.sizes),
                 ("masks", &self.masks),
+                ("row_trips", &self.row_trips_words),
                 ("chunk_offsets", &self.chunk_offsets),
                 ("indices_out", indices_out),
                 ("count_out", count_out),
