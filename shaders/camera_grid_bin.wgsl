@@ -17,6 +17,7 @@
 #import "shared/cell_span.wgsl"
 #import "shared/slices.wgsl"
 #import "shared/triangle_corners.wgsl"
+#import "shared/triangle_sides.wgsl"
 
 // Back-face margin of the CPU model (`camera_grid` module docs).
 const BACK_FACE_MARGIN: f32 = 1e-4;
@@ -141,7 +142,7 @@ fn bin_triangle(id: u32) -> GpuFootprint {
         return none;
     }
     let v = array<vec3<f32>, 3>(triangle_corner(id, 0u).xyz, triangle_corner(id, 1u).xyz, triangle_corner(id, 2u).xyz);
-    if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
+    if flags_single_sided(flags) {
         let eye = camera.eye;
         let n = cross3(v[1] - v[0], v[2] - v[0]);
         let farthest_squared = max(

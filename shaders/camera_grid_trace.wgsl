@@ -22,6 +22,7 @@
 #import "shared/camera_grid.wgsl"
 #import "shared/slices.wgsl"
 #import "shared/triangle_corners.wgsl"
+#import "shared/triangle_sides.wgsl"
 
 // (tiles_per_group * tile_size)^2, at most 256.
 override GROUP_PIXELS: u32 = 64u;
@@ -177,7 +178,7 @@ fn stage_triangle(position: u32, j: u32) {
     batch_p1[j] = triangle_corner(triangle, 1u);
     batch_p2[j] = triangle_corner(triangle, 2u);
     batch_triangle[j] = triangle;
-    batch_cull[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+    batch_cull[j] = select(0u, 1u, single_sided(triangle));
 }
 
 // Traces run `part` of every tile of tile group `group`; call in uniform control flow.
@@ -510,7 +511,7 @@ fn trace_item_direct(invocation: u32, group: u32, part: u32, traced: bool) -> Di
             let p0 = triangle_corner(triangle, 0u).xyz;
             let p1 = triangle_corner(triangle, 1u).xyz;
             let p2 = triangle_corner(triangle, 2u).xyz;
-            let cull = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
+            let cull = single_sided(triangle);
             test_pixel(&a, triangle, p0, p1, p2, cull);
             test_pixel(&b, triangle, p0, p1, p2, cull);
             test_pixel(&c, triangle, p0, p1, p2, cull);

@@ -33,6 +33,7 @@ crate::gpu_struct! {
 
 /// The `triangle_flags` bits the setup pass writes and the tracers read.
 pub use crate::camera_grid::gpu::{TRIANGLE_DOUBLE_SIDED, TRIANGLE_VALID};
+use crate::camera_grid::Sidedness;
 
 /// A storage buffer that keeps its allocation while what it must hold fits.
 struct GrowableBuffer {
@@ -125,6 +126,7 @@ pub struct FrameSetup {
     triangle_count: wgpu::Buffer,
     counts: SetupParams,
     has_vertex_normals: bool,
+    sidedness: Sidedness,
     morph_delta_count: u32,
     groups: Option<[wgpu::BindGroup; 3]>,
 }
@@ -159,6 +161,7 @@ impl FrameSetup {
             )?,
             counts: SetupParams::default(),
             has_vertex_normals: false,
+            sidedness: Sidedness::Mixed,
             morph_delta_count: 0,
             groups: None,
         })
@@ -200,6 +203,14 @@ impl FrameSetup {
         if grown {
             self.groups = None;
         }
+        // Triangles naming no material are never valid, so never traced.
+        self.sidedness = Sidedness::of(
+            geometry
+                .triangles
+                .iter()
+                .filter_map(|t| materials.get(t.material as usize))
+                .map(|m| m.double_sided),
+        );
         let zero = [0.0; 3];
         self.has_vertex_normals = geometry.vertices.iter().any(|v| v.normal != zero)
             || geometry.morph_deltas.iter().any(|d| d.normal != zero);
@@ -357,6 +368,14 @@ impl FrameSetup {
     /// target (else every world normal is zero, or NaN under a non-finite transform).
     pub fn has_vertex_normals(&self) -> bool {
         self.has_vertex_normals
+    }
+
+    /// What the uploaded geometry's triangles are as to facing (each one's material's
+    /// double-sidedness), for the tracers compiled per case ([`GpuCameraGrid::set_sidedness`]).
+    ///
+    /// [`GpuCameraGrid::set_sidedness`]: crate::camera_grid::GpuCameraGrid::set_sidedness
+    pub fn sidedness(&self) -> Sidedness {
+        self.sidedness
     }
 
     /// `vec4<f32>` world positions, one per vertex.

@@ -1042,6 +1042,56 @@ fn binning_and_tracing_for_one_projection_kind_give_what_any_kind_gives() {
     }
 }
 
+#[test]
+fn binning_and_tracing_compiled_for_one_sidedness_give_what_per_triangle_flags_give() {
+    use gridrt::internals::camera_grid::Sidedness;
+    let gpu = gpu();
+    let soup = random_soup(16, 1500, 0.2);
+    let corners = soup.vertices().to_vec();
+    let cam = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 64, 32);
+    // Hits and tests per pixel of a frame, and the build's counters.
+    let frame = |grid: &mut GpuCameraGrid, set: &TriangleSet| {
+        gpu_frame(grid, &cam, set);
+        let trace = grid.read_trace(gpu).unwrap();
+        let hits: Vec<[u32; 4]> = trace.hits.iter().map(hit_bits).collect();
+        (grid.read_stats(gpu).unwrap(), hits, trace.triangles_tested)
+    };
+    for (double_sided, sidedness, other) in [
+        (true, Sidedness::DoubleSided, Sidedness::SingleSided),
+        (false, Sidedness::SingleSided, Sidedness::DoubleSided),
+    ] {
+        let set = TriangleSet::new(&corners, &vec![double_sided; corners.len()]).unwrap();
+        assert_eq!(Sidedness::of(set.double_sided().iter().copied()), sidedness);
+        for variant in [TraceVariant::Direct, TraceVariant::Staged] {
+            let what = format!("{sidedness:?}, {}", variant.name());
+            let mut grid = grid_for(64, 32, params(8, 8, SliceSpacing::Adaptive), 1);
+            grid.set_trace_variant(gpu, variant).unwrap();
+            assert_eq!(grid.sidedness(), Sidedness::Mixed);
+            let mixed = frame(&mut grid, &set);
+            assert!(mixed.0.binned_triangles > 500, "{what}: {:?}", mixed.0);
+            grid.set_sidedness(sidedness);
+            let alike = frame(&mut grid, &set);
+            assert_eq!(alike.0, mixed.0, "{what}: counters");
+            assert!(alike.1 == mixed.1, "{what}: hits differ");
+            assert_eq!(alike.2, mixed.2, "{what}: tests per pixel");
+            // The compiled case, not the flags, decides: compiled for the other kind, the
+            // same triangles bin and hit otherwise (back faces are seen in this soup).
+            grid.set_sidedness(other);
+            let wrong = frame(&mut grid, &set);
+            assert!(
+                wrong.1 != mixed.1,
+                "{what}: compiled for {other:?}, same hits"
+            );
+        }
+    }
+    // A scene of both kinds, and one of none, stays `Mixed`.
+    assert_eq!(
+        Sidedness::of(soup.double_sided().iter().copied()),
+        Sidedness::Mixed
+    );
+    assert_eq!(Sidedness::of([]), Sidedness::Mixed);
+}
+
 /// A corridor seen from inside: floor, ceiling and walls of `segments` unit squares (two
 /// triangles each) along -z from the eye, with a few pillars, so most triangles crowd far
 /// away and near ones cover many tiles: the view adaptive slices are for.

@@ -79,6 +79,46 @@ pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
 /// `triangle_flags` bit: the triangle is valid and hittable (finite, non-degenerate).
 pub const TRIANGLE_VALID: u32 = 2;
 
+/// What every valid triangle of a scene is as to facing, so that binning and the tracer leave
+/// out what they never need ([`GpuCameraGrid::set_sidedness`]; `TRIANGLE_SIDES` in
+/// `shaders/shared/triangle_sides.wgsl`): where all are alike, the tracer loads no flags (on
+/// lavapipe a load costs a loop over the SIMD lanes, once per triangle test) and drops the
+/// face test it never takes, and binning drops the back-face test of double-sided scenes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sidedness {
+    /// Either kind may appear: each triangle's [`TRIANGLE_DOUBLE_SIDED`] flag decides.
+    #[default]
+    Mixed,
+    /// Every triangle is double-sided.
+    DoubleSided,
+    /// No triangle is double-sided.
+    SingleSided,
+}
+
+impl Sidedness {
+    /// Of triangles whose double-sidedness `double_sided` lists (`Mixed` for none).
+    pub fn of(double_sided: impl IntoIterator<Item = bool>) -> Sidedness {
+        let mut seen = [false; 2];
+        for d in double_sided {
+            seen[usize::from(d)] = true;
+        }
+        match seen {
+            [false, true] => Sidedness::DoubleSided,
+            [true, false] => Sidedness::SingleSided,
+            _ => Sidedness::Mixed,
+        }
+    }
+
+    /// `TRIANGLE_SIDES` (`SIDES_*` in `shaders/shared/triangle_sides.wgsl`).
+    fn override_value(self) -> f64 {
+        match self {
+            Sidedness::Mixed => 0.0,
+            Sidedness::DoubleSided => 1.0,
+            Sidedness::SingleSided => 2.0,
+        }
+    }
+}
+
 /// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
 /// `shaders/shared/projection.wgsl`).
 pub const PROJECTION_PINHOLE: u32 = 0;
@@ -622,7 +662,7 @@ struct Kernels {
     resolve_barycentrics: Kernel,
 }
 
-/// The tracer of one [`TraceVariant`] for one projection kind.
+/// The tracer of one [`TraceVariant`] for one projection kind and [`Sidedness`].
 struct TraceKernels {
     /// Whole tile groups.
     tiles: Kernel,
@@ -632,12 +672,13 @@ struct TraceKernels {
 
 impl TraceKernels {
     /// `variant`'s kernels for `config`, for projections of `kind` (`TRACED_PROJECTION` in the
-    /// shader; `None`: any).
+    /// shader; `None`: any) and triangles of `sidedness`.
     fn new(
         gpu: &Gpu,
         config: &GpuGridConfig,
         variant: TraceVariant,
         kind: Option<ProjectionKind>,
+        sidedness: Sidedness,
     ) -> GpuResult<Self> {
         let tile_size = config.params.tile_size;
         let side = config.tiles_per_group * tile_size;
@@ -646,6 +687,7 @@ impl TraceKernels {
             ("GROUP_PIXELS", f64::from(side * side)),
             ("TILE_PIXELS", f64::from(tile_size * tile_size)),
             ("TRACED_PROJECTION", f64::from(traced)),
+            ("TRIANGLE_SIDES", sidedness.override_value()),
         ];
         let (tiles, work_items) = variant.entry_points();
         let trace = "camera_grid_trace.wgsl";
@@ -689,6 +731,8 @@ pub struct GpuCameraGrid {
     kernels: Kernels,
     /// The projection kind `bin_triangles` bins (`None`: the camera's, read on the GPU).
     binned_projection: Option<ProjectionKind>,
+    /// What binning and the tracer are compiled to assume of the triangles' faces.
+    sidedness: Sidedness,
     /// `bin_triangles` compiled for `binned_projection`: made with the first frame's bindings
     /// after the kind changes, so a grid whose kind is set before its first frame compiles
     /// binning once.
@@ -840,6 +884,7 @@ impl GpuCameraGrid {
             chunk_tiles,
             kernels,
             binned_projection: None,
+            sidedness: Sidedness::Mixed,
             bin_triangles: None,
             trace_kernels: None,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
@@ -986,6 +1031,7 @@ impl GpuCameraGrid {
             &self.config,
             variant,
             self.binned_projection,
+            self.sidedness,
         )?);
         self.trace_variant = variant;
         self.bindings = None;
@@ -1040,6 +1086,24 @@ impl GpuCameraGrid {
         }
     }
 
+    /// Compiles binning and the tracer, when the next frame is recorded, for triangles of
+    /// `sidedness` (a no-op if they already are): the caller vouches that every valid
+    /// triangle of the frames from now on is as it says ([`Sidedness::Mixed`] always holds).
+    pub fn set_sidedness(&mut self, sidedness: Sidedness) {
+        if sidedness != self.sidedness {
+            self.sidedness = sidedness;
+            self.bin_triangles = None;
+            self.trace_kernels = None;
+            self.bindings = None;
+        }
+    }
+
+    /// What binning and the tracer assume of the triangles' faces
+    /// ([`GpuCameraGrid::set_sidedness`]).
+    pub fn sidedness(&self) -> Sidedness {
+        self.sidedness
+    }
+
     /// The projection kind binning bins and the tracer traces
     /// ([`GpuCameraGrid::set_projection_kind`]).
     pub fn projection_kind(&self) -> Option<ProjectionKind> {
@@ -1066,12 +1130,17 @@ impl GpuCameraGrid {
             inputs.triangle_count.clone(),
         ];
         if self.bin_triangles.is_none() {
-            self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection)?);
+            self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection, self.sidedness)?);
             self.bindings = None;
         }
         if self.trace_kernels.is_none() {
-            let kind = self.binned_projection;
-            let kernels = TraceKernels::new(gpu, &self.config, self.trace_variant, kind)?;
+            let kernels = TraceKernels::new(
+                gpu,
+                &self.config,
+                self.trace_variant,
+                self.binned_projection,
+                self.sidedness,
+            )?;
             self.trace_kernels = Some(kernels);
             self.bindings = None;
         }
@@ -1528,14 +1597,18 @@ impl GpuCameraGrid {
     }
 }
 
-/// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any).
-fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>) -> GpuResult<Kernel> {
+/// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any)
+/// and triangles of `sidedness`.
+fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>, sidedness: Sidedness) -> GpuResult<Kernel> {
     let binned = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
     Kernel::new(
         gpu,
         "camera_grid_bin.wgsl",
         "bin_triangles",
-        &[("BINNED_PROJECTION", f64::from(binned))],
+        &[
+            ("BINNED_PROJECTION", f64::from(binned)),
+            ("TRIANGLE_SIDES", sidedness.override_value()),
+        ],
     )
 }
 

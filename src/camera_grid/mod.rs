@@ -47,7 +47,7 @@ pub mod stages;
 
 pub use gpu::{
     CellOrder, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles,
-    GridInputs, ProjectionKind, TraceVariant,
+    GridInputs, ProjectionKind, Sidedness, TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
