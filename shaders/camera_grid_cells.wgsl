@@ -44,6 +44,11 @@
 // is one tile.
 @group(0) @binding(14) var<storage, read_write> group_items: array<u32>;
 @group(0) @binding(15) var<storage, read_write> overflow: array<atomic<u32>>;
+// Every tile (column, row) once, those with pairs from the front and the others (all misses)
+// from the back, each part in no fixed order, and the two counts (reset by `begin_frame`): per-pixel
+// passes after the trace treat the parts apart.
+@group(0) @binding(16) var<storage, read_write> tile_lists: array<vec2<u32>>;
+@group(0) @binding(17) var<storage, read_write> tile_list_lens: array<atomic<u32>>;
 
 @compute @workgroup_size(GROUP_SIZE)
 fn finish_cells(
@@ -70,6 +75,13 @@ fn finish_cells(
         largest = max(largest, count);
     }
     tile_ranges[tile] = range;
+    // Listed by column and row: their readers then divide by nothing.
+    let column_row = vec2<u32>(tile % config.tiles_x, tile / config.tiles_x);
+    if range.y > range.x {
+        tile_lists[atomicAdd(&tile_list_lens[0], 1u)] = column_row;
+    } else {
+        tile_lists[config.tiles_x * config.tiles_y - 1u - atomicAdd(&tile_list_lens[1], 1u)] = column_row;
+    }
     // One tile per group: the group's longest tile is this one, so its work items are
     // counted here rather than by `count_work_items`, one pass over the tiles fewer.
     if config.tiles_per_group == 1u {

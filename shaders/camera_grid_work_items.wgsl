@@ -2,7 +2,8 @@
 // `WORK_ITEM_PAIRS`): `count_work_items` gives every tile group whose longest tile has more
 // pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole;
 // with one tile per group `finish_cells` does, and this kernel is not dispatched), and
-// after their exclusive scan `prepare_work_items` sizes the work-item dispatches. The items
+// after their exclusive scan `prepare_work_items` sizes the work-item dispatches (and those over
+// `finish_cells`'s lists of the tiles with and without pairs). The items
 // always fit the candidate buffers, which are sized from the pair capacity (see
 // `work_item_capacity` in `camera_grid::gpu`), so nothing here can overflow.
 
@@ -15,6 +16,8 @@
 @group(0) @binding(3) var<storage, read> group_item_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read_write> work_item_len: array<u32>;
 @group(0) @binding(5) var<storage, read_write> dispatch_args: array<u32>;
+// Words 0 and 1: tiles with and without pairs (`finish_cells`).
+@group(0) @binding(6) var<storage, read> tile_list_lens: array<u32>;
 
 @compute @workgroup_size(GROUP_SIZE)
 fn count_work_items(
@@ -51,4 +54,12 @@ fn prepare_work_items() {
     dispatch_args[DISPATCH_PER_WORK_ITEM] = args.x;
     dispatch_args[DISPATCH_PER_WORK_ITEM + 1u] = args.y;
     dispatch_args[DISPATCH_PER_WORK_ITEM + 2u] = args.z;
+    let occupied = fold_dispatch(tile_list_lens[0]);
+    dispatch_args[DISPATCH_OCCUPIED_TILES] = occupied.x;
+    dispatch_args[DISPATCH_OCCUPIED_TILES + 1u] = occupied.y;
+    dispatch_args[DISPATCH_OCCUPIED_TILES + 2u] = occupied.z;
+    let empty = fold_dispatch(tile_list_lens[1]);
+    dispatch_args[DISPATCH_EMPTY_TILES] = empty.x;
+    dispatch_args[DISPATCH_EMPTY_TILES + 1u] = empty.y;
+    dispatch_args[DISPATCH_EMPTY_TILES + 2u] = empty.z;
 }

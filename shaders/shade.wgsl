@@ -15,6 +15,7 @@
 // the lights then read from a uniform table at constant offsets (one scalar load each, not a
 // load per lane).
 
+#import "shared/dispatch.wgsl"
 #import "shared/surface.wgsl"
 
 @group(0) @binding(0) var<uniform> params: ShadeParams;
@@ -94,15 +95,77 @@ fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     return local_radiance(s, irradiance, SPAWNS);
 }
 
+fn write_radiance(pixel: u32, radiance: vec3<f32>) {
+    if WRITE_RADIANCE {
+        radiance_out[pixel] = vec4<f32>(radiance, 1.0);
+    }
+    rgba8_out[pixel] = encode_pixel(radiance);
+}
+
+fn shade_pixel(x: u32, y: u32) {
+    let pixel = y * camera.width + x;
+    write_radiance(pixel, shade_hit(pixel, hits[pixel], pinhole_pixel_ray(camera, x, y)));
+}
+
+// Every pixel.
 @compute @workgroup_size(8, 8)
 fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= camera.width || id.y >= camera.height {
         return;
     }
-    let pixel = id.y * camera.width + id.x;
-    let radiance = shade_hit(pixel, hits[pixel], pinhole_pixel_ray(camera, id.x, id.y));
-    if WRITE_RADIANCE {
-        radiance_out[pixel] = vec4<f32>(radiance, 1.0);
+    shade_pixel(id.x, id.y);
+}
+
+// With the camera grid's tiles (`Shading::set_tiles`): `shade_tiles` over the tiles with
+// pairs and `shade_misses` over the others, one workgroup a tile (`GpuCameraGrid::tile_lists`:
+// every tile once). A tile without pairs is all misses, and llvmpipe runs a miss through all
+// of `shade_hit` (masked) when it shares a SIMD step with hits, so misses would cost as much
+// as hits; on a model seen from outside most tiles are empty (BENCHMARKS.md). Outputs are
+// those of `shade`, bit for bit.
+
+// The camera grid's tile side, pixels (at most 16).
+override TILE_SIZE: u32 = 8u;
+// Tiles (column, row) with pairs from the front, the others from the back; their two counts.
+@group(0) @binding(16) var<storage, read> tile_lists: array<vec2<u32>>;
+@group(0) @binding(17) var<storage, read> tile_list_lens: array<u32>;
+
+// Pixel `lid` (row-major) of the tile at `column_row`.
+fn tile_pixel(column_row: vec2<u32>, lid: u32) -> vec2<u32> {
+    return column_row * TILE_SIZE + vec2<u32>(lid % TILE_SIZE, lid / TILE_SIZE);
+}
+
+@compute @workgroup_size(TILE_SIZE * TILE_SIZE)
+fn shade_tiles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let entry = linear_workgroup_id(wid, nwg);
+    if entry >= tile_list_lens[0] {
+        return;
     }
-    rgba8_out[pixel] = encode_pixel(radiance);
+    let p = tile_pixel(tile_lists[entry], lid);
+    if p.x < camera.width && p.y < camera.height {
+        shade_pixel(p.x, p.y);
+    }
+}
+
+@compute @workgroup_size(TILE_SIZE * TILE_SIZE)
+fn shade_misses(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let entry = linear_workgroup_id(wid, nwg);
+    if entry >= tile_list_lens[1] {
+        return;
+    }
+    let p = tile_pixel(tile_lists[params.tile_count - 1u - entry], lid);
+    if p.x < camera.width && p.y < camera.height {
+        let pixel = p.y * camera.width + p.x;
+        if WRITE_NORMALS {
+            normal_out[pixel] = vec4<f32>(0.0);
+        }
+        write_radiance(pixel, params.background);
+    }
 }

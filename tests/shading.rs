@@ -112,7 +112,7 @@ fn shade(scene: &Scene, all_miss: bool) -> Shaded {
         let mut pass = encoder.begin_compute_pass(&Default::default());
         setup.record(gpu, &mut pass).unwrap();
         shading
-            .record(gpu, &mut pass, &hit_buffer, &all_lit, &setup)
+            .record(gpu, &mut pass, &hit_buffer, &all_lit, &setup, None)
             .unwrap();
     }
     gpu.submit_and_wait(encoder).unwrap();

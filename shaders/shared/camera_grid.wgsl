@@ -74,12 +74,15 @@ const OVERFLOW_TRIANGLES: u32 = 1u;
 const OVERFLOW_UNSORTED: u32 = 2u;
 
 // Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
-// per `BIN_TRIANGLES` triangles, per listed chunk.
+// per `BIN_TRIANGLES` triangles, per listed chunk, per occupied and per empty tile
+// (`GpuCameraGrid::tile_list_dispatch`).
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
 const DISPATCH_PER_WORK_ITEM: u32 = 6u;
 const DISPATCH_BIN: u32 = 9u;
 const DISPATCH_REST_CHUNKS: u32 = 12u;
+const DISPATCH_OCCUPIED_TILES: u32 = 15u;
+const DISPATCH_EMPTY_TILES: u32 = 18u;
 
 const GROUP_SIZE: u32 = 256u;
 

@@ -22,9 +22,10 @@ struct ShadeParams {
     vertex_count: u32,
     // `RenderOptions::bounces`: hits of rays shallower than this spawn secondary rays.
     bounces: u32,
+    // The camera grid's tiles (`shade_tiles` in `shade.wgsl`).
+    tile_count: u32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
 }
 
 struct TextureInfo {

@@ -773,6 +773,12 @@ pub struct GpuCameraGrid {
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
+    /// Every tile (column, row) once: those with pairs from the front, those without (all
+    /// misses) from the back, each part in no fixed order, so per-pixel passes after the trace can treat the
+    /// two apart.
+    tile_lists: wgpu::Buffer,
+    /// Words 0 and 1: tiles with pairs and tiles without in `tile_lists` this frame.
+    tile_list_lens: wgpu::Buffer,
     /// Per tile group: work items (0: traced whole).
     group_items: wgpu::Buffer,
     group_item_offsets: wgpu::Buffer,
@@ -896,8 +902,8 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            // Five sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
-            dispatch_args: gpu.storage_buffer("grid dispatch", 60, indirect)?,
+            // Seven sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
+            dispatch_args: gpu.storage_buffer("grid dispatch", 84, indirect)?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -938,6 +944,12 @@ impl GpuCameraGrid {
                 8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
                 none,
             )?,
+            tile_lists: gpu.storage_buffer(
+                "grid tile lists",
+                8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
+                none,
+            )?,
+            tile_list_lens: gpu.storage_buffer("grid tile list lens", 8, none)?,
             group_items: gpu.storage_buffer(
                 "grid group items",
                 4 * u64::from(group_count),
@@ -1213,6 +1225,7 @@ impl GpuCameraGrid {
                     ("overflow", &self.overflow),
                     ("counters", &self.counters),
                     ("dispatch_args", &self.dispatch_args),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             bin_triangles: self.binning().bind(
@@ -1310,6 +1323,8 @@ impl GpuCameraGrid {
                     ("stable_sort", &self.stable_sort_len),
                     ("group_items", &self.group_items),
                     ("overflow", &self.overflow),
+                    ("tile_lists", &self.tile_lists),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             scatter_pairs: k.scatter_pairs.bind(
@@ -1340,6 +1355,7 @@ impl GpuCameraGrid {
                     ("group_item_offsets", &self.group_item_offsets),
                     ("work_item_len", &self.work_item_len),
                     ("dispatch_args", &self.dispatch_args),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             trace_tiles: bind_trace(&self.tracer().tiles)?,
@@ -1552,6 +1568,27 @@ impl GpuCameraGrid {
     /// Triangle ids of the sorted pairs (`array<u32>`).
     pub fn pair_triangles(&self) -> &wgpu::Buffer {
         &self.pair_stage.triangles
+    }
+
+    /// Every tile (column, row: `array<vec2<u32>>`) once: the
+    /// [`GpuCameraGrid::tile_list_lens`]`[0]` tiles with at least one pair from the front, the
+    /// `[1]` others (all misses) from the back, each part in no fixed order.
+    /// [`GpuCameraGrid::tile_list_dispatch`] holds indirect dispatch arguments of one
+    /// workgroup per tile of either part.
+    pub fn tile_lists(&self) -> &wgpu::Buffer {
+        &self.tile_lists
+    }
+
+    /// Words 0 and 1 (`array<u32>`): the occupied and the empty tiles in
+    /// [`GpuCameraGrid::tile_lists`] this frame.
+    pub fn tile_list_lens(&self) -> &wgpu::Buffer {
+        &self.tile_list_lens
+    }
+
+    /// The indirect dispatch arguments (buffer and byte offset) of one workgroup per occupied
+    /// (`true`) or empty tile, written by the build (folded into 2D beyond 65535).
+    pub fn tile_list_dispatch(&self, occupied: bool) -> (&wgpu::Buffer, u64) {
+        (&self.dispatch_args, if occupied { 60 } else { 72 })
     }
 
     /// Per cell key, `[start, end)` into the sorted pairs (`array<vec2<u32>>`).

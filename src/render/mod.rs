@@ -831,6 +831,11 @@ impl<'g> Renderer<'g> {
         let projection = GpuProjection::Pinhole(self.tiles.projection(&projection, tile)?);
         self.grid.set_projection(gpu, &projection)?;
         self.shading.set_bounces(self.options.bounces);
+        // Through the camera grid, only its tiles with pairs can hold hits.
+        self.shading.set_tiles(
+            (self.options.accel == Accel::Grids)
+                .then_some((self.grid.config().params.tile_size, self.grid.dims())),
+        );
         // The bounces add to the primary radiance; nothing else reads these two on the GPU.
         self.shading.set_outputs(
             self.readback.radiance || self.options.bounces > 0,
@@ -1024,6 +1029,7 @@ impl<'g> Renderer<'g> {
                 self.grid.hits(),
                 self.shadows.shadow_mask(),
                 &self.setup,
+                (self.options.accel == Accel::Grids).then_some(&self.grid),
             ),
             PassKind::UniformGridBuild => self.uniform_grid.record(gpu, pass, &self.setup),
             PassKind::BounceSpawn(_)

@@ -4,7 +4,8 @@
 use std::collections::hash_map::{Entry, HashMap};
 use std::sync::Arc;
 
-use crate::camera_grid::gpu::{GpuCamera, PROJECTION_PINHOLE};
+use crate::camera_grid::gpu::{GpuCamera, GpuCameraGrid, PROJECTION_PINHOLE};
+use crate::camera_grid::GridDims;
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
 use crate::gpu::Gpu;
@@ -23,9 +24,11 @@ crate::gpu_struct! {
         pub texture_count: u32,
         pub vertex_count: u32,
         pub bounces: u32,
+        /// The camera grid's tiles, where its occupied and empty tiles are shaded apart
+        /// ([`Shading::set_tiles`]).
+        pub tile_count: u32,
         pub _pad0: u32,
         pub _pad1: u32,
-        pub _pad2: u32,
     }
 }
 
@@ -44,11 +47,15 @@ struct ShadeCase {
     smooth_normals: bool,
     /// The light count when the uniform table holds every light, else 0.
     table_lights: u32,
+    /// The camera grid's tile side where its occupied and empty tiles are shaded apart
+    /// ([`Shading::set_tiles`]), else 0 (every pixel alike).
+    tile_size: u32,
 }
 
 impl ShadeCase {
-    fn constants(&self) -> [(&'static str, f64); 6] {
+    fn constants(&self) -> [(&'static str, f64); 7] {
         [
+            ("TILE_SIZE", f64::from(self.tile_size.max(1))),
             ("WRITE_RADIANCE", f64::from(u8::from(self.write_radiance))),
             ("WRITE_NORMALS", f64::from(u8::from(self.write_normals))),
             ("SPAWNS", f64::from(u8::from(self.spawns))),
@@ -105,10 +112,21 @@ impl Default for ShadingOptions {
     }
 }
 
+/// The smallest camera-grid tile whose occupied tiles [`Shading::set_tiles`] shades alone:
+/// smaller tiles would give workgroups of fewer invocations than a SIMD step has lanes.
+pub const MIN_SHADED_TILE_SIZE: u32 = 4;
+
+/// The pipelines of one case: `shade` over every pixel, or `shade_tiles` over the camera
+/// grid's occupied tiles and `shade_misses` over its empty ones; with their bind groups.
+struct ShadeKernels {
+    kernels: Vec<Kernel>,
+    bind_groups: BindGroupCache,
+}
+
 /// Buffers and kernels of the shading pass.
 pub struct Shading {
-    /// One pipeline per case met so far, with its bind groups.
-    kernels: HashMap<ShadeCase, (Kernel, BindGroupCache)>,
+    /// The pipelines of each case met so far.
+    kernels: HashMap<ShadeCase, ShadeKernels>,
     /// The case the last upload compiled, which `record` runs (none before the first).
     case: Option<ShadeCase>,
     params: wgpu::Buffer,
@@ -126,6 +144,9 @@ pub struct Shading {
     write_radiance: bool,
     write_normals: bool,
     textured: bool,
+    /// The camera grid's tile side and tiles, when its occupied and empty tiles are shaded
+    /// apart.
+    tiles: Option<(u32, GridDims)>,
     width: u32,
     height: u32,
 }
@@ -154,6 +175,7 @@ impl Shading {
             write_radiance: true,
             write_normals: true,
             textured: false,
+            tiles: None,
             width,
             height,
         })
@@ -191,6 +213,16 @@ impl Shading {
     pub fn set_outputs(&mut self, radiance: bool, normals: bool) {
         self.write_radiance = radiance;
         self.write_normals = normals;
+    }
+
+    /// Shades, from the next upload on, the camera grid's tiles with pairs through the whole
+    /// kernel and its tiles without, all misses, as misses (`Some((tile_size, dims))`, for
+    /// tiles of at least [`MIN_SHADED_TILE_SIZE`] pixels a side; smaller ones shade every
+    /// pixel), or every pixel alike (`None`): the same outputs, fewer pixels through the
+    /// whole kernel (`shaders/shade.wgsl`). With tiles, [`Shading::record`] takes the grid
+    /// that traced the frame.
+    pub fn set_tiles(&mut self, tiles: Option<(u32, GridDims)>) {
+        self.tiles = tiles.filter(|&(size, _)| size >= MIN_SHADED_TILE_SIZE);
     }
 
     /// The parameter uniform (`ShadeParams`) of the last upload.
@@ -269,10 +301,22 @@ impl Shading {
             textured: self.textured,
             smooth_normals: geometry.has_vertex_normals(),
             table_lights,
+            tile_size: self.tiles.map_or(0, |(size, _)| size),
         };
         if let Entry::Vacant(entry) = self.kernels.entry(case) {
-            let kernel = Kernel::new(gpu, "shade.wgsl", "shade", &case.constants())?;
-            entry.insert((kernel, BindGroupCache::new()));
+            let entries: &[&str] = if case.tile_size == 0 {
+                &["shade"]
+            } else {
+                &["shade_tiles", "shade_misses"]
+            };
+            let kernels = entries
+                .iter()
+                .map(|e| Kernel::new(gpu, "shade.wgsl", e, &case.constants()))
+                .collect::<GpuResult<Vec<_>>>()?;
+            entry.insert(ShadeKernels {
+                kernels,
+                bind_groups: BindGroupCache::new(),
+            });
         }
         self.case = Some(case);
         self.counts = ShadeParams {
@@ -282,6 +326,9 @@ impl Shading {
             exposure: options.exposure,
             triangle_count: geometry.triangle_count(),
             vertex_count: geometry.vertex_count(),
+            tile_count: self
+                .tiles
+                .map_or(0, |(_, dims)| dims.tiles_x * dims.tiles_y),
             ..self.counts
         };
         gpu.queue
@@ -292,7 +339,8 @@ impl Shading {
     }
 
     /// Records the shading of `hits` (one `RayHit` per pixel) under the lights whose bits
-    /// `shadow_mask` sets (`crate::shadow::Shadows::shadow_mask`).
+    /// `shadow_mask` sets (`crate::shadow::Shadows::shadow_mask`); with tiles
+    /// ([`Shading::set_tiles`]), `grid` is the camera grid that traced `hits` this frame.
     pub fn record(
         &self,
         gpu: &Gpu,
@@ -300,8 +348,24 @@ impl Shading {
         hits: &wgpu::Buffer,
         shadow_mask: &wgpu::Buffer,
         geometry: &FrameSetup,
+        grid: Option<&GpuCameraGrid>,
     ) -> GpuResult<()> {
-        let buffers = [
+        let (case, kernels) = self
+            .case
+            .and_then(|case| Some((case, self.kernels.get(&case)?)))
+            .ok_or_else(|| {
+                GpuError::InvalidArgument("shading recorded before its first upload_frame".into())
+            })?;
+        let occupied = match (case.tile_size, grid) {
+            (0, _) => None,
+            (_, Some(grid)) => Some(grid),
+            (_, None) => {
+                return Err(GpuError::InvalidArgument(
+                    "shading by tiles recorded without the camera grid".into(),
+                ))
+            }
+        };
+        let mut buffers = vec![
             ("params", &self.params),
             ("camera", &self.camera),
             ("hits", hits),
@@ -319,23 +383,36 @@ impl Shading {
             ("shadow_mask", shadow_mask),
             ("light_table", &self.light_table),
         ];
-        let (kernel, bind_groups) = self
-            .case
-            .and_then(|case| self.kernels.get(&case))
-            .ok_or_else(|| {
-                GpuError::InvalidArgument("shading recorded before its first upload_frame".into())
-            })?;
+        if let Some(grid) = occupied {
+            buffers.push(("tile_lists", grid.tile_lists()));
+            buffers.push(("tile_list_lens", grid.tile_list_lens()));
+            // Not bound: the dispatch arguments, in the key in case they are reallocated.
+            buffers.push(("tile_list_dispatch", grid.tile_list_dispatch(true).0));
+        }
         // Rebound only when a buffer was reallocated (scene change, growth).
         let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();
-        bind_groups.with_groups(
+        let bind = |kernel: &Kernel| {
+            let used: Vec<(&str, &wgpu::Buffer)> = buffers
+                .iter()
+                .copied()
+                .filter(|(name, _)| kernel.slots().iter().any(|slot| slot.name == *name))
+                .collect();
+            kernel.bind(gpu, &used)
+        };
+        let pixel_groups = [self.width.div_ceil(8), self.height.div_ceil(8), 1];
+        kernels.bind_groups.with_groups(
             &key,
-            || Ok(vec![kernel.bind(gpu, &buffers)?]),
+            || kernels.kernels.iter().map(bind).collect(),
             |groups| {
-                kernel.dispatch_grid(
-                    pass,
-                    &groups[0],
-                    [self.width.div_ceil(8), self.height.div_ceil(8), 1],
-                );
+                match occupied {
+                    None => kernels.kernels[0].dispatch_grid(pass, &groups[0], pixel_groups),
+                    Some(grid) => {
+                        for (i, occupied) in [true, false].into_iter().enumerate() {
+                            let (args, offset) = grid.tile_list_dispatch(occupied);
+                            kernels.kernels[i].dispatch_indirect(pass, &groups[i], args, offset);
+                        }
+                    }
+                }
                 Ok(())
             },
         )
