@@ -218,7 +218,34 @@ fn check_scene(
         let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
         assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
+    assert_tile_lists(what, &grid, &cpu);
     got
+}
+
+/// The GPU's lists of tiles with and without pairs (each in no fixed order) hold every tile
+/// once, split as the CPU model's cells say.
+fn assert_tile_lists<P: Projection>(what: &str, grid: &GpuCameraGrid, cpu: &CameraGrid<P>) {
+    let dims = cpu.dims();
+    let tiles = (dims.tiles_x() * dims.tiles_y()) as usize;
+    let lens = read_u32(grid.tile_list_lens(), 2);
+    assert_eq!(
+        (lens[0] + lens[1]) as usize,
+        tiles,
+        "{what}: tile list lengths {lens:?}"
+    );
+    let listed = read_u32(grid.tile_lists(), 2 * tiles);
+    let index = |i: usize| listed[2 * i + 1] * dims.tiles_x() + listed[2 * i];
+    let mut occupied: Vec<u32> = (0..lens[0] as usize).map(index).collect();
+    let mut empty: Vec<u32> = (lens[0] as usize..tiles).map(index).collect();
+    occupied.sort_unstable();
+    empty.sort_unstable();
+    let slices = dims.slices() as usize;
+    let (want_occupied, want_empty): (Vec<u32>, Vec<u32>) = (0..tiles as u32).partition(|&t| {
+        let cells = &cpu.cell_ranges()[t as usize * slices..(t as usize + 1) * slices];
+        cells.iter().any(|r| r.end > r.start)
+    });
+    assert!(occupied == want_occupied, "{what}: occupied tiles differ");
+    assert!(empty == want_empty, "{what}: empty tiles differ");
 }
 
 #[test]

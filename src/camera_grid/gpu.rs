@@ -19,7 +19,9 @@
 //!    cell from the cell's counter (atomic add);
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
 //!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
-//!    ranges and the counters and clears the cell counts for the next frame, and
+//!    ranges and the counters, lists the tiles with pairs and those without
+//!    ([`GpuCameraGrid::tile_lists`]: shading visits the empty ones as misses) and clears
+//!    the cell counts for the next frame, and
 //!    `scatter_pairs` places each pair's triangle at its cell's start plus its rank. The
 //!    order within a cell then follows scheduling, which no output depends on (the hit rule
 //!    is lexicographic in (t, triangle id); a ray tests whole cells before its finality
@@ -31,13 +33,14 @@
 //!    itself ([`GridOverflow::unsorted`]) and is redone, as an overflowed one is;
 //! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
 //!    counted by `finish_cells` when a group is one tile (the default), else by
-//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size
-//!    (`camera_grid_work_items.wgsl`);
+//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size, and
+//!    those over the two tile lists (`camera_grid_work_items.wgsl`);
 //! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
 //!    (`*_direct`, no barrier, four pixels of a tile per invocation), by [`TraceVariant`],
-//!    with bit-identical outputs.
+//!    with bit-identical outputs. Binning and the tracer are compiled for the grid's
+//!    [`ProjectionKind`] and [`Sidedness`] where those are known.
 //!
 //! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
