@@ -217,7 +217,7 @@ impl Shading {
 
     /// Shades, from the next upload on, the camera grid's tiles with pairs through the whole
     /// kernel and its tiles without, all misses, as misses (`Some((tile_size, dims))`, for
-    /// tiles of at least [`MIN_SHADED_TILE_SIZE`] pixels a side; smaller ones shade every
+    /// tiles of at least `MIN_SHADED_TILE_SIZE` (4) pixels a side; smaller ones shade every
     /// pixel), or every pixel alike (`None`): the same outputs, fewer pixels through the
     /// whole kernel (`shaders/shade.wgsl`). With tiles, [`Shading::record`] takes the grid
     /// that traced the frame.
