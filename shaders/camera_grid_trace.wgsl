@@ -58,6 +58,33 @@ const MAX_GROUP_TILES: u32 = 16u;
 // Per work item and invocation: the run's best hit and its tests.
 @group(0) @binding(13) var<storage, read_write> candidates: array<RayHit>;
 @group(0) @binding(14) var<storage, read_write> candidate_tested: array<u32>;
+// Every tile (column, row) once, those with pairs from the front and the others from the back
+// (`finish_cells`), and the two counts.
+@group(0) @binding(18) var<storage, read> tile_lists: array<vec2<u32>>;
+@group(0) @binding(19) var<storage, read> tile_list_lens: array<u32>;
+
+// With one tile per group: `trace_tiles*` trace only the tiles with pairs (one workgroup each
+// from the front of `tile_lists`, dispatched indirectly) and `store_empty_tiles` writes the
+// others' pixels as misses with no tests, which is what tracing them gives, without their
+// per-pixel ray setup (on a model seen from outside most tiles are empty, BENCHMARKS.md).
+override LISTED_TILES: bool = false;
+const NO_GROUP: u32 = 0xffffffffu;
+
+// The tile group workgroup (`wid`, `nwg`) of `trace_tiles*` traces, or NO_GROUP.
+fn traced_group(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    let entry = linear_workgroup_id(wid, nwg);
+    if LISTED_TILES {
+        if entry >= tile_list_lens[0] {
+            return NO_GROUP;
+        }
+        let tile = tile_lists[entry];
+        return tile.y * config.groups_x + tile.x;
+    }
+    if entry >= config.groups_x * config.groups_y {
+        return NO_GROUP;
+    }
+    return entry;
+}
 // Per work item: its tile group.
 @group(0) @binding(15) var<storage, read_write> work_item_group: array<u32>;
 // Adaptive slices: the depths where slices start (`shared/slices.wgsl`).
@@ -297,8 +324,8 @@ fn trace_tiles(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let group = linear_workgroup_id(wid, nwg);
-    if group >= config.groups_x * config.groups_y {
+    let group = traced_group(wid, nwg);
+    if group == NO_GROUP {
         return;
     }
     let pixel = group_pixel(config, group, lid, camera.width, camera.height);
@@ -371,8 +398,9 @@ fn work_item_group_of(item: u32) -> u32 {
 // nothing. Loop trips: log2(slices) + 1 search steps, at most `slices` cells and one run of
 // tests, well within `trace_loop_bound`.
 
-// Pixels of a tile, tile_size^2.
-override TILE_PIXELS: u32 = 64u;
+// A tile's side and pixels.
+override TILE_SIZE: u32 = 8u;
+override TILE_PIXELS: u32 = TILE_SIZE * TILE_SIZE;
 // Pixels one invocation of the direct variant traces, written out (arrays walked by loops
 // traced slower in the shadow trace); on lavapipe two were slower than four, and eight no
 // faster (BENCHMARKS.md).
@@ -545,8 +573,8 @@ fn trace_tiles_direct(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let group = linear_workgroup_id(wid, nwg);
-    if group >= config.groups_x * config.groups_y {
+    let group = traced_group(wid, nwg);
+    if group == NO_GROUP {
         return;
     }
     // A group traced as work items starts as misses with no tests, for the resolve.
@@ -586,4 +614,25 @@ fn trace_work_items_direct(
     store_candidate(item, pixels.b);
     store_candidate(item, pixels.c);
     store_candidate(item, pixels.d);
+}
+
+// With LISTED_TILES: the pixels of the tiles without pairs (from the back of `tile_lists`),
+// one workgroup a tile, as misses with no tests.
+@compute @workgroup_size(TILE_PIXELS)
+fn store_empty_tiles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let entry = linear_workgroup_id(wid, nwg);
+    if entry >= tile_list_lens[1] {
+        return;
+    }
+    let tile = tile_lists[config.tiles_x * config.tiles_y - 1u - entry];
+    let x = tile.x * TILE_SIZE + lid % TILE_SIZE;
+    let y = tile.y * TILE_SIZE + lid / TILE_SIZE;
+    if x < camera.width && y < camera.height {
+        hits[y * camera.width + x] = ray_miss();
+        triangles_tested[y * camera.width + x] = 0u;
+    }
 }

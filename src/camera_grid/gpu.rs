@@ -667,10 +667,12 @@ struct Kernels {
 
 /// The tracer of one [`TraceVariant`] for one projection kind and [`Sidedness`].
 struct TraceKernels {
-    /// Whole tile groups.
+    /// Whole tile groups: all of them, or with one tile per group the tiles with pairs.
     tiles: Kernel,
     /// Work items.
     work_items: Kernel,
+    /// With one tile per group, the pixels of the tiles without pairs (as misses).
+    empty_tiles: Option<Kernel>,
 }
 
 impl TraceKernels {
@@ -686,9 +688,11 @@ impl TraceKernels {
         let tile_size = config.params.tile_size;
         let side = config.tiles_per_group * tile_size;
         let traced = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
+        let listed = config.tiles_per_group == 1;
         let constants = [
             ("GROUP_PIXELS", f64::from(side * side)),
-            ("TILE_PIXELS", f64::from(tile_size * tile_size)),
+            ("TILE_SIZE", f64::from(tile_size)),
+            ("LISTED_TILES", f64::from(u8::from(listed))),
             ("TRACED_PROJECTION", f64::from(traced)),
             ("TRIANGLE_SIDES", sidedness.override_value()),
         ];
@@ -697,6 +701,9 @@ impl TraceKernels {
         Ok(TraceKernels {
             tiles: Kernel::new(gpu, trace, tiles, &constants)?,
             work_items: Kernel::new(gpu, trace, work_items, &constants)?,
+            empty_tiles: listed
+                .then(|| Kernel::new(gpu, trace, "store_empty_tiles", &constants))
+                .transpose()?,
         })
     }
 }
@@ -716,6 +723,7 @@ struct FrameBindings {
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
     trace_tiles: wgpu::BindGroup,
+    store_empty_tiles: Option<wgpu::BindGroup>,
     trace_work_items: wgpu::BindGroup,
     resolve_depth: wgpu::BindGroup,
     resolve_triangle: wgpu::BindGroup,
@@ -1207,6 +1215,8 @@ impl GpuCameraGrid {
             ("candidates", &p.candidates),
             ("candidate_tested", &p.candidate_tested),
             ("work_item_group", &p.work_item_group),
+            ("tile_lists", &self.tile_lists),
+            ("tile_list_lens", &self.tile_list_lens),
         ];
         let bind_trace = |kernel: &Kernel| {
             let used: Vec<(&str, &wgpu::Buffer)> = trace_buffers
@@ -1362,6 +1372,12 @@ impl GpuCameraGrid {
                 ],
             )?,
             trace_tiles: bind_trace(&self.tracer().tiles)?,
+            store_empty_tiles: self
+                .tracer()
+                .empty_tiles
+                .as_ref()
+                .map(bind_trace)
+                .transpose()?,
             trace_work_items: bind_trace(&self.tracer().work_items)?,
             resolve_depth: bind_trace(&k.resolve_depth)?,
             resolve_triangle: bind_trace(&k.resolve_triangle)?,
@@ -1468,9 +1484,20 @@ impl GpuCameraGrid {
         // Byte offset of the per-work-item dispatch arguments (`DISPATCH_PER_WORK_ITEM` words).
         let per_work_item = 24;
         let tracer = self.tracer();
-        tracer
-            .tiles
-            .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]);
+        match (&tracer.empty_tiles, &b.store_empty_tiles) {
+            // One tile per group: the tiles with pairs traced, the others stored as misses.
+            (Some(empty_tiles), Some(group)) => {
+                let (args, occupied) = self.tile_list_dispatch(true);
+                tracer
+                    .tiles
+                    .dispatch_indirect(pass, &b.trace_tiles, args, occupied);
+                let (args, empty) = self.tile_list_dispatch(false);
+                empty_tiles.dispatch_indirect(pass, group, args, empty);
+            }
+            _ => tracer
+                .tiles
+                .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]),
+        }
         tracer
             .work_items
             .dispatch_indirect(pass, &b.trace_work_items, args, per_work_item);
