@@ -17,6 +17,7 @@
 #import "shared/cell_span.wgsl"
 #import "shared/slices.wgsl"
 #import "shared/triangle_corners.wgsl"
+#import "shared/triangle_sides.wgsl"
 
 // Back-face margin of the CPU model (`camera_grid` module docs).
 const BACK_FACE_MARGIN: f32 = 1e-4;
@@ -75,6 +76,8 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(19) var<storage, read_write> rest_chunks: array<vec2<u32>>;
 // Word 0: entries of `rest_chunks` this frame (0 after an overflow).
 @group(0) @binding(20) var<storage, read_write> rest_len: array<u32>;
+// Words 0 and 1: tiles with and without pairs listed so far (`camera_grid_cells.wgsl`).
+@group(0) @binding(22) var<storage, read_write> tile_list_lens: array<u32>;
 // Word 0: pairs the stable sort sorts, 0 until `finish_cells` finds a crowded tile.
 @group(0) @binding(21) var<storage, read_write> stable_sort: array<u32>;
 
@@ -107,6 +110,8 @@ fn begin_frame() {
     for (var i = 0u; i < 4u; i++) {
         atomicStore(&counters[i], 0u);
     }
+    tile_list_lens[0] = 0u;
+    tile_list_lens[1] = 0u;
     write_dispatch(DISPATCH_PER_TRIANGLE, div_ceil(n, GROUP_SIZE));
     write_dispatch(DISPATCH_BIN, div_ceil(n, GROUP_SIZE * BIN_TRIANGLES));
 }
@@ -141,7 +146,7 @@ fn bin_triangle(id: u32) -> GpuFootprint {
         return none;
     }
     let v = array<vec3<f32>, 3>(triangle_corner(id, 0u).xyz, triangle_corner(id, 1u).xyz, triangle_corner(id, 2u).xyz);
-    if (flags & TRIANGLE_DOUBLE_SIDED) == 0u {
+    if flags_single_sided(flags) {
         let eye = camera.eye;
         let n = cross3(v[1] - v[0], v[2] - v[0]);
         let farthest_squared = max(

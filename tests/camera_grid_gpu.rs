@@ -218,7 +218,34 @@ fn check_scene(
         let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
         assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
+    assert_tile_lists(what, &grid, &cpu);
     got
+}
+
+/// The GPU's lists of tiles with and without pairs (each in no fixed order) hold every tile
+/// once, split as the CPU model's cells say.
+fn assert_tile_lists<P: Projection>(what: &str, grid: &GpuCameraGrid, cpu: &CameraGrid<P>) {
+    let dims = cpu.dims();
+    let tiles = (dims.tiles_x() * dims.tiles_y()) as usize;
+    let lens = read_u32(grid.tile_list_lens(), 2);
+    assert_eq!(
+        (lens[0] + lens[1]) as usize,
+        tiles,
+        "{what}: tile list lengths {lens:?}"
+    );
+    let listed = read_u32(grid.tile_lists(), 2 * tiles);
+    let index = |i: usize| listed[2 * i + 1] * dims.tiles_x() + listed[2 * i];
+    let mut occupied: Vec<u32> = (0..lens[0] as usize).map(index).collect();
+    let mut empty: Vec<u32> = (lens[0] as usize..tiles).map(index).collect();
+    occupied.sort_unstable();
+    empty.sort_unstable();
+    let slices = dims.slices() as usize;
+    let (want_occupied, want_empty): (Vec<u32>, Vec<u32>) = (0..tiles as u32).partition(|&t| {
+        let cells = &cpu.cell_ranges()[t as usize * slices..(t as usize + 1) * slices];
+        cells.iter().any(|r| r.end > r.start)
+    });
+    assert!(occupied == want_occupied, "{what}: occupied tiles differ");
+    assert!(empty == want_empty, "{what}: empty tiles differ");
 }
 
 #[test]
@@ -1040,6 +1067,56 @@ fn binning_and_tracing_for_one_projection_kind_give_what_any_kind_gives() {
             "{kind:?}"
         );
     }
+}
+
+#[test]
+fn binning_and_tracing_compiled_for_one_sidedness_give_what_per_triangle_flags_give() {
+    use gridrt::internals::camera_grid::Sidedness;
+    let gpu = gpu();
+    let soup = random_soup(16, 1500, 0.2);
+    let corners = soup.vertices().to_vec();
+    let cam = camera(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, 64, 32);
+    // Hits and tests per pixel of a frame, and the build's counters.
+    let frame = |grid: &mut GpuCameraGrid, set: &TriangleSet| {
+        gpu_frame(grid, &cam, set);
+        let trace = grid.read_trace(gpu).unwrap();
+        let hits: Vec<[u32; 4]> = trace.hits.iter().map(hit_bits).collect();
+        (grid.read_stats(gpu).unwrap(), hits, trace.triangles_tested)
+    };
+    for (double_sided, sidedness, other) in [
+        (true, Sidedness::DoubleSided, Sidedness::SingleSided),
+        (false, Sidedness::SingleSided, Sidedness::DoubleSided),
+    ] {
+        let set = TriangleSet::new(&corners, &vec![double_sided; corners.len()]).unwrap();
+        assert_eq!(Sidedness::of(set.double_sided().iter().copied()), sidedness);
+        for variant in [TraceVariant::Direct, TraceVariant::Staged] {
+            let what = format!("{sidedness:?}, {}", variant.name());
+            let mut grid = grid_for(64, 32, params(8, 8, SliceSpacing::Adaptive), 1);
+            grid.set_trace_variant(gpu, variant).unwrap();
+            assert_eq!(grid.sidedness(), Sidedness::Mixed);
+            let mixed = frame(&mut grid, &set);
+            assert!(mixed.0.binned_triangles > 500, "{what}: {:?}", mixed.0);
+            grid.set_sidedness(sidedness);
+            let alike = frame(&mut grid, &set);
+            assert_eq!(alike.0, mixed.0, "{what}: counters");
+            assert!(alike.1 == mixed.1, "{what}: hits differ");
+            assert_eq!(alike.2, mixed.2, "{what}: tests per pixel");
+            // The compiled case, not the flags, decides: compiled for the other kind, the
+            // same triangles bin and hit otherwise (back faces are seen in this soup).
+            grid.set_sidedness(other);
+            let wrong = frame(&mut grid, &set);
+            assert!(
+                wrong.1 != mixed.1,
+                "{what}: compiled for {other:?}, same hits"
+            );
+        }
+    }
+    // A scene of both kinds, and one of none, stays `Mixed`.
+    assert_eq!(
+        Sidedness::of(soup.double_sided().iter().copied()),
+        Sidedness::Mixed
+    );
+    assert_eq!(Sidedness::of([]), Sidedness::Mixed);
 }
 
 /// A corridor seen from inside: floor, ceiling and walls of `segments` unit squares (two

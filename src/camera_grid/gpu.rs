@@ -19,7 +19,9 @@
 //!    cell from the cell's counter (atomic add);
 //! 3. a counting sort by cell (`camera_grid_cells.wgsl`): the [`Scan`] of the cell counts
 //!    is the cell ranges, `finish_cells` (one invocation per tile) writes them, the tile
-//!    ranges and the counters and clears the cell counts for the next frame, and
+//!    ranges and the counters, lists the tiles with pairs and those without
+//!    ([`GpuCameraGrid::tile_lists`]: shading visits the empty ones as misses) and clears
+//!    the cell counts for the next frame, and
 //!    `scatter_pairs` places each pair's triangle at its cell's start plus its rank. The
 //!    order within a cell then follows scheduling, which no output depends on (the hit rule
 //!    is lexicographic in (t, triangle id); a ray tests whole cells before its finality
@@ -31,13 +33,14 @@
 //!    itself ([`GridOverflow::unsorted`]) and is redone, as an overflowed one is;
 //! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
 //!    counted by `finish_cells` when a group is one tile (the default), else by
-//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size
-//!    (`camera_grid_work_items.wgsl`);
+//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size, and
+//!    those over the two tile lists (`camera_grid_work_items.wgsl`);
 //! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
 //!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
 //!    (`*_direct`, no barrier, four pixels of a tile per invocation), by [`TraceVariant`],
-//!    with bit-identical outputs.
+//!    with bit-identical outputs. Binning and the tracer are compiled for the grid's
+//!    [`ProjectionKind`] and [`Sidedness`] where those are known.
 //!
 //! Loop bound: lavapipe runs at most [`LOOP_ITERATION_LIMIT`] loop iterations per invocation
 //! (all its loops together) and then silently ends every loop, and real GPUs' watchdogs kill
@@ -78,6 +81,46 @@ use crate::reference::{RayHit, TriangleSet};
 pub const TRIANGLE_DOUBLE_SIDED: u32 = 1;
 /// `triangle_flags` bit: the triangle is valid and hittable (finite, non-degenerate).
 pub const TRIANGLE_VALID: u32 = 2;
+
+/// What every valid triangle of a scene is as to facing, so that binning and the tracer leave
+/// out what they never need ([`GpuCameraGrid::set_sidedness`]; `TRIANGLE_SIDES` in
+/// `shaders/shared/triangle_sides.wgsl`): where all are alike, the tracer loads no flags (on
+/// lavapipe a load costs a loop over the SIMD lanes, once per triangle test) and drops the
+/// face test it never takes, and binning drops the back-face test of double-sided scenes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sidedness {
+    /// Either kind may appear: each triangle's [`TRIANGLE_DOUBLE_SIDED`] flag decides.
+    #[default]
+    Mixed,
+    /// Every triangle is double-sided.
+    DoubleSided,
+    /// No triangle is double-sided.
+    SingleSided,
+}
+
+impl Sidedness {
+    /// Of triangles whose double-sidedness `double_sided` lists (`Mixed` for none).
+    pub fn of(double_sided: impl IntoIterator<Item = bool>) -> Sidedness {
+        let mut seen = [false; 2];
+        for d in double_sided {
+            seen[usize::from(d)] = true;
+        }
+        match seen {
+            [false, true] => Sidedness::DoubleSided,
+            [true, false] => Sidedness::SingleSided,
+            _ => Sidedness::Mixed,
+        }
+    }
+
+    /// `TRIANGLE_SIDES` (`SIDES_*` in `shaders/shared/triangle_sides.wgsl`).
+    fn override_value(self) -> f64 {
+        match self {
+            Sidedness::Mixed => 0.0,
+            Sidedness::DoubleSided => 1.0,
+            Sidedness::SingleSided => 2.0,
+        }
+    }
+}
 
 /// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
 /// `shaders/shared/projection.wgsl`).
@@ -622,36 +665,45 @@ struct Kernels {
     resolve_barycentrics: Kernel,
 }
 
-/// The tracer of one [`TraceVariant`] for one projection kind.
+/// The tracer of one [`TraceVariant`] for one projection kind and [`Sidedness`].
 struct TraceKernels {
-    /// Whole tile groups.
+    /// Whole tile groups: all of them, or with one tile per group the tiles with pairs.
     tiles: Kernel,
     /// Work items.
     work_items: Kernel,
+    /// With one tile per group, the pixels of the tiles without pairs (as misses).
+    empty_tiles: Option<Kernel>,
 }
 
 impl TraceKernels {
     /// `variant`'s kernels for `config`, for projections of `kind` (`TRACED_PROJECTION` in the
-    /// shader; `None`: any).
+    /// shader; `None`: any) and triangles of `sidedness`.
     fn new(
         gpu: &Gpu,
         config: &GpuGridConfig,
         variant: TraceVariant,
         kind: Option<ProjectionKind>,
+        sidedness: Sidedness,
     ) -> GpuResult<Self> {
         let tile_size = config.params.tile_size;
         let side = config.tiles_per_group * tile_size;
         let traced = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
+        let listed = config.tiles_per_group == 1;
         let constants = [
             ("GROUP_PIXELS", f64::from(side * side)),
-            ("TILE_PIXELS", f64::from(tile_size * tile_size)),
+            ("TILE_SIZE", f64::from(tile_size)),
+            ("LISTED_TILES", f64::from(u8::from(listed))),
             ("TRACED_PROJECTION", f64::from(traced)),
+            ("TRIANGLE_SIDES", sidedness.override_value()),
         ];
         let (tiles, work_items) = variant.entry_points();
         let trace = "camera_grid_trace.wgsl";
         Ok(TraceKernels {
             tiles: Kernel::new(gpu, trace, tiles, &constants)?,
             work_items: Kernel::new(gpu, trace, work_items, &constants)?,
+            empty_tiles: listed
+                .then(|| Kernel::new(gpu, trace, "store_empty_tiles", &constants))
+                .transpose()?,
         })
     }
 }
@@ -671,6 +723,7 @@ struct FrameBindings {
     count_work_items: wgpu::BindGroup,
     prepare_work_items: wgpu::BindGroup,
     trace_tiles: wgpu::BindGroup,
+    store_empty_tiles: Option<wgpu::BindGroup>,
     trace_work_items: wgpu::BindGroup,
     resolve_depth: wgpu::BindGroup,
     resolve_triangle: wgpu::BindGroup,
@@ -689,6 +742,8 @@ pub struct GpuCameraGrid {
     kernels: Kernels,
     /// The projection kind `bin_triangles` bins (`None`: the camera's, read on the GPU).
     binned_projection: Option<ProjectionKind>,
+    /// What binning and the tracer are compiled to assume of the triangles' faces.
+    sidedness: Sidedness,
     /// `bin_triangles` compiled for `binned_projection`: made with the first frame's bindings
     /// after the kind changes, so a grid whose kind is set before its first frame compiles
     /// binning once.
@@ -729,6 +784,12 @@ pub struct GpuCameraGrid {
     cell_ranges: wgpu::Buffer,
     /// Per tile: `[start, end)` of its pairs.
     tile_ranges: wgpu::Buffer,
+    /// Every tile (column, row) once: those with pairs from the front, those without (all
+    /// misses) from the back, each part in no fixed order, so per-pixel passes after the trace can treat the
+    /// two apart.
+    tile_lists: wgpu::Buffer,
+    /// Words 0 and 1: tiles with pairs and tiles without in `tile_lists` this frame.
+    tile_list_lens: wgpu::Buffer,
     /// Per tile group: work items (0: traced whole).
     group_items: wgpu::Buffer,
     group_item_offsets: wgpu::Buffer,
@@ -840,6 +901,7 @@ impl GpuCameraGrid {
             chunk_tiles,
             kernels,
             binned_projection: None,
+            sidedness: Sidedness::Mixed,
             bin_triangles: None,
             trace_kernels: None,
             camera: gpu.uniform("grid camera", &GpuCamera::default()),
@@ -851,8 +913,8 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            // Five sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
-            dispatch_args: gpu.storage_buffer("grid dispatch", 60, indirect)?,
+            // Seven sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
+            dispatch_args: gpu.storage_buffer("grid dispatch", 84, indirect)?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -893,6 +955,12 @@ impl GpuCameraGrid {
                 8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
                 none,
             )?,
+            tile_lists: gpu.storage_buffer(
+                "grid tile lists",
+                8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
+                none,
+            )?,
+            tile_list_lens: gpu.storage_buffer("grid tile list lens", 8, none)?,
             group_items: gpu.storage_buffer(
                 "grid group items",
                 4 * u64::from(group_count),
@@ -986,6 +1054,7 @@ impl GpuCameraGrid {
             &self.config,
             variant,
             self.binned_projection,
+            self.sidedness,
         )?);
         self.trace_variant = variant;
         self.bindings = None;
@@ -1040,6 +1109,24 @@ impl GpuCameraGrid {
         }
     }
 
+    /// Compiles binning and the tracer, when the next frame is recorded, for triangles of
+    /// `sidedness` (a no-op if they already are): the caller vouches that every valid
+    /// triangle of the frames from now on is as it says ([`Sidedness::Mixed`] always holds).
+    pub fn set_sidedness(&mut self, sidedness: Sidedness) {
+        if sidedness != self.sidedness {
+            self.sidedness = sidedness;
+            self.bin_triangles = None;
+            self.trace_kernels = None;
+            self.bindings = None;
+        }
+    }
+
+    /// What binning and the tracer assume of the triangles' faces
+    /// ([`GpuCameraGrid::set_sidedness`]).
+    pub fn sidedness(&self) -> Sidedness {
+        self.sidedness
+    }
+
     /// The projection kind binning bins and the tracer traces
     /// ([`GpuCameraGrid::set_projection_kind`]).
     pub fn projection_kind(&self) -> Option<ProjectionKind> {
@@ -1066,12 +1153,17 @@ impl GpuCameraGrid {
             inputs.triangle_count.clone(),
         ];
         if self.bin_triangles.is_none() {
-            self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection)?);
+            self.bin_triangles = Some(bin_kernel(gpu, self.binned_projection, self.sidedness)?);
             self.bindings = None;
         }
         if self.trace_kernels.is_none() {
-            let kind = self.binned_projection;
-            let kernels = TraceKernels::new(gpu, &self.config, self.trace_variant, kind)?;
+            let kernels = TraceKernels::new(
+                gpu,
+                &self.config,
+                self.trace_variant,
+                self.binned_projection,
+                self.sidedness,
+            )?;
             self.trace_kernels = Some(kernels);
             self.bindings = None;
         }
@@ -1123,6 +1215,8 @@ impl GpuCameraGrid {
             ("candidates", &p.candidates),
             ("candidate_tested", &p.candidate_tested),
             ("work_item_group", &p.work_item_group),
+            ("tile_lists", &self.tile_lists),
+            ("tile_list_lens", &self.tile_list_lens),
         ];
         let bind_trace = |kernel: &Kernel| {
             let used: Vec<(&str, &wgpu::Buffer)> = trace_buffers
@@ -1144,6 +1238,7 @@ impl GpuCameraGrid {
                     ("overflow", &self.overflow),
                     ("counters", &self.counters),
                     ("dispatch_args", &self.dispatch_args),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             bin_triangles: self.binning().bind(
@@ -1241,6 +1336,8 @@ impl GpuCameraGrid {
                     ("stable_sort", &self.stable_sort_len),
                     ("group_items", &self.group_items),
                     ("overflow", &self.overflow),
+                    ("tile_lists", &self.tile_lists),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             scatter_pairs: k.scatter_pairs.bind(
@@ -1271,9 +1368,16 @@ impl GpuCameraGrid {
                     ("group_item_offsets", &self.group_item_offsets),
                     ("work_item_len", &self.work_item_len),
                     ("dispatch_args", &self.dispatch_args),
+                    ("tile_list_lens", &self.tile_list_lens),
                 ],
             )?,
             trace_tiles: bind_trace(&self.tracer().tiles)?,
+            store_empty_tiles: self
+                .tracer()
+                .empty_tiles
+                .as_ref()
+                .map(bind_trace)
+                .transpose()?,
             trace_work_items: bind_trace(&self.tracer().work_items)?,
             resolve_depth: bind_trace(&k.resolve_depth)?,
             resolve_triangle: bind_trace(&k.resolve_triangle)?,
@@ -1380,9 +1484,20 @@ impl GpuCameraGrid {
         // Byte offset of the per-work-item dispatch arguments (`DISPATCH_PER_WORK_ITEM` words).
         let per_work_item = 24;
         let tracer = self.tracer();
-        tracer
-            .tiles
-            .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]);
+        match (&tracer.empty_tiles, &b.store_empty_tiles) {
+            // One tile per group: the tiles with pairs traced, the others stored as misses.
+            (Some(empty_tiles), Some(group)) => {
+                let (args, occupied) = self.tile_list_dispatch(true);
+                tracer
+                    .tiles
+                    .dispatch_indirect(pass, &b.trace_tiles, args, occupied);
+                let (args, empty) = self.tile_list_dispatch(false);
+                empty_tiles.dispatch_indirect(pass, group, args, empty);
+            }
+            _ => tracer
+                .tiles
+                .dispatch(pass, &b.trace_tiles, self.groups[0] * self.groups[1]),
+        }
         tracer
             .work_items
             .dispatch_indirect(pass, &b.trace_work_items, args, per_work_item);
@@ -1485,6 +1600,27 @@ impl GpuCameraGrid {
         &self.pair_stage.triangles
     }
 
+    /// Every tile (column, row: `array<vec2<u32>>`) once: the
+    /// [`GpuCameraGrid::tile_list_lens`]`[0]` tiles with at least one pair from the front, the
+    /// `[1]` others (all misses) from the back, each part in no fixed order.
+    /// [`GpuCameraGrid::tile_list_dispatch`] holds indirect dispatch arguments of one
+    /// workgroup per tile of either part.
+    pub fn tile_lists(&self) -> &wgpu::Buffer {
+        &self.tile_lists
+    }
+
+    /// Words 0 and 1 (`array<u32>`): the occupied and the empty tiles in
+    /// [`GpuCameraGrid::tile_lists`] this frame.
+    pub fn tile_list_lens(&self) -> &wgpu::Buffer {
+        &self.tile_list_lens
+    }
+
+    /// The indirect dispatch arguments (buffer and byte offset) of one workgroup per occupied
+    /// (`true`) or empty tile, written by the build (folded into 2D beyond 65535).
+    pub fn tile_list_dispatch(&self, occupied: bool) -> (&wgpu::Buffer, u64) {
+        (&self.dispatch_args, if occupied { 60 } else { 72 })
+    }
+
     /// Per cell key, `[start, end)` into the sorted pairs (`array<vec2<u32>>`).
     pub fn cell_ranges(&self) -> &wgpu::Buffer {
         &self.cell_ranges
@@ -1528,14 +1664,18 @@ impl GpuCameraGrid {
     }
 }
 
-/// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any).
-fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>) -> GpuResult<Kernel> {
+/// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any)
+/// and triangles of `sidedness`.
+fn bin_kernel(gpu: &Gpu, kind: Option<ProjectionKind>, sidedness: Sidedness) -> GpuResult<Kernel> {
     let binned = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
     Kernel::new(
         gpu,
         "camera_grid_bin.wgsl",
         "bin_triangles",
-        &[("BINNED_PROJECTION", f64::from(binned))],
+        &[
+            ("BINNED_PROJECTION", f64::from(binned)),
+            ("TRIANGLE_SIDES", sidedness.override_value()),
+        ],
     )
 }
 
