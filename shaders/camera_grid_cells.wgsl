@@ -75,12 +75,14 @@ fn finish_cells(
         largest = max(largest, count);
     }
     tile_ranges[tile] = range;
-    // Listed by column and row: their readers then divide by nothing.
-    let column_row = vec2<u32>(tile % config.tiles_x, tile / config.tiles_x);
-    if range.y > range.x {
-        tile_lists[atomicAdd(&tile_list_lens[0], 1u)] = column_row;
-    } else {
-        tile_lists[config.tiles_x * config.tiles_y - 1u - atomicAdd(&tile_list_lens[1], 1u)] = column_row;
+    if config.list_tiles != 0u {
+        // Listed by column and row: their readers then divide by nothing.
+        let column_row = vec2<u32>(tile % config.tiles_x, tile / config.tiles_x);
+        if range.y > range.x {
+            tile_lists[atomicAdd(&tile_list_lens[0], 1u)] = column_row;
+        } else {
+            tile_lists[config.tiles_x * config.tiles_y - 1u - atomicAdd(&tile_list_lens[1], 1u)] = column_row;
+        }
     }
     // One tile per group: the group's longest tile is this one, so its work items are
     // counted here rather than by `count_work_items`, one pass over the tiles fewer.

@@ -59,9 +59,8 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(13) var<storage, read_write> candidates: array<RayHit>;
 @group(0) @binding(14) var<storage, read_write> candidate_tested: array<u32>;
 // Every tile (column, row) once, those with pairs from the front and the others from the back
-// (`finish_cells`), and the two counts.
+// (`finish_cells`), each part dispatched indirectly over its count.
 @group(0) @binding(18) var<storage, read> tile_lists: array<vec2<u32>>;
-@group(0) @binding(19) var<storage, read> tile_list_lens: array<u32>;
 
 // With one tile per group: `trace_tiles*` trace only the tiles with pairs (one workgroup each
 // from the front of `tile_lists`, dispatched indirectly) and `store_empty_tiles` writes the
@@ -74,7 +73,9 @@ const NO_GROUP: u32 = 0xffffffffu;
 fn traced_group(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     let entry = linear_workgroup_id(wid, nwg);
     if LISTED_TILES {
-        if entry >= tile_list_lens[0] {
+        // Past the listed tiles (a dispatch folded into 2D) lie empty ones, whose trace is
+        // what `store_empty_tiles` stored before: comparing with the tile count spares a load.
+        if entry >= config.tiles_x * config.tiles_y {
             return NO_GROUP;
         }
         let tile = tile_lists[entry];
@@ -624,8 +625,10 @@ fn store_empty_tiles(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    // Runs before `trace_tiles*`, which trace again any occupied tile a dispatch folded into
+    // 2D reaches past the listed ones.
     let entry = linear_workgroup_id(wid, nwg);
-    if entry >= tile_list_lens[1] {
+    if entry >= config.tiles_x * config.tiles_y {
         return;
     }
     let tile = tile_lists[config.tiles_x * config.tiles_y - 1u - entry];

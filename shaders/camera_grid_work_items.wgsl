@@ -9,6 +9,8 @@
 
 #import "shared/dispatch.wgsl"
 #import "shared/camera_grid.wgsl"
+#import "shared/intersect.wgsl"
+#import "shared/projection.wgsl"
 
 @group(0) @binding(0) var<uniform> config: GridConfig;
 @group(0) @binding(1) var<storage, read> tile_ranges: array<vec2<u32>>;
@@ -18,6 +20,13 @@
 @group(0) @binding(5) var<storage, read_write> dispatch_args: array<u32>;
 // Words 0 and 1: tiles with and without pairs (`finish_cells`).
 @group(0) @binding(6) var<storage, read> tile_list_lens: array<u32>;
+@group(0) @binding(7) var<uniform> camera: GpuCamera;
+
+fn write_args(offset: u32, args: vec3<u32>) {
+    dispatch_args[offset] = args.x;
+    dispatch_args[offset + 1u] = args.y;
+    dispatch_args[offset + 2u] = args.z;
+}
 
 @compute @workgroup_size(GROUP_SIZE)
 fn count_work_items(
@@ -55,11 +64,19 @@ fn prepare_work_items() {
     dispatch_args[DISPATCH_PER_WORK_ITEM + 1u] = args.y;
     dispatch_args[DISPATCH_PER_WORK_ITEM + 2u] = args.z;
     let occupied = fold_dispatch(tile_list_lens[0]);
-    dispatch_args[DISPATCH_OCCUPIED_TILES] = occupied.x;
-    dispatch_args[DISPATCH_OCCUPIED_TILES + 1u] = occupied.y;
-    dispatch_args[DISPATCH_OCCUPIED_TILES + 2u] = occupied.z;
     let empty = fold_dispatch(tile_list_lens[1]);
-    dispatch_args[DISPATCH_EMPTY_TILES] = empty.x;
-    dispatch_args[DISPATCH_EMPTY_TILES + 1u] = empty.y;
-    dispatch_args[DISPATCH_EMPTY_TILES + 2u] = empty.z;
+    write_args(DISPATCH_OCCUPIED_TILES, occupied);
+    write_args(DISPATCH_EMPTY_TILES, empty);
+    // `GpuCameraGrid::pixel_dispatch`: per tile only where a quarter of the tiles or more
+    // are empty.
+    let none = vec3<u32>(0u);
+    if tile_list_lens[1] * 4u >= config.tiles_x * config.tiles_y {
+        write_args(DISPATCH_PIXELS_WHOLE, none);
+        write_args(DISPATCH_PIXELS_OCCUPIED, occupied);
+        write_args(DISPATCH_PIXELS_EMPTY, empty);
+    } else {
+        write_args(DISPATCH_PIXELS_WHOLE, vec3<u32>(div_ceil(camera.width, 8u), div_ceil(camera.height, 8u), 1u));
+        write_args(DISPATCH_PIXELS_OCCUPIED, none);
+        write_args(DISPATCH_PIXELS_EMPTY, none);
+    }
 }

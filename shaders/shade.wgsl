@@ -116,18 +116,19 @@ fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
     shade_pixel(id.x, id.y);
 }
 
-// With the camera grid's tiles (`Shading::set_tiles`): `shade_tiles` over the tiles with
-// pairs and `shade_misses` over the others, one workgroup a tile (`GpuCameraGrid::tile_lists`:
-// every tile once). A tile without pairs is all misses, and llvmpipe runs a miss through all
+// With the camera grid's tiles (`Shading::set_tiles`), where a quarter of them or more hold
+// no pairs (the grid decides per frame, `GpuCameraGrid::pixel_dispatch`; else `shade` runs):
+// `shade_misses` over the tiles without pairs and `shade_tiles` over the others, one
+// workgroup a tile (`GpuCameraGrid::tile_lists`: every tile once). A tile without pairs is all misses, and llvmpipe runs a miss through all
 // of `shade_hit` (masked) when it shares a SIMD step with hits, so misses would cost as much
 // as hits; on a model seen from outside most tiles are empty (BENCHMARKS.md). Outputs are
 // those of `shade`, bit for bit.
 
 // The camera grid's tile side, pixels (at most 16).
 override TILE_SIZE: u32 = 8u;
-// Tiles (column, row) with pairs from the front, the others from the back; their two counts.
+// Tiles (column, row) with pairs from the front, the others from the back (each dispatched
+// indirectly over its count).
 @group(0) @binding(16) var<storage, read> tile_lists: array<vec2<u32>>;
-@group(0) @binding(17) var<storage, read> tile_list_lens: array<u32>;
 
 // Pixel `lid` (row-major) of the tile at `column_row`.
 fn tile_pixel(column_row: vec2<u32>, lid: u32) -> vec2<u32> {
@@ -140,8 +141,10 @@ fn shade_tiles(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    // Past the listed tiles (a dispatch folded into 2D) lie empty tiles, whose shading is
+    // what `shade_misses` wrote before: comparing with the uniform tile count spares a load.
     let entry = linear_workgroup_id(wid, nwg);
-    if entry >= tile_list_lens[0] {
+    if entry >= params.tile_count {
         return;
     }
     let p = tile_pixel(tile_lists[entry], lid);
@@ -156,8 +159,10 @@ fn shade_misses(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
+    // Runs before `shade_tiles`, which shades again any occupied tile a dispatch folded into
+    // 2D reaches past the listed ones.
     let entry = linear_workgroup_id(wid, nwg);
-    if entry >= tile_list_lens[1] {
+    if entry >= params.tile_count {
         return;
     }
     let p = tile_pixel(tile_lists[params.tile_count - 1u - entry], lid);

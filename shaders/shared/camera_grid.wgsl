@@ -32,7 +32,8 @@ struct GridConfig {
     chunk_tiles: u32,
     // 1 when the frame records the stable sort (`camera_grid_cells.wgsl`), else 0.
     stable_sort_recorded: u32,
-    _pad0: u32,
+    // 1 when `finish_cells` lists the tiles with and without pairs.
+    list_tiles: u32,
     _pad1: u32,
     _pad2: u32,
 }
@@ -83,6 +84,11 @@ const DISPATCH_BIN: u32 = 9u;
 const DISPATCH_REST_CHUNKS: u32 = 12u;
 const DISPATCH_OCCUPIED_TILES: u32 = 15u;
 const DISPATCH_EMPTY_TILES: u32 = 18u;
+// A per-pixel pass after the trace (`GpuCameraGrid::pixel_dispatch`): over the whole image,
+// or over the occupied and the empty tiles.
+const DISPATCH_PIXELS_WHOLE: u32 = 21u;
+const DISPATCH_PIXELS_OCCUPIED: u32 = 24u;
+const DISPATCH_PIXELS_EMPTY: u32 = 27u;
 
 const GROUP_SIZE: u32 = 256u;
 

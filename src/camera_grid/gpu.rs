@@ -122,6 +122,17 @@ impl Sidedness {
     }
 }
 
+/// The parts of a per-pixel pass after the trace ([`GpuCameraGrid::pixel_dispatch`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PixelDispatch {
+    /// 8x8-pixel workgroups over the whole image.
+    WholeImage,
+    /// One workgroup per tile with pairs ([`GpuCameraGrid::tile_lists`], front part).
+    OccupiedTiles,
+    /// One workgroup per tile without (back part).
+    EmptyTiles,
+}
+
 /// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
 /// `shaders/shared/projection.wgsl`).
 pub const PROJECTION_PINHOLE: u32 = 0;
@@ -222,7 +233,9 @@ crate::gpu_struct! {
         /// 1 when the frame records the stable sort, else 0 (a crowded tile then flags the
         /// frame for a redo, [`GridOverflow::unsorted`]).
         pub stable_sort_recorded: u32,
-        pub _pad0: u32,
+        /// 1 when `finish_cells` lists the tiles with and without pairs (the camera grid,
+        /// whose trace and shading use the lists), else 0.
+        pub list_tiles: u32,
         pub _pad1: u32,
         pub _pad2: u32,
     }
@@ -913,8 +926,8 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            // Seven sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
-            dispatch_args: gpu.storage_buffer("grid dispatch", 84, indirect)?,
+            // Ten sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
+            dispatch_args: gpu.storage_buffer("grid dispatch", 120, indirect)?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -1017,7 +1030,9 @@ impl GpuCameraGrid {
             },
             chunk_tiles: self.chunk_tiles,
             stable_sort_recorded: u32::from(self.stable_sort_recorded),
-            _pad0: 0,
+            // Light grids (any cell order) are traced by the shadow trace, which reads no
+            // tile lists.
+            list_tiles: u32::from(self.cell_order == CellOrder::StableInCrowdedTiles),
             _pad1: 0,
             _pad2: 0,
         };
@@ -1216,7 +1231,6 @@ impl GpuCameraGrid {
             ("candidate_tested", &p.candidate_tested),
             ("work_item_group", &p.work_item_group),
             ("tile_lists", &self.tile_lists),
-            ("tile_list_lens", &self.tile_list_lens),
         ];
         let bind_trace = |kernel: &Kernel| {
             let used: Vec<(&str, &wgpu::Buffer)> = trace_buffers
@@ -1369,6 +1383,7 @@ impl GpuCameraGrid {
                     ("work_item_len", &self.work_item_len),
                     ("dispatch_args", &self.dispatch_args),
                     ("tile_list_lens", &self.tile_list_lens),
+                    ("camera", &self.camera),
                 ],
             )?,
             trace_tiles: bind_trace(&self.tracer().tiles)?,
@@ -1486,13 +1501,14 @@ impl GpuCameraGrid {
         let tracer = self.tracer();
         match (&tracer.empty_tiles, &b.store_empty_tiles) {
             // One tile per group: the tiles with pairs traced, the others stored as misses.
+            // Misses first: the trace overwrites what they reach past theirs.
             (Some(empty_tiles), Some(group)) => {
+                let (args, empty) = self.tile_list_dispatch(false);
+                empty_tiles.dispatch_indirect(pass, group, args, empty);
                 let (args, occupied) = self.tile_list_dispatch(true);
                 tracer
                     .tiles
                     .dispatch_indirect(pass, &b.trace_tiles, args, occupied);
-                let (args, empty) = self.tile_list_dispatch(false);
-                empty_tiles.dispatch_indirect(pass, group, args, empty);
             }
             _ => tracer
                 .tiles
@@ -1619,6 +1635,21 @@ impl GpuCameraGrid {
     /// (`true`) or empty tile, written by the build (folded into 2D beyond 65535).
     pub fn tile_list_dispatch(&self, occupied: bool) -> (&wgpu::Buffer, u64) {
         (&self.dispatch_args, if occupied { 60 } else { 72 })
+    }
+
+    /// The indirect dispatch arguments (buffer, byte offset) of a per-pixel pass after the
+    /// trace, chosen on the GPU each frame: the 8x8-pixel workgroups over the whole image
+    /// ([`PixelDispatch::WholeImage`]) where more than three tiles in four hold pairs, else
+    /// none of those and one workgroup per occupied and per empty tile; the others are 0.
+    /// Per-tile workgroups save the empty tiles' work but cost a load each, which loses when
+    /// nearly every tile is occupied (BENCHMARKS.md).
+    pub fn pixel_dispatch(&self, part: PixelDispatch) -> (&wgpu::Buffer, u64) {
+        let offset = match part {
+            PixelDispatch::WholeImage => 84,
+            PixelDispatch::OccupiedTiles => 96,
+            PixelDispatch::EmptyTiles => 108,
+        };
+        (&self.dispatch_args, offset)
     }
 
     /// Per cell key, `[start, end)` into the sorted pairs (`array<vec2<u32>>`).

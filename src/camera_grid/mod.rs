@@ -47,7 +47,7 @@ pub mod stages;
 
 pub use gpu::{
     CellOrder, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles,
-    GridInputs, ProjectionKind, Sidedness, TraceVariant,
+    GridInputs, PixelDispatch, ProjectionKind, Sidedness, TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,

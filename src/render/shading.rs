@@ -4,7 +4,7 @@
 use std::collections::hash_map::{Entry, HashMap};
 use std::sync::Arc;
 
-use crate::camera_grid::gpu::{GpuCamera, GpuCameraGrid, PROJECTION_PINHOLE};
+use crate::camera_grid::gpu::{GpuCamera, GpuCameraGrid, PixelDispatch, PROJECTION_PINHOLE};
 use crate::camera_grid::GridDims;
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
@@ -116,8 +116,9 @@ impl Default for ShadingOptions {
 /// smaller tiles would give workgroups of fewer invocations than a SIMD step has lanes.
 pub const MIN_SHADED_TILE_SIZE: u32 = 4;
 
-/// The pipelines of one case: `shade` over every pixel, or `shade_tiles` over the camera
-/// grid's occupied tiles and `shade_misses` over its empty ones; with their bind groups.
+/// The pipelines of one case: `shade` over every pixel, and with the camera grid's tiles
+/// `shade_misses` over its empty tiles and `shade_tiles` over its occupied ones (the grid
+/// dispatches either the first or the other two); with their bind groups.
 struct ShadeKernels {
     kernels: Vec<Kernel>,
     bind_groups: BindGroupCache,
@@ -215,12 +216,14 @@ impl Shading {
         self.write_normals = normals;
     }
 
-    /// Shades, from the next upload on, the camera grid's tiles with pairs through the whole
-    /// kernel and its tiles without, all misses, as misses (`Some((tile_size, dims))`, for
-    /// tiles of at least `MIN_SHADED_TILE_SIZE` (4) pixels a side; smaller ones shade every
-    /// pixel), or every pixel alike (`None`): the same outputs, fewer pixels through the
-    /// whole kernel (`shaders/shade.wgsl`). With tiles, [`Shading::record`] takes the grid
-    /// that traced the frame.
+    /// Shades, from the next upload on, as the camera grid chooses each frame
+    /// (`Some((tile_size, dims))`, for tiles of at least `MIN_SHADED_TILE_SIZE` (4) pixels a
+    /// side; smaller ones shade every pixel): where a quarter of its tiles or more hold no
+    /// pairs, its tiles with pairs through the whole kernel and the others, all misses, as
+    /// misses, else every pixel alike (`GpuCameraGrid::pixel_dispatch`); or every pixel alike
+    /// (`None`). The same outputs, fewer pixels through the whole kernel
+    /// (`shaders/shade.wgsl`). With tiles, [`Shading::record`] takes the grid that traced the
+    /// frame.
     pub fn set_tiles(&mut self, tiles: Option<(u32, GridDims)>) {
         self.tiles = tiles.filter(|&(size, _)| size >= MIN_SHADED_TILE_SIZE);
     }
@@ -307,7 +310,7 @@ impl Shading {
             let entries: &[&str] = if case.tile_size == 0 {
                 &["shade"]
             } else {
-                &["shade_tiles", "shade_misses"]
+                &["shade", "shade_misses", "shade_tiles"]
             };
             let kernels = entries
                 .iter()
@@ -385,9 +388,11 @@ impl Shading {
         ];
         if let Some(grid) = occupied {
             buffers.push(("tile_lists", grid.tile_lists()));
-            buffers.push(("tile_list_lens", grid.tile_list_lens()));
             // Not bound: the dispatch arguments, in the key in case they are reallocated.
-            buffers.push(("tile_list_dispatch", grid.tile_list_dispatch(true).0));
+            buffers.push((
+                "pixel_dispatch",
+                grid.pixel_dispatch(PixelDispatch::WholeImage).0,
+            ));
         }
         // Rebound only when a buffer was reallocated (scene change, growth).
         let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();
@@ -406,9 +411,19 @@ impl Shading {
             |groups| {
                 match occupied {
                     None => kernels.kernels[0].dispatch_grid(pass, &groups[0], pixel_groups),
+                    // The grid chose per frame: the whole image, or its empty tiles as
+                    // misses first (`shade_tiles` overwrites what they reach past theirs)
+                    // and then its occupied tiles; the other parts are empty dispatches.
                     Some(grid) => {
-                        for (i, occupied) in [true, false].into_iter().enumerate() {
-                            let (args, offset) = grid.tile_list_dispatch(occupied);
+                        for (i, part) in [
+                            PixelDispatch::WholeImage,
+                            PixelDispatch::EmptyTiles,
+                            PixelDispatch::OccupiedTiles,
+                        ]
+                        .into_iter()
+                        .enumerate()
+                        {
+                            let (args, offset) = grid.pixel_dispatch(part);
                             kernels.kernels[i].dispatch_indirect(pass, &groups[i], args, offset);
                         }
                     }
