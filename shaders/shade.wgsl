@@ -130,9 +130,20 @@ override TILE_SIZE: u32 = 8u;
 // indirectly over its count).
 @group(0) @binding(16) var<storage, read> tile_lists: array<vec2<u32>>;
 
-// Pixel `lid` (row-major) of the tile at `column_row`.
-fn tile_pixel(column_row: vec2<u32>, lid: u32) -> vec2<u32> {
-    return column_row * TILE_SIZE + vec2<u32>(lid % TILE_SIZE, lid / TILE_SIZE);
+// Pixel `lid` (row-major) of the tile that workgroup (`wid`, `nwg`) takes from the front of
+// `tile_lists` (the occupied tiles) or from its back (the empty ones), in x and y, with z = 0
+// past the tiles or outside the image. A dispatch folded into 2D reaches past a part's listed
+// tiles into the other part: `shade_misses` runs first, so `shade_tiles` overwrites what it
+// writes there, and `shade_tiles` shades the empty tiles it reaches as the misses they are.
+// Comparing with the uniform tile count, not a part's count, spares a load.
+fn listed_pixel(wid: vec3<u32>, nwg: vec3<u32>, lid: u32, empty: bool) -> vec3<u32> {
+    let entry = linear_workgroup_id(wid, nwg);
+    if entry >= params.tile_count {
+        return vec3<u32>(0u);
+    }
+    let tile = tile_lists[select(entry, params.tile_count - 1u - entry, empty)];
+    let p = tile * TILE_SIZE + vec2<u32>(lid % TILE_SIZE, lid / TILE_SIZE);
+    return vec3<u32>(p, select(0u, 1u, p.x < camera.width && p.y < camera.height));
 }
 
 @compute @workgroup_size(TILE_SIZE * TILE_SIZE)
@@ -141,14 +152,8 @@ fn shade_tiles(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    // Past the listed tiles (a dispatch folded into 2D) lie empty tiles, whose shading is
-    // what `shade_misses` wrote before: comparing with the uniform tile count spares a load.
-    let entry = linear_workgroup_id(wid, nwg);
-    if entry >= params.tile_count {
-        return;
-    }
-    let p = tile_pixel(tile_lists[entry], lid);
-    if p.x < camera.width && p.y < camera.height {
+    let p = listed_pixel(wid, nwg, lid, false);
+    if p.z != 0u {
         shade_pixel(p.x, p.y);
     }
 }
@@ -159,14 +164,8 @@ fn shade_misses(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    // Runs before `shade_tiles`, which shades again any occupied tile a dispatch folded into
-    // 2D reaches past the listed ones.
-    let entry = linear_workgroup_id(wid, nwg);
-    if entry >= params.tile_count {
-        return;
-    }
-    let p = tile_pixel(tile_lists[params.tile_count - 1u - entry], lid);
-    if p.x < camera.width && p.y < camera.height {
+    let p = listed_pixel(wid, nwg, lid, true);
+    if p.z != 0u {
         let pixel = p.y * camera.width + p.x;
         if WRITE_NORMALS {
             normal_out[pixel] = vec4<f32>(0.0);
