@@ -304,6 +304,21 @@ impl Kernel {
         self.workgroup_size
     }
 
+    /// A bind group from those of `all` that the entry point uses (the WGSL names its
+    /// bindings), for callers that keep one list for several kernels.
+    pub fn bind_used(
+        &self,
+        gpu: &Gpu,
+        all: &[(&str, &wgpu::Buffer)],
+    ) -> GpuResult<wgpu::BindGroup> {
+        let used: Vec<(&str, &wgpu::Buffer)> = all
+            .iter()
+            .filter(|(name, _)| self.slots.iter().any(|s| s.name == *name))
+            .copied()
+            .collect();
+        self.bind(gpu, &used)
+    }
+
     /// A bind group from buffers named as in the WGSL. Every binding the entry point uses must
     /// be given exactly once, and no other; a [`WINDOWED`] buffer is given once, under its
     /// first window's name, and bound as both windows when the entry point declares the

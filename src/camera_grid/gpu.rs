@@ -1232,14 +1232,7 @@ impl GpuCameraGrid {
             ("work_item_group", &p.work_item_group),
             ("tile_lists", &self.tile_lists),
         ];
-        let bind_trace = |kernel: &Kernel| {
-            let used: Vec<(&str, &wgpu::Buffer)> = trace_buffers
-                .iter()
-                .copied()
-                .filter(|(name, _)| kernel.slots().iter().any(|slot| slot.name == *name))
-                .collect();
-            kernel.bind(gpu, &used)
-        };
+        let bind_trace = |kernel: &Kernel| kernel.bind_used(gpu, &trace_buffers);
         Ok(FrameBindings {
             inputs: key,
             begin_frame: k.begin_frame.bind(

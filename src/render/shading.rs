@@ -396,14 +396,7 @@ impl Shading {
         }
         // Rebound only when a buffer was reallocated (scene change, growth).
         let key: Vec<&wgpu::Buffer> = buffers.iter().map(|(_, b)| *b).collect();
-        let bind = |kernel: &Kernel| {
-            let used: Vec<(&str, &wgpu::Buffer)> = buffers
-                .iter()
-                .copied()
-                .filter(|(name, _)| kernel.slots().iter().any(|slot| slot.name == *name))
-                .collect();
-            kernel.bind(gpu, &used)
-        };
+        let bind = |kernel: &Kernel| kernel.bind_used(gpu, &buffers);
         let pixel_groups = [self.width.div_ceil(8), self.height.div_ceil(8), 1];
         kernels.bind_groups.with_groups(
             &key,

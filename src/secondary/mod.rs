@@ -29,7 +29,6 @@ use crate::gpu::Gpu;
 use crate::kernel::Kernel;
 use crate::primitives::Scan;
 use crate::render::Shading;
-use crate::uniform_grid::build::bind_used;
 use crate::uniform_grid::ivw::{TraceQuery, DEFAULT_STEP_BUDGET};
 use crate::uniform_grid::{EcTracer, IvwTracer, RayBatch, UniformGrid};
 
@@ -416,7 +415,7 @@ impl Bounces {
         all: &[(&str, &wgpu::Buffer)],
         elements: u32,
     ) -> GpuResult<()> {
-        let group = bind_used(kernel, gpu, all)?;
+        let group = kernel.bind_used(gpu, all)?;
         kernel.dispatch(pass, &group, elements.div_ceil(GROUP_SIZE).max(1));
         Ok(())
     }
@@ -430,7 +429,7 @@ impl Bounces {
         all: &[(&str, &wgpu::Buffer)],
         list: usize,
     ) -> GpuResult<()> {
-        let group = bind_used(kernel, gpu, all)?;
+        let group = kernel.bind_used(gpu, all)?;
         kernel.dispatch_indirect(pass, &group, &self.counts[list], 4);
         Ok(())
     }

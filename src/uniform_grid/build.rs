@@ -13,20 +13,6 @@ use crate::primitives::{RadixSort, Scan};
 /// Invocations of the per-element kernels (`GROUP_SIZE` in `shared/uniform_grid.wgsl`).
 pub(crate) const GROUP_SIZE: u32 = 256;
 
-/// Binds the buffers of `all` that `kernel` uses (the WGSL names its bindings).
-pub(crate) fn bind_used(
-    kernel: &Kernel,
-    gpu: &Gpu,
-    all: &[(&str, &wgpu::Buffer)],
-) -> GpuResult<wgpu::BindGroup> {
-    let used: Vec<(&str, &wgpu::Buffer)> = all
-        .iter()
-        .filter(|(name, _)| kernel.slots().iter().any(|s| s.name == *name))
-        .copied()
-        .collect();
-    kernel.bind(gpu, &used)
-}
-
 /// What one build produced, read back for statistics and tests.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UniformGridStats {
@@ -292,7 +278,7 @@ impl UniformGrid {
             &self.find_cell_ranges,
         ]
         .into_iter()
-        .map(|kernel| bind_used(kernel, gpu, &all))
+        .map(|kernel| kernel.bind_used(gpu, &all))
         .collect()
     }
 

@@ -10,7 +10,6 @@
 //! GPU (`begin_batch` sizes the dispatches over the rays from it), so a count an earlier pass
 //! wrote needs no readback ([`EcTracer::record_batch`]).
 
-use super::build::bind_used;
 use super::ivw::TraceQuery;
 use super::{RayBatch, UniformGrid};
 use crate::error::{GpuError, GpuResult};
@@ -293,7 +292,7 @@ impl EcTracer {
             ("valid_pairs", self.buffer("valid_pairs")),
         ];
         let ray_args = self.buffer("ray_args");
-        let b = |kernel: &Kernel, list: &[(&str, &wgpu::Buffer)]| bind_used(kernel, gpu, list);
+        let b = |kernel: &Kernel, list: &[(&str, &wgpu::Buffer)]| kernel.bind_used(gpu, list);
         self.begin_batch
             .dispatch(pass, &b(&self.begin_batch, &enumerate)?, 1);
         self.count_cells

@@ -6,7 +6,6 @@
 //! ([`IvwTracer::record_batch`]); the caller checks [`IvwTracer::remaining`] after the rounds
 //! it recorded and records more while rays are left.
 
-use super::build::bind_used;
 use super::{RayBatch, UniformGrid};
 use crate::error::{GpuError, GpuResult};
 use crate::frame_setup::FrameSetup;
@@ -300,7 +299,7 @@ impl IvwTracer {
                     with_args.push(("round_args", &self.round_args));
                     let groups = [&self.begin, &self.start, &self.prepare_round, &self.walk]
                         .into_iter()
-                        .map(|kernel| bind_used(kernel, gpu, &with_args))
+                        .map(|kernel| kernel.bind_used(gpu, &with_args))
                         .collect::<GpuResult<Vec<_>>>()?;
                     all.push(groups);
                 }

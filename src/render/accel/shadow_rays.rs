@@ -6,7 +6,6 @@ use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
 use crate::shadow::Shadows;
-use crate::uniform_grid::build::bind_used;
 
 /// Invocations per workgroup (`GROUP_SIZE` of the shader).
 const GROUP_SIZE: u32 = 256;
@@ -126,7 +125,7 @@ impl ShadowRays {
                     ("walks_left", walks_left),
                     ("accel_status", status),
                 ];
-                Ok(vec![bind_used(kernel, gpu, &all)?])
+                Ok(vec![kernel.bind_used(gpu, &all)?])
             },
             |groups| {
                 kernel.dispatch(pass, &groups[0], pixels.div_ceil(GROUP_SIZE));
