@@ -59,10 +59,7 @@ fn prepare_work_items() {
     let last = config.groups_x * config.groups_y - 1u;
     let total = group_item_offsets[last] + group_items[last];
     work_item_len[0] = total;
-    let args = fold_dispatch(total);
-    dispatch_args[DISPATCH_PER_WORK_ITEM] = args.x;
-    dispatch_args[DISPATCH_PER_WORK_ITEM + 1u] = args.y;
-    dispatch_args[DISPATCH_PER_WORK_ITEM + 2u] = args.z;
+    write_args(DISPATCH_PER_WORK_ITEM, fold_dispatch(total));
     let occupied = fold_dispatch(tile_list_lens[0]);
     let empty = fold_dispatch(tile_list_lens[1]);
     write_args(DISPATCH_OCCUPIED_TILES, occupied);
