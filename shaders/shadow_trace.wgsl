@@ -17,6 +17,7 @@
 #import "shared/shadow_ray.wgsl"
 #import "shared/shadow_trace_info.wgsl"
 #import "shared/triangle_corners.wgsl"
+#import "shared/triangle_sides.wgsl"
 
 override CHUNK: u32 = 64u;
 const BATCH: u32 = 64u;
@@ -49,6 +50,7 @@ const STATS_ROW: u32 = 4u;
 var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
 var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
 var<workgroup> batch_p2: array<vec4<f32>, BATCH>;
+// Only where the scene mixes both kinds (`TRIANGLE_SIDES`).
 var<workgroup> batch_single_sided: array<u32, BATCH>;
 // Rays of the workgroup not yet occluded, and a copy for uniform reads.
 var<workgroup> pending: atomic<u32>;
@@ -58,6 +60,14 @@ var<workgroup> pending_snapshot: u32;
 var<workgroup> farthest_bits: atomic<u32>;
 // This workgroup's [start, end) in the sorted pairs.
 var<workgroup> pair_span: vec2<u32>;
+
+// Whether the staged batch's triangle `j` is hit from the front only.
+fn batch_single_sided_at(j: u32) -> bool {
+    if TRIANGLE_SIDES == SIDES_MIXED {
+        return batch_single_sided[j] != 0u;
+    }
+    return flags_single_sided(0u);
+}
 
 // The tile's pairs in slices 0..=last: its cells are consecutive keys, so one run.
 fn tile_span(tile: u32, last: u32) -> vec2<u32> {
@@ -180,14 +190,16 @@ fn trace_shadows(
                 batch_p0[j] = triangle_corner(triangle, 0u);
                 batch_p1[j] = triangle_corner(triangle, 1u);
                 batch_p2[j] = triangle_corner(triangle, 2u);
-                batch_single_sided[j] = select(1u, 0u, (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) != 0u);
+                if TRIANGLE_SIDES == SIDES_MIXED {
+                    batch_single_sided[j] = select(0u, 1u, single_sided(triangle));
+                }
             }
         }
         workgroupBarrier();
         if has_ray && !occluded {
             let ray = watertight_ray(origin, to_light);
             for (var j = 0u; j < batch_end - batch_start; j++) {
-                if shadow_hit(ray, batch_p0[j].xyz, batch_p1[j].xyz, batch_p2[j].xyz, batch_single_sided[j] != 0u) {
+                if shadow_hit(ray, batch_p0[j].xyz, batch_p1[j].xyz, batch_p2[j].xyz, batch_single_sided_at(j)) {
                     occluded = true;
                     atomicSub(&pending, 1u);
                     break;
@@ -240,14 +252,14 @@ fn trace_shadows_direct(
     let stop = max(max(a.stop, b.stop), max(c.stop, d.stop));
     for (var q = start; q < stop; q++) {
         let triangle = pair_triangles[q];
-        let single_sided = (triangle_flags[triangle] & TRIANGLE_DOUBLE_SIDED) == 0u;
+        let one_sided = single_sided(triangle);
         let p0 = triangle_corner(triangle, 0u).xyz;
         let p1 = triangle_corner(triangle, 1u).xyz;
         let p2 = triangle_corner(triangle, 2u).xyz;
-        occluded.x = occluded.x || (in_part(a, q) && shadow_hit(a.ray, p0, p1, p2, single_sided));
-        occluded.y = occluded.y || (in_part(b, q) && shadow_hit(b.ray, p0, p1, p2, single_sided));
-        occluded.z = occluded.z || (in_part(c, q) && shadow_hit(c.ray, p0, p1, p2, single_sided));
-        occluded.w = occluded.w || (in_part(d, q) && shadow_hit(d.ray, p0, p1, p2, single_sided));
+        occluded.x = occluded.x || (in_part(a, q) && shadow_hit(a.ray, p0, p1, p2, one_sided));
+        occluded.y = occluded.y || (in_part(b, q) && shadow_hit(b.ray, p0, p1, p2, one_sided));
+        occluded.z = occluded.z || (in_part(c, q) && shadow_hit(c.ray, p0, p1, p2, one_sided));
+        occluded.w = occluded.w || (in_part(d, q) && shadow_hit(d.ray, p0, p1, p2, one_sided));
         let past = vec4<u32>(q + 1u) >= vec4<u32>(a.stop, b.stop, c.stop, d.stop);
         if all(occluded | past) {
             break;

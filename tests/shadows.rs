@@ -20,13 +20,15 @@ fn load(name: &str, toml: &str) -> Scene {
 }
 
 /// A scene: camera at `eye` looking at `target`, `objects` and `lights` as TOML tables.
+/// Materials "two" and "one" are double-sided (the default), "front" single-sided.
 fn scene(name: &str, eye: [f32; 3], target: [f32; 3], body: &str) -> Scene {
     load(
         name,
         &format!(
             "[camera]\neye = {eye:?}\ntarget = {target:?}\nfov_degrees = 60\n\
              [[materials]]\nname = \"two\"\ndouble_sided = true\n\
-             [[materials]]\nname = \"one\"\n{body}"
+             [[materials]]\nname = \"one\"\n\
+             [[materials]]\nname = \"front\"\ndouble_sided = false\n{body}"
         ),
     )
 }
@@ -363,6 +365,31 @@ fn double_sided_quad_lit_from_behind_shadows_the_floor_but_not_its_front() {
         "the quad shadows the floor ({})",
         c.shadowed
     );
+}
+
+#[test]
+fn over_a_single_sided_floor_a_quad_lit_from_behind_shadows_only_if_double_sided() {
+    // The quad of the test above over a single-sided floor. A single-sided quad: the light
+    // sees only its back, so nothing occludes (every triangle single-sided: the light grid
+    // and the traces are compiled for that case). A double-sided one shadows the floor (the
+    // scene mixes both kinds: each triangle's flags decide; compiled as single-sided, the
+    // trace would miss the quad's back). With both double-sided: the test above.
+    for (quad_material, shadows) in [("front", false), ("two", true)] {
+        let floor = FLOOR.replace("\"one\"", "\"front\"");
+        let quad = format!(
+            "[[objects]]\nplane = {{ size = [2, 2] }}\nrotate = [90, 0, 0]\n\
+             translate = [0, 1.2, 0]\nmaterial = \"{quad_material}\"\n"
+        );
+        let body = format!("{floor}{quad}{}", point([0.3, 2.0, -2.5]));
+        let name = format!("{quad_material} quad over a single-sided floor");
+        let c = check_variants(
+            &name,
+            &scene("sides", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body),
+            ShadowOptions::default(),
+        );
+        assert_eq!(c.shadowed > 50, shadows, "{name}: shadowed {}", c.shadowed);
+        assert!(c.lit > 500, "{name}: lit {}", c.lit);
+    }
 }
 
 #[test]

@@ -113,7 +113,7 @@ impl Sidedness {
     }
 
     /// `TRIANGLE_SIDES` (`SIDES_*` in `shaders/shared/triangle_sides.wgsl`).
-    fn override_value(self) -> f64 {
+    pub(crate) fn override_value(self) -> f64 {
         match self {
             Sidedness::Mixed => 0.0,
             Sidedness::DoubleSided => 1.0,

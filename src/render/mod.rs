@@ -774,6 +774,7 @@ impl<'g> Renderer<'g> {
             self.setup
                 .upload_geometry(gpu, &geometry, &scene.materials)?;
             self.grid.set_sidedness(self.setup.sidedness());
+            self.shadows.set_sidedness(gpu, self.setup.sidedness())?;
             self.shading.upload_materials(gpu, &scene.materials)?;
             // Size the grid for the new geometry up front (as an overflow would, four pairs a
             // triangle to start), so a big scene's first frame is not redone.

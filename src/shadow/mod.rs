@@ -25,7 +25,7 @@ pub mod shadow_trace;
 
 use crate::camera_grid::gpu::{
     CellOrder, GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, ProjectionKind,
-    TraceVariant,
+    Sidedness, TraceVariant,
 };
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
@@ -249,9 +249,8 @@ impl Shadows {
             trace: shadow_trace::ShadowTrace::new(
                 gpu,
                 options.chunk_rays,
-                options
-                    .trace_variant
-                    .unwrap_or_else(|| TraceVariant::for_adapter(&gpu.adapter_info)),
+                trace_variant(gpu, options),
+                Sidedness::Mixed,
             )?,
             buffers,
             light_capacity: 0,
@@ -442,6 +441,22 @@ impl Shadows {
             .record(gpu, pass, &self.buffers, &self.light_grid)
     }
 
+    /// Compiles the light grids' binning and the shadow trace for triangles of `sidedness`
+    /// (a no-op if they already are): the caller vouches that every valid triangle of the
+    /// frames from now on is as it says, as for [`GpuCameraGrid::set_sidedness`].
+    pub fn set_sidedness(&mut self, gpu: &Gpu, sidedness: Sidedness) -> GpuResult<()> {
+        self.light_grid.set_sidedness(sidedness);
+        if self.trace.sidedness() != sidedness {
+            self.trace = shadow_trace::ShadowTrace::new(
+                gpu,
+                self.options.chunk_rays,
+                trace_variant(gpu, self.options),
+                sidedness,
+            )?;
+        }
+        Ok(())
+    }
+
     /// Records the shadow trace and the light's counters.
     pub fn record_trace(
         &self,
@@ -515,4 +530,11 @@ impl Shadows {
             &b.chunk_starts,
         ]
     }
+}
+
+/// The shadow trace's variant: the options', else the adapter's.
+fn trace_variant(gpu: &Gpu, options: ShadowOptions) -> TraceVariant {
+    options
+        .trace_variant
+        .unwrap_or_else(|| TraceVariant::for_adapter(&gpu.adapter_info))
 }

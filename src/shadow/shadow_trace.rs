@@ -1,10 +1,10 @@
 //! The shadow trace (`shaders/shadow_trace.wgsl`): one workgroup per chunk and triangle
 //! range, any-hit against the light grid tile's triangles, staged through workgroup memory
-//! or read directly ([`TraceVariant`]); its CPU model is
-//! [`crate::reference::shadow::light_visible`].
+//! or read directly ([`TraceVariant`]), compiled for the scene's [`Sidedness`]; its CPU model
+//! is [`crate::reference::shadow::light_visible`].
 
 use super::{ShadowBuffers, ShadowInputs};
-use crate::camera_grid::gpu::{GpuCameraGrid, TraceVariant};
+use crate::camera_grid::gpu::{GpuCameraGrid, Sidedness, TraceVariant};
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -14,23 +14,40 @@ const TRACE_DISPATCH: u64 = 12;
 
 /// The trace kernels.
 pub(crate) struct ShadowTrace {
+    sidedness: Sidedness,
     trace_shadows: Kernel,
     finish_light: Kernel,
     bind_groups: BindGroupCache,
 }
 
 impl ShadowTrace {
-    pub(crate) fn new(gpu: &Gpu, chunk_rays: u32, variant: TraceVariant) -> GpuResult<Self> {
+    /// The trace of chunks of `chunk_rays` rays for triangles of `sidedness`.
+    pub(crate) fn new(
+        gpu: &Gpu,
+        chunk_rays: u32,
+        variant: TraceVariant,
+        sidedness: Sidedness,
+    ) -> GpuResult<Self> {
         let shader = "shadow_trace.wgsl";
         let entry = match variant {
             TraceVariant::Staged => "trace_shadows",
             TraceVariant::Direct => "trace_shadows_direct",
         };
+        let constants = [
+            ("CHUNK", f64::from(chunk_rays)),
+            ("TRIANGLE_SIDES", sidedness.override_value()),
+        ];
         Ok(ShadowTrace {
-            trace_shadows: Kernel::new(gpu, shader, entry, &[("CHUNK", f64::from(chunk_rays))])?,
+            sidedness,
+            trace_shadows: Kernel::new(gpu, shader, entry, &constants)?,
             finish_light: Kernel::new(gpu, shader, "finish_light", &[])?,
             bind_groups: BindGroupCache::new(),
         })
+    }
+
+    /// What the trace is compiled to assume of the triangles' faces.
+    pub(crate) fn sidedness(&self) -> Sidedness {
+        self.sidedness
     }
 
     pub(crate) fn record(
@@ -60,7 +77,8 @@ impl ShadowTrace {
             &key,
             || {
                 Ok(vec![
-                    self.trace_shadows.bind(
+                    // Compiled for one sidedness, the trace reads no flags.
+                    self.trace_shadows.bind_used(
                         gpu,
                         &[
                             ("config", grid.config_buffer()),
