@@ -5,7 +5,8 @@
 // rays' directions from the light, `fit_frame` turns the mean direction into the light
 // grid's forward axis (the paper's fix for the pole singularity: the rays gather around
 // azimuth 0, elevation 0), `bound_rays` reduces the rays' azimuth, elevation and distance
-// in that frame, and `fit_light` writes the light grid's camera: the angular window of the
+// in that frame (keeping each ray's angles for the reorder's `map_rays`, which would
+// otherwise compute them again), and `fit_light` writes the light grid's camera: the angular window of the
 // rays and a depth limit just past the farthest one. Spot lights need no extra clamp:
 // points outside the outer cone cast no ray, so the window lies inside the cone.
 // Reductions are integer atomics (fixed-point sums, min/max of order-preserving bits), so
@@ -55,6 +56,8 @@ const DEPTH_LIMIT_PAD: f32 = 0.0001;
 @group(0) @binding(9) var<storage, read> ray_pixels: array<u32>;
 @group(0) @binding(10) var<storage, read_write> light_camera: GpuCamera;
 @group(0) @binding(11) var<storage, read_write> dispatch_args: array<u32>;
+// Per ray (in the order of `ray_pixels`): its azimuth and elevation in the light grid's frame.
+@group(0) @binding(13) var<storage, read_write> ray_angles: array<vec2<f32>>;
 
 // f32 to u32 with the same order (negative floats reversed below the positive ones).
 fn ordered_bits(f: f32) -> u32 {
@@ -112,7 +115,9 @@ fn generate_ray(pixel: u32) -> vec3<i32> {
         let v2 = triangle_corner(hit.triangle, 2u).xyz;
         let point = surface_point(v0, v1, v2, hit.u, hit.v);
         var facing = unit_normal(v0, v1, v2);
-        let view = pixel_ray(camera, pixel % camera.width, pixel / camera.width);
+        // The renderer's camera is a pinhole (`pixel_ray` would also pay for the spherical
+        // code under lane masks on lavapipe).
+        let view = pinhole_pixel_ray(camera, pixel % camera.width, pixel / camera.width);
         if dot3(facing, view) > 0.0 {
             facing = -facing;
         }
@@ -190,6 +195,7 @@ fn bound_rays(
         if i < count {
             let q = rays[ray_pixels[i]].xyz - params.light_position;
             let angles = spherical_angles(frame, q);
+            ray_angles[i] = angles;
             let bits = vec2<u32>(ordered_bits(angles.x), ordered_bits(angles.y));
             lo = min(lo, bits);
             hi = max(hi, bits);

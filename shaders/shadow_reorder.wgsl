@@ -3,8 +3,9 @@
 // grid's counting sort by cell). Between these kernels the primitives run:
 //
 //   clear_tiles         every tile's ray count to 0
-//   map_rays            each ray's light-grid tile (clamped to the grid); its rank in the tile
-//                       is the tile counter's atomicAdd
+//   map_rays            each ray's light-grid tile (clamped to the grid) from its angles
+//                       (`bound_rays` of the fit); its rank in the tile is the tile counter's
+//                       atomicAdd
 //   count_chunks        per tile: its chunks (ceil(rays / r)); per non-empty tile, its
 //                       triangle pairs, reduced to the largest
 //   Scan (twice)        of the tile counts (where each tile's rays start) and of the tile
@@ -35,7 +36,8 @@ override CHUNK: u32 = 64u;
 @group(0) @binding(2) var<uniform> params: ShadowParams;
 @group(0) @binding(3) var<storage, read> ray_count: array<u32>;
 @group(0) @binding(4) var<storage, read> ray_pixels: array<u32>;
-@group(0) @binding(5) var<storage, read> rays: array<vec4<f32>>;
+// Per ray: its azimuth and elevation in the light grid's frame (`light_grid_fit.wgsl`).
+@group(0) @binding(5) var<storage, read> ray_angles: array<vec2<f32>>;
 // Per ray (in the order of `ray_pixels`): its tile and its rank among the tile's rays.
 @group(0) @binding(6) var<storage, read_write> ray_tiles: array<u32>;
 @group(0) @binding(7) var<storage, read_write> ray_ranks: array<u32>;
@@ -86,7 +88,7 @@ fn map_rays(
         return;
     }
     // Every point of the ray lies in this direction from the light.
-    let angles = spherical_angles(camera, rays[ray_pixels[i]].xyz - camera.eye);
+    let angles = ray_angles[i];
     let tile_x = tile_of(x_of_azimuth(camera, angles.x), config.tiles_x);
     let tile_y = tile_of(y_of_elevation(camera, angles.y), config.tiles_y);
     let tile = tile_y * config.tiles_x + tile_x;

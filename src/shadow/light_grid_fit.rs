@@ -93,6 +93,7 @@ impl LightGridFit {
                             ("fit_atomics", &b.fit_atomics),
                             ("ray_count", &b.ray_count),
                             ("ray_pixels", &b.ray_pixels),
+                            ("ray_angles", &b.ray_angles),
                             ("light_camera", &b.light_camera),
                         ],
                     )?,

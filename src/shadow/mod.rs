@@ -128,6 +128,8 @@ pub(crate) struct ShadowBuffers {
     pub fit_atomics: wgpu::Buffer,
     pub light_camera: wgpu::Buffer,
     pub dispatch_args: wgpu::Buffer,
+    /// Per ray: its azimuth and elevation from the light (`bound_rays`, read by `map_rays`).
+    pub ray_angles: wgpu::Buffer,
     pub ray_tiles: wgpu::Buffer,
     pub ray_ranks: wgpu::Buffer,
     pub tile_counts: wgpu::Buffer,
@@ -222,6 +224,7 @@ impl Shadows {
             fit_atomics: gpu.storage_buffer("light fit atomics", 32, none)?,
             light_camera: gpu.upload("light camera", &[GpuCamera::default()], none)?,
             dispatch_args: gpu.storage_buffer("shadow dispatch", 36, indirect)?,
+            ray_angles: gpu.storage_buffer("shadow ray angles", 8 * n, none)?,
             ray_tiles: gpu.storage_buffer("shadow ray tiles", 4 * n, none)?,
             ray_ranks: gpu.storage_buffer("shadow ray ranks", 4 * n, none)?,
             tile_counts: gpu.storage_buffer("shadow tile counts", 4 * t, none)?,
