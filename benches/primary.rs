@@ -2,8 +2,8 @@
 //! (k = 1) against indirect mapping (k = 2), on the shared scenes (`../shared/scenes`:
 //! bunny 69k, dragon 203k, also from 35 model extents away so that it crowds a tile or two,
 //! sibenik 75k; skipped with a note when absent) and a procedural
-//! field of spheres, beside a brute-force kernel's ray-triangle tests per second on the same
-//! device (the ceiling). GPU times come from timestamp queries where the adapter has them,
+//! field of spheres, beside the brute-force kernels' ray-triangle tests per second on the same
+//! device (the ceiling: the faster of the staged and the direct kernel). GPU times come from timestamp queries where the adapter has them,
 //! else from the wall clock around each submission. Prints a table after criterion's output.
 //! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
 //! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside
@@ -189,16 +189,21 @@ fn time_frame(
     }
 }
 
-/// Seconds of one brute-force trace of `size`² rays against the first triangles of the
-/// sphere field, and the tests it made.
-fn brute_force_ceiling(gpu: &Gpu, timer: &mut PassTimer, size: u32) -> (f64, f64) {
+/// Seconds of one brute-force trace (`variant`) of `size`² rays against the first triangles of
+/// the sphere field, and the tests it made.
+fn brute_force_ceiling(
+    gpu: &Gpu,
+    timer: &mut PassTimer,
+    size: u32,
+    variant: TraceVariant,
+) -> (f64, f64) {
     let tris: Vec<[Vec3; 3]> = sphere_field()
         .into_iter()
         .take(BRUTE_FORCE_TRIANGLES)
         .collect();
     let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
     let triangles = GpuTriangles::upload(gpu, &set).unwrap();
-    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP, set.len() as u32).unwrap();
+    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP, set.len() as u32, variant).unwrap();
     tracer
         .set_projection(
             gpu,
@@ -350,12 +355,23 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     let ceiling_size = sizes.iter().copied().min().unwrap_or(256);
-    let (seconds, tests) = brute_force_ceiling(&gpu, &mut timer, ceiling_size);
-    let ceiling = tests / seconds;
-    print_table(&gpu, &rows, ceiling, ceiling_size);
+    // Tests per second of each brute-force kernel; the faster is the ceiling.
+    let rates: Vec<(TraceVariant, f64)> = [TraceVariant::Staged, TraceVariant::Direct]
+        .into_iter()
+        .map(|variant| {
+            let (seconds, tests) = brute_force_ceiling(&gpu, &mut timer, ceiling_size, variant);
+            (variant, tests / seconds)
+        })
+        .collect();
+    print_table(&gpu, &rows, &rates, ceiling_size);
 }
 
-fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
+fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)], ceiling_size: u32) {
+    let ceiling = rates.iter().map(|r| r.1).fold(0.0, f64::max);
+    let kernels: Vec<String> = rates
+        .iter()
+        .map(|(variant, rate)| format!("{} {:.1}", variant.name(), rate * 1e-6))
+        .collect();
     let samples = SAMPLES.lock().unwrap();
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -371,8 +387,9 @@ fn print_table(gpu: &Gpu, rows: &[Row], ceiling: f64, ceiling_size: u32) {
         }
     );
     println!(
-        "brute-force ceiling: {:.1} M ray-triangle tests/s ({ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
-        ceiling * 1e-6
+        "brute-force ceiling: {:.1} M ray-triangle tests/s, the faster kernel ({}; {ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
+        ceiling * 1e-6,
+        kernels.join(", ")
     );
     println!("| scene | triangles | size | tile | k | trace | slices | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
     println!("|---|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|");

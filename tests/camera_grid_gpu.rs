@@ -880,22 +880,32 @@ fn invalid_configurations_are_errors() {
 }
 
 #[test]
-fn brute_force_kernel_matches_the_bvh() {
+fn brute_force_kernels_match_the_bvh() {
+    // 41x29 pixels: the direct kernel's last invocation has rays past the image.
     let gpu = gpu();
     let set = random_soup(51, 120, 0.4);
-    let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 40, 32);
-    let tracer = GpuBruteForce::new(gpu, 40, 32, NEAR_CLIP, set.len() as u32).unwrap();
-    tracer.set_projection(gpu, &cam.into()).unwrap();
-    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
-    fill_garbage(tracer.hits(), 5);
-    run_pass(|pass| tracer.record(gpu, pass, triangles.inputs()).unwrap());
-    let hits: Vec<RayHit> = gpu.read_buffer(tracer.hits(), 40 * 32).unwrap();
-    let got = TraceOutput {
-        hits,
-        triangles_tested: Vec::new(),
-    };
-    assert_matches_bvh("brute force", &got, &cam, &set);
-    assert!(got.hits.iter().any(|h| h.is_hit()));
+    let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 41, 29);
+    let mut outputs = Vec::new();
+    for variant in [TraceVariant::Staged, TraceVariant::Direct] {
+        let tracer = GpuBruteForce::new(gpu, 41, 29, NEAR_CLIP, set.len() as u32, variant).unwrap();
+        tracer.set_projection(gpu, &cam.into()).unwrap();
+        let triangles = GpuTriangles::upload(gpu, &set).unwrap();
+        fill_garbage(tracer.hits(), 5);
+        run_pass(|pass| tracer.record(gpu, pass, triangles.inputs()).unwrap());
+        let hits: Vec<RayHit> = gpu.read_buffer(tracer.hits(), 41 * 29).unwrap();
+        let got = TraceOutput {
+            hits,
+            triangles_tested: Vec::new(),
+        };
+        let what = format!("brute force, {}", variant.name());
+        assert_matches_bvh(&what, &got, &cam, &set);
+        assert!(got.hits.iter().any(|h| h.is_hit()), "{what}: no hit");
+        outputs.push(got.hits);
+    }
+    assert!(
+        outputs[0] == outputs[1],
+        "the staged and direct brute-force kernels give other hits"
+    );
 }
 
 #[test]

@@ -1778,11 +1778,14 @@ crate::gpu_struct! {
 }
 
 /// Every pixel ray against every triangle on the GPU, with the grid tracer's intersection
-/// code: the ceiling of ray-triangle tests per second that the grid tracer is measured
-/// against (for small sets; it tests `pixels * triangles` pairs).
+/// code and either way of reading triangles ([`TraceVariant`]; both give the same hits): the
+/// ceiling of ray-triangle tests per second that the grid tracer is measured against (for
+/// small sets; it tests `pixels * triangles` pairs).
 pub struct GpuBruteForce {
     width: u32,
     height: u32,
+    /// Pixels one workgroup traces.
+    group_pixels: u32,
     kernel: Kernel,
     camera: wgpu::Buffer,
     /// One uniform per range of [`GpuBruteForce::RANGE`] triangles.
@@ -1790,8 +1793,10 @@ pub struct GpuBruteForce {
     hits: wgpu::Buffer,
 }
 
-/// Rays per workgroup of `trace_all` (`BATCH` in the shader).
+/// Invocations per workgroup of the brute-force kernels (`BATCH` in the shader), and the rays
+/// of each invocation of `trace_all_direct` (`RAYS_PER_INVOCATION`).
 const BRUTE_FORCE_GROUP: u32 = 64;
+const BRUTE_FORCE_DIRECT_RAYS: u32 = 4;
 
 impl GpuBruteForce {
     /// Triangles one dispatch tests: each invocation loops about `RANGE * 65 / 64` times,
@@ -1799,14 +1804,22 @@ impl GpuBruteForce {
     pub const RANGE: u32 = 16384;
 
     /// A tracer for `width x height` pixel rays starting at `near_clip` depth, over sets of
-    /// at most `max_triangles` triangles (more are not tested).
+    /// at most `max_triangles` triangles (more are not tested), reading them as `variant`.
     pub fn new(
         gpu: &Gpu,
         width: u32,
         height: u32,
         near_clip: f32,
         max_triangles: u32,
+        variant: TraceVariant,
     ) -> GpuResult<Self> {
+        let (entry, group_pixels) = match variant {
+            TraceVariant::Staged => ("trace_all", BRUTE_FORCE_GROUP),
+            TraceVariant::Direct => (
+                "trace_all_direct",
+                BRUTE_FORCE_GROUP * BRUTE_FORCE_DIRECT_RAYS,
+            ),
+        };
         let pixels = u64::from(width) * u64::from(height);
         let ranges = (0..max_triangles.div_ceil(Self::RANGE).max(1))
             .map(|i| {
@@ -1824,7 +1837,8 @@ impl GpuBruteForce {
         Ok(GpuBruteForce {
             width,
             height,
-            kernel: Kernel::new(gpu, "brute_force_trace.wgsl", "trace_all", &[])?,
+            group_pixels,
+            kernel: Kernel::new(gpu, "brute_force_trace.wgsl", entry, &[])?,
             camera: gpu.uniform("brute force camera", &GpuCamera::default()),
             ranges,
             hits: gpu.storage_buffer(
@@ -1872,7 +1886,7 @@ impl GpuBruteForce {
                 ],
             )?;
             self.kernel
-                .dispatch(pass, &group, pixels.div_ceil(BRUTE_FORCE_GROUP));
+                .dispatch(pass, &group, pixels.div_ceil(self.group_pixels));
         }
         Ok(())
     }
