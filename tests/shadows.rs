@@ -367,28 +367,65 @@ fn double_sided_quad_lit_from_behind_shadows_the_floor_but_not_its_front() {
     );
 }
 
+/// A quad lit from behind over a single-sided floor, the quad of `material`.
+fn sides_scene(quad_material: &str) -> Scene {
+    let floor = FLOOR.replace("\"one\"", "\"front\"");
+    let quad = format!(
+        "[[objects]]\nplane = {{ size = [2, 2] }}\nrotate = [90, 0, 0]\n\
+         translate = [0, 1.2, 0]\nmaterial = \"{quad_material}\"\n"
+    );
+    let body = format!("{floor}{quad}{}", point([0.3, 2.0, -2.5]));
+    scene("sides", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body)
+}
+
 #[test]
 fn over_a_single_sided_floor_a_quad_lit_from_behind_shadows_only_if_double_sided() {
-    // The quad of the test above over a single-sided floor. A single-sided quad: the light
-    // sees only its back, so nothing occludes (every triangle single-sided: the light grid
-    // and the traces are compiled for that case). A double-sided one shadows the floor (the
-    // scene mixes both kinds: each triangle's flags decide; compiled as single-sided, the
-    // trace would miss the quad's back). With both double-sided: the test above.
+    // A single-sided quad: the light sees only its back, so nothing occludes (every
+    // triangle single-sided: the light grid and the traces are compiled for that case). A
+    // double-sided one shadows the floor (the scene mixes both kinds: each triangle's flags
+    // decide; compiled as single-sided, the trace would miss the quad's back). With both
+    // double-sided: the test above.
     for (quad_material, shadows) in [("front", false), ("two", true)] {
-        let floor = FLOOR.replace("\"one\"", "\"front\"");
-        let quad = format!(
-            "[[objects]]\nplane = {{ size = [2, 2] }}\nrotate = [90, 0, 0]\n\
-             translate = [0, 1.2, 0]\nmaterial = \"{quad_material}\"\n"
-        );
-        let body = format!("{floor}{quad}{}", point([0.3, 2.0, -2.5]));
         let name = format!("{quad_material} quad over a single-sided floor");
-        let c = check_variants(
-            &name,
-            &scene("sides", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body),
-            ShadowOptions::default(),
-        );
+        let c = check_variants(&name, &sides_scene(quad_material), ShadowOptions::default());
         assert_eq!(c.shadowed > 50, shadows, "{name}: shadowed {}", c.shadowed);
         assert!(c.lit > 500, "{name}: lit {}", c.lit);
+    }
+}
+
+/// One renderer over scenes of every sidedness in turn (its kernels are compiled per case
+/// when the geometry changes): each frame agrees with the reference.
+#[test]
+fn one_renderer_follows_the_sidedness_of_each_scene() {
+    let double = {
+        let quad = "[[objects]]\nplane = { size = [2, 2] }\nrotate = [90, 0, 0]\n\
+                    translate = [0, 1.2, 0]\nmaterial = \"two\"\n";
+        let body = format!("{FLOOR}{quad}{}", point([0.3, 2.0, -2.5]));
+        scene("double", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body)
+    };
+    let mut renderer = Renderer::new(
+        gpu(),
+        RenderOptions {
+            width: SIZE,
+            height: SIZE,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (name, scene) in [
+        ("mixed", sides_scene("two")),
+        ("single-sided", sides_scene("front")),
+        ("double-sided", double),
+        ("mixed again", sides_scene("two")),
+    ] {
+        let frame = renderer.render(&scene, 0.0).unwrap();
+        let c = check_frame(name, &scene, frame);
+        assert_eq!(
+            c.shadowed > 50,
+            name != "single-sided",
+            "{name}: shadowed {}",
+            c.shadowed
+        );
     }
 }
 
