@@ -3,7 +3,8 @@
 //! bunny 69k, dragon 203k, also from 35 model extents away so that it crowds a tile or two,
 //! sibenik 75k; skipped with a note when absent) and a procedural
 //! field of spheres, beside the brute-force kernels' ray-triangle tests per second on the same
-//! device (the ceiling: the faster of the staged and the direct kernel). GPU times come from timestamp queries where the adapter has them,
+//! device (the ceiling: the faster of the staged and the direct kernel, measured just before
+//! and just after each row's samples, the faster of the two, since the machine's speed drifts). GPU times come from timestamp queries where the adapter has them,
 //! else from the wall clock around each submission. Prints a table after criterion's output.
 //! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
 //! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside
@@ -46,6 +47,9 @@ const MAPPINGS: [(u32, u32, TraceVariant); 4] = [
 ];
 /// Triangles of the brute-force ceiling measurement (every ray tests all of them).
 const BRUTE_FORCE_TRIANGLES: usize = 512;
+/// Its image side: the ceiling is measured around every row, so it must be quick (256x256
+/// rays x 512 triangles: about 0.1-0.3 s a kernel here).
+const CEILING_SIZE: u32 = 256;
 
 /// (scene, size, tile size, k, variant, spacing, slices).
 type SampleKey = (String, u32, u32, u32, &'static str, &'static str, u32);
@@ -189,46 +193,71 @@ fn time_frame(
     }
 }
 
-/// Seconds of one brute-force trace (`variant`) of `size`² rays against the first triangles of
-/// the sphere field, and the tests it made.
-fn brute_force_ceiling(
-    gpu: &Gpu,
-    timer: &mut PassTimer,
-    size: u32,
-    variant: TraceVariant,
-) -> (f64, f64) {
-    let tris: Vec<[Vec3; 3]> = sphere_field()
-        .into_iter()
-        .take(BRUTE_FORCE_TRIANGLES)
-        .collect();
-    let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
-    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
-    let tracer = GpuBruteForce::new(gpu, size, size, NEAR_CLIP, set.len() as u32, variant).unwrap();
-    tracer
-        .set_projection(
-            gpu,
-            &View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO).projection(size),
-        )
-        .unwrap();
-    let mut samples = Vec::new();
-    for _ in 0..3 {
-        let mut encoder = gpu.encoder("brute force");
-        {
-            let mut pass = timer.begin_pass(&mut encoder, "brute force").unwrap();
-            tracer.record(gpu, &mut pass, triangles.inputs()).unwrap();
+/// The brute-force kernels over the first triangles of the sphere field: the ceiling.
+struct Ceiling {
+    triangles: GpuTriangles,
+    tracers: Vec<(TraceVariant, GpuBruteForce)>,
+    /// Tests of one trace: pixels times triangles.
+    tests: f64,
+}
+
+impl Ceiling {
+    fn new(gpu: &Gpu, size: u32) -> Ceiling {
+        let tris: Vec<[Vec3; 3]> = sphere_field()
+            .into_iter()
+            .take(BRUTE_FORCE_TRIANGLES)
+            .collect();
+        let set = TriangleSet::new(&tris, &vec![false; tris.len()]).unwrap();
+        let projection = View::LookAt(Vec3::new(-5.0, 3.5, 7.0), Vec3::ZERO).projection(size);
+        let tracers = [TraceVariant::Staged, TraceVariant::Direct]
+            .into_iter()
+            .map(|variant| {
+                let tracer =
+                    GpuBruteForce::new(gpu, size, size, NEAR_CLIP, set.len() as u32, variant)
+                        .unwrap();
+                tracer.set_projection(gpu, &projection).unwrap();
+                (variant, tracer)
+            })
+            .collect();
+        Ceiling {
+            triangles: GpuTriangles::upload(gpu, &set).unwrap(),
+            tracers,
+            tests: f64::from(size) * f64::from(size) * tris.len() as f64,
         }
-        timer.resolve(&mut encoder);
-        let start = Instant::now();
-        gpu.submit_and_wait(encoder).unwrap();
-        let wall = start.elapsed().as_secs_f64();
-        samples.push(match timer.read(gpu).unwrap() {
-            Some(p) => p[0].1 * 1e-3,
-            None => wall,
-        });
     }
-    samples.sort_by(f64::total_cmp);
-    let tests = f64::from(size) * f64::from(size) * tris.len() as f64;
-    (samples[1], tests)
+
+    /// Tests per second of each kernel, one trace each.
+    fn rates(&self, gpu: &Gpu, timer: &mut PassTimer) -> Vec<(TraceVariant, f64)> {
+        self.tracers
+            .iter()
+            .map(|(variant, tracer)| {
+                let mut encoder = gpu.encoder("brute force");
+                {
+                    let mut pass = timer.begin_pass(&mut encoder, "brute force").unwrap();
+                    tracer
+                        .record(gpu, &mut pass, self.triangles.inputs())
+                        .unwrap();
+                }
+                timer.resolve(&mut encoder);
+                let start = Instant::now();
+                gpu.submit_and_wait(encoder).unwrap();
+                let wall = start.elapsed().as_secs_f64();
+                let seconds = match timer.read(gpu).unwrap() {
+                    Some(p) => p[0].1 * 1e-3,
+                    None => wall,
+                };
+                (*variant, self.tests / seconds)
+            })
+            .collect()
+    }
+
+    /// The faster kernel's rate.
+    fn rate(&self, gpu: &Gpu, timer: &mut PassTimer) -> f64 {
+        self.rates(gpu, timer)
+            .into_iter()
+            .map(|r| r.1)
+            .fold(0.0, f64::max)
+    }
 }
 
 struct Row {
@@ -243,6 +272,9 @@ struct Row {
     pairs: u32,
     tests_per_ray: f64,
     hit_fraction: f64,
+    /// The brute-force ceiling measured just before and just after the row's samples, the
+    /// faster of the two (tests per second).
+    ceiling: f64,
 }
 
 fn bench(c: &mut Criterion) {
@@ -255,6 +287,7 @@ fn bench(c: &mut Criterion) {
     });
     eprintln!("adapter: {}", gpu.describe());
     let mut timer = PassTimer::new(&gpu, 2);
+    let ceiling = Ceiling::new(&gpu, CEILING_SIZE);
     let mut group = c.benchmark_group("primary");
     group
         .sample_size(10)
@@ -312,6 +345,7 @@ fn bench(c: &mut Criterion) {
                     variant.name(),
                     spacing.name()
                 );
+                let ceiling_before = ceiling.rate(&gpu, &mut timer);
                 group.bench_function(id, |b| {
                     b.iter_custom(|iters| {
                         let mut total = 0.0;
@@ -329,6 +363,7 @@ fn bench(c: &mut Criterion) {
                         Duration::from_secs_f64(total)
                     })
                 });
+                let ceiling_after = ceiling.rate(&gpu, &mut timer);
                 let stats = grid.read_stats(&gpu).unwrap();
                 let out = grid.read_trace(&gpu).unwrap();
                 let rays = out.hits.len() as f64;
@@ -349,25 +384,17 @@ fn bench(c: &mut Criterion) {
                         .sum::<f64>()
                         / rays,
                     hit_fraction: out.hits.iter().filter(|h| h.is_hit()).count() as f64 / rays,
+                    ceiling: ceiling_before.max(ceiling_after),
                 });
             }
         }
     }
     group.finish();
-    let ceiling_size = sizes.iter().copied().min().unwrap_or(256);
-    // Tests per second of each brute-force kernel; the faster is the ceiling.
-    let rates: Vec<(TraceVariant, f64)> = [TraceVariant::Staged, TraceVariant::Direct]
-        .into_iter()
-        .map(|variant| {
-            let (seconds, tests) = brute_force_ceiling(&gpu, &mut timer, ceiling_size, variant);
-            (variant, tests / seconds)
-        })
-        .collect();
-    print_table(&gpu, &rows, &rates, ceiling_size);
+    let rates = ceiling.rates(&gpu, &mut timer);
+    print_table(&gpu, &rows, &rates);
 }
 
-fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)], ceiling_size: u32) {
-    let ceiling = rates.iter().map(|r| r.1).fold(0.0, f64::max);
+fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)]) {
     let kernels: Vec<String> = rates
         .iter()
         .map(|(variant, rate)| format!("{} {:.1}", variant.name(), rate * 1e-6))
@@ -387,12 +414,12 @@ fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)], ceiling_s
         }
     );
     println!(
-        "brute-force ceiling: {:.1} M ray-triangle tests/s, the faster kernel ({}; {ceiling_size}x{ceiling_size} rays x {BRUTE_FORCE_TRIANGLES} triangles)",
-        ceiling * 1e-6,
+        "brute-force ceiling, per row the faster kernel just before and just after its samples \
+         ({CEILING_SIZE}x{CEILING_SIZE} rays x {BRUTE_FORCE_TRIANGLES} triangles; at the end: {} M tests/s)",
         kernels.join(", ")
     );
-    println!("| scene | triangles | size | tile | k | trace | slices | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | % of ceiling |");
-    println!("|---|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | triangles | size | tile | k | trace | slices | build ms | trace ms | pairs | tests/ray | hit % | trace Mtests/s | ceiling Mtests/s | % of ceiling |");
+    println!("|---|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for row in rows {
         let key = (
             row.scene.clone(),
@@ -411,7 +438,7 @@ fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)], ceiling_s
         let tests = row.tests_per_ray * f64::from(row.size) * f64::from(row.size);
         let rate = tests / trace;
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1}% |",
+            "| {} | {} | {} | {} | {} | {} | {} {} | {:.1} | {:.1} | {} | {:.1} | {:.0}% | {:.1} | {:.1} | {:.1}% |",
             row.scene,
             row.triangles,
             row.size,
@@ -426,7 +453,8 @@ fn print_table(gpu: &Gpu, rows: &[Row], rates: &[(TraceVariant, f64)], ceiling_s
             row.tests_per_ray,
             100.0 * row.hit_fraction,
             rate * 1e-6,
-            100.0 * rate / ceiling
+            row.ceiling * 1e-6,
+            100.0 * rate / row.ceiling
         );
     }
 }
