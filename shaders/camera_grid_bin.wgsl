@@ -76,7 +76,8 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(19) var<storage, read_write> rest_chunks: array<vec2<u32>>;
 // Word 0: entries of `rest_chunks` this frame (0 after an overflow).
 @group(0) @binding(20) var<storage, read_write> rest_len: array<u32>;
-// Words 0 and 1: tiles with and without pairs listed so far (`camera_grid_cells.wgsl`).
+// `LISTED_*` words: tiles and groups listed so far (`camera_grid_cells.wgsl`,
+// `camera_grid_work_items.wgsl`).
 @group(0) @binding(22) var<storage, read_write> tile_list_lens: array<u32>;
 // Word 0: pairs the stable sort sorts, 0 until `finish_cells` finds a crowded tile.
 @group(0) @binding(21) var<storage, read_write> stable_sort: array<u32>;
@@ -110,8 +111,9 @@ fn begin_frame() {
     for (var i = 0u; i < 4u; i++) {
         atomicStore(&counters[i], 0u);
     }
-    tile_list_lens[0] = 0u;
-    tile_list_lens[1] = 0u;
+    tile_list_lens[LISTED_OCCUPIED_TILES] = 0u;
+    tile_list_lens[LISTED_EMPTY_TILES] = 0u;
+    tile_list_lens[LISTED_OCCUPIED_GROUPS] = 0u;
     write_dispatch(DISPATCH_PER_TRIANGLE, div_ceil(n, GROUP_SIZE));
     write_dispatch(DISPATCH_BIN, div_ceil(n, GROUP_SIZE * BIN_TRIANGLES));
 }

@@ -79,9 +79,9 @@ fn finish_cells(
         // Listed by column and row: their readers then divide by nothing.
         let column_row = vec2<u32>(tile % config.tiles_x, tile / config.tiles_x);
         if range.y > range.x {
-            tile_lists[atomicAdd(&tile_list_lens[0], 1u)] = column_row;
+            tile_lists[atomicAdd(&tile_list_lens[LISTED_OCCUPIED_TILES], 1u)] = column_row;
         } else {
-            tile_lists[config.tiles_x * config.tiles_y - 1u - atomicAdd(&tile_list_lens[1], 1u)] = column_row;
+            tile_lists[config.tiles_x * config.tiles_y - 1u - atomicAdd(&tile_list_lens[LISTED_EMPTY_TILES], 1u)] = column_row;
         }
     }
     // One tile per group: the group's longest tile is this one, so its work items are

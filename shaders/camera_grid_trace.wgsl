@@ -62,17 +62,20 @@ const MAX_GROUP_TILES: u32 = 16u;
 // (`finish_cells`), each part dispatched indirectly over its count.
 @group(0) @binding(18) var<storage, read> tile_lists: array<vec2<u32>>;
 
-// With one tile per group: `trace_tiles*` trace only the tiles with pairs (one workgroup each
-// from the front of `tile_lists`, dispatched indirectly) and `store_empty_tiles` writes the
-// others' pixels as misses with no tests, which is what tracing them gives, without their
-// per-pixel ray setup (on a model seen from outside most tiles are empty, BENCHMARKS.md).
+// `trace_tiles*` trace only the groups with pairs (one workgroup each, dispatched
+// indirectly): with one tile per group the tiles from the front of `tile_lists`, else the
+// groups of `group_lists`; `store_empty_tiles` writes the empty tiles' pixels as misses with
+// no tests, which is what tracing them gives, without their per-pixel ray setup (on a model
+// seen from outside most tiles are empty, BENCHMARKS.md).
 override LISTED_TILES: bool = false;
 const NO_GROUP: u32 = 0xffffffffu;
+// Groups of several tiles with pairs, (column, row) (`camera_grid_work_items.wgsl`).
+@group(0) @binding(19) var<storage, read> group_lists: array<vec2<u32>>;
 
 // The tile group workgroup (`wid`, `nwg`) of `trace_tiles*` traces, or NO_GROUP.
 fn traced_group(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     let entry = linear_workgroup_id(wid, nwg);
-    if LISTED_TILES {
+    if LISTED_TILES && GROUP_PIXELS == TILE_PIXELS {
         // Past the listed tiles (a dispatch folded into 2D) lie empty ones, whose trace is
         // what `store_empty_tiles` stored before: comparing with the tile count spares a load.
         if entry >= config.tiles_x * config.tiles_y {
@@ -80,6 +83,15 @@ fn traced_group(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
         }
         let tile = tile_lists[entry];
         return tile.y * config.groups_x + tile.x;
+    }
+    if LISTED_TILES {
+        // Past the listed groups (a dispatch folded into 2D) lie earlier frames' entries (or
+        // zeros): groups of this grid, traced again as the frame traces them.
+        if entry >= config.groups_x * config.groups_y {
+            return NO_GROUP;
+        }
+        let group = group_lists[entry];
+        return group.y * config.groups_x + group.x;
     }
     if entry >= config.groups_x * config.groups_y {
         return NO_GROUP;

@@ -1,9 +1,10 @@
 // Camera grid build, work items of the trace (CPU model: `CameraGrid::trace`, runs of
 // `WORK_ITEM_PAIRS`): `count_work_items` gives every tile group whose longest tile has more
 // pairs than one run `ceil(longest / work_item_pairs)` work items (else 0: traced whole;
-// with one tile per group `finish_cells` does, and this kernel is not dispatched), and
-// after their exclusive scan `prepare_work_items` sizes the work-item dispatches (and those over
-// `finish_cells`'s lists of the tiles with and without pairs). The items
+// with one tile per group `finish_cells` does, and this kernel is not dispatched) and lists
+// the groups with pairs (column, row; in no fixed order) for the trace, which skips the others
+// as `finish_cells`' list of tiles lets it skip empty tiles, and after their exclusive scan
+// `prepare_work_items` sizes the work-item dispatches (and those over the lists). The items
 // always fit the candidate buffers, which are sized from the pair capacity (see
 // `work_item_capacity` in `camera_grid::gpu`), so nothing here can overflow.
 
@@ -18,9 +19,11 @@
 @group(0) @binding(3) var<storage, read> group_item_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read_write> work_item_len: array<u32>;
 @group(0) @binding(5) var<storage, read_write> dispatch_args: array<u32>;
-// Words 0 and 1: tiles with and without pairs (`finish_cells`).
-@group(0) @binding(6) var<storage, read> tile_list_lens: array<u32>;
+// `LISTED_*` words: tiles with and without pairs (`finish_cells`), groups with pairs.
+@group(0) @binding(6) var<storage, read_write> tile_list_lens: array<atomic<u32>>;
 @group(0) @binding(7) var<uniform> camera: GpuCamera;
+// Groups of several tiles: those with pairs (column, row), `LISTED_OCCUPIED_GROUPS` of them.
+@group(0) @binding(8) var<storage, read_write> group_lists: array<vec2<u32>>;
 
 fn write_args(offset: u32, args: vec3<u32>) {
     dispatch_args[offset] = args.x;
@@ -52,6 +55,9 @@ fn count_work_items(
         }
     }
     group_items[group] = group_work_items(config, longest);
+    if longest > 0u {
+        group_lists[atomicAdd(&tile_list_lens[LISTED_OCCUPIED_GROUPS], 1u)] = vec2<u32>(group_x, group_y);
+    }
 }
 
 @compute @workgroup_size(1)
@@ -60,14 +66,16 @@ fn prepare_work_items() {
     let total = group_item_offsets[last] + group_items[last];
     work_item_len[0] = total;
     write_args(DISPATCH_PER_WORK_ITEM, fold_dispatch(total));
-    let occupied = fold_dispatch(tile_list_lens[0]);
-    let empty = fold_dispatch(tile_list_lens[1]);
+    let empty_tiles = atomicLoad(&tile_list_lens[LISTED_EMPTY_TILES]);
+    let occupied = fold_dispatch(atomicLoad(&tile_list_lens[LISTED_OCCUPIED_TILES]));
+    let empty = fold_dispatch(empty_tiles);
     write_args(DISPATCH_OCCUPIED_TILES, occupied);
     write_args(DISPATCH_EMPTY_TILES, empty);
+    write_args(DISPATCH_OCCUPIED_GROUPS, fold_dispatch(atomicLoad(&tile_list_lens[LISTED_OCCUPIED_GROUPS])));
     // `GpuCameraGrid::pixel_dispatch`: per tile only where a quarter of the tiles or more
     // are empty.
     let none = vec3<u32>(0u);
-    if tile_list_lens[1] * 4u >= config.tiles_x * config.tiles_y {
+    if empty_tiles * 4u >= config.tiles_x * config.tiles_y {
         write_args(DISPATCH_PIXELS_WHOLE, none);
         write_args(DISPATCH_PIXELS_OCCUPIED, occupied);
         write_args(DISPATCH_PIXELS_EMPTY, empty);

@@ -218,16 +218,17 @@ fn check_scene(
         let want: Vec<(u32, u32)> = cpu.pairs().iter().map(|p| (p.key, p.triangle)).collect();
         assert!(got_pairs == want, "{what}: sorted pairs differ");
     }
-    assert_tile_lists(what, &grid, &cpu);
+    assert_tile_lists(what, &grid, &cpu, tiles_per_group);
     got
 }
 
 /// The GPU's lists of tiles with and without pairs (each in no fixed order) hold every tile
-/// once, split as the CPU model's cells say.
-fn assert_tile_lists<P: Projection>(what: &str, grid: &GpuCameraGrid, cpu: &CameraGrid<P>) {
+/// once, split as the CPU model's cells say; with `k` x `k` tiles a group, the list of groups
+/// with pairs holds each such group once, and no other.
+fn assert_tile_lists<P: Projection>(what: &str, grid: &GpuCameraGrid, cpu: &CameraGrid<P>, k: u32) {
     let dims = cpu.dims();
     let tiles = (dims.tiles_x() * dims.tiles_y()) as usize;
-    let lens = read_u32(grid.tile_list_lens(), 2);
+    let lens = read_u32(grid.tile_list_lens(), 3);
     assert_eq!(
         (lens[0] + lens[1]) as usize,
         tiles,
@@ -246,6 +247,25 @@ fn assert_tile_lists<P: Projection>(what: &str, grid: &GpuCameraGrid, cpu: &Came
     });
     assert!(occupied == want_occupied, "{what}: occupied tiles differ");
     assert!(empty == want_empty, "{what}: empty tiles differ");
+    if k > 1 {
+        let groups_x = dims.tiles_x().div_ceil(k);
+        let groups_y = dims.tiles_y().div_ceil(k);
+        let listed = read_u32(grid.group_lists(), 2 * (groups_x * groups_y) as usize);
+        let mut got: Vec<u32> = (0..lens[2] as usize)
+            .map(|i| listed[2 * i + 1] * groups_x + listed[2 * i])
+            .collect();
+        got.sort_unstable();
+        let mut want: Vec<u32> = want_occupied
+            .iter()
+            .map(|t| (t / dims.tiles_x() / k) * groups_x + (t % dims.tiles_x()) / k)
+            .collect();
+        want.sort_unstable();
+        want.dedup();
+        assert!(
+            got == want,
+            "{what}: occupied groups differ: {got:?} against {want:?}"
+        );
+    }
 }
 
 #[test]

@@ -76,7 +76,7 @@ const OVERFLOW_UNSORTED: u32 = 2u;
 
 // Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
 // per `BIN_TRIANGLES` triangles, per listed chunk, per occupied and per empty tile
-// (`GpuCameraGrid::tile_list_dispatch`).
+// (`GpuCameraGrid::tile_list_dispatch`), per pixel part, per occupied group of several tiles.
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
 const DISPATCH_PER_WORK_ITEM: u32 = 6u;
@@ -89,6 +89,13 @@ const DISPATCH_EMPTY_TILES: u32 = 18u;
 const DISPATCH_PIXELS_WHOLE: u32 = 21u;
 const DISPATCH_PIXELS_OCCUPIED: u32 = 24u;
 const DISPATCH_PIXELS_EMPTY: u32 = 27u;
+const DISPATCH_OCCUPIED_GROUPS: u32 = 30u;
+
+// Words of `tile_list_lens`: the tiles with and without pairs in `tile_lists`, and (groups
+// of several tiles) the groups with pairs in `group_lists`.
+const LISTED_OCCUPIED_TILES: u32 = 0u;
+const LISTED_EMPTY_TILES: u32 = 1u;
+const LISTED_OCCUPIED_GROUPS: u32 = 2u;
 
 const GROUP_SIZE: u32 = 256u;
 

@@ -33,10 +33,12 @@
 //!    itself ([`GridOverflow::unsorted`]) and is redone, as an overflowed one is;
 //! 4. per tile group, the work items of its longest tile (runs of [`WORK_ITEM_PAIRS`] pairs):
 //!    counted by `finish_cells` when a group is one tile (the default), else by
-//!    `camera_grid_work_items.wgsl`; their [`Scan`] and the work-item dispatch size, and
-//!    those over the two tile lists (`camera_grid_work_items.wgsl`);
+//!    `camera_grid_work_items.wgsl`, which also lists the groups with pairs
+//!    ([`GpuCameraGrid::group_lists`]); their [`Scan`] and the work-item dispatch size, and
+//!    those over the lists (`camera_grid_work_items.wgsl`);
 //! 5. `camera_grid_trace.wgsl`: the tile tracer, `trace_tiles` for the tile groups of one run
-//!    and `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
+//!    (only the groups with pairs: `store_empty_tiles` writes the empty tiles' misses) and
+//!    `trace_work_items` for the others, whose candidates `camera_grid_resolve.wgsl`
 //!    reduces per pixel; each staged through workgroup memory or reading storage directly
 //!    (`*_direct`, no barrier, four pixels of a tile per invocation), by [`TraceVariant`],
 //!    with bit-identical outputs. Binning and the tracer are compiled for the grid's
@@ -680,28 +682,29 @@ struct Kernels {
 
 /// The tracer of one [`TraceVariant`] for one projection kind and [`Sidedness`].
 struct TraceKernels {
-    /// Whole tile groups: all of them, or with one tile per group the tiles with pairs.
+    /// Whole tile groups: where the grid lists its tiles the groups with pairs, else all.
     tiles: Kernel,
     /// Work items.
     work_items: Kernel,
-    /// With one tile per group, the pixels of the tiles without pairs (as misses).
+    /// Where the grid lists its tiles, the pixels of the tiles without pairs (as misses).
     empty_tiles: Option<Kernel>,
 }
 
 impl TraceKernels {
     /// `variant`'s kernels for `config`, for projections of `kind` (`TRACED_PROJECTION` in the
-    /// shader; `None`: any) and triangles of `sidedness`.
+    /// shader; `None`: any) and triangles of `sidedness`, tracing only the groups with pairs
+    /// where the grid lists them (`listed`, [`GpuCameraGrid::lists_tiles`]).
     fn new(
         gpu: &Gpu,
         config: &GpuGridConfig,
         variant: TraceVariant,
         kind: Option<ProjectionKind>,
         sidedness: Sidedness,
+        listed: bool,
     ) -> GpuResult<Self> {
         let tile_size = config.params.tile_size;
         let side = config.tiles_per_group * tile_size;
         let traced = kind.map_or(u32::MAX, ProjectionKind::uniform_value);
-        let listed = config.tiles_per_group == 1;
         let constants = [
             ("GROUP_PIXELS", f64::from(side * side)),
             ("TILE_SIZE", f64::from(tile_size)),
@@ -801,8 +804,11 @@ pub struct GpuCameraGrid {
     /// misses) from the back, each part in no fixed order, so per-pixel passes after the trace can treat the
     /// two apart.
     tile_lists: wgpu::Buffer,
-    /// Words 0 and 1: tiles with pairs and tiles without in `tile_lists` this frame.
+    /// Words 0 and 1: tiles with pairs and tiles without in `tile_lists` this frame; word 2
+    /// (groups of several tiles): groups with pairs in `group_lists`.
     tile_list_lens: wgpu::Buffer,
+    /// Groups of several tiles: those with pairs (column, row), in no fixed order.
+    group_lists: wgpu::Buffer,
     /// Per tile group: work items (0: traced whole).
     group_items: wgpu::Buffer,
     group_item_offsets: wgpu::Buffer,
@@ -926,8 +932,8 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            // Ten sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
-            dispatch_args: gpu.storage_buffer("grid dispatch", 120, indirect)?,
+            // Eleven sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
+            dispatch_args: gpu.storage_buffer("grid dispatch", 132, indirect)?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -973,7 +979,12 @@ impl GpuCameraGrid {
                 8 * u64::from(dims.tiles_x) * u64::from(dims.tiles_y),
                 none,
             )?,
-            tile_list_lens: gpu.storage_buffer("grid tile list lens", 8, none)?,
+            tile_list_lens: gpu.storage_buffer("grid tile list lens", 12, none)?,
+            group_lists: gpu.storage_buffer(
+                "grid group lists",
+                8 * u64::from(group_count),
+                none,
+            )?,
             group_items: gpu.storage_buffer(
                 "grid group items",
                 4 * u64::from(group_count),
@@ -1030,9 +1041,7 @@ impl GpuCameraGrid {
             },
             chunk_tiles: self.chunk_tiles,
             stable_sort_recorded: u32::from(self.stable_sort_recorded),
-            // Light grids (any cell order) are traced by the shadow trace, which reads no
-            // tile lists.
-            list_tiles: u32::from(self.cell_order == CellOrder::StableInCrowdedTiles),
+            list_tiles: u32::from(self.lists_tiles()),
             _pad1: 0,
             _pad2: 0,
         };
@@ -1070,6 +1079,7 @@ impl GpuCameraGrid {
             variant,
             self.binned_projection,
             self.sidedness,
+            self.lists_tiles(),
         )?);
         self.trace_variant = variant;
         self.bindings = None;
@@ -1083,8 +1093,21 @@ impl GpuCameraGrid {
 
     /// Sets [`GpuCameraGrid::cell_order`] for the frames recorded from now on.
     pub fn set_cell_order(&mut self, gpu: &Gpu, order: CellOrder) {
-        self.cell_order = order;
+        if order != self.cell_order {
+            self.cell_order = order;
+            // Whether the tracer reads the tile lists follows.
+            self.trace_kernels = None;
+            self.bindings = None;
+        }
         self.write_config(gpu);
+    }
+
+    /// Whether the build lists the tiles and groups with pairs ([`GpuCameraGrid::tile_lists`])
+    /// and the trace visits only those: camera grids ([`CellOrder::StableInCrowdedTiles`]).
+    /// Light grids (any cell order) are traced by the shadow trace, which reads no lists, and
+    /// save the listing; traced here, they visit every group.
+    pub fn lists_tiles(&self) -> bool {
+        self.cell_order == CellOrder::StableInCrowdedTiles
     }
 
     /// Key bits the stable pair sort sorts on: `ceil(log2(cell_count))`.
@@ -1178,6 +1201,7 @@ impl GpuCameraGrid {
                 self.trace_variant,
                 self.binned_projection,
                 self.sidedness,
+                self.lists_tiles(),
             )?;
             self.trace_kernels = Some(kernels);
             self.bindings = None;
@@ -1231,6 +1255,7 @@ impl GpuCameraGrid {
             ("candidate_tested", &p.candidate_tested),
             ("work_item_group", &p.work_item_group),
             ("tile_lists", &self.tile_lists),
+            ("group_lists", &self.group_lists),
         ];
         let bind_trace = |kernel: &Kernel| kernel.bind_used(gpu, &trace_buffers);
         Ok(FrameBindings {
@@ -1365,6 +1390,8 @@ impl GpuCameraGrid {
                     ("config", &self.grid_config),
                     ("tile_ranges", &self.tile_ranges),
                     ("group_items", &self.group_items),
+                    ("tile_list_lens", &self.tile_list_lens),
+                    ("group_lists", &self.group_lists),
                 ],
             )?,
             prepare_work_items: k.prepare_work_items.bind(
@@ -1493,12 +1520,19 @@ impl GpuCameraGrid {
         let per_work_item = 24;
         let tracer = self.tracer();
         match (&tracer.empty_tiles, &b.store_empty_tiles) {
-            // One tile per group: the tiles with pairs traced, the others stored as misses.
-            // Misses first: the trace overwrites what they reach past theirs.
+            // Listed: the groups with pairs traced, the empty tiles stored as misses. Misses
+            // first: the trace overwrites what they reach past theirs, and the empty tiles of
+            // the groups it traces with what they are.
             (Some(empty_tiles), Some(group)) => {
                 let (args, empty) = self.tile_list_dispatch(false);
                 empty_tiles.dispatch_indirect(pass, group, args, empty);
-                let (args, occupied) = self.tile_list_dispatch(true);
+                // `DISPATCH_OCCUPIED_TILES`, or with several tiles a group
+                // `DISPATCH_OCCUPIED_GROUPS` (words).
+                let occupied = if self.config.tiles_per_group == 1 {
+                    self.tile_list_dispatch(true).1
+                } else {
+                    120
+                };
                 tracer
                     .tiles
                     .dispatch_indirect(pass, &b.trace_tiles, args, occupied);
@@ -1619,9 +1653,17 @@ impl GpuCameraGrid {
     }
 
     /// Words 0 and 1 (`array<u32>`): the occupied and the empty tiles in
-    /// [`GpuCameraGrid::tile_lists`] this frame.
+    /// [`GpuCameraGrid::tile_lists`] this frame; word 2, with several tiles a group, the
+    /// groups with pairs in [`GpuCameraGrid::group_lists`].
     pub fn tile_list_lens(&self) -> &wgpu::Buffer {
         &self.tile_list_lens
+    }
+
+    /// With several tiles a group, the [`GpuCameraGrid::tile_list_lens`]`[2]` groups with
+    /// at least one pair (group column, row: `array<vec2<u32>>`), in no fixed order: the
+    /// groups the trace visits.
+    pub fn group_lists(&self) -> &wgpu::Buffer {
+        &self.group_lists
     }
 
     /// The indirect dispatch arguments (buffer and byte offset) of one workgroup per occupied
