@@ -37,14 +37,6 @@ fn set_of(triangles: &[[Vec3; 3]], double_sided: bool) -> TriangleSet {
     TriangleSet::new(triangles, &vec![double_sided; triangles.len()]).unwrap()
 }
 
-/// Overwrites every byte of `buffer` with seeded garbage.
-fn fill_garbage(buffer: &wgpu::Buffer, seed: u64) {
-    let words = random_u32(seed, (buffer.size() / 4) as usize, 0);
-    gpu()
-        .queue
-        .write_buffer(buffer, 0, bytemuck::cast_slice(&words));
-}
-
 fn grid_for(width: u32, height: u32, params: GridParams, tiles_per_group: u32) -> GpuCameraGrid {
     GpuCameraGrid::new(
         gpu(),

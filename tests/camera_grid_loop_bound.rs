@@ -278,6 +278,9 @@ fn a_crowded_tile_sorts_its_cells_stably_unless_no_consumer_depends_on_the_order
     assert_eq!(grid.cell_order(), CellOrder::StableInCrowdedTiles);
     for order in [CellOrder::StableInCrowdedTiles, CellOrder::Any] {
         grid.set_cell_order(gpu, order);
+        // Garbage first: a grid of any cell order lists no tiles, and must still trace
+        // every pixel.
+        fill_garbage(grid.hits(), 9);
         run_pass(|pass| grid.record_frame(gpu, pass, triangles.inputs()).unwrap());
         if order == CellOrder::StableInCrowdedTiles {
             let overflow = grid.read_overflow(gpu).unwrap();

@@ -18,14 +18,6 @@ fn set_of(triangles: &[[Vec3; 3]]) -> TriangleSet {
     TriangleSet::new(triangles, &vec![false; triangles.len()]).unwrap()
 }
 
-/// Overwrites every byte of `buffer` with seeded garbage.
-fn fill_garbage(buffer: &wgpu::Buffer, seed: u64) {
-    let words = random_u32(seed, (buffer.size() / 4) as usize, 0);
-    gpu()
-        .queue
-        .write_buffer(buffer, 0, bytemuck::cast_slice(&words));
-}
-
 /// Builds the tree of `set` on the GPU (garbage in its buffers first), growing and redoing
 /// on overflow.
 fn build(set: &TriangleSet, capacity: u32) -> (LbvhBuild, GpuTriangles) {

@@ -45,6 +45,14 @@ pub fn random_u32(seed: u64, len: usize, bound: u32) -> Vec<u32> {
         .collect()
 }
 
+/// Overwrites every byte of `buffer` with seeded garbage.
+pub fn fill_garbage(buffer: &wgpu::Buffer, seed: u64) {
+    let words = random_u32(seed, (buffer.size() / 4) as usize, 0);
+    gpu()
+        .queue
+        .write_buffer(buffer, 0, bytemuck::cast_slice(&words));
+}
+
 /// A storage buffer of `words` u32 filled with garbage, so nothing relies on zeroed memory.
 pub fn garbage_buffer(words: usize, seed: u64) -> wgpu::Buffer {
     gpu()
