@@ -3,8 +3,9 @@
 //! bunny 69k, dragon 203k, also from 35 model extents away so that it crowds a tile or two,
 //! sibenik 75k; skipped with a note when absent) and a procedural
 //! field of spheres, beside the brute-force kernels' ray-triangle tests per second on the same
-//! device (the ceiling: the faster of the staged and the direct kernel, measured just before
-//! and just after each row's samples, the faster of the two, since the machine's speed drifts). GPU times come from timestamp queries where the adapter has them,
+//! device (the ceiling: the best rate of the staged and the direct kernel, each run once just
+//! before and once just after each row's samples, since the machine's speed drifts). GPU times
+//! come from timestamp queries where the adapter has them,
 //! else from the wall clock around each submission. Prints a table after criterion's output.
 //! `GRIDRT_BENCH_SIZES=256,1024` sets the square image sizes (default 256 and 1024),
 //! `GRIDRT_SCENES=DIR` the scene folder (default `../shared/scenes`, which a worktree beside

@@ -328,8 +328,9 @@ fn trace_item(lid: u32, group: u32, part: u32) -> TraceResult {
     return TraceResult(best, tested);
 }
 
-// Every tile group once: groups of one run per tile are traced into the outputs; the pixels
-// of the others start as misses with no tests, for the resolve.
+// Every tile group once (with `LISTED_TILES`, every group with pairs): groups of one run per
+// tile are traced into the outputs; the pixels of the others start as misses with no tests,
+// for the resolve.
 @compute @workgroup_size(GROUP_PIXELS)
 fn trace_tiles(
     @builtin(local_invocation_index) lid: u32,

@@ -55,7 +55,7 @@ fn count_work_items(
         }
     }
     group_items[group] = group_work_items(config, longest);
-    if longest > 0u {
+    if longest > 0u && config.list_tiles != 0u {
         group_lists[atomicAdd(&tile_list_lens[LISTED_OCCUPIED_GROUPS], 1u)] = vec2<u32>(group_x, group_y);
     }
 }

@@ -893,9 +893,10 @@ fn invalid_configurations_are_errors() {
 
 #[test]
 fn brute_force_kernels_match_the_bvh() {
-    // 41x29 pixels: the direct kernel's last invocation has rays past the image.
+    // 41x29 pixels: the direct kernel's last invocation has rays past the image. More
+    // triangles than one dispatch's range: the later dispatches keep the earlier hits.
     let gpu = gpu();
-    let set = random_soup(51, 120, 0.4);
+    let set = random_soup(51, GpuBruteForce::RANGE as usize + 700, 0.05);
     let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 41, 29);
     let mut outputs = Vec::new();
     for variant in [TraceVariant::Staged, TraceVariant::Direct] {

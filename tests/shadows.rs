@@ -5,7 +5,7 @@ mod common;
 
 use common::shadows::{check_shadows, ShadowCounts};
 use common::{gpu, ScratchDir};
-use gridrt::internals::camera_grid::{SliceSpacing, TraceVariant};
+use gridrt::internals::camera_grid::{Sidedness, SliceSpacing, TraceVariant};
 use gridrt::internals::shadow::ShadowOptions;
 use gridrt::render::{Frame, RenderOptions, Renderer};
 use gridrt::scene::Scene;
@@ -412,13 +412,21 @@ fn one_renderer_follows_the_sidedness_of_each_scene() {
         },
     )
     .unwrap();
-    for (name, scene) in [
-        ("mixed", sides_scene("two")),
-        ("single-sided", sides_scene("front")),
-        ("double-sided", double),
-        ("mixed again", sides_scene("two")),
+    for (name, scene, sidedness) in [
+        ("mixed", sides_scene("two"), Sidedness::Mixed),
+        ("single-sided", sides_scene("front"), Sidedness::SingleSided),
+        ("double-sided", double, Sidedness::DoubleSided),
+        ("mixed again", sides_scene("two"), Sidedness::Mixed),
     ] {
         let frame = renderer.render(&scene, 0.0).unwrap();
+        // The kernels were compiled for the case (a mixed scene is right with any of them).
+        let shadows = renderer.shadows();
+        assert_eq!(shadows.sidedness(), sidedness, "{name}: shadow trace");
+        assert_eq!(
+            shadows.light_grid().sidedness(),
+            sidedness,
+            "{name}: light grid"
+        );
         let c = check_frame(name, &scene, frame);
         assert_eq!(
             c.shadowed > 50,

@@ -1102,8 +1102,9 @@ impl GpuCameraGrid {
         self.write_config(gpu);
     }
 
-    /// Whether the build lists the tiles and groups with pairs ([`GpuCameraGrid::tile_lists`])
-    /// and the trace visits only those: camera grids ([`CellOrder::StableInCrowdedTiles`]).
+    /// Whether the build lists the tiles and groups with pairs ([`GpuCameraGrid::tile_lists`],
+    /// [`GpuCameraGrid::group_lists`]) and the trace visits only those: camera grids
+    /// ([`CellOrder::StableInCrowdedTiles`]).
     /// Light grids (any cell order) are traced by the shadow trace, which reads no lists, and
     /// save the listing; traced here, they visit every group.
     pub fn lists_tiles(&self) -> bool {
@@ -1526,8 +1527,8 @@ impl GpuCameraGrid {
             (Some(empty_tiles), Some(group)) => {
                 let (args, empty) = self.tile_list_dispatch(false);
                 empty_tiles.dispatch_indirect(pass, group, args, empty);
-                // `DISPATCH_OCCUPIED_TILES`, or with several tiles a group
-                // `DISPATCH_OCCUPIED_GROUPS` (words).
+                // The byte offset of `DISPATCH_OCCUPIED_TILES`, or with several tiles a group
+                // of `DISPATCH_OCCUPIED_GROUPS` (word 30).
                 let occupied = if self.config.tiles_per_group == 1 {
                     self.tile_list_dispatch(true).1
                 } else {

@@ -460,6 +460,12 @@ impl Shadows {
         Ok(())
     }
 
+    /// What the light grids' binning and the shadow trace are compiled to assume of the
+    /// triangles' faces ([`Shadows::set_sidedness`]).
+    pub fn sidedness(&self) -> Sidedness {
+        self.trace.sidedness()
+    }
+
     /// Records the shadow trace and the light's counters.
     pub fn record_trace(
         &self,

@@ -77,7 +77,7 @@ impl ShadowTrace {
             &key,
             || {
                 Ok(vec![
-                    // Compiled for one sidedness, the trace reads no flags.
+                    // Compiled for one sidedness, the trace declares no flags binding.
                     self.trace_shadows.bind_used(
                         gpu,
                         &[
