@@ -349,17 +349,21 @@ fn grazing_light_on_a_plane_shows_no_acne() {
     }
 }
 
+/// A quad standing between the camera and a light behind it, over the floor, each of its
+/// material.
+fn quad_scene(name: &str, floor_material: &str, quad_material: &str) -> Scene {
+    let floor = FLOOR.replace("\"one\"", &format!("\"{floor_material}\""));
+    let quad = format!(
+        "[[objects]]\nplane = {{ size = [2, 2] }}\nrotate = [90, 0, 0]\n\
+         translate = [0, 1.2, 0]\nmaterial = \"{quad_material}\"\n"
+    );
+    let body = format!("{floor}{quad}{}", point([0.3, 2.0, -2.5]));
+    scene(name, [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body)
+}
+
 #[test]
 fn double_sided_quad_lit_from_behind_shadows_the_floor_but_not_its_front() {
-    // A double-sided quad standing between the camera and the light.
-    let quad =
-        "[[objects]]\nplane = { size = [2, 2] }\nrotate = [90, 0, 0]\ntranslate = [0, 1.2, 0]\n\
-                material = \"two\"\n";
-    let body = format!("{FLOOR}{quad}{}", point([0.3, 2.0, -2.5]));
-    let c = default_check(
-        "quad",
-        &scene("quad", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body),
-    );
+    let c = default_check("quad", &quad_scene("quad", "one", "two"));
     assert!(
         c.shadowed > 50,
         "the quad shadows the floor ({})",
@@ -367,15 +371,9 @@ fn double_sided_quad_lit_from_behind_shadows_the_floor_but_not_its_front() {
     );
 }
 
-/// A quad lit from behind over a single-sided floor, the quad of `material`.
+/// The quad lit from behind over a single-sided floor, the quad of `material`.
 fn sides_scene(quad_material: &str) -> Scene {
-    let floor = FLOOR.replace("\"one\"", "\"front\"");
-    let quad = format!(
-        "[[objects]]\nplane = {{ size = [2, 2] }}\nrotate = [90, 0, 0]\n\
-         translate = [0, 1.2, 0]\nmaterial = \"{quad_material}\"\n"
-    );
-    let body = format!("{floor}{quad}{}", point([0.3, 2.0, -2.5]));
-    scene("sides", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body)
+    quad_scene("sides", "front", quad_material)
 }
 
 #[test]
@@ -397,12 +395,6 @@ fn over_a_single_sided_floor_a_quad_lit_from_behind_shadows_only_if_double_sided
 /// when the geometry changes): each frame agrees with the reference.
 #[test]
 fn one_renderer_follows_the_sidedness_of_each_scene() {
-    let double = {
-        let quad = "[[objects]]\nplane = { size = [2, 2] }\nrotate = [90, 0, 0]\n\
-                    translate = [0, 1.2, 0]\nmaterial = \"two\"\n";
-        let body = format!("{FLOOR}{quad}{}", point([0.3, 2.0, -2.5]));
-        scene("double", [0.0, 2.0, 5.0], [0.0, 0.8, 0.0], &body)
-    };
     let mut renderer = Renderer::new(
         gpu(),
         RenderOptions {
@@ -415,7 +407,11 @@ fn one_renderer_follows_the_sidedness_of_each_scene() {
     for (name, scene, sidedness) in [
         ("mixed", sides_scene("two"), Sidedness::Mixed),
         ("single-sided", sides_scene("front"), Sidedness::SingleSided),
-        ("double-sided", double, Sidedness::DoubleSided),
+        (
+            "double-sided",
+            quad_scene("double", "one", "two"),
+            Sidedness::DoubleSided,
+        ),
         ("mixed again", sides_scene("two"), Sidedness::Mixed),
     ] {
         let frame = renderer.render(&scene, 0.0).unwrap();
