@@ -23,9 +23,9 @@
 @group(0) @binding(9) var<storage, read> lights: array<GpuLight>;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read> paths: array<PathInfo>;
-@group(0) @binding(12) var<storage, read> hits: array<RayHit>;
+@group(0) @binding(12) var<storage, read> hits: array<RayHitWords>;
 @group(0) @binding(13) var<storage, read> ray_count: array<u32, 4>;
-@group(0) @binding(14) var<storage, read> shadow_hits: array<RayHit>;
+@group(0) @binding(14) var<storage, read> shadow_hits: array<RayHitWords>;
 @group(0) @binding(15) var<storage, read_write> ray_radiance: array<vec4<f32>>;
 @group(0) @binding(16) var<storage, read_write> radiance_out: array<vec4<f32>>;
 @group(0) @binding(17) var<storage, read_write> rgba8_out: array<u32>;
@@ -46,12 +46,12 @@ fn shade_rays(
     if i >= ray_count[0] {
         return;
     }
-    let s = surface_at(hits[i], unit3(rays[i].direction));
+    let s = surface_at(ray_hit_from_words(hits[i]), unit3(rays[i].direction));
     var irradiance = vec3<f32>(0.0);
     if s.hit {
         for (var l = 0u; l < bounce.light_count; l++) {
             let light = lights[l];
-            if light_reaches_surface(s, light) && shadow_hits[i * bounce.light_count + l].triangle == NO_TRIANGLE {
+            if light_reaches_surface(s, light) && ray_hit_from_words(shadow_hits[i * bounce.light_count + l]).triangle == NO_TRIANGLE {
                 irradiance += direct_light(s, light);
             }
         }
@@ -86,7 +86,8 @@ fn accumulate(
     }
     radiance_out[pixel] += vec4<f32>(sum, 0.0);
     if bounce.depth == 1u {
-        bounce1_out[pixel] = vec2<u32>(hits[i].triangle, bitcast<u32>(hits[i].t));
+        let hit = ray_hit_from_words(hits[i]);
+        bounce1_out[pixel] = vec2<u32>(hit.triangle, bitcast<u32>(hit.t));
     }
 }
 

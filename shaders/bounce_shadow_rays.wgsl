@@ -22,7 +22,7 @@
 @group(0) @binding(8) var<storage, read> texels: array<u32>;
 @group(0) @binding(9) var<storage, read> lights: array<GpuLight>;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
-@group(0) @binding(11) var<storage, read> hits: array<RayHit>;
+@group(0) @binding(11) var<storage, read> hits: array<RayHitWords>;
 @group(0) @binding(12) var<storage, read> ray_count: array<u32, 4>;
 @group(0) @binding(13) var<storage, read_write> shadow_rays: array<Ray>;
 @group(0) @binding(14) var<storage, read> walks_left: array<u32>;
@@ -45,7 +45,7 @@ fn spawn_shadow_rays(
     if i >= count {
         return;
     }
-    let s = surface_shape_at(hits[i], unit3(rays[i].direction));
+    let s = surface_shape_at(ray_hit_from_words(hits[i]), unit3(rays[i].direction));
     let origin = offset_ray_origin(s.point, s.facing);
     for (var l = 0u; l < bounce.light_count; l++) {
         var ray = empty_ray();

@@ -21,7 +21,7 @@
 @group(0) @binding(9) var<storage, read> texels: array<u32>;
 @group(0) @binding(10) var<storage, read> parent_rays: array<Ray>;
 @group(0) @binding(11) var<storage, read> parent_paths: array<PathInfo>;
-@group(0) @binding(12) var<storage, read> parent_hits: array<RayHit>;
+@group(0) @binding(12) var<storage, read> parent_hits: array<RayHitWords>;
 @group(0) @binding(13) var<storage, read> parent_count: array<u32, 4>;
 @group(0) @binding(14) var<storage, read_write> child_counts: array<u32>;
 @group(0) @binding(15) var<storage, read> child_offsets: array<u32>;
@@ -80,7 +80,7 @@ fn set_child_count(n: u32) {
 // Parents whose material neither mirrors nor transmits (most pixels of most scenes) have no
 // children whatever their surface: they skip the surface and the ray.
 fn parent_children(i: u32) -> Children {
-    let hit = parent_hits[i];
+    let hit = ray_hit_from_words(parent_hits[i]);
     if !may_spawn_children(hit) {
         return Children();
     }
@@ -119,7 +119,7 @@ fn emit_children(
     contraction_guard = bounce.contraction_guard;
     let i = element(wid, nwg, lid);
     let parents = parent_count[0];
-    if i >= parents || (i + 1u < parents && !may_spawn_children(parent_hits[i])) {
+    if i >= parents || (i + 1u < parents && !may_spawn_children(ray_hit_from_words(parent_hits[i]))) {
         return;
     }
     let c = parent_children(i);

@@ -30,7 +30,7 @@ struct BruteForceParams {
 @group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> triangle_flags: array<u32>;
-@group(0) @binding(5) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(5) var<storage, read_write> hits: array<RayHitWords>;
 
 var<workgroup> batch_p0: array<vec4<f32>, BATCH>;
 var<workgroup> batch_p1: array<vec4<f32>, BATCH>;
@@ -54,7 +54,7 @@ fn trace_all(
     let t_min = params.near_clip / depth_per_unit_t(camera, dir);
     var best = ray_miss();
     if in_image && params.first_triangle > 0u {
-        best = hits[pixel];
+        best = ray_hit_from_words(hits[pixel]);
     }
     let n = min(triangle_count[0], params.end_triangle);
     for (var batch_start = params.first_triangle; batch_start < n; batch_start += BATCH) {
@@ -87,7 +87,7 @@ fn trace_all(
         }
     }
     if in_image {
-        hits[pixel] = best;
+        hits[pixel] = ray_hit_words(best);
     }
 }
 
@@ -110,7 +110,7 @@ fn start_ray(pixel: u32) -> BruteForceRay {
     r.ray = watertight_ray(camera.eye, dir);
     r.t_min = params.near_clip / depth_per_unit_t(camera, dir);
     if r.in_image && params.first_triangle > 0u {
-        r.best = hits[pixel];
+        r.best = ray_hit_from_words(hits[pixel]);
     }
     return r;
 }
@@ -126,7 +126,7 @@ fn test_ray(r: ptr<function, BruteForceRay>, id: u32, p0: vec3<f32>, p1: vec3<f3
 
 fn store_ray(r: BruteForceRay) {
     if r.in_image {
-        hits[r.pixel] = r.best;
+        hits[r.pixel] = ray_hit_words(r.best);
     }
 }
 

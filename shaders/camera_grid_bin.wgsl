@@ -63,7 +63,7 @@ fn slot_word(group: u32, word: u32) -> u32 {
 @group(0) @binding(8) var<storage, read_write> counters: array<atomic<u32>>;
 @group(0) @binding(9) var<storage, read_write> dispatch_args: array<u32>;
 // Per binned triangle (pair count > 0): what the histogram and the emission read of it.
-@group(0) @binding(10) var<storage, read_write> spans: array<GpuBinnedSpan>;
+@group(0) @binding(10) var<storage, read_write> spans: array<BinnedSpanWords>;
 @group(0) @binding(11) var<storage, read_write> slice_bounds: SliceBounds;
 @group(0) @binding(13) var<storage, read_write> pair_counts: array<u32>;
 // Word 0: pairs to emit, sort and scan for cell ranges (0 after an overflow).
@@ -200,7 +200,7 @@ fn bin_triangles(
         var count = 0u;
         if f.binned != 0u {
             let tiles = binned_tiles(f);
-            spans[id] = tiles.span;
+            spans[id] = binned_span_words(tiles.span);
             // Padded depths are positive (depth_min >= near_clip > 0), and positive floats
             // order like their bit patterns.
             min_bits = min(min_bits, bitcast<u32>(tiles.span.depth_min));
@@ -329,7 +329,7 @@ fn histogram_depths(
     if pairs == 0u {
         return;
     }
-    let bin = depth_bin(spans[id].depth_min, slice_bounds.near, slice_bounds.depth_bin_step);
+    let bin = depth_bin(binned_span_from_words(spans[id]).depth_min, slice_bounds.near, slice_bounds.depth_bin_step);
     atomicAdd(&depth_histogram[bin], pairs);
 }
 

@@ -17,7 +17,7 @@
 @group(0) @binding(2) var<storage, read> pair_len: array<u32>;
 @group(0) @binding(3) var<storage, read> pair_offsets: array<u32>;
 // Per binned triangle: its tiles and nearest depth (`bin_triangles`).
-@group(0) @binding(4) var<storage, read> spans: array<GpuBinnedSpan>;
+@group(0) @binding(4) var<storage, read> spans: array<BinnedSpanWords>;
 @group(0) @binding(5) var<storage, read_write> emitted_keys: array<u32>;
 @group(0) @binding(6) var<storage, read_write> emitted_triangles: array<u32>;
 // Per pair: its place among its cell's pairs.
@@ -71,7 +71,7 @@ fn emit_pairs(
     if count == 0u {
         return;
     }
-    emit_tiles(triangle, spans[triangle], chunk_tiles(config, count, 0u));
+    emit_tiles(triangle, binned_span_from_words(spans[triangle]), chunk_tiles(config, count, 0u));
 }
 
 @compute @workgroup_size(GROUP_SIZE)
@@ -86,5 +86,5 @@ fn emit_rest_pairs(
     }
     let chunk = rest_chunks[entry];
     let triangle = chunk.x;
-    emit_tiles(triangle, spans[triangle], chunk_tiles(config, pair_counts[triangle], chunk.y));
+    emit_tiles(triangle, binned_span_from_words(spans[triangle]), chunk_tiles(config, pair_counts[triangle], chunk.y));
 }

@@ -19,7 +19,7 @@ override GROUP_PIXELS: u32 = 64u;
 @group(0) @binding(1) var<uniform> config: GridConfig;
 @group(0) @binding(2) var<storage, read> work_item_len: array<u32>;
 @group(0) @binding(3) var<storage, read> work_item_group: array<u32>;
-@group(0) @binding(4) var<storage, read> candidates: array<RayHit>;
+@group(0) @binding(4) var<storage, read> candidates: array<RayHitWords>;
 @group(0) @binding(5) var<storage, read> candidate_tested: array<u32>;
 // `RayHit` words per pixel: t bits, triangle, u bits, v bits.
 @group(0) @binding(6) var<storage, read_write> hits: array<atomic<u32>>;
@@ -49,7 +49,7 @@ fn resolve_depth(
     if pixel == NO_PIXEL {
         return;
     }
-    let candidate = candidates[item * GROUP_PIXELS + lid];
+    let candidate = ray_hit_from_words(candidates[item * GROUP_PIXELS + lid]);
     if candidate.triangle != NO_TRIANGLE {
         atomicMin(&hits[4u * pixel + HIT_T], bitcast<u32>(candidate.t));
     }
@@ -67,7 +67,7 @@ fn resolve_triangle(
     if pixel == NO_PIXEL {
         return;
     }
-    let candidate = candidates[item * GROUP_PIXELS + lid];
+    let candidate = ray_hit_from_words(candidates[item * GROUP_PIXELS + lid]);
     if candidate.triangle != NO_TRIANGLE
         && bitcast<u32>(candidate.t) == atomicLoad(&hits[4u * pixel + HIT_T]) {
         atomicMin(&hits[4u * pixel + HIT_TRIANGLE], candidate.triangle);
@@ -85,7 +85,7 @@ fn resolve_barycentrics(
     if pixel == NO_PIXEL {
         return;
     }
-    let candidate = candidates[item * GROUP_PIXELS + lid];
+    let candidate = ray_hit_from_words(candidates[item * GROUP_PIXELS + lid]);
     if candidate.triangle != NO_TRIANGLE
         && bitcast<u32>(candidate.t) == atomicLoad(&hits[4u * pixel + HIT_T])
         && candidate.triangle == atomicLoad(&hits[4u * pixel + HIT_TRIANGLE]) {

@@ -53,10 +53,10 @@ const MAX_GROUP_TILES: u32 = 16u;
 @group(0) @binding(9) var<storage, read> group_item_offsets: array<u32>;
 // Word 0: the frame's work items.
 @group(0) @binding(10) var<storage, read> work_item_len: array<u32>;
-@group(0) @binding(11) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(11) var<storage, read_write> hits: array<RayHitWords>;
 @group(0) @binding(12) var<storage, read_write> triangles_tested: array<u32>;
 // Per work item and invocation: the run's best hit and its tests.
-@group(0) @binding(13) var<storage, read_write> candidates: array<RayHit>;
+@group(0) @binding(13) var<storage, read_write> candidates: array<RayHitWords>;
 @group(0) @binding(14) var<storage, read_write> candidate_tested: array<u32>;
 // Every tile (column, row) once, those with pairs from the front and the others from the back
 // (`finish_cells`), each part dispatched indirectly over its count.
@@ -345,14 +345,14 @@ fn trace_tiles(
     let pixel = group_pixel(config, group, lid, camera.width, camera.height);
     if group_items[group] > 0u {
         if pixel != NO_PIXEL {
-            hits[pixel] = ray_miss();
+            hits[pixel] = ray_hit_words(ray_miss());
             triangles_tested[pixel] = 0u;
         }
         return;
     }
     let result = trace_item(lid, group, 0u);
     if pixel != NO_PIXEL {
-        hits[pixel] = result.best;
+        hits[pixel] = ray_hit_words(result.best);
         triangles_tested[pixel] = result.tested;
     }
 }
@@ -374,7 +374,7 @@ fn trace_work_items(
         work_item_group[item] = group;
     }
     let result = trace_item(lid, group, item - group_item_offsets[group]);
-    candidates[item * GROUP_PIXELS + lid] = result.best;
+    candidates[item * GROUP_PIXELS + lid] = ray_hit_words(result.best);
     candidate_tested[item * GROUP_PIXELS + lid] = result.tested;
 }
 
@@ -574,7 +574,7 @@ fn trace_item_direct(invocation: u32, group: u32, part: u32, traced: bool) -> Di
 // A traced pixel into the outputs.
 fn store_hit(pixel: PixelTrace) {
     if pixel.pixel != NO_PIXEL {
-        hits[pixel.pixel] = pixel.best;
+        hits[pixel.pixel] = ray_hit_words(pixel.best);
         triangles_tested[pixel.pixel] = pixel.tested;
     }
 }
@@ -602,7 +602,7 @@ fn trace_tiles_direct(
 // A traced pixel into its work item's candidate slot.
 fn store_candidate(item: u32, pixel: PixelTrace) {
     if pixel.group_pixel != NO_PIXEL {
-        candidates[item * GROUP_PIXELS + pixel.group_pixel] = pixel.best;
+        candidates[item * GROUP_PIXELS + pixel.group_pixel] = ray_hit_words(pixel.best);
         candidate_tested[item * GROUP_PIXELS + pixel.group_pixel] = pixel.tested;
     }
 }
@@ -648,7 +648,7 @@ fn store_empty_tiles(
     let x = tile.x * TILE_SIZE + lid % TILE_SIZE;
     let y = tile.y * TILE_SIZE + lid / TILE_SIZE;
     if x < camera.width && y < camera.height {
-        hits[y * camera.width + x] = ray_miss();
+        hits[y * camera.width + x] = ray_hit_words(ray_miss());
         triangles_tested[y * camera.width + x] = 0u;
     }
 }

@@ -40,7 +40,7 @@ const CHUNK_TRIANGLES: u32 = 4096u;
 @group(0) @binding(10) var<storage, read> rays: array<Ray>;
 @group(0) @binding(11) var<storage, read_write> best_keys: array<atomic<u32>>;
 @group(0) @binding(12) var<storage, read_write> best_ids: array<atomic<u32>>;
-@group(0) @binding(13) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(13) var<storage, read_write> hits: array<RayHitWords>;
 // Word 0: the batch's rays (`ec_enumerate.wgsl:begin_batch`).
 @group(0) @binding(15) var<storage, read> ray_len: array<u32>;
 
@@ -151,5 +151,5 @@ fn resolve_hits(
         let hit = test_triangle(triangle, watertight_ray(ray.origin, ray.direction), ray, params.culled_face);
         offer_hit(&best, triangle, hit);
     }
-    hits[r] = best;
+    hits[r] = ray_hit_words(best);
 }

@@ -35,7 +35,7 @@ struct WalkState {
 @group(0) @binding(5) var<storage, read> triangle_flags: array<u32>;
 @group(0) @binding(6) var<storage, read> rays: array<Ray>;
 @group(0) @binding(7) var<storage, read_write> states: array<WalkState>;
-@group(0) @binding(8) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(8) var<storage, read_write> hits: array<RayHitWords>;
 @group(0) @binding(9) var<storage, read> active_in: array<u32>;
 @group(0) @binding(10) var<storage, read> count_in: array<u32>;
 @group(0) @binding(11) var<storage, read_write> active_out: array<u32>;
@@ -75,7 +75,7 @@ fn start_walks(
     let ray = rays[r];
     let span = clip_to_grid(grid, ray);
     if !(span.x <= span.y) {
-        hits[r] = ray_miss();
+        hits[r] = ray_hit_words(ray_miss());
         return;
     }
     let cell = cell_of(grid, ray.origin + ray.direction * span.x);
@@ -165,7 +165,7 @@ fn walk(
         }
     }
     if done {
-        hits[r] = best;
+        hits[r] = ray_hit_words(best);
     } else {
         s.best = best;
         states[r] = s;

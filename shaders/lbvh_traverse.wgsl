@@ -54,7 +54,7 @@ struct TraceParams {
 @group(0) @binding(11) var<storage, read_write> pending: array<u32>;
 // Per pending ray: next node, its depth, pending-level mask (low, high word).
 @group(0) @binding(12) var<storage, read_write> trace_state: array<vec4<u32>>;
-@group(0) @binding(13) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(13) var<storage, read_write> hits: array<RayHitWords>;
 // Any hit: 1 when something lies between t_min and t_max.
 @group(0) @binding(14) var<storage, read_write> occluded: array<u32>;
 
@@ -272,10 +272,10 @@ fn closest_hit(
     let resume = params.round > 0u;
     var best = ray_miss();
     if resume {
-        best = hits[ray_id];
+        best = ray_hit_from_words(hits[ray_id]);
     }
     let result = traverse(ray_id, resume, false, best);
-    hits[ray_id] = result.best;
+    hits[ray_id] = ray_hit_words(result.best);
     if result.pending {
         defer_ray(ray_id);
     }

@@ -41,7 +41,7 @@ const DEPTH_LIMIT_PAD: f32 = 0.0001;
 
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> params: ShadowParams;
-@group(0) @binding(2) var<storage, read> hits: array<RayHit>;
+@group(0) @binding(2) var<storage, read> hits: array<RayHitWords>;
 @group(0) @binding(3) var<storage, read> triangle_vertices: array<vec4<f32>>;
 @group(0) @binding(12) var<storage, read> triangle_vertices_high: array<vec4<f32>>;
 // Per pixel: the shadow ray's origin (w unused), valid where `wanted` is 1.
@@ -107,7 +107,7 @@ fn generate_rays(
 // summand (0 without a ray).
 fn generate_ray(pixel: u32) -> vec3<i32> {
     var summand = vec3<i32>(0);
-    let hit = hits[pixel];
+    let hit = ray_hit_from_words(hits[pixel]);
     var want = false;
     if hit.triangle != NO_TRIANGLE {
         let v0 = triangle_corner(hit.triangle, 0u).xyz;

@@ -14,8 +14,8 @@
 @group(0) @binding(0) var<uniform> camera: GpuCamera;
 @group(0) @binding(1) var<uniform> config: GridConfig;
 @group(0) @binding(2) var<storage, read_write> rays: array<Ray>;
-@group(0) @binding(3) var<storage, read> traced_hits: array<RayHit>;
-@group(0) @binding(4) var<storage, read_write> hits: array<RayHit>;
+@group(0) @binding(3) var<storage, read> traced_hits: array<RayHitWords>;
+@group(0) @binding(4) var<storage, read_write> hits: array<RayHitWords>;
 
 @compute @workgroup_size(GROUP_SIZE)
 fn generate_primary_rays(

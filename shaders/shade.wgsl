@@ -20,6 +20,8 @@
 
 @group(0) @binding(0) var<uniform> params: ShadeParams;
 @group(0) @binding(1) var<uniform> camera: GpuCamera;
+// Read as the struct, not as `RayHitWords`: with the vector, each of shading's empty
+// dispatches took ~2 ms on lavapipe where it takes ~0.1 (unexplained; BENCHMARKS.md).
 @group(0) @binding(2) var<storage, read> hits: array<RayHit>;
 @group(0) @binding(3) var<storage, read> triangles: array<Triangle>;
 // Texture coordinates, one per vertex.

@@ -27,7 +27,7 @@ const STATS_ROW: u32 = 4u;
 // Per pixel: the shadow ray's origin (w unused), from `generate_rays`.
 @group(0) @binding(3) var<storage, read> origins: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> batch_rays: array<Ray>;
-@group(0) @binding(5) var<storage, read> hits: array<RayHit>;
+@group(0) @binding(5) var<storage, read> hits: array<RayHitWords>;
 @group(0) @binding(6) var<storage, read> occluded: array<u32>;
 @group(0) @binding(7) var<storage, read_write> shadow_mask: array<u32>;
 @group(0) @binding(8) var<storage, read_write> light_stats: array<u32>;
@@ -83,7 +83,7 @@ fn apply_occluding_hits(
     if i == 0u {
         accel_status[SHADOW_WALKS_LEFT] = max(accel_status[SHADOW_WALKS_LEFT], walks_left[0]);
     }
-    if i < ray_count[0] && hits[i].triangle != NO_TRIANGLE {
+    if i < ray_count[0] && ray_hit_from_words(hits[i]).triangle != NO_TRIANGLE {
         clear_light_bit(i);
     }
 }

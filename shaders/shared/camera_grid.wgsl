@@ -62,6 +62,18 @@ struct GpuBinnedSpan {
     depth_min: f32,
 }
 
+// A GpuBinnedSpan as the `spans` buffer holds it: one vector access where a struct's is one
+// per member on llvmpipe (as `RayHitWords`).
+alias BinnedSpanWords = vec4<u32>;
+
+fn binned_span_words(span: GpuBinnedSpan) -> BinnedSpanWords {
+    return BinnedSpanWords(span.tile_x0, span.tile_x1, span.tile_y0, bitcast<u32>(span.depth_min));
+}
+
+fn binned_span_from_words(words: BinnedSpanWords) -> GpuBinnedSpan {
+    return GpuBinnedSpan(words.x, words.y, words.z, bitcast<f32>(words.w));
+}
+
 // Words of the `counters` buffer (`BuildStats` order).
 const COUNTER_BINNED_TRIANGLES: u32 = 0u;
 const COUNTER_PAIRS: u32 = 1u;

@@ -29,6 +29,19 @@ fn ray_miss() -> RayHit {
     return RayHit(f32_infinity(), NO_TRIANGLE, 0.0, 0.0);
 }
 
+// A RayHit as the traces write it and most passes read it: its four words as one vector, the
+// same bytes. llvmpipe splits a struct's load or store into one per member, each a loop over
+// the lanes; one vector access loads 1.2x and stores 1.7x faster (BENCHMARKS.md).
+alias RayHitWords = vec4<u32>;
+
+fn ray_hit_words(hit: RayHit) -> RayHitWords {
+    return RayHitWords(bitcast<u32>(hit.t), hit.triangle, bitcast<u32>(hit.u), bitcast<u32>(hit.v));
+}
+
+fn ray_hit_from_words(words: RayHitWords) -> RayHit {
+    return RayHit(bitcast<f32>(words.x), words.y, bitcast<f32>(words.z), bitcast<f32>(words.w));
+}
+
 // The per-ray part of the test (`reference::WatertightRay`).
 struct WatertightRay {
     origin: vec3<f32>,
