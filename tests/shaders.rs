@@ -1,6 +1,8 @@
-//! Every shader composes and validates with naga, and every GPU struct declared in Rust has
-//! the same layout as its WGSL twin. Needs no GPU.
+//! Every shader composes and validates with naga, every GPU struct declared in Rust has
+//! the same layout as its WGSL twin, and the constants Rust mirrors have the same values. Needs
+//! no GPU.
 
+use gridrt::internals::camera_grid::{DispatchArgs, GpuBruteForce};
 use gridrt::internals::{kernel, layout, shader};
 
 #[test]
@@ -165,4 +167,39 @@ fn subgroup_shaders_validate_only_with_the_subgroup_capability() {
             "{name} validates without subgroups: drop `_subgroup` from its name"
         );
     }
+}
+
+/// The value of the `const NAME: u32` of a module.
+fn wgsl_u32_constant(module: &naga::Module, name: &str) -> Option<u32> {
+    let (_, constant) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))?;
+    match module.global_expressions[constant.init] {
+        naga::Expression::Literal(naga::Literal::U32(value)) => Some(value),
+        _ => None,
+    }
+}
+
+#[test]
+fn rust_mirrors_of_shader_constants_agree() {
+    let work_items = shader::validate("camera_grid_work_items.wgsl")
+        .unwrap()
+        .module;
+    for args in DispatchArgs::ALL {
+        assert_eq!(
+            wgsl_u32_constant(&work_items, args.wgsl_name()),
+            Some(args.word()),
+            "{args:?}"
+        );
+    }
+    let brute_force = shader::validate("brute_force_trace.wgsl").unwrap().module;
+    assert_eq!(
+        wgsl_u32_constant(&brute_force, "BATCH"),
+        Some(GpuBruteForce::GROUP_SIZE)
+    );
+    assert_eq!(
+        wgsl_u32_constant(&brute_force, "RAYS_PER_INVOCATION"),
+        Some(GpuBruteForce::DIRECT_RAYS_PER_INVOCATION)
+    );
 }

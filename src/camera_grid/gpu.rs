@@ -135,6 +135,82 @@ pub enum PixelDispatch {
     EmptyTiles,
 }
 
+/// One indirect dispatch's arguments (three words) in the grid's dispatch buffer, written on
+/// the GPU by the build; in the order of the `DISPATCH_*` word offsets of
+/// `shaders/shared/camera_grid.wgsl` (`tests/shaders.rs` checks that they agree).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DispatchArgs {
+    /// One invocation per triangle.
+    PerTriangle,
+    /// One invocation per pair.
+    PerPair,
+    /// One workgroup per work item of the trace.
+    PerWorkItem,
+    /// The binning of the triangles.
+    Bin,
+    /// One invocation per chunk of the triangles with more tiles than one emission writes.
+    RestChunks,
+    /// One workgroup per tile with pairs.
+    OccupiedTiles,
+    /// One workgroup per tile without.
+    EmptyTiles,
+    /// [`PixelDispatch::WholeImage`].
+    PixelsWhole,
+    /// [`PixelDispatch::OccupiedTiles`].
+    PixelsOccupied,
+    /// [`PixelDispatch::EmptyTiles`].
+    PixelsEmpty,
+    /// One workgroup per group of several tiles with pairs.
+    OccupiedGroups,
+}
+
+impl DispatchArgs {
+    /// Every set, in buffer order.
+    pub const ALL: [DispatchArgs; 11] = [
+        DispatchArgs::PerTriangle,
+        DispatchArgs::PerPair,
+        DispatchArgs::PerWorkItem,
+        DispatchArgs::Bin,
+        DispatchArgs::RestChunks,
+        DispatchArgs::OccupiedTiles,
+        DispatchArgs::EmptyTiles,
+        DispatchArgs::PixelsWhole,
+        DispatchArgs::PixelsOccupied,
+        DispatchArgs::PixelsEmpty,
+        DispatchArgs::OccupiedGroups,
+    ];
+
+    /// The bytes of every set.
+    const BUFFER_BYTES: u64 = 12 * DispatchArgs::ALL.len() as u64;
+
+    /// The WGSL constant of its first word.
+    pub fn wgsl_name(self) -> &'static str {
+        match self {
+            DispatchArgs::PerTriangle => "DISPATCH_PER_TRIANGLE",
+            DispatchArgs::PerPair => "DISPATCH_PER_PAIR",
+            DispatchArgs::PerWorkItem => "DISPATCH_PER_WORK_ITEM",
+            DispatchArgs::Bin => "DISPATCH_BIN",
+            DispatchArgs::RestChunks => "DISPATCH_REST_CHUNKS",
+            DispatchArgs::OccupiedTiles => "DISPATCH_OCCUPIED_TILES",
+            DispatchArgs::EmptyTiles => "DISPATCH_EMPTY_TILES",
+            DispatchArgs::PixelsWhole => "DISPATCH_PIXELS_WHOLE",
+            DispatchArgs::PixelsOccupied => "DISPATCH_PIXELS_OCCUPIED",
+            DispatchArgs::PixelsEmpty => "DISPATCH_PIXELS_EMPTY",
+            DispatchArgs::OccupiedGroups => "DISPATCH_OCCUPIED_GROUPS",
+        }
+    }
+
+    /// Its first word.
+    pub fn word(self) -> u32 {
+        3 * self as u32
+    }
+
+    /// Its byte offset, for `dispatch_indirect`.
+    pub fn offset(self) -> u64 {
+        4 * u64::from(self.word())
+    }
+}
+
 /// `GpuCamera::projection_kind` of a pinhole camera (`PROJECTION_PINHOLE` in
 /// `shaders/shared/projection.wgsl`).
 pub const PROJECTION_PINHOLE: u32 = 0;
@@ -932,8 +1008,11 @@ impl GpuCameraGrid {
             build_atomics: gpu.storage_buffer("grid build atomics", 4 * 64 * 16, none)?,
             overflow: gpu.storage_buffer("grid overflow", 4 * OVERFLOW_WORDS, none)?,
             counters: gpu.storage_buffer("grid counters", 16, none)?,
-            // Eleven sets of arguments (`DISPATCH_*` in `shaders/shared/camera_grid.wgsl`).
-            dispatch_args: gpu.storage_buffer("grid dispatch", 132, indirect)?,
+            dispatch_args: gpu.storage_buffer(
+                "grid dispatch",
+                DispatchArgs::BUFFER_BYTES,
+                indirect,
+            )?,
             slice_bounds: gpu.storage_buffer(
                 "grid slice bounds",
                 std::mem::size_of::<SliceBounds>() as u64,
@@ -1436,12 +1515,11 @@ impl GpuCameraGrid {
         let t = &self.triangle_stage;
         let p = &self.pair_stage;
         let args = &self.dispatch_args;
-        // Byte offsets of the dispatch arguments (`DISPATCH_*` words).
-        let (per_triangle, per_pair, per_bin, per_rest_chunk) = (0, 12, 36, 48);
+        let per_triangle = DispatchArgs::PerTriangle.offset();
         let tile_groups = (self.dims.tiles_x * self.dims.tiles_y).div_ceil(GROUP_SIZE);
         k.begin_frame.dispatch(pass, &b.begin_frame, 1);
         self.binning()
-            .dispatch_indirect(pass, &b.bin_triangles, args, per_bin);
+            .dispatch_indirect(pass, &b.bin_triangles, args, DispatchArgs::Bin.offset());
         k.finish_depth_extent
             .dispatch(pass, &b.finish_depth_extent, 1);
         if self.config.params.spacing == SliceSpacing::Adaptive {
@@ -1459,8 +1537,12 @@ impl GpuCameraGrid {
         )?;
         k.emit_pairs
             .dispatch_indirect(pass, &b.emit_pairs, args, per_triangle);
-        k.emit_rest_pairs
-            .dispatch_indirect(pass, &b.emit_rest_pairs, args, per_rest_chunk);
+        k.emit_rest_pairs.dispatch_indirect(
+            pass,
+            &b.emit_rest_pairs,
+            args,
+            DispatchArgs::RestChunks.offset(),
+        );
         self.cell_scan.record(
             gpu,
             pass,
@@ -1481,8 +1563,12 @@ impl GpuCameraGrid {
                 &self.stable_sort_len,
             )?;
         }
-        k.scatter_pairs
-            .dispatch_indirect(pass, &b.scatter_pairs, args, per_pair);
+        k.scatter_pairs.dispatch_indirect(
+            pass,
+            &b.scatter_pairs,
+            args,
+            DispatchArgs::PerPair.offset(),
+        );
         // With one tile per group `finish_cells` counted the work items.
         if self.config.tiles_per_group > 1 {
             let group_count = self.groups[0] * self.groups[1];
@@ -1517,26 +1603,22 @@ impl GpuCameraGrid {
         let b = self.bindings.as_ref().expect("made above");
         let k = &self.kernels;
         let args = &self.dispatch_args;
-        // Byte offset of the per-work-item dispatch arguments (`DISPATCH_PER_WORK_ITEM` words).
-        let per_work_item = 24;
+        let per_work_item = DispatchArgs::PerWorkItem.offset();
         let tracer = self.tracer();
         match (&tracer.empty_tiles, &b.store_empty_tiles) {
             // Listed: the groups with pairs traced, the empty tiles stored as misses. Misses
             // first: the trace overwrites what they reach past theirs, and the empty tiles of
             // the groups it traces with what they are.
             (Some(empty_tiles), Some(group)) => {
-                let (args, empty) = self.tile_list_dispatch(false);
-                empty_tiles.dispatch_indirect(pass, group, args, empty);
-                // The byte offset of `DISPATCH_OCCUPIED_TILES`, or with several tiles a group
-                // of `DISPATCH_OCCUPIED_GROUPS` (word 30).
+                empty_tiles.dispatch_indirect(pass, group, args, DispatchArgs::EmptyTiles.offset());
                 let occupied = if self.config.tiles_per_group == 1 {
-                    self.tile_list_dispatch(true).1
+                    DispatchArgs::OccupiedTiles
                 } else {
-                    120
+                    DispatchArgs::OccupiedGroups
                 };
                 tracer
                     .tiles
-                    .dispatch_indirect(pass, &b.trace_tiles, args, occupied);
+                    .dispatch_indirect(pass, &b.trace_tiles, args, occupied.offset());
             }
             _ => tracer
                 .tiles
@@ -1670,7 +1752,12 @@ impl GpuCameraGrid {
     /// The indirect dispatch arguments (buffer and byte offset) of one workgroup per occupied
     /// (`true`) or empty tile, written by the build (folded into 2D beyond 65535).
     pub fn tile_list_dispatch(&self, occupied: bool) -> (&wgpu::Buffer, u64) {
-        (&self.dispatch_args, if occupied { 60 } else { 72 })
+        let part = if occupied {
+            DispatchArgs::OccupiedTiles
+        } else {
+            DispatchArgs::EmptyTiles
+        };
+        (&self.dispatch_args, part.offset())
     }
 
     /// The indirect dispatch arguments (buffer, byte offset) of a per-pixel pass after the
@@ -1680,12 +1767,12 @@ impl GpuCameraGrid {
     /// Per-tile workgroups save the empty tiles' work but cost a load each, which loses when
     /// nearly every tile is occupied (BENCHMARKS.md).
     pub fn pixel_dispatch(&self, part: PixelDispatch) -> (&wgpu::Buffer, u64) {
-        let offset = match part {
-            PixelDispatch::WholeImage => 84,
-            PixelDispatch::OccupiedTiles => 96,
-            PixelDispatch::EmptyTiles => 108,
+        let args = match part {
+            PixelDispatch::WholeImage => DispatchArgs::PixelsWhole,
+            PixelDispatch::OccupiedTiles => DispatchArgs::PixelsOccupied,
+            PixelDispatch::EmptyTiles => DispatchArgs::PixelsEmpty,
         };
-        (&self.dispatch_args, offset)
+        (&self.dispatch_args, args.offset())
     }
 
     /// Per cell key, `[start, end)` into the sorted pairs (`array<vec2<u32>>`).
@@ -1836,12 +1923,13 @@ pub struct GpuBruteForce {
     hits: wgpu::Buffer,
 }
 
-/// Invocations per workgroup of the brute-force kernels (`BATCH` in the shader), and the rays
-/// of each invocation of `trace_all_direct` (`RAYS_PER_INVOCATION`).
-const BRUTE_FORCE_GROUP: u32 = 64;
-const BRUTE_FORCE_DIRECT_RAYS: u32 = 4;
-
 impl GpuBruteForce {
+    /// Invocations per workgroup of the brute-force kernels (`BATCH` in the shader;
+    /// `tests/shaders.rs` checks both agree).
+    pub const GROUP_SIZE: u32 = 64;
+    /// Rays of each invocation of `trace_all_direct` (`RAYS_PER_INVOCATION`, checked alike).
+    pub const DIRECT_RAYS_PER_INVOCATION: u32 = 4;
+
     /// Triangles one dispatch tests: each invocation loops about `RANGE * 65 / 64` times,
     /// well inside lavapipe's 65535 iterations per invocation.
     pub const RANGE: u32 = 16384;
@@ -1857,10 +1945,10 @@ impl GpuBruteForce {
         variant: TraceVariant,
     ) -> GpuResult<Self> {
         let (entry, group_pixels) = match variant {
-            TraceVariant::Staged => ("trace_all", BRUTE_FORCE_GROUP),
+            TraceVariant::Staged => ("trace_all", Self::GROUP_SIZE),
             TraceVariant::Direct => (
                 "trace_all_direct",
-                BRUTE_FORCE_GROUP * BRUTE_FORCE_DIRECT_RAYS,
+                Self::GROUP_SIZE * Self::DIRECT_RAYS_PER_INVOCATION,
             ),
         };
         let pixels = u64::from(width) * u64::from(height);

@@ -46,8 +46,8 @@ pub mod projection;
 pub mod stages;
 
 pub use gpu::{
-    CellOrder, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection, GpuTriangles,
-    GridInputs, PixelDispatch, ProjectionKind, Sidedness, TraceVariant,
+    CellOrder, DispatchArgs, GpuBruteForce, GpuCameraGrid, GpuGridConfig, GpuProjection,
+    GpuTriangles, GridInputs, PixelDispatch, ProjectionKind, Sidedness, TraceVariant,
 };
 pub use projection::{
     Footprint, PinholeProjection, Projection, ProjectionError, ScreenPoint, SphericalProjection,
