@@ -186,6 +186,20 @@ fn rust_mirrors_of_shader_constants_agree() {
     let work_items = shader::validate("camera_grid_work_items.wgsl")
         .unwrap()
         .module;
+    for (i, args) in DispatchArgs::ALL.into_iter().enumerate() {
+        assert_eq!(
+            args as usize, i,
+            "{args:?} out of order in DispatchArgs::ALL"
+        );
+    }
+    for (_, constant) in work_items.constants.iter() {
+        let name = constant.name.as_deref().unwrap_or_default();
+        assert!(
+            !name.starts_with("DISPATCH_")
+                || DispatchArgs::ALL.iter().any(|a| a.wgsl_name() == name),
+            "{name} has no DispatchArgs variant"
+        );
+    }
     for args in DispatchArgs::ALL {
         assert_eq!(
             wgsl_u32_constant(&work_items, args.wgsl_name()),
