@@ -38,64 +38,7 @@ var<workgroup> batch_p2: array<vec4<f32>, BATCH>;
 // TRIANGLE_VALID and TRIANGLE_DOUBLE_SIDED bits.
 var<workgroup> batch_flags: array<u32, BATCH>;
 
-@compute @workgroup_size(BATCH)
-fn trace_all(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    contraction_guard = params.contraction_guard;
-    let pixel = linear_workgroup_id(wid, nwg) * BATCH + lid;
-    let in_image = pixel < camera.width * camera.height;
-    let x = pixel % camera.width;
-    let y = pixel / camera.width;
-    let dir = pixel_ray(camera, x, y);
-    let ray = watertight_ray(camera.eye, dir);
-    let t_min = params.near_clip / depth_per_unit_t(camera, dir);
-    var best = ray_miss();
-    if in_image && params.first_triangle > 0u {
-        best = ray_hit_from_words(hits[pixel]);
-    }
-    let n = min(triangle_count[0], params.end_triangle);
-    for (var batch_start = params.first_triangle; batch_start < n; batch_start += BATCH) {
-        workgroupBarrier();
-        let id = batch_start + lid;
-        if id < n {
-            batch_p0[lid] = triangle_corner(id, 0u);
-            batch_p1[lid] = triangle_corner(id, 1u);
-            batch_p2[lid] = triangle_corner(id, 2u);
-            batch_flags[lid] = triangle_flags[id];
-        }
-        workgroupBarrier();
-        let count = min(BATCH, n - batch_start);
-        for (var j = 0u; j < count; j++) {
-            let flags = batch_flags[j];
-            let hit = intersect_triangle(
-                ray,
-                batch_p0[j].xyz,
-                batch_p1[j].xyz,
-                batch_p2[j].xyz,
-                t_min,
-                f32_infinity(),
-                (flags & TRIANGLE_DOUBLE_SIDED) == 0u,
-            );
-            // Invalid triangles have all-zero corners and are never hit; the flag is checked
-            // anyway.
-            if (flags & TRIANGLE_VALID) != 0u {
-                offer_hit(&best, batch_start + j, hit);
-            }
-        }
-    }
-    if in_image {
-        hits[pixel] = ray_hit_words(best);
-    }
-}
-
-// Rays one invocation of `trace_all_direct` tests each triangle against (`trace_tiles_direct`'s
-// PIXELS_PER_INVOCATION).
-const RAYS_PER_INVOCATION: u32 = 4u;
-
-// One ray of a `trace_all_direct` invocation.
+// One pixel ray of either kernel.
 struct BruteForceRay {
     pixel: u32,
     in_image: bool,
@@ -117,6 +60,7 @@ fn start_ray(pixel: u32) -> BruteForceRay {
 
 fn test_ray(r: ptr<function, BruteForceRay>, id: u32, p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, flags: u32) {
     let hit = intersect_triangle((*r).ray, p0, p1, p2, (*r).t_min, f32_infinity(), (flags & TRIANGLE_DOUBLE_SIDED) == 0u);
+    // Invalid triangles have all-zero corners and are never hit; the flag is checked anyway.
     if (flags & TRIANGLE_VALID) != 0u {
         var best = (*r).best;
         offer_hit(&best, id, hit);
@@ -129,6 +73,37 @@ fn store_ray(r: BruteForceRay) {
         hits[r.pixel] = ray_hit_words(r.best);
     }
 }
+
+@compute @workgroup_size(BATCH)
+fn trace_all(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = params.contraction_guard;
+    var r = start_ray(linear_workgroup_id(wid, nwg) * BATCH + lid);
+    let n = min(triangle_count[0], params.end_triangle);
+    for (var batch_start = params.first_triangle; batch_start < n; batch_start += BATCH) {
+        workgroupBarrier();
+        let id = batch_start + lid;
+        if id < n {
+            batch_p0[lid] = triangle_corner(id, 0u);
+            batch_p1[lid] = triangle_corner(id, 1u);
+            batch_p2[lid] = triangle_corner(id, 2u);
+            batch_flags[lid] = triangle_flags[id];
+        }
+        workgroupBarrier();
+        let count = min(BATCH, n - batch_start);
+        for (var j = 0u; j < count; j++) {
+            test_ray(&r, batch_start + j, batch_p0[j].xyz, batch_p1[j].xyz, batch_p2[j].xyz, batch_flags[j]);
+        }
+    }
+    store_ray(r);
+}
+
+// Rays one invocation of `trace_all_direct` tests each triangle against (`trace_tiles_direct`'s
+// PIXELS_PER_INVOCATION).
+const RAYS_PER_INVOCATION: u32 = 4u;
 
 // The direct variant: RAYS_PER_INVOCATION consecutive pixels per invocation, written out
 // (arrays walked by loops traced slower, `camera_grid_trace.wgsl`).
