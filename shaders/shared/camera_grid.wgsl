@@ -87,8 +87,8 @@ const OVERFLOW_TRIANGLES: u32 = 1u;
 const OVERFLOW_UNSORTED: u32 = 2u;
 
 // Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
-// per `BIN_TRIANGLES` triangles, per listed chunk, per occupied and per empty tile
-// (`GpuCameraGrid::tile_list_dispatch`), per pixel part, per occupied group of several tiles.
+// per `BIN_TRIANGLES` triangles, per listed chunk, per occupied and per empty tile, per pixel
+// part (`GpuCameraGrid::pixel_dispatch`), per occupied group of several tiles.
 // Rust names them `DispatchArgs` (`tests/shaders.rs` checks both agree).
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;

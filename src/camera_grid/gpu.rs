@@ -1729,8 +1729,8 @@ impl GpuCameraGrid {
     /// Every tile (column, row: `array<vec2<u32>>`) once: the
     /// [`GpuCameraGrid::tile_list_lens`]`[0]` tiles with at least one pair from the front, the
     /// `[1]` others (all misses) from the back, each part in no fixed order.
-    /// [`GpuCameraGrid::tile_list_dispatch`] holds indirect dispatch arguments of one
-    /// workgroup per tile of either part.
+    /// The trace dispatches one workgroup per tile of either part
+    /// ([`DispatchArgs::OccupiedTiles`], [`DispatchArgs::EmptyTiles`]).
     pub fn tile_lists(&self) -> &wgpu::Buffer {
         &self.tile_lists
     }
@@ -1747,17 +1747,6 @@ impl GpuCameraGrid {
     /// groups the trace visits.
     pub fn group_lists(&self) -> &wgpu::Buffer {
         &self.group_lists
-    }
-
-    /// The indirect dispatch arguments (buffer and byte offset) of one workgroup per occupied
-    /// (`true`) or empty tile, written by the build (folded into 2D beyond 65535).
-    pub fn tile_list_dispatch(&self, occupied: bool) -> (&wgpu::Buffer, u64) {
-        let part = if occupied {
-            DispatchArgs::OccupiedTiles
-        } else {
-            DispatchArgs::EmptyTiles
-        };
-        (&self.dispatch_args, part.offset())
     }
 
     /// The indirect dispatch arguments (buffer, byte offset) of a per-pixel pass after the
