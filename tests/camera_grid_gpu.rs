@@ -898,11 +898,11 @@ fn brute_force_kernels_match_the_bvh() {
     let gpu = gpu();
     let set = random_soup(51, GpuBruteForce::RANGE as usize + 700, 0.05);
     let cam = camera(Vec3::new(0.2, 0.4, 3.0), Vec3::ZERO, 41, 29);
+    let triangles = GpuTriangles::upload(gpu, &set).unwrap();
     let mut outputs = Vec::new();
     for variant in [TraceVariant::Staged, TraceVariant::Direct] {
         let tracer = GpuBruteForce::new(gpu, 41, 29, NEAR_CLIP, set.len() as u32, variant).unwrap();
         tracer.set_projection(gpu, &cam.into()).unwrap();
-        let triangles = GpuTriangles::upload(gpu, &set).unwrap();
         fill_garbage(tracer.hits(), 5);
         run_pass(|pass| tracer.record(gpu, pass, triangles.inputs()).unwrap());
         let hits: Vec<RayHit> = gpu.read_buffer(tracer.hits(), 41 * 29).unwrap();
