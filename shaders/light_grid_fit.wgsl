@@ -69,8 +69,7 @@ fn from_ordered_bits(o: u32) -> f32 {
     return bitcast<f32>(select(~o, o & 0x7fffffffu, (o & 0x80000000u) != 0u));
 }
 
-@compute @workgroup_size(1)
-fn begin_light() {
+fn reset_reductions() {
     for (var i = 0u; i < 3u; i++) {
         atomicStore(&fit_atomics[SUM_X + i], 0u);
     }
@@ -79,6 +78,20 @@ fn begin_light() {
     atomicStore(&fit_atomics[ELEVATION_MIN], 0xffffffffu);
     atomicStore(&fit_atomics[ELEVATION_MAX], 0u);
     atomicStore(&fit_atomics[DISTANCE_MAX], 0u);
+}
+
+@compute @workgroup_size(1)
+fn begin_light() {
+    reset_reductions();
+}
+
+// Adds an invocation's summed ray directions (fixed point) to the light's.
+fn add_direction_sum(sum: vec3<i32>) {
+    if any(sum != vec3<i32>(0)) {
+        for (var i = 0u; i < 3u; i++) {
+            atomicAdd(&fit_atomics[SUM_X + i], bitcast<u32>(sum[i]));
+        }
+    }
 }
 
 @compute @workgroup_size(GROUP_SIZE)
@@ -96,11 +109,61 @@ fn generate_rays(
             sum += generate_ray(pixel);
         }
     }
-    if any(sum != vec3<i32>(0)) {
-        for (var i = 0u; i < 3u; i++) {
-            atomicAdd(&fit_atomics[SUM_X + i], bitcast<u32>(sum[i]));
+    add_direction_sum(sum);
+}
+
+// With the camera grid's tile lists (`LightGridFit::record` given `TileLists`): the pixels of
+// its tiles with pairs only, from the front of `tile_lists`. The other tiles are all misses,
+// whose `wanted` words `Shadows::prepare_fit` cleared and whose mask bits the frame's first
+// light cleared: what `generate_ray` writes for a miss. On lavapipe every pixel a workgroup
+// holds runs all of `generate_ray` (masked) whether it hit or not, so leaving the empty
+// tiles out, rather than masking them, is what saves their cost (BENCHMARKS.md). TILE_SIZE
+// invocations a tile, one per column, each down its column (adjacent lanes read and write
+// adjacent pixels), TILE_GROUP_TILES tiles a workgroup.
+override TILE_SIZE: u32 = 8u;
+override TILE_GROUP_TILES: u32 = GROUP_SIZE / TILE_SIZE;
+// Every tile (column, row) once, those with pairs first (`GpuCameraGrid::tile_lists`).
+@group(0) @binding(14) var<storage, read> tile_lists: array<vec2<u32>>;
+// Word 0: the tiles with pairs this frame (`GpuCameraGrid::tile_list_lens`).
+@group(0) @binding(15) var<storage, read> tile_list_lens: array<u32>;
+// Words 9..12 of `dispatch_args`: `generate_tile_rays`' workgroups.
+const TILE_RAYS_DISPATCH: u32 = 9u;
+
+// `begin_light`, and `generate_tile_rays`' dispatch over this frame's tiles with pairs.
+@compute @workgroup_size(1)
+fn begin_tile_light() {
+    reset_reductions();
+    let args = fold_dispatch(div_ceil(tile_list_lens[0], TILE_GROUP_TILES));
+    dispatch_args[TILE_RAYS_DISPATCH] = args.x;
+    dispatch_args[TILE_RAYS_DISPATCH + 1u] = args.y;
+    dispatch_args[TILE_RAYS_DISPATCH + 2u] = args.z;
+}
+
+@compute @workgroup_size(TILE_SIZE * TILE_GROUP_TILES)
+fn generate_tile_rays(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    contraction_guard = params.contraction_guard;
+    // Past the tiles with pairs lie the empty ones, whose misses are written as they were
+    // cleared, and past those the end.
+    let entry = linear_workgroup_id(wid, nwg) * TILE_GROUP_TILES + lid / TILE_SIZE;
+    if entry >= arrayLength(&tile_lists) {
+        return;
+    }
+    let tile = tile_lists[entry];
+    let x = tile.x * TILE_SIZE + lid % TILE_SIZE;
+    var sum = vec3<i32>(0);
+    if x < camera.width {
+        for (var row = 0u; row < TILE_SIZE; row++) {
+            let y = tile.y * TILE_SIZE + row;
+            if y < camera.height {
+                sum += generate_ray(y * camera.width + x);
+            }
         }
     }
+    add_direction_sum(sum);
 }
 
 // One pixel's shadow ray, mask bit and `wanted` flag; returns the ray direction's fixed-point
@@ -162,7 +225,8 @@ fn fit_frame() {
     let up = cross3(right, forward);
     let window = vec4<f32>(-PI, PI, -HALF_PI, HALF_PI);
     light_camera = GpuCamera(params.light_position, PROJECTION_SPHERICAL, forward, 0.0, right, params.light_grid_width, up, params.light_grid_height, window, f32_infinity(), 0u, 0u, 0u);
-    // Per ray (words 0..3, also the reorder's) and per ITEMS rays (`bound_rays`, words 6..9).
+    // Per ray (words 0..3, also the reorder's) and per ITEMS rays (`bound_rays`, words 6..9;
+    // words 3..6 are the shadow trace's, 9..12 `generate_tile_rays`').
     let args = fold_dispatch(div_ceil(count, GROUP_SIZE));
     dispatch_args[0] = args.x;
     dispatch_args[1] = args.y;

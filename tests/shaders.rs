@@ -3,6 +3,7 @@
 //! no GPU.
 
 use gridrt::internals::camera_grid::{DispatchArgs, GpuBruteForce};
+use gridrt::internals::shadow::light_grid_fit;
 use gridrt::internals::{kernel, layout, shader};
 
 #[test]
@@ -216,4 +217,12 @@ fn rust_mirrors_of_shader_constants_agree() {
         wgsl_u32_constant(&brute_force, "RAYS_PER_INVOCATION"),
         Some(GpuBruteForce::DIRECT_RAYS_PER_INVOCATION)
     );
+    let fit = shader::validate("light_grid_fit.wgsl").unwrap().module;
+    for (name, value) in [
+        ("GROUP_SIZE", light_grid_fit::GROUP_SIZE),
+        ("ITEMS", light_grid_fit::ITEMS),
+        ("TILE_RAYS_DISPATCH", light_grid_fit::TILE_RAYS_DISPATCH),
+    ] {
+        assert_eq!(wgsl_u32_constant(&fit, name), Some(value), "{name}");
+    }
 }

@@ -501,3 +501,38 @@ fn fewer_lights_than_the_last_frame_leave_no_stale_bits() {
     assert!(after.aovs.light_mask.iter().all(|&w| w & !1 == 0));
     assert_eq!(after.aovs.shadow, fresh.aovs.shadow);
 }
+
+/// A renderer that drew a view mostly of geometry draws one mostly of sky: its shadow
+/// rays are those of its own points (the fit over the camera grid's occupied tiles writes
+/// no flags for the empty ones, which must not keep the last frame's), as a fresh
+/// renderer's are.
+#[test]
+fn a_view_with_fewer_occupied_tiles_casts_only_its_own_shadow_rays() {
+    let body = format!("{FLOOR}{BOX}{}", point([1.0, 3.0, 2.0]));
+    let down = scene("down", [0.0, 4.0, 5.0], [0.0, 0.0, 0.0], &body);
+    let up = scene("up", [0.0, 1.0, 6.0], [0.0, 2.5, 0.0], &body);
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
+    let first = renderer.render(&down, 0.0).unwrap();
+    let second = renderer.render(&up, 0.0).unwrap();
+    let fresh = Renderer::new(gpu(), options)
+        .unwrap()
+        .render(&up, 0.0)
+        .unwrap();
+    let misses = |frame: &Frame| frame.aovs.prim.iter().filter(|&&p| p == u32::MAX).count();
+    let pixels = (SIZE * SIZE) as usize;
+    assert!(
+        misses(&first) * 3 < pixels && misses(&second) * 3 > 2 * pixels,
+        "the first view is two thirds geometry or more, the second two thirds sky: {} and {} \
+         misses of {pixels}",
+        misses(&first),
+        misses(&second)
+    );
+    check_frame("up after down", &up, second.clone());
+    assert_eq!(second.stats.lights, fresh.stats.lights);
+    assert_eq!(second.aovs.shadow, fresh.aovs.shadow);
+}

@@ -124,6 +124,18 @@ impl Sidedness {
     }
 }
 
+/// The tile lists of the frame a camera grid built last, for a later pass over the pixels of
+/// its occupied tiles only ([`GpuCameraGrid::listed_tiles`]).
+#[derive(Debug, Clone, Copy)]
+pub struct TileLists<'a> {
+    /// [`GpuCameraGrid::tile_lists`]: every tile once, those with pairs first.
+    pub tiles: &'a wgpu::Buffer,
+    /// [`GpuCameraGrid::tile_list_lens`]: word 0, the tiles with pairs.
+    pub lens: &'a wgpu::Buffer,
+    /// The tile side in pixels.
+    pub tile_size: u32,
+}
+
 /// The parts of a per-pixel pass after the trace ([`GpuCameraGrid::pixel_dispatch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PixelDispatch {
@@ -1733,6 +1745,16 @@ impl GpuCameraGrid {
     /// ([`DispatchArgs::OccupiedTiles`], [`DispatchArgs::EmptyTiles`]).
     pub fn tile_lists(&self) -> &wgpu::Buffer {
         &self.tile_lists
+    }
+
+    /// The tile lists and their lengths, where the build lists tiles
+    /// ([`GpuCameraGrid::lists_tiles`]).
+    pub fn listed_tiles(&self) -> Option<TileLists<'_>> {
+        self.lists_tiles().then_some(TileLists {
+            tiles: &self.tile_lists,
+            lens: &self.tile_list_lens,
+            tile_size: self.config.params.tile_size,
+        })
     }
 
     /// Words 0 and 1 (`array<u32>`): the occupied and the empty tiles in

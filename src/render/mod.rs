@@ -833,10 +833,16 @@ impl<'g> Renderer<'g> {
         self.grid.set_projection(gpu, &projection)?;
         self.shading.set_bounces(self.options.bounces);
         // Through the camera grid, only its tiles with pairs can hold hits.
-        self.shading.set_tiles(
-            (self.options.accel == Accel::Grids)
-                .then_some((self.grid.config().params.tile_size, self.grid.dims())),
-        );
+        let tile_size = self.grid.config().params.tile_size;
+        let listed = self.options.accel == Accel::Grids;
+        self.shading
+            .set_tiles(listed.then_some((tile_size, self.grid.dims())));
+        // The same tiles for the shadow rays, which take a tile column an invocation: below
+        // the shading's smallest tile, too few pixels for each invocation's atomics.
+        self.shadows.set_tiles(
+            gpu,
+            (listed && tile_size >= shading::MIN_SHADED_TILE_SIZE).then_some(tile_size),
+        )?;
         // The bounces add to the primary radiance; nothing else reads these two on the GPU.
         self.shading.set_outputs(
             self.readback.radiance || self.options.bounces > 0,
@@ -991,6 +997,7 @@ impl<'g> Renderer<'g> {
             camera: self.grid.camera_buffer(),
             hits: self.grid.hits(),
             triangles,
+            tiles: self.grid.listed_tiles(),
         };
         match kind {
             PassKind::TriangleSetup => self.setup.record(gpu, pass),

@@ -25,7 +25,7 @@ pub mod shadow_trace;
 
 use crate::camera_grid::gpu::{
     CellOrder, GpuCamera, GpuCameraGrid, GpuGridConfig, GridInputs, GridOverflow, ProjectionKind,
-    Sidedness, TraceVariant,
+    Sidedness, TileLists, TraceVariant,
 };
 use crate::camera_grid::{GridParams, SliceSpacing};
 use crate::error::{GpuError, GpuResult};
@@ -114,6 +114,9 @@ pub struct ShadowInputs<'a> {
     pub hits: &'a wgpu::Buffer,
     /// The frame's triangles.
     pub triangles: GridInputs<'a>,
+    /// The tile lists of the camera grid that traced `hits`, where [`Shadows::set_tiles`]
+    /// asked for them.
+    pub tiles: Option<TileLists<'a>>,
 }
 
 /// Buffers shared by the shadow stages, sized for one frame's pixels.
@@ -223,7 +226,11 @@ impl Shadows {
             pixel_count: gpu.upload("shadow pixel count", &[pixels], none)?,
             fit_atomics: gpu.storage_buffer("light fit atomics", 32, none)?,
             light_camera: gpu.upload("light camera", &[GpuCamera::default()], none)?,
-            dispatch_args: gpu.storage_buffer("shadow dispatch", 36, indirect)?,
+            dispatch_args: gpu.storage_buffer(
+                "shadow dispatch",
+                light_grid_fit::DISPATCH_BYTES,
+                indirect,
+            )?,
             ray_angles: gpu.storage_buffer("shadow ray angles", 8 * n, none)?,
             ray_tiles: gpu.storage_buffer("shadow ray tiles", 4 * n, none)?,
             ray_ranks: gpu.storage_buffer("shadow ray ranks", 4 * n, none)?,
@@ -346,6 +353,15 @@ impl Shadows {
         Ok(())
     }
 
+    /// Generates the shadow rays, from the next frame on, over the occupied tiles of the
+    /// camera grid that traced the primary hits (`Some(tile_size)`; the fit and ray passes
+    /// then need [`ShadowInputs::tiles`]), or over every pixel (`None`). The same rays and
+    /// mask either way; over tiles the empty tiles' pixels cost nothing
+    /// (`shaders/light_grid_fit.wgsl`).
+    pub fn set_tiles(&mut self, gpu: &Gpu, tile_size: Option<u32>) -> GpuResult<()> {
+        self.fit.set_tile_size(gpu, tile_size)
+    }
+
     /// Lights uploaded for the next frame.
     pub fn light_count(&self) -> u32 {
         self.light_count
@@ -353,11 +369,17 @@ impl Shadows {
 
     /// Copies light `light`'s parameters into place (before its fit pass).
     pub fn prepare_fit(&self, encoder: &mut wgpu::CommandEncoder, light: u32) {
+        let pixels = u64::from(self.width * self.height);
         if light == 0 {
             // Each light's fit rewrites only its own bit: the bits of lights a previous
-            // frame had and this one lacks must not survive in the words still read.
-            let bytes = 4 * u64::from(self.mask_words()) * u64::from(self.width * self.height);
+            // frame had and this one lacks must not survive in the words still read. (Over
+            // tiles, the empty tiles' bits stay so cleared.)
+            let bytes = 4 * u64::from(self.mask_words()) * pixels;
             encoder.clear_buffer(&self.buffers.shadow_mask, 0, Some(bytes));
+        }
+        if self.fit.over_tiles() {
+            // The fit writes the flags of the occupied tiles' pixels only.
+            encoder.clear_buffer(&self.buffers.wanted, 0, Some(4 * pixels));
         }
         encoder.copy_buffer_to_buffer(
             &self.buffers.params_all,

@@ -85,6 +85,9 @@ pub fn check_shadows(name: &str, scene: &Scene, frame: &Frame) -> ShadowCounts {
         .projection()
         .unwrap();
     let (mut lit, mut shadowed, mut ties) = (0, 0, 0);
+    // Per light: the pixels the reference casts a ray from, and those within a reach tie.
+    let mut rays = vec![0u32; lights.len()];
+    let mut reach_ties = vec![0u32; lights.len()];
     for y in 0..height {
         for x in 0..width {
             let pixel = (y * width + x) as usize;
@@ -102,6 +105,8 @@ pub fn check_shadows(name: &str, scene: &Scene, frame: &Frame) -> ShadowCounts {
                 let corners = triangles[prim as usize];
                 let [u, v] = frame.aovs.barycentric[pixel];
                 let ray = shadow_ray(corners, u, v, view, light);
+                rays[index] += u32::from(ray.is_some());
+                reach_ties[index] += u32::from(reach_tie(corners, u, v, light));
                 let want = ray.is_some_and(|r| light_visible(&bvh, &r));
                 lit += usize::from(want);
                 shadowed += usize::from(ray.is_some() && !want);
@@ -119,6 +124,21 @@ pub fn check_shadows(name: &str, scene: &Scene, frame: &Frame) -> ShadowCounts {
         }
     }
     assert!(ties * 100 <= lit.max(1), "{name}: {ties} ties of {lit} lit");
+    // The rays the frame cast: those of this frame's points, none left from another.
+    assert_eq!(
+        frame.stats.lights.len(),
+        lights.len(),
+        "{name}: light stats"
+    );
+    for (index, stats) in frame.stats.lights.iter().enumerate() {
+        assert!(
+            stats.shadow_rays.abs_diff(rays[index]) <= reach_ties[index],
+            "{name}: light {index} cast {} shadow rays, the reference {} ({} reach ties)",
+            stats.shadow_rays,
+            rays[index],
+            reach_ties[index]
+        );
+    }
     let counted: u32 = frame.aovs.shadow.iter().sum();
     let bits: usize = (0..(width * height) as usize)
         .map(|p| {
