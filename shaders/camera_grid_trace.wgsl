@@ -72,12 +72,14 @@ const NO_GROUP: u32 = 0xffffffffu;
 // Groups of several tiles with pairs, (column, row) (`camera_grid_work_items.wgsl`).
 @group(0) @binding(19) var<storage, read> group_lists: array<vec2<u32>>;
 
-// The tile group workgroup (`wid`, `nwg`) of `trace_tiles*` traces, or NO_GROUP.
-fn traced_group(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    let entry = linear_workgroup_id(wid, nwg);
+// The tile group that tile `slot` of workgroup (`wid`, `nwg`) of `trace_tiles*` traces
+// (`batch` listed tiles a workgroup; one group of several tiles), or NO_GROUP.
+fn traced_group(wid: vec3<u32>, nwg: vec3<u32>, batch: u32, slot: u32) -> u32 {
+    let entry = linear_workgroup_id(wid, nwg) * batch + slot;
     if LISTED_TILES && GROUP_PIXELS == TILE_PIXELS {
-        // Past the listed tiles (a dispatch folded into 2D) lie empty ones, whose trace is
-        // what `store_empty_tiles` stored before: comparing with the tile count spares a load.
+        // Past the listed tiles (in the last batch, or a dispatch folded into 2D) lie empty
+        // ones, whose trace is what `store_empty_tiles` stored before: comparing with the
+        // tile count spares a load.
         if entry >= config.tiles_x * config.tiles_y {
             return NO_GROUP;
         }
@@ -338,7 +340,7 @@ fn trace_tiles(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let group = traced_group(wid, nwg);
+    let group = traced_group(wid, nwg, 1u, 0u);
     if group == NO_GROUP {
         return;
     }
@@ -423,6 +425,11 @@ const PIXELS_PER_INVOCATION: u32 = 4u;
 // p / PIXELS_PER_INVOCATION.
 override TILE_INVOCATIONS: u32 = (TILE_PIXELS + PIXELS_PER_INVOCATION - 1u) / PIXELS_PER_INVOCATION;
 override DIRECT_GROUP_INVOCATIONS: u32 = GROUP_PIXELS / TILE_PIXELS * TILE_INVOCATIONS;
+// Listed single tiles a `trace_tiles_direct` workgroup traces (`direct_batch_tiles`), else
+// one group.
+override DIRECT_BATCH_TILES: u32 = select(1u, max(GROUP_SIZE / TILE_INVOCATIONS, 1u), LISTED_TILES && GROUP_PIXELS == TILE_PIXELS);
+// Listed empty tiles a `store_empty_tiles` workgroup writes (`empty_batch_tiles`).
+override EMPTY_BATCH_TILES: u32 = GROUP_SIZE / TILE_SIZE;
 
 // One pixel of a direct-trace invocation.
 struct PixelTrace {
@@ -579,20 +586,20 @@ fn store_hit(pixel: PixelTrace) {
     }
 }
 
-// `trace_tiles` with `trace_item_direct`.
-@compute @workgroup_size(DIRECT_GROUP_INVOCATIONS)
+// `trace_tiles` with `trace_item_direct`, DIRECT_BATCH_TILES groups a workgroup.
+@compute @workgroup_size(DIRECT_GROUP_INVOCATIONS * DIRECT_BATCH_TILES)
 fn trace_tiles_direct(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = config.contraction_guard;
-    let group = traced_group(wid, nwg);
+    let group = traced_group(wid, nwg, DIRECT_BATCH_TILES, lid / DIRECT_GROUP_INVOCATIONS);
     if group == NO_GROUP {
         return;
     }
     // A group traced as work items starts as misses with no tests, for the resolve.
-    let pixels = trace_item_direct(lid, group, 0u, group_items[group] == 0u);
+    let pixels = trace_item_direct(lid % DIRECT_GROUP_INVOCATIONS, group, 0u, group_items[group] == 0u);
     store_hit(pixels.a);
     store_hit(pixels.b);
     store_hit(pixels.c);
@@ -631,24 +638,30 @@ fn trace_work_items_direct(
 }
 
 // With LISTED_TILES: the pixels of the tiles without pairs (from the back of `tile_lists`),
-// one workgroup a tile, as misses with no tests.
-@compute @workgroup_size(TILE_PIXELS)
+// as misses with no tests; EMPTY_BATCH_TILES tiles a workgroup, an invocation a tile column,
+// down the column.
+@compute @workgroup_size(TILE_SIZE * EMPTY_BATCH_TILES)
 fn store_empty_tiles(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    // Runs before `trace_tiles*`, which trace again any occupied tile a dispatch folded into
-    // 2D reaches past the listed ones.
-    let entry = linear_workgroup_id(wid, nwg);
+    // Runs before `trace_tiles*`, which trace again any occupied tile a workgroup reaches
+    // past the listed empty ones.
+    let entry = linear_workgroup_id(wid, nwg) * EMPTY_BATCH_TILES + lid / TILE_SIZE;
     if entry >= config.tiles_x * config.tiles_y {
         return;
     }
     let tile = tile_lists[config.tiles_x * config.tiles_y - 1u - entry];
     let x = tile.x * TILE_SIZE + lid % TILE_SIZE;
-    let y = tile.y * TILE_SIZE + lid / TILE_SIZE;
-    if x < camera.width && y < camera.height {
-        hits[y * camera.width + x] = ray_hit_words(ray_miss());
-        triangles_tested[y * camera.width + x] = 0u;
+    if x >= camera.width {
+        return;
+    }
+    for (var row = 0u; row < TILE_SIZE; row++) {
+        let y = tile.y * TILE_SIZE + row;
+        if y < camera.height {
+            hits[y * camera.width + x] = ray_hit_words(ray_miss());
+            triangles_tested[y * camera.width + x] = 0u;
+        }
     }
 }

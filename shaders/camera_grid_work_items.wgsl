@@ -67,10 +67,12 @@ fn prepare_work_items() {
     work_item_len[0] = total;
     write_args(DISPATCH_PER_WORK_ITEM, fold_dispatch(total));
     let empty_tiles = atomicLoad(&tile_list_lens[LISTED_EMPTY_TILES]);
-    let occupied = fold_dispatch(atomicLoad(&tile_list_lens[LISTED_OCCUPIED_TILES]));
+    let occupied_tiles = atomicLoad(&tile_list_lens[LISTED_OCCUPIED_TILES]);
+    let occupied = fold_dispatch(occupied_tiles);
     let empty = fold_dispatch(empty_tiles);
     write_args(DISPATCH_OCCUPIED_TILES, occupied);
-    write_args(DISPATCH_EMPTY_TILES, empty);
+    write_args(DISPATCH_OCCUPIED_TILE_BATCHES, fold_dispatch(div_ceil(occupied_tiles, direct_batch_tiles(config.tile_size))));
+    write_args(DISPATCH_EMPTY_TILES, fold_dispatch(div_ceil(empty_tiles, empty_batch_tiles(config.tile_size))));
     write_args(DISPATCH_OCCUPIED_GROUPS, fold_dispatch(atomicLoad(&tile_list_lens[LISTED_OCCUPIED_GROUPS])));
     // `GpuCameraGrid::pixel_dispatch`: per tile only where a quarter of the tiles or more
     // are empty.

@@ -88,7 +88,8 @@ const OVERFLOW_UNSORTED: u32 = 2u;
 
 // Offsets (in u32) of the indirect dispatch arguments: per triangle, per pair, per work item,
 // per `BIN_TRIANGLES` triangles, per listed chunk, per occupied and per empty tile, per pixel
-// part (`GpuCameraGrid::pixel_dispatch`), per occupied group of several tiles.
+// part (`GpuCameraGrid::pixel_dispatch`), per occupied group of several tiles, per batch of
+// occupied tiles.
 // Rust names them `DispatchArgs` (`tests/shaders.rs` checks both agree).
 const DISPATCH_PER_TRIANGLE: u32 = 0u;
 const DISPATCH_PER_PAIR: u32 = 3u;
@@ -103,6 +104,8 @@ const DISPATCH_PIXELS_WHOLE: u32 = 21u;
 const DISPATCH_PIXELS_OCCUPIED: u32 = 24u;
 const DISPATCH_PIXELS_EMPTY: u32 = 27u;
 const DISPATCH_OCCUPIED_GROUPS: u32 = 30u;
+// The direct trace's workgroups over the tiles with pairs, `direct_batch_tiles` tiles each.
+const DISPATCH_OCCUPIED_TILE_BATCHES: u32 = 33u;
 
 // Words of `tile_list_lens`: the tiles with and without pairs in `tile_lists`, and (groups
 // of several tiles) the groups with pairs in `group_lists`.
@@ -111,6 +114,19 @@ const LISTED_EMPTY_TILES: u32 = 1u;
 const LISTED_OCCUPIED_GROUPS: u32 = 2u;
 
 const GROUP_SIZE: u32 = 256u;
+
+// Listed tiles a workgroup takes, up to GROUP_SIZE invocations: on lavapipe a workgroup of
+// either kernel cost 0.3-0.7 us before any work, as much as a small tile's
+// (BENCHMARKS.md). `store_empty_tiles` takes an invocation a tile column
+// (`EMPTY_BATCH_TILES` in `camera_grid_trace.wgsl`), the direct trace of single tiles
+// `TILE_INVOCATIONS` (a quarter of the pixels, rounded up; `DIRECT_BATCH_TILES`).
+fn empty_batch_tiles(tile_size: u32) -> u32 {
+    return GROUP_SIZE / tile_size;
+}
+
+fn direct_batch_tiles(tile_size: u32) -> u32 {
+    return max(GROUP_SIZE / ((tile_size * tile_size + 3u) / 4u), 1u);
+}
 
 // Invocation `lid` of a (possibly 2D-folded) dispatch of GROUP_SIZE-invocation workgroups.
 fn global_index(lid: u32, wid: vec3<u32>, nwg: vec3<u32>) -> u32 {

@@ -162,9 +162,10 @@ pub enum DispatchArgs {
     Bin,
     /// One invocation per chunk of the triangles with more tiles than one emission writes.
     RestChunks,
-    /// One workgroup per tile with pairs.
+    /// One workgroup per tile with pairs (the staged trace).
     OccupiedTiles,
-    /// One workgroup per tile without.
+    /// The tiles without pairs, `empty_batch_tiles` (`shaders/shared/camera_grid.wgsl`) a
+    /// workgroup.
     EmptyTiles,
     /// [`PixelDispatch::WholeImage`].
     PixelsWhole,
@@ -174,11 +175,13 @@ pub enum DispatchArgs {
     PixelsEmpty,
     /// One workgroup per group of several tiles with pairs.
     OccupiedGroups,
+    /// The tiles with pairs, `direct_batch_tiles` a workgroup (the direct trace).
+    OccupiedTileBatches,
 }
 
 impl DispatchArgs {
     /// Every set, in buffer order.
-    pub const ALL: [DispatchArgs; 11] = [
+    pub const ALL: [DispatchArgs; 12] = [
         DispatchArgs::PerTriangle,
         DispatchArgs::PerPair,
         DispatchArgs::PerWorkItem,
@@ -190,6 +193,7 @@ impl DispatchArgs {
         DispatchArgs::PixelsOccupied,
         DispatchArgs::PixelsEmpty,
         DispatchArgs::OccupiedGroups,
+        DispatchArgs::OccupiedTileBatches,
     ];
 
     /// The bytes of every set.
@@ -209,6 +213,7 @@ impl DispatchArgs {
             DispatchArgs::PixelsOccupied => "DISPATCH_PIXELS_OCCUPIED",
             DispatchArgs::PixelsEmpty => "DISPATCH_PIXELS_EMPTY",
             DispatchArgs::OccupiedGroups => "DISPATCH_OCCUPIED_GROUPS",
+            DispatchArgs::OccupiedTileBatches => "DISPATCH_OCCUPIED_TILE_BATCHES",
         }
     }
 
@@ -1623,10 +1628,10 @@ impl GpuCameraGrid {
             // the groups it traces with what they are.
             (Some(empty_tiles), Some(group)) => {
                 empty_tiles.dispatch_indirect(pass, group, args, DispatchArgs::EmptyTiles.offset());
-                let occupied = if self.config.tiles_per_group == 1 {
-                    DispatchArgs::OccupiedTiles
-                } else {
-                    DispatchArgs::OccupiedGroups
+                let occupied = match (self.config.tiles_per_group, self.trace_variant) {
+                    (1, TraceVariant::Direct) => DispatchArgs::OccupiedTileBatches,
+                    (1, TraceVariant::Staged) => DispatchArgs::OccupiedTiles,
+                    _ => DispatchArgs::OccupiedGroups,
                 };
                 tracer
                     .tiles
@@ -1741,8 +1746,8 @@ impl GpuCameraGrid {
     /// Every tile (column, row: `array<vec2<u32>>`) once: the
     /// [`GpuCameraGrid::tile_list_lens`]`[0]` tiles with at least one pair from the front, the
     /// `[1]` others (all misses) from the back, each part in no fixed order.
-    /// The trace dispatches one workgroup per tile of either part
-    /// ([`DispatchArgs::OccupiedTiles`], [`DispatchArgs::EmptyTiles`]).
+    /// The trace dispatches workgroups over either part ([`DispatchArgs::OccupiedTiles`] or
+    /// [`DispatchArgs::OccupiedTileBatches`], [`DispatchArgs::EmptyTiles`]).
     pub fn tile_lists(&self) -> &wgpu::Buffer {
         &self.tile_lists
     }
