@@ -115,11 +115,11 @@ fn generate_rays(
 // With the camera grid's tile lists (`LightGridFit::record` given `TileLists`): the pixels of
 // its tiles with pairs only, from the front of `tile_lists`. The other tiles are all misses,
 // whose `wanted` words `Shadows::prepare_fit` cleared and whose mask bits the frame's first
-// light cleared: what `generate_ray` writes for a miss. On lavapipe every pixel a workgroup
-// holds runs all of `generate_ray` (masked) whether it hit or not, so leaving the empty
-// tiles out, rather than masking them, is what saves their cost (BENCHMARKS.md). TILE_SIZE
-// invocations a tile, one per column, each down its column (adjacent lanes read and write
-// adjacent pixels), TILE_GROUP_TILES tiles a workgroup.
+// light cleared: what `generate_ray` writes for a miss. On lavapipe the whole-image kernel's
+// misses cost nearly what its hits do (an early return for them saved 5%), so the empty
+// tiles are not dispatched at all (BENCHMARKS.md). TILE_SIZE invocations a tile, one per
+// column, each down its column (adjacent lanes read and write adjacent pixels),
+// TILE_GROUP_TILES tiles a workgroup.
 override TILE_SIZE: u32 = 8u;
 override TILE_GROUP_TILES: u32 = GROUP_SIZE / TILE_SIZE;
 // Every tile (column, row) once, those with pairs first (`GpuCameraGrid::tile_lists`).
