@@ -18,7 +18,7 @@ const BOUND_DISPATCH: u64 = 24;
 /// `begin_tile_light`; `TILE_RAYS_DISPATCH` in the shader).
 pub const TILE_RAYS_DISPATCH: u32 = 9;
 /// Bytes of the shadow passes' indirect dispatch arguments ([`ShadowBuffers`]).
-pub const DISPATCH_BYTES: u64 = 4 * (TILE_RAYS_DISPATCH as u64 + 3);
+pub(crate) const DISPATCH_BYTES: u64 = 4 * (TILE_RAYS_DISPATCH as u64 + 3);
 
 /// `begin_tile_light` and `generate_tile_rays` compiled for one camera-grid tile size.
 struct TileKernels {
