@@ -2,7 +2,8 @@
 // `reference::shadow::shadow_ray`, and tests/shadows.rs checks the fitted grids end to end
 // against the CPU BVH): `begin_light` resets
 // the reductions, `generate_rays` makes each primary hit's shadow ray (or none) and sums the
-// rays' directions from the light, `fit_frame` turns the mean direction into the light
+// rays' directions from the light (through the camera grid `begin_tile_light` and
+// `generate_tile_rays` do the same over its occupied tiles only), `fit_frame` turns the mean direction into the light
 // grid's forward axis (the paper's fix for the pole singularity: the rays gather around
 // azimuth 0, elevation 0), `bound_rays` reduces the rays' azimuth, elevation and distance
 // in that frame (keeping each ray's angles for the reorder's `map_rays`, which would
@@ -146,10 +147,8 @@ fn generate_tile_rays(
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     contraction_guard = params.contraction_guard;
-    // Past the tiles with pairs lie the empty ones, whose misses are written as they were
-    // cleared, and past those the end.
     let entry = linear_workgroup_id(wid, nwg) * TILE_GROUP_TILES + lid / TILE_SIZE;
-    if entry >= arrayLength(&tile_lists) {
+    if entry >= tile_list_lens[0] {
         return;
     }
     let tile = tile_lists[entry];

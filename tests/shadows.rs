@@ -511,11 +511,13 @@ fn a_view_with_fewer_occupied_tiles_casts_only_its_own_shadow_rays() {
     let body = format!("{FLOOR}{BOX}{}", point([1.0, 3.0, 2.0]));
     let down = scene("down", [0.0, 4.0, 5.0], [0.0, 0.0, 0.0], &body);
     let up = scene("up", [0.0, 1.0, 6.0], [0.0, 2.5, 0.0], &body);
-    let options = RenderOptions {
+    let mut options = RenderOptions {
         width: SIZE,
         height: SIZE,
         ..Default::default()
     };
+    // Tiles the rays are generated over (`MIN_LISTED_TILE_SIZE` or more).
+    options.grid.tile_size = 8;
     let mut renderer = Renderer::new(gpu(), options.clone()).unwrap();
     let first = renderer.render(&down, 0.0).unwrap();
     let second = renderer.render(&up, 0.0).unwrap();
@@ -535,4 +537,46 @@ fn a_view_with_fewer_occupied_tiles_casts_only_its_own_shadow_rays() {
     check_frame("up after down", &up, second.clone());
     assert_eq!(second.stats.lights, fresh.stats.lights);
     assert_eq!(second.aovs.shadow, fresh.aovs.shadow);
+}
+
+/// Shadow rays generated over the camera grid's occupied tiles (tiles of 4 pixels a side or
+/// more) equal those generated over every pixel (smaller tiles), for tile sizes that do and
+/// do not divide a workgroup, several tiles a group, both trace variants, an image whose
+/// sides are no multiple of any of them, and a renderer that drew another view first.
+#[test]
+fn shadow_rays_over_tiles_equal_those_over_every_pixel() {
+    let body = format!(
+        "{FLOOR}{BOX}{BALL}{}{}",
+        point([1.0, 3.0, 2.0]),
+        point([-2.0, 2.0, -1.0])
+    );
+    let view = scene("tiles", [0.5, 1.5, 5.0], [0.0, 1.2, 0.0], &body);
+    let other = scene("tiles_other", [0.0, 4.0, 5.0], [0.0, 0.0, 0.0], &body);
+    let render = |tile_size: u32, tiles_per_group: u32, variant: TraceVariant| {
+        let mut options = RenderOptions {
+            width: 61,
+            height: 47,
+            tiles_per_group,
+            trace_variant: Some(variant),
+            ..Default::default()
+        };
+        options.grid.tile_size = tile_size;
+        let mut renderer = Renderer::new(gpu(), options).unwrap();
+        renderer.render(&other, 0.0).unwrap();
+        renderer.render(&view, 0.0).unwrap()
+    };
+    let whole = render(3, 1, TraceVariant::Direct);
+    check_frame("tiles, every pixel", &view, whole.clone());
+    for (tile_size, tiles_per_group) in [(4, 1), (5, 2), (7, 1), (8, 2), (13, 1), (16, 1)] {
+        for variant in [TraceVariant::Direct, TraceVariant::Staged] {
+            let what = format!("tile {tile_size}, k {tiles_per_group}, {}", variant.name());
+            let frame = render(tile_size, tiles_per_group, variant);
+            assert_eq!(frame.aovs.prim, whole.aovs.prim, "{what}: hits");
+            assert_eq!(frame.aovs.light_mask, whole.aovs.light_mask, "{what}: mask");
+            assert_eq!(
+                frame.stats.lights, whole.stats.lights,
+                "{what}: light stats"
+            );
+        }
+    }
 }

@@ -119,7 +119,9 @@ const GROUP_SIZE: u32 = 256u;
 // either kernel cost 0.3-0.7 us before any work, as much as a small tile's
 // (BENCHMARKS.md). `store_empty_tiles` takes an invocation a tile column
 // (`EMPTY_BATCH_TILES` in `camera_grid_trace.wgsl`), the direct trace of single tiles
-// `TILE_INVOCATIONS` (a quarter of the pixels, rounded up; `DIRECT_BATCH_TILES`).
+// `TILE_INVOCATIONS` (`PIXELS_PER_INVOCATION` = 4 pixels each, rounded up;
+// `DIRECT_BATCH_TILES`): the overrides there repeat these formulas, which override
+// initialisers cannot call.
 fn empty_batch_tiles(tile_size: u32) -> u32 {
     return GROUP_SIZE / tile_size;
 }

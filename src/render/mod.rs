@@ -837,12 +837,7 @@ impl<'g> Renderer<'g> {
         let listed = self.options.accel == Accel::Grids;
         self.shading
             .set_tiles(listed.then_some((tile_size, self.grid.dims())));
-        // The same tiles for the shadow rays, which take a tile column an invocation: below
-        // the shading's smallest tile, too few pixels for each invocation's atomics.
-        self.shadows.set_tiles(
-            gpu,
-            (listed && tile_size >= shading::MIN_SHADED_TILE_SIZE).then_some(tile_size),
-        )?;
+        self.shadows.set_tiles(gpu, listed.then_some(tile_size))?;
         // The bounces add to the primary radiance; nothing else reads these two on the GPU.
         self.shading.set_outputs(
             self.readback.radiance || self.options.bounces > 0,

@@ -54,9 +54,9 @@ impl LightGridFit {
         })
     }
 
-    /// Generates the rays, from the next record on, over the camera grid's occupied tiles of
-    /// `tile_size` pixels only (`Some`; the record then needs [`ShadowInputs::tiles`]) or over
-    /// every pixel (`None`). The same rays either way.
+    /// Generates the rays, from the next record on, over the camera grid's occupied tiles,
+    /// `tile_size` pixels a side, only (`Some`; the record then needs
+    /// [`ShadowInputs::tiles`]) or over every pixel (`None`). The same rays either way.
     pub(crate) fn set_tile_size(&mut self, gpu: &Gpu, tile_size: Option<u32>) -> GpuResult<()> {
         let Some(tile_size) = tile_size else {
             self.tile_kernels = None;
@@ -64,7 +64,7 @@ impl LightGridFit {
         };
         if !(1..=GROUP_SIZE).contains(&tile_size) {
             return Err(GpuError::InvalidArgument(format!(
-                "shadow rays over tiles of {tile_size} pixels; at most {GROUP_SIZE}"
+                "shadow rays over camera-grid tiles {tile_size} pixels a side; at most {GROUP_SIZE}"
             )));
         }
         if self.tile_kernels.as_ref().map(|k| k.tile_size) != Some(tile_size) {
@@ -104,10 +104,10 @@ impl LightGridFit {
             }
             (Some(kernels), tiles) => {
                 return Err(GpuError::InvalidArgument(format!(
-                    "shadow rays over camera-grid tiles of {} pixels recorded with {}",
+                    "shadow rays over camera-grid tiles {} pixels a side recorded with {}",
                     kernels.tile_size,
                     match tiles {
-                        Some(t) => format!("tiles of {} pixels", t.tile_size),
+                        Some(t) => format!("tiles {} pixels a side", t.tile_size),
                         None => "no tile lists".into(),
                     }
                 )))
@@ -144,7 +144,8 @@ impl LightGridFit {
                     ),
                     Some((kernels, lists)) => {
                         let mut listed = generate.to_vec();
-                        listed.push(("tile_lists", lists.tiles));
+                        listed
+                            .extend([("tile_lists", lists.tiles), ("tile_list_lens", lists.lens)]);
                         (
                             kernels.begin.bind(
                                 gpu,

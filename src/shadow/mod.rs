@@ -51,6 +51,12 @@ crate::gpu_struct! {
     }
 }
 
+/// The smallest camera-grid tile side [`Shadows::set_tiles`] generates rays over the tiles
+/// for. An invocation takes a tile column and adds its direction sums with one set of
+/// atomics, so tiles of side s spend 16 / s times the whole-image kernel's atomics per pixel
+/// visited; the cut at 4, the shading's smallest listed tile, is not measured.
+pub const MIN_LISTED_TILE_SIZE: u32 = 4;
+
 /// Default rays per chunk (the paper's r).
 pub const DEFAULT_CHUNK_RAYS: u32 = 64;
 
@@ -354,12 +360,14 @@ impl Shadows {
     }
 
     /// Generates the shadow rays, from the next frame on, over the occupied tiles of the
-    /// camera grid that traced the primary hits (`Some(tile_size)`; the fit and ray passes
-    /// then need [`ShadowInputs::tiles`]), or over every pixel (`None`). The same rays and
-    /// mask either way; over tiles the empty tiles' pixels cost nothing
+    /// camera grid that traced the primary hits (`Some(tile_size)`, the tiles' side, for
+    /// tiles of at least [`MIN_LISTED_TILE_SIZE`] pixels a side; the fit and ray passes then
+    /// need [`ShadowInputs::tiles`]), or over every pixel (`None`, or smaller tiles). The
+    /// same rays and mask either way; over tiles the empty tiles' pixels cost nothing
     /// (`shaders/light_grid_fit.wgsl`).
     pub fn set_tiles(&mut self, gpu: &Gpu, tile_size: Option<u32>) -> GpuResult<()> {
-        self.fit.set_tile_size(gpu, tile_size)
+        self.fit
+            .set_tile_size(gpu, tile_size.filter(|&size| size >= MIN_LISTED_TILE_SIZE))
     }
 
     /// Lights uploaded for the next frame.
@@ -369,17 +377,18 @@ impl Shadows {
 
     /// Copies light `light`'s parameters into place (before its fit pass).
     pub fn prepare_fit(&self, encoder: &mut wgpu::CommandEncoder, light: u32) {
-        let pixels = u64::from(self.width * self.height);
         if light == 0 {
+            let pixels = u64::from(self.width * self.height);
             // Each light's fit rewrites only its own bit: the bits of lights a previous
             // frame had and this one lacks must not survive in the words still read. (Over
             // tiles, the empty tiles' bits stay so cleared.)
             let bytes = 4 * u64::from(self.mask_words()) * pixels;
             encoder.clear_buffer(&self.buffers.shadow_mask, 0, Some(bytes));
-        }
-        if self.fit.over_tiles() {
-            // The fit writes the flags of the occupied tiles' pixels only.
-            encoder.clear_buffer(&self.buffers.wanted, 0, Some(4 * pixels));
+            if self.fit.over_tiles() {
+                // Every light's fit writes the flags of the same occupied tiles' pixels, and
+                // only those.
+                encoder.clear_buffer(&self.buffers.wanted, 0, Some(4 * pixels));
+            }
         }
         encoder.copy_buffer_to_buffer(
             &self.buffers.params_all,

@@ -70,7 +70,9 @@ pub fn reach_tie(corners: [Vec3; 3], u: f32, v: f32, light: &GpuLight) -> bool {
 }
 
 /// Compares every pixel's and light's visibility in `frame` (of `scene` at time 0, the
-/// scene's camera) with the reference.
+/// scene's camera) with the reference, and each light's ray count with the reference's (a
+/// frame rendered in one piece: in tiles, edge tiles also count their pixels past the
+/// image).
 pub fn check_shadows(name: &str, scene: &Scene, frame: &Frame) -> ShadowCounts {
     let (width, height) = (frame.width, frame.height);
     let time = frame.stats.time;
