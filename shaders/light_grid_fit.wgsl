@@ -1,17 +1,17 @@
 // Light grid fitting, per light (`shadow::light_grid_fit`; the rays' CPU model is
 // `reference::shadow::shadow_ray`, and tests/shadows.rs checks the fitted grids end to end
-// against the CPU BVH): `begin_light` resets
-// the reductions, `generate_rays` makes each primary hit's shadow ray (or none) and sums the
-// rays' directions from the light (through the camera grid `begin_tile_light` and
-// `generate_tile_rays` do the same over its occupied tiles only), `fit_frame` turns the mean direction into the light
-// grid's forward axis (the paper's fix for the pole singularity: the rays gather around
-// azimuth 0, elevation 0), `bound_rays` reduces the rays' azimuth, elevation and distance
-// in that frame (keeping each ray's angles for the reorder's `map_rays`, which would
-// otherwise compute them again), and `fit_light` writes the light grid's camera: the angular window of the
-// rays and a depth limit just past the farthest one. Spot lights need no extra clamp:
-// points outside the outer cone cast no ray, so the window lies inside the cone.
-// Reductions are integer atomics (fixed-point sums, min/max of order-preserving bits), so
-// results do not depend on the order invocations run in.
+// against the CPU BVH): `begin_light` resets the reductions, `generate_rays` makes each
+// primary hit's shadow ray (or none) and sums the rays' directions from the light (through
+// the camera grid, `begin_tile_light` and `generate_tile_rays` do the same over its occupied
+// tiles only), `fit_frame` turns the mean direction into the light grid's forward axis (the
+// paper's fix for the pole singularity: the rays gather around azimuth 0, elevation 0),
+// `bound_rays` reduces the rays' azimuth, elevation and distance in that frame (keeping each
+// ray's angles for the reorder's `map_rays`, which would otherwise compute them again), and
+// `fit_light` writes the light grid's camera: the angular window of the rays and a depth
+// limit just past the farthest one. Spot lights need no extra clamp: points outside the
+// outer cone cast no ray, so the window lies inside the cone. Reductions are integer atomics
+// (fixed-point sums, min/max of order-preserving bits), so results do not depend on the
+// order invocations run in.
 
 #import "shared/dispatch.wgsl"
 #import "shared/intersect.wgsl"
