@@ -49,7 +49,8 @@ fn shade_rays(
     let s = surface_at(ray_hit_from_words(hits[i]), unit3(rays[i].direction));
     var irradiance = vec3<f32>(0.0);
     if s.hit {
-        for (var l = 0u; l < bounce.light_count; l++) {
+        // Bounded by the buffer too (`tests/common/uniform_branches.rs`).
+        for (var l = 0u; l < min(bounce.light_count, arrayLength(&lights)); l++) {
             let light = lights[l];
             if light_reaches_surface(s, light) && ray_hit_from_words(shadow_hits[i * bounce.light_count + l]).triangle == NO_TRIANGLE {
                 irradiance += direct_light(s, light);

@@ -47,7 +47,8 @@ fn spawn_shadow_rays(
     }
     let s = surface_shape_at(ray_hit_from_words(hits[i]), unit3(rays[i].direction));
     let origin = offset_ray_origin(s.point, s.facing);
-    for (var l = 0u; l < bounce.light_count; l++) {
+    // Bounded by the buffer too (`tests/common/uniform_branches.rs`).
+    for (var l = 0u; l < min(bounce.light_count, arrayLength(&lights)); l++) {
         var ray = empty_ray();
         if s.hit && light_reaches_surface(s, lights[l]) {
             let light = lights[l].position;

@@ -130,13 +130,15 @@ fn binned_footprint(v: array<vec3<f32>, 3>) -> GpuFootprint {
     if BINNED_PROJECTION == PROJECTION_ANY {
         return projection_footprint(camera, v, config.near_clip);
     }
-    if camera.projection_kind != BINNED_PROJECTION {
-        return empty_footprint();
-    }
+    var f: GpuFootprint;
     if BINNED_PROJECTION == PROJECTION_PINHOLE {
-        return pinhole_footprint(camera, v, config.near_clip);
+        f = pinhole_footprint(camera, v, config.near_clip);
+    } else {
+        f = spherical_footprint(camera, v, config.near_clip);
     }
-    return spherical_footprint(camera, v, config.near_clip);
+    // A select, not a branch: see `tests/common/uniform_branches.rs`.
+    f.binned = select(0u, f.binned, camera.projection_kind == BINNED_PROJECTION);
+    return f;
 }
 
 // `bin_triangle` of the CPU model: the footprint, or binned = 0 if the triangle is never hit,

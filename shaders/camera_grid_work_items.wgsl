@@ -69,7 +69,6 @@ fn prepare_work_items() {
     let empty_tiles = atomicLoad(&tile_list_lens[LISTED_EMPTY_TILES]);
     let occupied_tiles = atomicLoad(&tile_list_lens[LISTED_OCCUPIED_TILES]);
     let occupied = fold_dispatch(occupied_tiles);
-    let empty = fold_dispatch(empty_tiles);
     write_args(DISPATCH_OCCUPIED_TILES, occupied);
     write_args(DISPATCH_OCCUPIED_TILE_BATCHES, fold_dispatch(div_ceil(occupied_tiles, direct_batch_tiles(config.tile_size))));
     write_args(DISPATCH_EMPTY_TILES, fold_dispatch(div_ceil(empty_tiles, empty_batch_tiles(config.tile_size))));
@@ -80,7 +79,8 @@ fn prepare_work_items() {
     if empty_tiles * 4u >= config.tiles_x * config.tiles_y {
         write_args(DISPATCH_PIXELS_WHOLE, none);
         write_args(DISPATCH_PIXELS_OCCUPIED, occupied);
-        write_args(DISPATCH_PIXELS_EMPTY, empty);
+        // `shade_misses`' MISS_BATCH_TILES (`shade.wgsl`) tiles a workgroup.
+        write_args(DISPATCH_PIXELS_EMPTY, fold_dispatch(div_ceil(empty_tiles, empty_batch_tiles(config.tile_size))));
     } else {
         write_args(DISPATCH_PIXELS_WHOLE, vec3<u32>(div_ceil(camera.width, 8u), div_ceil(camera.height, 8u), 1u));
         write_args(DISPATCH_PIXELS_OCCUPIED, none);

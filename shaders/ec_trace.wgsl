@@ -95,7 +95,8 @@ fn trace_items(
     let cull = params.culled_face;
     var best = ray_miss();
     var target_key = 0u;
-    if params.mode == 1u && has_ray {
+    // `&`, not `&&`, on the uniform mode (`tests/common/uniform_branches.rs`).
+    if (params.mode == 1u) & has_ray {
         target_key = atomicLoad(&best_keys[r]);
     }
     for (var batch = first_triangle; batch < last_triangle; batch += CHUNK_RAYS) {
@@ -117,19 +118,19 @@ fn trace_items(
                 let corners = staged_corners[j];
                 let face = select(cull, CULL_NEITHER, (staged_flags[j] & TRIANGLE_DOUBLE_SIDED) != 0u);
                 let hit = intersect_triangle_culled(wray, corners[0], corners[1], corners[2], ray.t_min, ray.t_max, face);
-                if params.mode == 1u && (hit.w == 0.0 || ordered_key(hit.x) != target_key) {
+                if (params.mode == 1u) & ((hit.w == 0.0) | (ordered_key(hit.x) != target_key)) {
                     continue;
                 }
                 offer_hit(&best, staged_ids[j], hit);
             }
         }
     }
-    if has_ray && best.triangle != NO_TRIANGLE {
-        if params.mode == 0u {
-            atomicMin(&best_keys[r], ordered_key(best.t));
-        } else {
-            atomicMin(&best_ids[r], best.triangle);
-        }
+    let found = has_ray && best.triangle != NO_TRIANGLE;
+    if found & (params.mode == 0u) {
+        atomicMin(&best_keys[r], ordered_key(best.t));
+    }
+    if found & (params.mode != 0u) {
+        atomicMin(&best_ids[r], best.triangle);
     }
 }
 

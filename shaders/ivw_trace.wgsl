@@ -1,7 +1,7 @@
 // Independent Voxel Walk (the paper's Algorithm 2) over the uniform grid: per ray a 3D-DDA
 // (Amanatides & Woo) from its entry into the grid, testing each cell's triangles and
 // stopping once the closest hit lies inside the current cell (any-hit: at the first hit).
-// One invocation takes at most `budget` steps (a triangle test or a cell step), then saves
+// One invocation takes at most `STEP_BUDGET` steps (a triangle test or a cell step), then saves
 // the walk (cell, position in its triangle list, best hit) and appends the ray to the next
 // round's list, which the next indirect dispatch continues: lavapipe ends every loop after
 // 65535 iterations per invocation, so the work of one invocation is bounded by design.
@@ -12,12 +12,16 @@
 #import "shared/triangle_corners.wgsl"
 
 struct IvwParams {
-    budget: u32,
     any_hit: u32,
     // The face of single-sided triangles the test ignores (CULL_*).
     culled_face: u32,
     contraction_guard: u32,
+    _pad0: u32,
 }
+
+// `IvwTracer`'s step budget, compiled in (not a uniform: see
+// `tests/common/uniform_branches.rs`).
+override STEP_BUDGET: u32 = 1u;
 
 // A paused walk: the current cell, the next entry of its triangle list, the best hit so far.
 struct WalkState {
@@ -118,7 +122,7 @@ fn walk(
     // then tests one triangle of the cell it is in: entering a non-empty cell costs no
     // iteration of its own, so a walk takes about (tests + empty cells) iterations, and the
     // lanes of a SIMD group, which run both halves whenever some lane needs each, waste less.
-    for (var step = 0u; step < params.budget; step++) {
+    for (var step = 0u; step < STEP_BUDGET; step++) {
         if s.cursor >= end {
             // The cell is done: every triangle the ray meets before it leaves the cell has
             // been tested (triangles are binned into widened cells), so a hit before the exit
@@ -159,7 +163,7 @@ fn walk(
         s.cursor += 1u;
         let hit = test_triangle(triangle, wray, ray, cull);
         offer_hit(&best, triangle, hit);
-        if params.any_hit != 0u && hit.w != 0.0 {
+        if (params.any_hit != 0u) & (hit.w != 0.0) {
             done = true;
             break;
         }

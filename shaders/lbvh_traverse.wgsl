@@ -22,6 +22,10 @@
 const TRACE_GROUP_SIZE: u32 = 64u;
 // lavapipe charges about two of its 65535 loop iterations per node (`lbvh::STEPS_PER_ROUND`).
 override STEPS_PER_ROUND: u32 = 16384u;
+// The rounds after the first resume saved traversals. Compiled in, not read from
+// `params.round`: a branch on a uniform alone would have lavapipe compile the kernel again at
+// every dispatch (`tests/common/uniform_branches.rs`).
+override RESUMED: bool = false;
 
 // One ray (`lbvh::Ray`).
 
@@ -242,7 +246,7 @@ fn traverse(ray_id: u32, resume: bool, any_hit: bool, best: RayHit) -> Traversal
 fn round_ray(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
     let index = linear_workgroup_id(wid, nwg) * TRACE_GROUP_SIZE + lid;
     let r = params.round;
-    if r == 0u {
+    if !RESUMED {
         return select(NO_TRIANGLE, index, index < atomicLoad(&trace_counts[0]));
     }
     let list = (r + 1u) % 2u;
@@ -269,12 +273,11 @@ fn closest_hit(
     if ray_id == NO_TRIANGLE {
         return;
     }
-    let resume = params.round > 0u;
     var best = ray_miss();
-    if resume {
+    if RESUMED {
         best = ray_hit_from_words(hits[ray_id]);
     }
-    let result = traverse(ray_id, resume, false, best);
+    let result = traverse(ray_id, RESUMED, false, best);
     hits[ray_id] = ray_hit_words(result.best);
     if result.pending {
         defer_ray(ray_id);
@@ -292,7 +295,7 @@ fn any_hit(
     if ray_id == NO_TRIANGLE {
         return;
     }
-    let result = traverse(ray_id, params.round > 0u, true, ray_miss());
+    let result = traverse(ray_id, RESUMED, true, ray_miss());
     occluded[ray_id] = select(0u, 1u, result.found);
     if result.pending {
         defer_ray(ray_id);

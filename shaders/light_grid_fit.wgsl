@@ -211,14 +211,11 @@ fn fit_frame() {
         f32(bitcast<i32>(atomicLoad(&fit_atomics[SUM_X + 2u]))),
     );
     let count = ray_count[0];
-    var forward = vec3<f32>(0.0, 0.0, 1.0);
-    // A mean direction shorter than 1/64 points nowhere in particular.
+    // A mean direction shorter than 1/64 points nowhere in particular. Selects, not
+    // branches: see `tests/common/uniform_branches.rs`.
     let mean_length = sqrt(dot3(sum, sum)) / (params.direction_scale * f32(max(count, 1u)));
-    if mean_length > 0.015625 {
-        forward = unit3(sum);
-    } else if params.light_kind == LIGHT_SPOT {
-        forward = params.light_direction;
-    }
+    let fallback = select(vec3<f32>(0.0, 0.0, 1.0), params.light_direction, params.light_kind == LIGHT_SPOT);
+    let forward = select(fallback, unit3(sum), mean_length > 0.015625);
     let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), abs(forward.y) < 0.9);
     let right = unit3(cross3(forward, helper));
     let up = cross3(right, forward);

@@ -78,7 +78,9 @@ fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
     }
     var irradiance = vec3<f32>(0.0);
     if TABLE_LIGHTS == 0u {
-        for (var i = 0u; i < params.light_count; i++) {
+        // Bounded by the buffer too: a bound from the uniform alone would have lavapipe
+        // compile the kernel again at every dispatch (`tests/common/uniform_branches.rs`).
+        for (var i = 0u; i < min(params.light_count, arrayLength(&lights)); i++) {
             add_light(&irradiance, s, pixel, i, lights[i]);
         }
     } else {
@@ -133,17 +135,17 @@ override TILE_SIZE: u32 = 8u;
 @group(0) @binding(16) var<storage, read> tile_lists: array<vec2<u32>>;
 
 // Pixel `lid` (row-major) of the tile that workgroup (`wid`, `nwg`) takes from the front of
-// `tile_lists` (the occupied tiles) or from its back (the empty ones), in x and y, with z = 0
-// past the tiles or outside the image. A dispatch folded into 2D reaches past a part's listed
+// `tile_lists` (the occupied tiles), in x and y, with z = 0 past the tiles or outside the
+// image. A dispatch (folded into 2D, or in batches of tiles) reaches past a part's listed
 // tiles into the other part: `shade_misses` runs first, so `shade_tiles` overwrites what it
 // writes there, and `shade_tiles` shades the empty tiles it reaches as the misses they are.
 // Comparing with the uniform tile count, not a part's count, spares a load.
-fn listed_pixel(wid: vec3<u32>, nwg: vec3<u32>, lid: u32, empty: bool) -> vec3<u32> {
+fn listed_pixel(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> vec3<u32> {
     let entry = linear_workgroup_id(wid, nwg);
     if entry >= params.tile_count {
         return vec3<u32>(0u);
     }
-    let tile = tile_lists[select(entry, params.tile_count - 1u - entry, empty)];
+    let tile = tile_lists[entry];
     let p = tile * TILE_SIZE + vec2<u32>(lid % TILE_SIZE, lid / TILE_SIZE);
     return vec3<u32>(p, select(0u, 1u, p.x < camera.width && p.y < camera.height));
 }
@@ -154,24 +156,43 @@ fn shade_tiles(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let p = listed_pixel(wid, nwg, lid, false);
+    let p = listed_pixel(wid, nwg, lid);
     if p.z != 0u {
         shade_pixel(p.x, p.y);
     }
 }
 
-@compute @workgroup_size(TILE_SIZE * TILE_SIZE)
+// Empty tiles a `shade_misses` workgroup writes, an invocation a tile column (as the trace's
+// `store_empty_tiles`): llvmpipe's fixed cost per workgroup was most of a miss tile's.
+override MISS_BATCH_TILES: u32 = 256u / TILE_SIZE;
+
+@compute @workgroup_size(TILE_SIZE * MISS_BATCH_TILES)
 fn shade_misses(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let p = listed_pixel(wid, nwg, lid, true);
-    if p.z != 0u {
-        let pixel = p.y * camera.width + p.x;
-        if WRITE_NORMALS {
-            normal_out[pixel] = vec4<f32>(0.0);
+    let entry = linear_workgroup_id(wid, nwg) * MISS_BATCH_TILES + lid / TILE_SIZE;
+    if entry >= params.tile_count {
+        return;
+    }
+    let tile = tile_lists[params.tile_count - 1u - entry];
+    let x = tile.x * TILE_SIZE + lid % TILE_SIZE;
+    if x >= camera.width {
+        return;
+    }
+    let encoded = encode_pixel(params.background);
+    for (var row = 0u; row < TILE_SIZE; row++) {
+        let y = tile.y * TILE_SIZE + row;
+        if y < camera.height {
+            let pixel = y * camera.width + x;
+            if WRITE_NORMALS {
+                normal_out[pixel] = vec4<f32>(0.0);
+            }
+            if WRITE_RADIANCE {
+                radiance_out[pixel] = vec4<f32>(params.background, 1.0);
+            }
+            rgba8_out[pixel] = encoded;
         }
-        write_radiance(pixel, params.background);
     }
 }

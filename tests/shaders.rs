@@ -6,6 +6,9 @@ use gridrt::internals::camera_grid::{DispatchArgs, GpuBruteForce};
 use gridrt::internals::shadow::light_grid_fit;
 use gridrt::internals::{kernel, layout, shader};
 
+#[path = "common/uniform_branches.rs"]
+mod uniform_branches;
+
 #[test]
 fn every_stage_shader_validates_with_naga() {
     let names: Vec<&str> = shader::stage_shaders().collect();
@@ -225,4 +228,89 @@ fn rust_mirrors_of_shader_constants_agree() {
     ] {
         assert_eq!(wgsl_u32_constant(&fit, name), Some(value), "{name}");
     }
+}
+
+/// Large kernels lavapipe was measured compiling again at every dispatch because they
+/// branched on uniform values alone (`tests/common/uniform_branches.rs`; BENCHMARKS.md,
+/// "Kernels lavapipe compiled at every dispatch"), and the tracers whose branches were on
+/// uniforms that change from dispatch to dispatch (EC's mode, the LBVH's round). The other
+/// kernels the finder reports were measured not to be compiled again (lavapipe drops the
+/// inlining after the first dispatch when it does not halve the kernel).
+const HELD_TO_NO_UNIFORM_BRANCHES: &[(&str, &str)] = &[
+    ("camera_grid_bin.wgsl", "bin_triangles"),
+    ("light_grid_fit.wgsl", "generate_rays"),
+    ("light_grid_fit.wgsl", "generate_tile_rays"),
+    ("light_grid_fit.wgsl", "fit_frame"),
+    ("shade.wgsl", "shade"),
+    ("shade.wgsl", "shade_tiles"),
+    ("primary_rays.wgsl", "generate_primary_rays"),
+    ("brute_force_trace.wgsl", "trace_all"),
+    ("brute_force_trace.wgsl", "trace_all_direct"),
+    ("ivw_trace.wgsl", "walk"),
+    ("ec_trace.wgsl", "trace_items"),
+    ("lbvh_traverse.wgsl", "closest_hit"),
+    ("lbvh_traverse.wgsl", "any_hit"),
+    ("bounce_shade.wgsl", "shade_rays"),
+    ("bounce_shadow_rays.wgsl", "spawn_shadow_rays"),
+];
+
+#[test]
+fn large_frame_kernels_do_not_branch_on_uniform_values_alone() {
+    let mut found = Vec::new();
+    for &(name, entry) in HELD_TO_NO_UNIFORM_BRANCHES {
+        let validated = shader::validate(name).unwrap();
+        for branch in uniform_branches::find(&validated.module, &validated.source, entry) {
+            found.push(format!(
+                "{name}:{entry} in {} (line {} of the composed source): {}",
+                branch.function, branch.line, branch.text
+            ));
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "branches on uniform values alone (select instead, or use an override):\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_uniform_branch_finder_reports_exactly_the_uniform_branches() {
+    let source = "\
+struct P { n: u32, k: u32 }
+@group(0) @binding(0) var<uniform> p: P;
+@group(0) @binding(1) var<storage, read_write> out: array<u32>;
+override CASE: u32 = 0u;
+fn twice(x: u32) -> u32 { return x * 2u; }
+fn store_if_above(x: u32, limit: u32) { if x > limit { out[7] = x; } }
+@compute @workgroup_size(1)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if p.n > 3u { out[0] = 1u; }
+    if id.x > p.n { out[1] = 1u; }
+    if CASE == 1u { out[2] = 1u; }
+    for (var i = 0u; i < p.k; i++) { out[i] = 0u; }
+    for (var i = 0u; i < out[5]; i++) { out[i] = 0u; }
+    if twice(p.k) == 2u { out[3] = 1u; }
+    if p.n > 0u && id.x > 1u { out[4] = 1u; }
+    out[6] = select(0u, 1u, (p.n > 3u) & (id.x > 1u));
+    store_if_above(p.n, 2u);
+    store_if_above(id.x, p.k);
+}
+";
+    let module = naga::front::wgsl::parse_str(source).unwrap();
+    let found = uniform_branches::find(&module, source, "main");
+    let lines: Vec<(u32, &str)> = found
+        .iter()
+        .map(|b| (b.line, b.function.as_str()))
+        .collect();
+    assert_eq!(
+        lines,
+        [
+            (6, "store_if_above"),
+            (9, "main"),
+            (12, "main"),
+            (14, "main"),
+            (15, "main")
+        ],
+        "{found:#?}"
+    );
 }

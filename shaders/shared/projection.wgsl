@@ -54,12 +54,11 @@ fn unit3(v: vec3<f32>) -> vec3<f32> {
     return v / sqrt(dot3(v, v));
 }
 
-// Unit direction through the centre of pixel (x, y) (`Projection::pixel_ray`).
+// Unit direction through the centre of pixel (x, y) (`Projection::pixel_ray`). Both
+// kinds and a select, not a branch on the camera's kind: lavapipe would compile a kernel
+// that branches on a uniform alone again at every dispatch (`tests/common/uniform_branches.rs`).
 fn pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
-    if camera.projection_kind == PROJECTION_SPHERICAL {
-        return spherical_pixel_ray(camera, x, y);
-    }
-    return pinhole_pixel_ray(camera, x, y);
+    return select(pinhole_pixel_ray(camera, x, y), spherical_pixel_ray(camera, x, y), camera.projection_kind == PROJECTION_SPHERICAL);
 }
 
 // `pixel_ray` of a pinhole camera, for kernels that know their camera is one.
@@ -74,11 +73,9 @@ fn pinhole_pixel_ray(camera: GpuCamera, x: u32, y: u32) -> vec3<f32> {
 
 // Depth per unit of ray parameter along a pixel ray (`Projection::depth_per_unit_t`).
 fn depth_per_unit_t(camera: GpuCamera, dir: vec3<f32>) -> f32 {
-    if camera.projection_kind == PROJECTION_SPHERICAL {
-        // Unit pixel rays: t is the distance from the light.
-        return 1.0;
-    }
-    return dot3(dir, camera.forward);
+    // Spherical: unit pixel rays, t is the distance from the light. A select, as in
+    // `pixel_ray`.
+    return select(dot3(dir, camera.forward), 1.0, camera.projection_kind == PROJECTION_SPHERICAL);
 }
 
 // Azimuth a0 + (a1 - a0) (x + 0.5) / W (0 = forward, pi/2 = right), elevation
@@ -314,13 +311,22 @@ fn pinhole_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) 
     return f;
 }
 
-// The footprint under the camera's projection kind; an unknown kind bins nothing.
+// The footprint under the camera's projection kind; an unknown kind bins nothing. Both
+// kinds and selects, as in `pixel_ray`.
 fn projection_footprint(camera: GpuCamera, v: array<vec3<f32>, 3>, near_clip: f32) -> GpuFootprint {
-    if camera.projection_kind == PROJECTION_PINHOLE {
-        return pinhole_footprint(camera, v, near_clip);
-    }
-    if camera.projection_kind == PROJECTION_SPHERICAL {
-        return spherical_footprint(camera, v, near_clip);
-    }
-    return empty_footprint();
+    let spherical = select_footprint(empty_footprint(), spherical_footprint(camera, v, near_clip), camera.projection_kind == PROJECTION_SPHERICAL);
+    return select_footprint(spherical, pinhole_footprint(camera, v, near_clip), camera.projection_kind == PROJECTION_PINHOLE);
+}
+
+fn select_footprint(f: GpuFootprint, t: GpuFootprint, condition: bool) -> GpuFootprint {
+    return GpuFootprint(
+        select(f.x_min, t.x_min, condition),
+        select(f.x_max, t.x_max, condition),
+        select(f.y_min, t.y_min, condition),
+        select(f.y_max, t.y_max, condition),
+        select(f.depth_min, t.depth_min, condition),
+        select(f.depth_max, t.depth_max, condition),
+        select(f.binned, t.binned, condition),
+        0u,
+    );
 }

@@ -68,13 +68,10 @@ fn light_reaches(
     if !(dot3(facing, to_light) > 0.0) {
         return false;
     }
-    if range > 0.0 && !(distance < range) {
-        return false;
-    }
-    if kind == LIGHT_SPOT && !(-dot3(direction, to_light) > cos_outer) {
-        return false;
-    }
-    return true;
+    // `&`, not `&&`: see `tests/common/uniform_branches.rs`.
+    let out_of_range = (range > 0.0) & !(distance < range);
+    let outside_cone = (kind == LIGHT_SPOT) & !(-dot3(direction, to_light) > cos_outer);
+    return !(out_of_range | outside_cone);
 }
 
 // Whether `ray` (from the shadowed point, direction `to_light`) hits the triangle for

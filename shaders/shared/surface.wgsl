@@ -80,18 +80,15 @@ fn sample_texture(index: u32, uv: vec2<f32>) -> vec3<f32> {
 
 // glTF KHR_lights_punctual: range window and smooth spot cone.
 fn light_attenuation(light: GpuLight, to_light: vec3<f32>, distance: f32) -> f32 {
-    var attenuation = 1.0 / max(distance * distance, 1e-8);
-    if light.range > 0.0 {
-        let ratio = distance / light.range;
-        attenuation *= clamp(1.0 - ratio * ratio * ratio * ratio, 0.0, 1.0);
-    }
-    if light.kind == 1u {
-        let cos_angle = -dot3(light.direction, to_light);
-        let scale = 1.0 / max(light.cos_inner - light.cos_outer, 1e-4);
-        let cone = clamp((cos_angle - light.cos_outer) * scale, 0.0, 1.0);
-        attenuation *= cone * cone;
-    }
-    return attenuation;
+    // Selects, not branches: see `tests/common/uniform_branches.rs` (a factor of 1 where the
+    // light has no range or cone leaves the product as it was).
+    let ratio = distance / light.range;
+    let window = clamp(1.0 - ratio * ratio * ratio * ratio, 0.0, 1.0);
+    let cos_angle = -dot3(light.direction, to_light);
+    let scale = 1.0 / max(light.cos_inner - light.cos_outer, 1e-4);
+    let cone = clamp((cos_angle - light.cos_outer) * scale, 0.0, 1.0);
+    return 1.0 / max(distance * distance, 1e-8) * select(1.0, window, light.range > 0.0)
+        * select(1.0, cone * cone, light.kind == 1u);
 }
 
 // Narkowicz's fit of the ACES filmic curve.
@@ -196,10 +193,8 @@ fn light_reaches_surface(s: Surface, light: GpuLight) -> bool {
 // hit spawns secondary rays, all of it at the last bounce (so `--bounces 0` shades as a
 // renderer without secondary rays does).
 fn local_weight(s: Surface, spawns: bool) -> f32 {
-    if !spawns {
-        return 1.0;
-    }
-    return max(1.0 - max(max(s.mirror.x, s.mirror.y), s.mirror.z) - s.transmission, 0.0);
+    // A select: `spawns` may come from a uniform (`tests/common/uniform_branches.rs`).
+    return select(1.0, max(1.0 - max(max(s.mirror.x, s.mirror.y), s.mirror.z) - s.transmission, 0.0), spawns);
 }
 
 // Radiance leaving the surface towards the ray, local terms only, under `irradiance`

@@ -143,7 +143,8 @@ pub enum PixelDispatch {
     WholeImage,
     /// One workgroup per tile with pairs ([`GpuCameraGrid::tile_lists`], front part).
     OccupiedTiles,
-    /// One workgroup per tile without (back part).
+    /// The tiles without pairs (back part), `empty_batch_tiles`
+    /// (`shaders/shared/camera_grid.wgsl`) a workgroup.
     EmptyTiles,
 }
 

@@ -81,8 +81,9 @@ pub struct LbvhTracer {
     steps_per_round: u32,
     prepare_trace: Kernel,
     prepare_round: Kernel,
-    closest_hit: Kernel,
-    any_hit: Kernel,
+    /// The first round's kernel and the later rounds' (`RESUMED`).
+    closest_hit: [Kernel; 2],
+    any_hit: [Kernel; 2],
     /// Per round, the parameters for each [`culled_face`].
     round_params: Vec<[wgpu::Buffer; 3]>,
     dispatch_args: wgpu::Buffer,
@@ -114,8 +115,8 @@ impl LbvhTracer {
             steps_per_round: steps,
             prepare_trace: Kernel::new(gpu, shader, "prepare_trace", &constants)?,
             prepare_round: Kernel::new(gpu, shader, "prepare_round", &constants)?,
-            closest_hit: Kernel::new(gpu, shader, "closest_hit", &constants)?,
-            any_hit: Kernel::new(gpu, shader, "any_hit", &constants)?,
+            closest_hit: Self::trace_kernels(gpu, "closest_hit", steps)?,
+            any_hit: Self::trace_kernels(gpu, "any_hit", steps)?,
             round_params: Vec::new(),
             dispatch_args: gpu.storage_buffer("lbvh trace dispatch", 12, counts)?,
             overflow: gpu.storage_buffer("lbvh trace overflow", 4, counts)?,
@@ -123,6 +124,18 @@ impl LbvhTracer {
             storage: RayStorage::new(gpu, ray_capacity)?,
             bind_groups: std::array::from_fn(|_| BindGroupCache::new()),
         })
+    }
+
+    /// `entry` for the first round and for the later ones.
+    fn trace_kernels(gpu: &Gpu, entry: &str, steps: u32) -> GpuResult<[Kernel; 2]> {
+        let kernel = |resumed: bool| {
+            let constants = [
+                ("STEPS_PER_ROUND", f64::from(steps)),
+                ("RESUMED", f64::from(u8::from(resumed))),
+            ];
+            Kernel::new(gpu, "lbvh_traverse.wgsl", entry, &constants)
+        };
+        Ok([kernel(false)?, kernel(true)?])
     }
 
     /// The most rays one call may trace before it overflows.
@@ -221,10 +234,10 @@ impl LbvhTracer {
                     &this.closest_hit
                 };
                 this.prepare_trace.dispatch(pass, &groups[0], 1);
-                trace.dispatch_indirect(pass, &groups[1], &this.dispatch_args, 0);
+                trace[0].dispatch_indirect(pass, &groups[1], &this.dispatch_args, 0);
                 for round in 1..rounds as usize {
                     this.prepare_round.dispatch(pass, &groups[2 * round], 1);
-                    trace.dispatch_indirect(
+                    trace[1].dispatch_indirect(
                         pass,
                         &groups[2 * round + 1],
                         &this.dispatch_args,
@@ -312,12 +325,13 @@ impl LbvhTracer {
                 ("pending", &s.pending),
                 ("trace_state", &s.trace_state),
             ];
+            let resumed = usize::from(round > 0);
             groups.push(if query.any_hit {
                 buffers.push(("occluded", &s.occluded));
-                self.any_hit.bind(gpu, &buffers)?
+                self.any_hit[resumed].bind(gpu, &buffers)?
             } else {
                 buffers.push(("hits", &s.hits));
-                self.closest_hit.bind(gpu, &buffers)?
+                self.closest_hit[resumed].bind(gpu, &buffers)?
             });
         }
         Ok(groups)

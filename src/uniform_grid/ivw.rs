@@ -21,11 +21,11 @@ pub const MAX_STEP_BUDGET: u32 = 8192;
 crate::gpu_struct! {
     /// Parameters of `shaders/ivw_trace.wgsl`.
     pub struct IvwParams {
-        pub budget: u32,
         pub any_hit: u32,
         /// The face of single-sided triangles the test ignores ([`TraceQuery::culled_face`]).
         pub culled_face: u32,
         pub contraction_guard: u32,
+        pub _pad0: u32,
     }
 }
 
@@ -92,7 +92,9 @@ impl IvwTracer {
             begin: Kernel::new(gpu, shader, "begin_walks", &[])?,
             start: Kernel::new(gpu, shader, "start_walks", &[])?,
             prepare_round: Kernel::new(gpu, shader, "prepare_round", &[])?,
-            walk: Kernel::new(gpu, shader, "walk", &[])?,
+            // The budget is compiled in: a loop bound read from a uniform would have lavapipe
+            // compile the walk again at every dispatch (`tests/common/uniform_branches.rs`).
+            walk: Kernel::new(gpu, shader, "walk", &[("STEP_BUDGET", f64::from(budget))])?,
             params: gpu.uniform("ivw params", &IvwParams::default()),
             given_count: gpu.storage_buffer("ivw given ray count", 4, none)?,
             states: gpu.storage_buffer("ivw walk states", 32 * u64::from(ray_capacity), none)?,
@@ -192,7 +194,6 @@ impl IvwTracer {
         rounds: u32,
     ) -> GpuResult<()> {
         let params = IvwParams {
-            budget: self.budget,
             any_hit: u32::from(query.any_hit),
             culled_face: query.culled_face(),
             ..Default::default()
