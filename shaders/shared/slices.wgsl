@@ -17,13 +17,23 @@ fn depth_bin(depth: f32, near: f32, step: u32) -> u32 {
     return min((bitcast<u32>(depth) - bitcast<u32>(near)) / step, DEPTH_BINS - 1u);
 }
 
+// The kernel's slice spacing (`SPACING_*`, `camera_grid::gpu::spacing_value`) where its
+// pipeline compiles it in, else SPACING_FROM_CONFIG: `config.spacing`. llvmpipe runs every
+// spacing's code under lane masks when the spacing is known only at run time.
+const SPACING_FROM_CONFIG: u32 = 0xffffffffu;
+override SLICE_SPACING: u32 = SPACING_FROM_CONFIG;
+
+fn slice_spacing() -> u32 {
+    return select(SLICE_SPACING, config.spacing, SLICE_SPACING == SPACING_FROM_CONFIG);
+}
+
 // `SliceLayout::slice_of`: the slice holding `depth`, clamped to [0, slices - 1]. Adaptive:
 // the inner boundaries at or below depth, by binary search (at most 11 steps for the 1024
 // slices the command line allows).
 fn slice_of(depth: f32) -> u32 {
     let bounds = slice_bounds;
     var position: f32;
-    if config.spacing == SPACING_ADAPTIVE {
+    if slice_spacing() == SPACING_ADAPTIVE {
         // The first inner boundary above depth is in [lo, hi] (hi = slices: none is).
         var lo = 1u;
         var hi = config.slices;
@@ -36,7 +46,7 @@ fn slice_of(depth: f32) -> u32 {
             }
         }
         return lo - 1u;
-    } else if config.spacing == SPACING_UNIFORM {
+    } else if slice_spacing() == SPACING_UNIFORM {
         position = (depth - bounds.near) * bounds.scale;
     } else {
         position = log(depth / bounds.near) * bounds.scale;
@@ -51,7 +61,7 @@ fn slice_of(depth: f32) -> u32 {
 // `slice_of(depth) <= slice`, the trace's finality test. Adaptive: the next slice's start
 // lies above depth (boundaries do not decrease), with no search.
 fn slice_ends_at_or_before(depth: f32, slice: u32) -> bool {
-    if config.spacing == SPACING_ADAPTIVE {
+    if slice_spacing() == SPACING_ADAPTIVE {
         return slice + 1u >= config.slices || !(slice_boundaries[slice + 1u] <= depth);
     }
     return slice_of(depth) <= slice;

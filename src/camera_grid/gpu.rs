@@ -805,6 +805,10 @@ impl TraceKernels {
             ("LISTED_TILES", f64::from(u8::from(listed))),
             ("TRACED_PROJECTION", f64::from(traced)),
             ("TRIANGLE_SIDES", sidedness.override_value()),
+            (
+                "SLICE_SPACING",
+                f64::from(spacing_value(config.params.spacing)),
+            ),
         ];
         let (tiles, work_items) = variant.entry_points();
         let trace = "camera_grid_trace.wgsl";
@@ -981,13 +985,18 @@ impl GpuCameraGrid {
         let bin = "camera_grid_bin.wgsl";
         let cells = "camera_grid_cells.wgsl";
         let emit = "camera_grid_emit.wgsl";
+        // The slicing compiled in: llvmpipe would run every spacing's code under lane masks.
+        let spacing = [(
+            "SLICE_SPACING",
+            f64::from(spacing_value(config.params.spacing)),
+        )];
         let kernels = Kernels {
             begin_frame: kernel(bin, "begin_frame")?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
             histogram_depths: kernel(bin, "histogram_depths")?,
             place_slices: kernel(bin, "place_slices")?,
-            emit_pairs: kernel(emit, "emit_pairs")?,
-            emit_rest_pairs: kernel(emit, "emit_rest_pairs")?,
+            emit_pairs: Kernel::new(gpu, emit, "emit_pairs", &spacing)?,
+            emit_rest_pairs: Kernel::new(gpu, emit, "emit_rest_pairs", &spacing)?,
             finish_cells: kernel(cells, "finish_cells")?,
             scatter_pairs: kernel(cells, "scatter_pairs")?,
             count_work_items: kernel(work_items, "count_work_items")?,
@@ -1121,11 +1130,7 @@ impl GpuCameraGrid {
             tiles_per_group: self.config.tiles_per_group,
             groups_x: self.groups[0],
             groups_y: self.groups[1],
-            spacing: match p.spacing {
-                SliceSpacing::Uniform => 0,
-                SliceSpacing::Geometric => 1,
-                SliceSpacing::Adaptive => 2,
-            },
+            spacing: spacing_value(p.spacing),
             near_clip: p.near_clip,
             triangle_capacity: self.triangle_stage.capacity,
             pair_capacity: self.pair_stage.capacity,
@@ -1832,6 +1837,16 @@ impl GpuCameraGrid {
             hits: gpu.read_buffer::<RayHit>(&self.hits, pixels)?,
             triangles_tested: gpu.read_buffer(&self.triangles_tested, pixels)?,
         })
+    }
+}
+
+/// `spacing` as `GridConfig::spacing` and the `SLICE_SPACING` override of
+/// `shaders/shared/slices.wgsl` hold it (`SPACING_*`).
+pub(crate) fn spacing_value(spacing: SliceSpacing) -> u32 {
+    match spacing {
+        SliceSpacing::Uniform => 0,
+        SliceSpacing::Geometric => 1,
+        SliceSpacing::Adaptive => 2,
     }
 }
 

@@ -267,6 +267,7 @@ impl Shadows {
                 options.chunk_rays,
                 trace_variant(gpu, options),
                 Sidedness::Mixed,
+                options.slice_spacing,
             )?,
             buffers,
             light_capacity: 0,
@@ -486,6 +487,7 @@ impl Shadows {
                 self.options.chunk_rays,
                 trace_variant(gpu, self.options),
                 sidedness,
+                self.options.slice_spacing,
             )?;
         }
         Ok(())

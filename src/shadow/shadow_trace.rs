@@ -4,7 +4,8 @@
 //! is [`crate::reference::shadow::light_visible`].
 
 use super::{ShadowBuffers, ShadowInputs};
-use crate::camera_grid::gpu::{GpuCameraGrid, Sidedness, TraceVariant};
+use crate::camera_grid::gpu::{spacing_value, GpuCameraGrid, Sidedness, TraceVariant};
+use crate::camera_grid::SliceSpacing;
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
 use crate::kernel::{BindGroupCache, Kernel};
@@ -21,12 +22,14 @@ pub(crate) struct ShadowTrace {
 }
 
 impl ShadowTrace {
-    /// The trace of chunks of `chunk_rays` rays for triangles of `sidedness`.
+    /// The trace of chunks of `chunk_rays` rays for triangles of `sidedness`, through light
+    /// grids sliced by `spacing`.
     pub(crate) fn new(
         gpu: &Gpu,
         chunk_rays: u32,
         variant: TraceVariant,
         sidedness: Sidedness,
+        spacing: SliceSpacing,
     ) -> GpuResult<Self> {
         let shader = "shadow_trace.wgsl";
         let entry = match variant {
@@ -36,6 +39,7 @@ impl ShadowTrace {
         let constants = [
             ("CHUNK", f64::from(chunk_rays)),
             ("TRIANGLE_SIDES", sidedness.override_value()),
+            ("SLICE_SPACING", f64::from(spacing_value(spacing))),
         ];
         Ok(ShadowTrace {
             sidedness,
