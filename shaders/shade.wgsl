@@ -122,8 +122,9 @@ fn shade(@builtin(global_invocation_id) id: vec3<u32>) {
 
 // With the camera grid's tiles (`Shading::set_tiles`), where a quarter of them or more hold
 // no pairs (the grid decides per frame, `GpuCameraGrid::pixel_dispatch`; else `shade` runs):
-// `shade_misses` over the tiles without pairs and `shade_tiles` over the others, one
-// workgroup a tile (`GpuCameraGrid::tile_lists`: every tile once). A tile without pairs is all misses, and llvmpipe runs a miss through all
+// `shade_misses` over the tiles without pairs (MISS_BATCH_TILES a workgroup) and
+// `shade_tiles` over the others, a workgroup a tile (`GpuCameraGrid::tile_lists`: every tile
+// once). A tile without pairs is all misses, and llvmpipe runs a miss through all
 // of `shade_hit` (masked) when it shares a SIMD step with hits, so misses would cost as much
 // as hits; on a model seen from outside most tiles are empty (BENCHMARKS.md). Outputs are
 // those of `shade`, bit for bit.
@@ -136,9 +137,10 @@ override TILE_SIZE: u32 = 8u;
 
 // Pixel `lid` (row-major) of the tile that workgroup (`wid`, `nwg`) takes from the front of
 // `tile_lists` (the occupied tiles), in x and y, with z = 0 past the tiles or outside the
-// image. A dispatch (folded into 2D, or in batches of tiles) reaches past a part's listed
-// tiles into the other part: `shade_misses` runs first, so `shade_tiles` overwrites what it
-// writes there, and `shade_tiles` shades the empty tiles it reaches as the misses they are.
+// image. A dispatch (folded into 2D, or `shade_misses`' batches of tiles) reaches past a
+// part's listed tiles into the other part: `shade_misses` runs first, so `shade_tiles`
+// overwrites what it writes there, and `shade_tiles` shades the empty tiles it reaches as the
+// misses they are.
 // Comparing with the uniform tile count, not a part's count, spares a load.
 fn listed_pixel(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> vec3<u32> {
     let entry = linear_workgroup_id(wid, nwg);

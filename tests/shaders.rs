@@ -292,6 +292,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if twice(p.k) == 2u { out[3] = 1u; }
     if p.n > 0u && id.x > 1u { out[4] = 1u; }
     out[6] = select(0u, 1u, (p.n > 3u) & (id.x > 1u));
+    var n = p.n;
+    for (var i = 0u; i < n; i++) { out[i] = 2u; }
+    for (var i = 0u; i < 4u; i++) { if i >= p.k { break; } out[i] = 3u; }
+    var m = id.x;
+    for (var i = 0u; i < m; i++) { out[i] = 4u; }
     store_if_above(p.n, 2u);
     store_if_above(id.x, p.k);
 }
@@ -309,7 +314,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             (9, "main"),
             (12, "main"),
             (14, "main"),
-            (15, "main")
+            (15, "main"),
+            (18, "main"),
+            (19, "main")
         ],
         "{found:#?}"
     );

@@ -117,11 +117,11 @@ const GROUP_SIZE: u32 = 256u;
 
 // Listed tiles a workgroup takes, up to GROUP_SIZE invocations: on lavapipe a workgroup of
 // either kernel cost 0.3-0.7 us before any work, as much as a small tile's
-// (BENCHMARKS.md). `store_empty_tiles` takes an invocation a tile column
-// (`EMPTY_BATCH_TILES` in `camera_grid_trace.wgsl`), the direct trace of single tiles
-// `TILE_INVOCATIONS` (`PIXELS_PER_INVOCATION` = 4 pixels each, rounded up;
-// `DIRECT_BATCH_TILES`): the overrides there repeat these formulas, which override
-// initialisers cannot call.
+// (BENCHMARKS.md). `store_empty_tiles` and `shade_misses` take an invocation a tile column
+// (`EMPTY_BATCH_TILES` in `camera_grid_trace.wgsl`, `MISS_BATCH_TILES` in `shade.wgsl`), the
+// direct trace of single tiles `TILE_INVOCATIONS` (`PIXELS_PER_INVOCATION` = 4 pixels each,
+// rounded up; `DIRECT_BATCH_TILES`): the overrides there repeat these formulas, which
+// override initialisers cannot call.
 fn empty_batch_tiles(tile_size: u32) -> u32 {
     return GROUP_SIZE / tile_size;
 }

@@ -1785,7 +1785,8 @@ impl GpuCameraGrid {
     /// The indirect dispatch arguments (buffer, byte offset) of a per-pixel pass after the
     /// trace, chosen on the GPU each frame: the 8x8-pixel workgroups over the whole image
     /// ([`PixelDispatch::WholeImage`]) where more than three tiles in four hold pairs, else
-    /// none of those and one workgroup per occupied and per empty tile; the others are 0.
+    /// none of those and one workgroup per occupied tile and per `empty_batch_tiles` empty
+    /// ones (`shaders/shared/camera_grid.wgsl`); the others are 0.
     /// Per-tile workgroups save the empty tiles' work but cost a load each, which loses when
     /// nearly every tile is occupied (BENCHMARKS.md).
     pub fn pixel_dispatch(&self, part: PixelDispatch) -> (&wgpu::Buffer, u64) {

@@ -14,13 +14,15 @@
 //! uniform (constants and loads from `var<uniform>` at constant indices, and nothing else) or
 //! varying (anything that reads a builtin, a storage buffer, a variable or an atomic). Only
 //! uniform conditions are reported: constant ones fold away before lavapipe looks. In a loop
-//! terminator (an `if` whose one arm is a lone `break`, or `break if`) a function variable
-//! counts as constant, as lavapipe admits induction variables there. WGSL's `a && b` and
+//! terminator (an `if` whose one arm is a lone `break`, at the top of a loop's body, or
+//! `break if`) a function variable counts as what is stored to it, its own value counting as
+//! constant: an induction variable is constant there, as lavapipe admits induction variables,
+//! and a copy of a uniform is uniform. WGSL's `a && b` and
 //! `a || b` are branches on `a` (naga lowers them to an `if`); `a & b` is not.
 
 use std::collections::HashMap;
 
-use naga::{AddressSpace, Block, Expression, Function, Handle, Module, Statement};
+use naga::{AddressSpace, Block, Expression, Function, Handle, LocalVariable, Module, Statement};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Class {
@@ -69,6 +71,9 @@ struct Analysis<'a> {
 struct Scope<'f> {
     function: &'f Function,
     arguments: Vec<Class>,
+    /// What is stored to each function variable (loads of variables counting as their own
+    /// class so far), for loop terminators.
+    locals: HashMap<Handle<LocalVariable>, Class>,
     call_results: HashMap<Handle<Expression>, Class>,
     returned: Class,
 }
@@ -78,9 +83,22 @@ impl<'a> Analysis<'a> {
         let mut scope = Scope {
             function,
             arguments: arguments.to_vec(),
+            locals: HashMap::new(),
             call_results: HashMap::new(),
             returned: Class::Constant,
         };
+        // A few rounds carry copies of copies.
+        for _ in 0..3 {
+            let mut locals = HashMap::new();
+            for (variable, local) in function.local_variables.iter() {
+                let init = local
+                    .init
+                    .map_or(Class::Constant, |e| classify(self.module, &scope, e, true));
+                locals.insert(variable, init);
+            }
+            stores(self.module, &scope, &function.body, &mut locals);
+            scope.locals = locals;
+        }
         self.block(&mut scope, &function.body, false);
         scope.returned
     }
@@ -115,7 +133,8 @@ impl<'a> Analysis<'a> {
                         self.check(scope, *condition, true, *span);
                     }
                 }
-                Statement::Block(inner) => self.block(scope, inner, false),
+                // A `for` or `while` loop's own body is a block at the top of the loop's.
+                Statement::Block(inner) => self.block(scope, inner, loop_top),
                 Statement::Call {
                     function,
                     arguments,
@@ -173,6 +192,63 @@ impl<'a> Analysis<'a> {
     }
 }
 
+/// Joins into `locals` the class of every value `block` stores to a function variable
+/// (whole or in part).
+fn stores(
+    module: &Module,
+    scope: &Scope,
+    block: &Block,
+    locals: &mut HashMap<Handle<LocalVariable>, Class>,
+) {
+    for statement in block.iter() {
+        match statement {
+            Statement::Store { pointer, value } => {
+                if let Some(variable) = local_root(scope.function, *pointer) {
+                    let class = classify(module, scope, *value, true);
+                    let entry = locals.entry(variable).or_insert(Class::Constant);
+                    *entry = (*entry).max(class);
+                }
+            }
+            Statement::Block(inner) => stores(module, scope, inner, locals),
+            Statement::If { accept, reject, .. } => {
+                stores(module, scope, accept, locals);
+                stores(module, scope, reject, locals);
+            }
+            Statement::Switch { cases, .. } => {
+                for case in cases {
+                    stores(module, scope, &case.body, locals);
+                }
+            }
+            Statement::Loop {
+                body, continuing, ..
+            } => {
+                stores(module, scope, body, locals);
+                stores(module, scope, continuing, locals);
+            }
+            // Results of calls and atomics stored through pointers: anything.
+            Statement::Call { arguments, .. } => {
+                for &a in arguments {
+                    if let Some(variable) = local_root(scope.function, a) {
+                        locals.insert(variable, Class::Varying);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The function variable `pointer` points into, if any.
+fn local_root(function: &Function, pointer: Handle<Expression>) -> Option<Handle<LocalVariable>> {
+    match &function.expressions[pointer] {
+        Expression::LocalVariable(variable) => Some(*variable),
+        Expression::Access { base, .. } | Expression::AccessIndex { base, .. } => {
+            local_root(function, *base)
+        }
+        _ => None,
+    }
+}
+
 fn is_break(block: &Block) -> bool {
     matches!(
         block.iter().collect::<Vec<_>>().as_slice(),
@@ -195,7 +271,11 @@ fn classify(module: &Module, scope: &Scope, e: Handle<Expression>, terminator: b
             AddressSpace::Uniform => Class::Uniform,
             _ => Class::Varying,
         },
-        Expression::LocalVariable(_) if terminator => Class::Constant,
+        Expression::LocalVariable(variable) if terminator => scope
+            .locals
+            .get(variable)
+            .copied()
+            .unwrap_or(Class::Constant),
         Expression::FunctionArgument(i) => scope.arguments[*i as usize],
         Expression::CallResult(_) => scope
             .call_results
