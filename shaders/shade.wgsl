@@ -100,10 +100,15 @@ fn shade_hit(pixel: u32, hit: RayHit, direction: vec3<f32>) -> vec3<f32> {
 }
 
 fn write_radiance(pixel: u32, radiance: vec3<f32>) {
+    write_encoded(pixel, radiance, encode_pixel(radiance));
+}
+
+// `write_radiance` with the pixel already encoded (`shade_misses` encodes its one colour once).
+fn write_encoded(pixel: u32, radiance: vec3<f32>, encoded: u32) {
     if WRITE_RADIANCE {
         radiance_out[pixel] = vec4<f32>(radiance, 1.0);
     }
-    rgba8_out[pixel] = encode_pixel(radiance);
+    rgba8_out[pixel] = encoded;
 }
 
 fn shade_pixel(x: u32, y: u32) {
@@ -191,10 +196,7 @@ fn shade_misses(
             if WRITE_NORMALS {
                 normal_out[pixel] = vec4<f32>(0.0);
             }
-            if WRITE_RADIANCE {
-                radiance_out[pixel] = vec4<f32>(params.background, 1.0);
-            }
-            rgba8_out[pixel] = encoded;
+            write_encoded(pixel, params.background, encoded);
         }
     }
 }

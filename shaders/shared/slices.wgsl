@@ -17,7 +17,7 @@ fn depth_bin(depth: f32, near: f32, step: u32) -> u32 {
     return min((bitcast<u32>(depth) - bitcast<u32>(near)) / step, DEPTH_BINS - 1u);
 }
 
-// The kernel's slice spacing (`SPACING_*`, `camera_grid::gpu::spacing_value`) where its
+// The kernel's slice spacing (`SPACING_*`, `camera_grid::gpu::spacing_constant`) where its
 // pipeline compiles it in, else SPACING_FROM_CONFIG: `config.spacing`. llvmpipe runs every
 // spacing's code under lane masks when the spacing is known only at run time.
 const SPACING_FROM_CONFIG: u32 = 0xffffffffu;

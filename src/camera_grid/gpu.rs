@@ -805,10 +805,7 @@ impl TraceKernels {
             ("LISTED_TILES", f64::from(u8::from(listed))),
             ("TRACED_PROJECTION", f64::from(traced)),
             ("TRIANGLE_SIDES", sidedness.override_value()),
-            (
-                "SLICE_SPACING",
-                f64::from(spacing_value(config.params.spacing)),
-            ),
+            spacing_constant(config.params.spacing),
         ];
         let (tiles, work_items) = variant.entry_points();
         let trace = "camera_grid_trace.wgsl";
@@ -985,11 +982,7 @@ impl GpuCameraGrid {
         let bin = "camera_grid_bin.wgsl";
         let cells = "camera_grid_cells.wgsl";
         let emit = "camera_grid_emit.wgsl";
-        // The slicing compiled in: llvmpipe would run every spacing's code under lane masks.
-        let spacing = [(
-            "SLICE_SPACING",
-            f64::from(spacing_value(config.params.spacing)),
-        )];
+        let spacing = [spacing_constant(config.params.spacing)];
         let kernels = Kernels {
             begin_frame: kernel(bin, "begin_frame")?,
             finish_depth_extent: kernel(bin, "finish_depth_extent")?,
@@ -1843,12 +1836,18 @@ impl GpuCameraGrid {
 
 /// `spacing` as `GridConfig::spacing` and the `SLICE_SPACING` override of
 /// `shaders/shared/slices.wgsl` hold it (`SPACING_*`).
-pub(crate) fn spacing_value(spacing: SliceSpacing) -> u32 {
+fn spacing_value(spacing: SliceSpacing) -> u32 {
     match spacing {
         SliceSpacing::Uniform => 0,
         SliceSpacing::Geometric => 1,
         SliceSpacing::Adaptive => 2,
     }
+}
+
+/// The pipeline constant that compiles `spacing` into a kernel importing
+/// `shaders/shared/slices.wgsl`: llvmpipe would run every spacing's code under lane masks.
+pub(crate) fn spacing_constant(spacing: SliceSpacing) -> (&'static str, f64) {
+    ("SLICE_SPACING", f64::from(spacing_value(spacing)))
 }
 
 /// `bin_triangles` for projections of `kind` (`BINNED_PROJECTION` in the shader; `None`: any)

@@ -4,7 +4,7 @@
 //! is [`crate::reference::shadow::light_visible`].
 
 use super::{ShadowBuffers, ShadowInputs};
-use crate::camera_grid::gpu::{spacing_value, GpuCameraGrid, Sidedness, TraceVariant};
+use crate::camera_grid::gpu::{spacing_constant, GpuCameraGrid, Sidedness, TraceVariant};
 use crate::camera_grid::SliceSpacing;
 use crate::error::GpuResult;
 use crate::gpu::Gpu;
@@ -39,7 +39,7 @@ impl ShadowTrace {
         let constants = [
             ("CHUNK", f64::from(chunk_rays)),
             ("TRIANGLE_SIDES", sidedness.override_value()),
-            ("SLICE_SPACING", f64::from(spacing_value(spacing))),
+            spacing_constant(spacing),
         ];
         Ok(ShadowTrace {
             sidedness,
